@@ -1,0 +1,26 @@
+# Plant truth: the only place that holds the real leg, actuator, sensor and ground parameters.
+# Read by the plant node and by the reference run's plant, never by the controller or coordinator.
+# P = value from the paper (section 4.1/4.2); D = not given by the paper, chosen as DESIGN.md section 5.
+
+link_lengths_m: [0.3, 0.3]            # m, D: thigh and shank of a ~0.5 m leg that reaches the ground at -0.48..-0.50 m
+com_fraction: [0.5, 0.5]              # -, D: COM at mid-link (uniform links)
+link_masses_kg: [1.2, 0.8]            # kg, D: aluminium links carrying a pneumatic cylinder each
+link_inertias_kg_m2: [0.009, 0.006]   # kg m^2, D: m l^2 / 12 about the COM (uniform rods)
+gravity_m_s2: 9.81                    # m/s^2
+actuator_B_per_s: [440.0, 440.0]      # 1/s, D: the pneumatic pole (~70 Hz, section 3.1)
+actuator_G_n_m_per_a_s: [3.3e+5, 3.3e+5]  # N m/(A s), D: G/B = 750 N m/A, so 20 mA holds 15 N m
+actuator_E_n_m_per_rad: [20.0, 20.0]  # N m/rad, D: back-pressure of the piston motion, eq (2)
+torque_per_pressure_m3: [3.14e-5, 3.14e-5]  # m^3, D: k0 S l with a 40 mm bore (S = 1.26e-3 m^2), 25 mm pulley, k0 = 1: 15 N m at 4.8 bar
+pad_mass_kg: 0.25                     # kg, P: M_f
+sensor_stiffness_n_per_m: 4.0e+4      # N/m, P: K_f
+sensor_damping_n_s_per_m: 400.0       # N s/m, P: B_f
+ground_stiffness_n_per_m: 2.0e+5      # N/m, P: K_e (K_ef = K_e K_f / (K_e + K_f) = 3.33e4)
+ground_damping_n_s_per_m: 150.0       # N s/m, P: B_e
+ground_height_m: -0.48                # m, P: true y_e (section 4.2: 2 cm above the believed -0.50)
+belt_speed_m_s: -0.1                  # m/s, P: conveyor belt speed (section 3.2)
+friction_coefficient: 0.6             # -, D: rubber pad on a belt
+stick_stiffness_n_per_m: 2.0e+5       # N/m, D: tangential stick spring, as stiff as the ground normally
+stick_damping_n_s_per_m: 150.0        # N s/m, D: as the ground's normal damping
+integration_substeps: 10              # -, D: RK4 at 0.1 ms inside each 1 ms tick (0.05 ms gives the same numbers)
+initial_foot_position_m: [-0.05, -0.42]  # m, D: foot at rest 6 cm above the true ground at t = 0
+knee_sign: 1                          # -, D: q2 > 0, knee behind the hip

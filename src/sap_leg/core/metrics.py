@@ -1,0 +1,116 @@
+"""The run's numbers (metrics.json), computed from a trace (sap_leg.core.trace) the same way whether
+it came from the reference run or from a recorded bag.
+
+Windows: "after the initial phase" means t >= initial_phase_s. Planned phases are read from the trace's
+``phase`` / ``phase_start`` (the coordinator's references), so a piece of a run gives the metrics of the
+phases it holds; a contact phase counts when the middle 60% of its planned duration is in the trace.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from sap_leg.core.signals import Phase
+
+__all__ = ["FREE_SETTLE_S", "compute_metrics", "contact_phases"]
+
+FREE_SETTLE_S = 0.2
+"""Samples this soon after a planned lift-off are left out of the free-motion error (s)."""
+
+
+def contact_phases(trace: dict[str, np.ndarray], *, contact_s: float, after_s: float) -> list[tuple[float, np.ndarray]]:
+    """Planned contact phases starting at or after ``after_s`` whose middle 60% lies in the trace.
+
+    Returns:
+        (phase start (s), boolean mask of the middle-60% samples) per phase, in time order.
+    """
+    t = trace["t"]
+    in_contact_phase = trace["phase"] == Phase.CONTACT
+    starts = np.unique(trace["phase_start"][in_contact_phase])
+    out = []
+    eps = 1e-9
+    for start in starts:
+        if start < after_s - eps:
+            continue
+        lo, hi = start + 0.2 * contact_s, start + 0.8 * contact_s
+        if t.size == 0 or t[0] > lo + eps or t[-1] < hi - 2e-3:
+            continue
+        mask = in_contact_phase & (trace["phase_start"] == start) & (t >= lo - eps) & (t < hi - eps)
+        out.append((float(start), mask))
+    return out
+
+
+def _fraction(mask: np.ndarray, of: np.ndarray) -> float:
+    n = int(np.count_nonzero(of))
+    return float(np.count_nonzero(mask & of)) / n if n else float("nan")
+
+
+def compute_metrics(
+    trace: dict[str, np.ndarray],
+    *,
+    scenario: str,
+    duration_s: float,
+    wall_s: float,
+    initial_phase_s: float,
+    contact_s: float,
+    theta_true: np.ndarray,
+    ground_true: dict[str, float],
+) -> dict[str, Any]:
+    """The metrics of a run (the keys of issue 2; NaN where a window holds no sample).
+
+    Args:
+        trace: sap_leg.core.trace fields.
+        scenario: scenario name.
+        duration_s: simulated duration (s).
+        wall_s: wall time of the simulation loop (s).
+        initial_phase_s: end of the gait's initial phase (s).
+        contact_s: planned contact duration (s).
+        theta_true: the plant's [I1, m1, I2, m2].
+        ground_true: {"K_e", "K_e_eff", "y_e"} of the plant (N/m, N/m, m).
+    """
+    t = trace["t"]
+    after = t >= initial_phase_s - 1e-9
+    phase = trace["phase"]
+    contact = trace["contact"]
+    swing = (phase == Phase.SWING) & after
+    planned_contact = (phase == Phase.CONTACT) & after
+    settled = (t - trace["phase_start"]) >= FREE_SETTLE_S - 1e-9
+    free = swing & ~contact & settled
+    pos_err = np.linalg.norm(trace["x_d"] - trace["x"], axis=1)
+    force_err = [
+        float(np.mean(trace["F_e"][mask, 1] - trace["F_d"][mask, 1]))
+        for _, mask in contact_phases(trace, contact_s=contact_s, after_s=initial_phase_s)
+    ]
+    saturated = np.any(trace["saturated"], axis=1)
+    final = -1 if t.size else None
+    metrics: dict[str, Any] = {
+        "scenario": scenario,
+        "duration_s": float(duration_s),
+        "wall_s": float(wall_s),
+        "real_time_factor": float(duration_s / wall_s) if wall_s > 0 else float("nan"),
+        "samples": int(t.size),
+        "pos_rms_free_m": float(np.sqrt(np.mean(pos_err[free] ** 2))) if np.any(free) else float("nan"),
+        "pos_max_free_m": float(np.max(pos_err[free])) if np.any(free) else float("nan"),
+        "force_err_contact_N": force_err,
+        "force_err_last_N": abs(force_err[-1]) if force_err else float("nan"),
+        "slip_fraction": _fraction(trace["slip"], contact & after),
+        "slip_fraction_planned_contact": _fraction(trace["slip"], contact & planned_contact),
+        "no_contact_fraction": _fraction(~contact, planned_contact),
+        "swing_contact_fraction": _fraction(contact, swing),
+        "current_saturation_fraction": float(np.mean(saturated)) if t.size else float("nan"),
+        "current_peak_A": float(np.max(np.abs(trace["i"]))) if t.size else float("nan"),
+        "torque_peak_N_m": float(np.max(np.abs(trace["tau"]))) if t.size else float("nan"),
+        "force_peak_N": float(np.max(trace["F_e"][:, 1])) if t.size else float("nan"),
+        "theta_hat_final": [float(v) for v in trace["theta_hat"][final]] if final is not None else [],
+        "theta_true": [float(v) for v in theta_true],
+        "ground_hat_final": (
+            {"K_e": float(trace["ground_hat"][final, 0]), "y_e": float(trace["ground_hat"][final, 1])}
+            if final is not None
+            else {}
+        ),
+        "ground_true": {k: float(v) for k, v in ground_true.items()},
+    }
+    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in metrics.items()}
