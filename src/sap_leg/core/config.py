@@ -70,11 +70,11 @@ def _allowed(meta: dict[str, Any], kind: str) -> str:
     low, high = meta["low"], meta["high"]
     if low is not None and high is not None:
         lb = "(" if meta["low_open"] else "["
-        what += f" in {lb}{low}, {high}]"
+        what += f" in {lb}{low:g}, {high:g}]"
     elif low is not None:
-        what += f" {'>' if meta['low_open'] else '>='} {low}"
+        what += f" {'>' if meta['low_open'] else '>='} {low:g}"
     elif high is not None:
-        what += f" <= {high}"
+        what += f" <= {high:g}"
     unit = meta["unit"]
     return what + (f" ({unit})" if unit and unit != "-" else "")
 

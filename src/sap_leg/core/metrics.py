@@ -15,7 +15,7 @@ import numpy as np
 
 from sap_leg.core.signals import Phase
 
-__all__ = ["FREE_SETTLE_S", "compute_metrics", "contact_phases"]
+__all__ = ["FREE_SETTLE_S", "compute_metrics", "contact_phases", "scenario_metrics"]
 
 FREE_SETTLE_S = 0.2
 """Samples this soon after a planned lift-off are left out of the free-motion error (s)."""
@@ -114,3 +114,21 @@ def compute_metrics(
         "ground_true": {k: float(v) for k, v in ground_true.items()},
     }
     return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in metrics.items()}
+
+
+def scenario_metrics(trace: dict[str, np.ndarray], scenario: Any, *, duration_s: float, wall_s: float) -> dict[str, Any]:
+    """:func:`compute_metrics` with the windows and the truths taken from a loaded Scenario."""
+    from sap_leg.core.plant import theta_true
+
+    p = scenario.plant
+    k_e, k_f = p.ground_stiffness_n_per_m, p.sensor_stiffness_n_per_m
+    return compute_metrics(
+        trace,
+        scenario=scenario.name,
+        duration_s=duration_s,
+        wall_s=wall_s,
+        initial_phase_s=scenario.coordinator.initial_phase_s,
+        contact_s=scenario.coordinator.contact_s,
+        theta_true=theta_true(p),
+        ground_true={"K_e": k_e, "K_e_eff": k_e * k_f / (k_e + k_f), "y_e": p.ground_height_m},
+    )

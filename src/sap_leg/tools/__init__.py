@@ -1,0 +1,3 @@
+"""Command-line tools of the SAP leg stack (``sapleg``)."""
+
+__all__: list[str] = []

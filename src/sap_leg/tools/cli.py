@@ -1,0 +1,82 @@
+"""``sapleg``: the SAP leg stack's command line.
+
+Sub-commands:
+    simulate  the in-process reference run of a scenario: metrics.json, trace.npz, figures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["main"]
+
+MAX_DURATION_S = 3600.0
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse whose errors are one line and exit 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _duration(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"duration {text!r} is not a number of seconds") from None
+    if not 0.0 < value <= MAX_DURATION_S:
+        raise argparse.ArgumentTypeError(f"duration {text} s is not allowed; expected a number of seconds in (0, {MAX_DURATION_S:g}]")
+    return value
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from sap_leg.core.config import ConfigError, load_scenario
+
+    try:
+        scenario = load_scenario(args.scenario)
+    except ConfigError as exc:
+        print(f"sapleg simulate: error: {exc}", file=sys.stderr)
+        return 2
+    from sap_leg.core.reference_run import simulate, warm_up
+    from sap_leg.tools.outputs import write_run_outputs
+
+    out_dir = Path(args.out) if args.out else Path("out") / "simulate" / scenario.name
+    warm_up(scenario)
+    result = simulate(scenario=scenario, duration_s=args.duration)
+    metrics = write_run_outputs(
+        out_dir, result.trace, scenario, duration_s=args.duration, wall_s=result.wall_s,
+        title=f"{scenario.name} (reference run)",
+    )
+    print(
+        f"{scenario.name}: {args.duration:g} s simulated in {result.wall_s:.3f} s wall "
+        f"({metrics['real_time_factor']:.1f}x real time); "
+        f"pos_rms_free {1e3 * (metrics['pos_rms_free_m'] or float('nan')):.2f} mm, "
+        f"force_err_last {metrics['force_err_last_N'] if metrics['force_err_last_N'] is not None else float('nan'):.2f} N, "
+        f"slip {100 * (metrics['slip_fraction'] or 0.0):.1f}%; wrote {out_dir}/"
+    )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every sub-command."""
+    parser = _Parser(prog="sapleg", description="SAP pneumatic leg: adaptive impedance control stack")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sim = sub.add_parser("simulate", help="run a scenario in process (the reference run)")
+    sim.add_argument("--scenario", required=True, help="a name in config/scenarios/ or a path to a scenario YAML")
+    sim.add_argument("--duration", type=_duration, default=8.0, help="simulated time in s (default 8)")
+    sim.add_argument("--out", help="output directory (default out/simulate/NAME/)")
+    sim.set_defaults(func=_cmd_simulate)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``sapleg`` console script."""
+    args = build_parser().parse_args(argv)
+    return int(args.func(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

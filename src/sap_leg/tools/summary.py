@@ -1,0 +1,46 @@
+"""Print a table of several runs' metrics.json side by side: ``python -m sap_leg.tools.summary DIR...``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["format_summary", "main"]
+
+ROWS = (
+    ("pos_rms_free_m", "free-motion position RMS (mm)", 1e3),
+    ("force_err_last_N", "last contact force error (N)", 1.0),
+    ("slip_fraction", "slip / in-contact time after 2 s (%)", 100.0),
+    ("swing_contact_fraction", "swing time on the belt (%)", 100.0),
+    ("current_peak_A", "peak valve current (mA)", 1e3),
+    ("current_saturation_fraction", "time at the current limit (%)", 100.0),
+    ("wall_s", "wall time of the run (s)", 1.0),
+)
+
+
+def format_summary(metrics: list[dict[str, object]]) -> str:
+    """A plain-text table: one column per run, one row per metric."""
+    names = [str(m.get("scenario", "?")) for m in metrics]
+    width = max(len(label) for _, label, _ in ROWS)
+    lines = [" " * width + "".join(f"{n:>12}" for n in names)]
+    for key, label, scale in ROWS:
+        cells = []
+        for m in metrics:
+            value = m.get(key)
+            cells.append(f"{float(value) * scale:12.2f}" if isinstance(value, (int, float)) else f"{'-':>12}")
+        lines.append(f"{label:<{width}}" + "".join(cells))
+    lines.append(f"{'y_e_hat final (m)':<{width}}" + "".join(f"{m['ground_hat_final']['y_e']:12.4f}" for m in metrics))  # type: ignore[index]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point."""
+    dirs = [Path(a) for a in (argv if argv is not None else sys.argv[1:])]
+    metrics = [json.loads((d / "metrics.json").read_text(encoding="utf-8")) for d in dirs]
+    print(format_summary(metrics))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
