@@ -2,8 +2,10 @@
 # One idempotent set-up of everything the project needs, into .venv/ at the repository root:
 #   1. the virtual environment (Python 3.11),
 #   2. pip itself at a pinned version,
-#   3. the pinned wheels of requirements.txt under constraints.txt (ROS 2 Jazzy wheels included),
-#   4. this project, editable, so that .venv/bin/sapleg exists.
+#   3. the pinned wheels of requirements.txt and requirements-interfaces.txt under constraints.txt
+#      (ROS 2 Jazzy wheels, and the ament/rosidl toolchain that builds the interface package),
+#   4. the interface package msg_schemas/ (sap_leg_interfaces), built by scripts/build_interfaces.sh,
+#   5. this project, editable, so that .venv/bin/sapleg exists.
 # Each step is skipped when a stamp records that its inputs have not changed; a second run with
 # nothing to do takes about a second. A failure names the step, its log and the reason.
 set -euo pipefail
@@ -18,6 +20,7 @@ pip_version=26.3
 say() { printf '[setup] %s\n' "$*"; }
 fail() {
   local step=$1 log=$2
+  printf '\n' >&2
   say "FAILED at step '$step'; last lines of $log:" >&2
   tail -n 15 "$log" | sed 's/^/[setup]   /' >&2
   exit 1
@@ -48,15 +51,24 @@ if ! fresh pip "$pip_version"; then
 fi
 
 # 3. pinned wheels
-wheels_key=$(digest "$root/requirements.txt" "$root/constraints.txt")
+wheels_key=$(digest "$root/requirements.txt" "$root/requirements-interfaces.txt" "$root/constraints.txt")
 if ! fresh wheels "$wheels_key"; then
-  say "installing pinned wheels (requirements.txt, constraints.txt)"
-  "$py" -m pip install --disable-pip-version-check -q -r "$root/requirements.txt" -c "$root/constraints.txt" \
+  say "installing pinned wheels (requirements.txt, requirements-interfaces.txt, constraints.txt)"
+  "$py" -m pip install --disable-pip-version-check -q -r "$root/requirements.txt" \
+    -r "$root/requirements-interfaces.txt" -c "$root/constraints.txt" \
     > "$logdir/wheels.log" 2>&1 || fail wheels "$logdir/wheels.log"
   stamp wheels "$wheels_key"
 fi
 
-# 4. the project itself (editable)
+# 4. the interface package (rebuilt when a .msg, its CMakeLists/package.xml or the wheels change)
+interfaces_key=$(cd "$root" && digest msg_schemas/package.xml msg_schemas/CMakeLists.txt msg_schemas/msg/*.msg scripts/build_interfaces.sh)$wheels_key
+if ! fresh interfaces "$interfaces_key" || ! "$py" -c 'import sap_leg_interfaces.msg' > /dev/null 2>&1; then
+  say "building the interface package sap_leg_interfaces (cmake + ninja, ~15 s)"
+  "$root/scripts/build_interfaces.sh" > "$logdir/interfaces.log" 2>&1 || fail interfaces "$logdir/interfaces.log"
+  stamp interfaces "$interfaces_key"
+fi
+
+# 5. the project itself (editable)
 project_key=$(digest "$root/pyproject.toml")
 if ! fresh project "$project_key" || [ ! -x "$venv/bin/sapleg" ]; then
   say "installing sap_leg (editable)"
