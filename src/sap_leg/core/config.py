@@ -23,6 +23,7 @@ __all__ = [
     "ConfigError",
     "ControllerParams",
     "CoordinatorParams",
+    "GraphParams",
     "PlantParams",
     "Scenario",
     "ScheduleParams",
@@ -298,12 +299,25 @@ class ScheduleParams(_Block):
         return self.tick_s * self.control_period_ticks
 
 
+@dataclass(frozen=True)
+class GraphParams(_Block):
+    """How the node graph runs: mode, duration, lockstep wait, QoS depth, diagnostics period."""
+
+    mode: str = _spec(unit="-", doc="lockstep (plant owns the clock) or realtime (wall-clock timers)", choices=("lockstep", "realtime"))
+    duration_s: float = _spec(unit="s", doc="graph time after which the plant stops; 0 runs until stopped", low=0.0, high=86400.0)
+    lockstep_timeout_s: float = _spec(unit="s", doc="wall time the plant waits for a tick's input before it exits with an error", low=0.0, low_open=True, high=600.0)
+    expected_recorders: int = _spec(unit="-", doc="recorders the plant waits for (on every topic) before the first tick", low=0, high=10)
+    qos_depth: int = _spec(unit="messages", doc="history depth of every topic (reliable; transient-local in lockstep)", low=1, high=100000)
+    diagnostics_period_s: float = _spec(unit="s", doc="period of /diagnostics (wall clock)", low=0.0, low_open=True, high=60.0)
+
+
 BLOCKS: dict[str, type[Any]] = {
     "plant": PlantParams,
     "controller": ControllerParams,
     "coordinator": CoordinatorParams,
     "valve_loop": ValveLoopParams,
     "schedule": ScheduleParams,
+    "graph": GraphParams,
 }
 
 
@@ -319,6 +333,7 @@ class Scenario:
     coordinator: CoordinatorParams
     valve_loop: ValveLoopParams
     schedule: ScheduleParams
+    graph: GraphParams
 
     SCENARIO_KEYS: ClassVar[tuple[str, ...]] = ("description", *BLOCKS)
 

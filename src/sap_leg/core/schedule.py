@@ -12,15 +12,18 @@ One plant tick is ``tick_s`` (1 ms). At tick k (graph time t_k = k tick_s):
 5. plant: consumes valve_currents k, integrates [t_k, t_k+1] with them held, and moves to tick k + 1.
 
 Both the reference run and the graph's nodes follow this, so lockstep runs reproduce the reference run.
+The ``*_inputs`` methods name, for each block, the (topic, tick) pairs it consumes at a tick: the nodes
+wait on exactly these in lockstep mode (:class:`TickInbox` joins them by stamp).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 from sap_leg.core.config import ScheduleParams
 
-__all__ = ["Schedule"]
+__all__ = ["Schedule", "TickInbox"]
 
 
 @dataclass(frozen=True)
@@ -59,3 +62,47 @@ class Schedule:
     def stamp_s(self, tick: int) -> float:
         """Graph time of ``tick`` (s)."""
         return tick * self.tick_s
+
+    def coordinator_inputs(self, tick: int) -> list[tuple[str, int]]:
+        """What the coordinator consumes at a control tick."""
+        return [("joint_states", tick), ("foot_wrench", tick)]
+
+    def controller_inputs(self, tick: int) -> list[tuple[str, int]]:
+        """What the controller consumes at a control tick."""
+        return [("joint_states", tick), ("foot_wrench", tick), ("reference", tick)]
+
+    def valve_loop_inputs(self, tick: int) -> list[tuple[str, int]]:
+        """What the valve loop consumes at every tick."""
+        inputs = [("joint_states", tick), ("actuator_state", tick)]
+        source = self.torque_command_source(tick)
+        if source is not None:
+            inputs.append(("torque_command", source))
+        return inputs
+
+    def plant_inputs(self, tick: int) -> list[tuple[str, int]]:
+        """What the plant consumes to integrate from ``tick`` to ``tick + 1``."""
+        return [("valve_currents", tick)]
+
+
+@dataclass
+class TickInbox:
+    """Values received per (topic, tick), for a lockstep block waiting on its inputs."""
+
+    values: dict[tuple[str, int], Any] = field(default_factory=dict)
+
+    def put(self, topic: str, tick: int, value: Any) -> None:
+        """Store ``value`` of ``topic`` for ``tick`` (a repeat replaces the earlier one)."""
+        self.values[(topic, tick)] = value
+
+    def missing(self, inputs: list[tuple[str, int]]) -> list[tuple[str, int]]:
+        """The inputs not received yet."""
+        return [key for key in inputs if key not in self.values]
+
+    def take(self, inputs: list[tuple[str, int]]) -> dict[str, Any]:
+        """The values of ``inputs`` by topic (all must be present)."""
+        return {topic: self.values[(topic, tick)] for topic, tick in inputs}
+
+    def prune(self, topic: str, below_tick: int) -> None:
+        """Forget ``topic``'s values of ticks before ``below_tick``."""
+        for key in [k for k in self.values if k[0] == topic and k[1] < below_tick]:
+            del self.values[key]

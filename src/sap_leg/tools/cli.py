@@ -2,6 +2,8 @@
 
 Sub-commands:
     simulate  the in-process reference run of a scenario: metrics.json, trace.npz, figures.
+    params    ROS 2 params files of the four nodes for a scenario.
+    bag       record a live graph into a rosbag2 directory (bag record).
 """
 
 from __future__ import annotations
@@ -60,6 +62,42 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_params(args: argparse.Namespace) -> int:
+    from sap_leg.core.config import ConfigError, load_scenario
+    from sap_leg.tools.params_files import write_params_files
+
+    overrides: dict[str, object] = {}
+    if args.mode is not None:
+        overrides["mode"] = args.mode
+    if args.duration is not None:
+        overrides["duration_s"] = args.duration
+    if args.expected_recorders is not None:
+        overrides["expected_recorders"] = args.expected_recorders
+    try:
+        scenario = load_scenario(args.scenario)
+        paths = write_params_files(scenario, Path(args.out_dir), overrides)
+    except ConfigError as exc:
+        print(f"sapleg params: error: {exc}", file=sys.stderr)
+        return 2
+    for node, path in paths.items():
+        print(f"{node} {path}")
+    return 0
+
+
+def _cmd_bag_record(args: argparse.Namespace) -> int:
+    from sap_leg.tools.bag_record import RecordOptions, record
+
+    if not (args.all or args.topics or args.regex):
+        print("sapleg bag record: error: name topics, or give -a (all) or -e REGEX", file=sys.stderr)
+        return 2
+    return record(
+        RecordOptions(
+            output=Path(args.output), topics=args.topics, all_topics=args.all, include_regex=args.regex,
+            exclude_regex=args.exclude, storage=args.storage, duration_s=args.duration,
+        )
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = _Parser(prog="sapleg", description="SAP pneumatic leg: adaptive impedance control stack")
@@ -69,6 +107,23 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--duration", type=_duration, default=8.0, help="simulated time in s (default 8)")
     sim.add_argument("--out", help="output directory (default out/simulate/NAME/)")
     sim.set_defaults(func=_cmd_simulate)
+    par = sub.add_parser("params", help="write the nodes' ROS 2 params files for a scenario")
+    par.add_argument("--scenario", required=True, help="a name in config/scenarios/ or a path to a scenario YAML")
+    par.add_argument("--out-dir", required=True, help="directory for <node>.yaml")
+    par.add_argument("--mode", choices=("lockstep", "realtime"))
+    par.add_argument("--duration", type=float, help="graph time after which the plant stops (s); 0: until stopped")
+    par.add_argument("--expected-recorders", type=int, help="recorders the plant waits for before the first tick")
+    par.set_defaults(func=_cmd_params)
+    bag = sub.add_parser("bag", help="rosbag2 recordings").add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
+    rec = bag.add_parser("record", help="record topics into a rosbag2 directory")
+    rec.add_argument("topics", nargs="*", help="topic names to record")
+    rec.add_argument("-o", "--output", required=True, help="bag directory to create")
+    rec.add_argument("-a", "--all", action="store_true", help="record every topic")
+    rec.add_argument("-e", "--regex", help="record topics matching this regular expression")
+    rec.add_argument("-x", "--exclude", help="leave out topics matching this regular expression")
+    rec.add_argument("-s", "--storage", choices=("mcap", "sqlite3"), default="mcap")
+    rec.add_argument("--duration", type=_duration, help="stop after this many seconds (wall)")
+    rec.set_defaults(func=_cmd_bag_record)
     return parser
 
 

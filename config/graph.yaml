@@ -1,0 +1,7 @@
+# How the node graph runs (scripts/launch_graph.sh and scripts/start_node.sh override mode and duration).
+mode: lockstep              # -, lockstep: the plant owns /clock and waits for every input; realtime: wall-clock timers
+duration_s: 0.0             # s, graph time after which the plant stops (0: until stopped)
+lockstep_timeout_s: 2.0     # s, wall time the plant waits for a tick's input before exiting with an error naming it
+expected_recorders: 0       # -, recorders the plant waits for on every topic before the first tick (launch_graph --record: 1)
+qos_depth: 1000             # messages, reliable history depth; transient-local in lockstep so a late reader still gets tick 0
+diagnostics_period_s: 1.0   # s, /diagnostics period (wall clock)

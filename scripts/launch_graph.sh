@@ -1,0 +1,125 @@
+#!/usr/bin/env bash
+# Bring up the whole graph: coordinator, controller, valve_loop, plant (and a recorder with --record).
+#   scripts/launch_graph.sh --scenario NAME --mode lockstep|realtime --duration S [--record DIR]
+#                           [--namespace NS] [--keep-going] [--run-dir DIR]
+# Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
+# seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
+# prints a summary. A node that dies is reported (exit status or signal); the rest are stopped and the
+# exit status is 1, unless --keep-going keeps the others up (restart the node by hand with
+# scripts/start_node.sh). Ctrl-C stops the graph cleanly and closes the bag. Logs: RUN_DIR/logs/.
+set -uo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) scenario=${2:-}; shift 2 || usage;;
+    --mode) mode=${2:-}; shift 2 || usage;;
+    --duration) duration=${2:-}; shift 2 || usage;;
+    --record) record=${2:-}; shift 2 || usage;;
+    --namespace) namespace=${2:-}; shift 2 || usage;;
+    --run-dir) run_dir=${2:-}; shift 2 || usage;;
+    --keep-going) keep_going=1; shift;;
+    -h|--help) usage;;
+    *) echo "launch_graph.sh: unknown argument '$1'" >&2; usage;;
+  esac
+done
+[ -n "$scenario" ] || { echo "launch_graph.sh: --scenario is required" >&2; exit 2; }
+case "$mode" in lockstep|realtime) ;; *) echo "launch_graph.sh: --mode must be lockstep or realtime, got '$mode'" >&2; exit 2;; esac
+if ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]] || [ "$(awk -v d="$duration" 'BEGIN{print (d > 0)}')" != 1 ]; then
+  echo "launch_graph.sh: --duration must be a number of seconds > 0, got '$duration'" >&2; exit 2
+fi
+case "$namespace" in /*) ;; *) echo "launch_graph.sh: --namespace must start with /, got '$namespace'" >&2; exit 2;; esac
+if [ -n "$record" ] && [ -e "$record" ]; then
+  echo "launch_graph.sh: --record $record exists already; choose a new directory" >&2; exit 2
+fi
+
+[ -x "$root/.venv/bin/sapleg" ] || "$root/scripts/setup.sh" >&2 || exit 1
+py="$root/.venv/bin/python"
+[ -n "$run_dir" ] || run_dir="$root/out/graph/$(date +%Y%m%d-%H%M%S)-$scenario-$mode-$$"
+mkdir -p "$run_dir/logs"
+recorders=0; [ -n "$record" ] && recorders=1
+"$root/.venv/bin/sapleg" params --scenario "$scenario" --out-dir "$run_dir/params" --mode "$mode" \
+  --duration "$duration" --expected-recorders "$recorders" > /dev/null || exit 2
+
+declare -A pid_of name_of
+order=()
+start() {  # name, command...
+  local name=$1; shift
+  "$@" > "$run_dir/logs/$name.log" 2>&1 &
+  pid_of[$name]=$!; name_of[$!]=$name; order+=("$name")
+  echo "started $name pid $!"
+}
+alive() { kill -0 "$1" 2> /dev/null; }
+stop_one() {  # pid: SIGINT, then SIGTERM, then SIGKILL, bounded waits
+  local pid=$1 waits
+  alive "$pid" || return 0
+  for sig_wait in INT:50 TERM:30 KILL:30; do
+    kill -s "${sig_wait%%:*}" "$pid" 2> /dev/null || return 0
+    waits=${sig_wait##*:}
+    while [ "$waits" -gt 0 ] && alive "$pid"; do sleep 0.1; waits=$((waits - 1)); done
+    alive "$pid" || { wait "$pid" 2> /dev/null; return 0; }
+  done
+}
+stop_all() {
+  local name
+  for name in plant valve_loop controller coordinator recorder; do
+    [ -n "${pid_of[$name]:-}" ] && stop_one "${pid_of[$name]}"
+  done
+}
+describe() {  # status -> text
+  local status=$1
+  if [ "$status" -gt 128 ]; then echo "killed by signal $(kill -l $((status - 128)) 2> /dev/null || echo $((status - 128)))"; else echo "exit status $status"; fi
+}
+interrupted=0
+trap 'interrupted=1' INT TERM
+
+if [ -n "$record" ]; then
+  mkdir -p "$(dirname "$record")"
+  start recorder "$root/.venv/bin/sapleg" bag record -o "$record" -e "^(${namespace}/|/clock\$|/diagnostics\$)"
+fi
+for node in coordinator controller valve_loop plant; do
+  start "$node" "$root/scripts/start_node.sh" "$node" --namespace "$namespace" --params-dir "$run_dir/params"
+done
+
+# readiness: the plant prints one line once every publisher and subscriber of the graph is matched
+started_wait=$(date +%s.%N)
+until grep -q "graph connected" "$run_dir/logs/plant.log" 2> /dev/null; do
+  for name in "${order[@]}"; do
+    if ! alive "${pid_of[$name]}"; then
+      wait "${pid_of[$name]}"; status=$?
+      echo "launch_graph.sh: $name died while starting: $(describe $status); log: $run_dir/logs/$name.log" >&2
+      tail -n 3 "$run_dir/logs/$name.log" | sed 's/^/    /' >&2
+      stop_all; exit 1
+    fi
+  done
+  if [ "$interrupted" = 1 ]; then stop_all; exit 130; fi
+  if [ "$(awk -v s="$started_wait" -v n="$(date +%s.%N)" 'BEGIN{print (n - s > 60)}')" = 1 ]; then
+    echo "launch_graph.sh: the graph did not connect within 60 s; see $run_dir/logs/" >&2; stop_all; exit 1
+  fi
+  sleep 0.05
+done
+echo "graph connected ($mode, namespace $namespace); running $duration s of graph time"
+
+status_all=0
+running=("${pid_of[@]}")
+while true; do
+  wait -n -p done_pid "${running[@]}"; status=$?
+  if [ "$interrupted" = 1 ]; then echo "interrupted: stopping the graph"; stop_all; status_all=130; break; fi
+  [ -n "${done_pid:-}" ] || continue
+  name=${name_of[$done_pid]}
+  running=(); for p in "${pid_of[@]}"; do [ "$p" != "$done_pid" ] && alive "$p" && running+=("$p"); done
+  if [ "$name" = plant ] && [ "$status" = 0 ]; then break; fi
+  echo "launch_graph.sh: $name (pid $done_pid) died: $(describe "$status"); log: $run_dir/logs/$name.log" >&2
+  tail -n 2 "$run_dir/logs/$name.log" | sed 's/^/    /' >&2
+  if [ "$keep_going" = 1 ] && [ "$name" != plant ]; then
+    echo "launch_graph.sh: --keep-going: the others stay up; restart it with scripts/start_node.sh $name --namespace $namespace --params-dir $run_dir/params" >&2
+    [ ${#running[@]} -gt 0 ] || { status_all=1; break; }
+    continue
+  fi
+  status_all=1
+  break
+done
+stop_all
+"$py" -m sap_leg.tools.graph_summary "$run_dir/logs" ${record:+--bag "$record"}
+exit "$status_all"

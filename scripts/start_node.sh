@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Start one node of the graph in the foreground with a scenario's parameters.
+#   scripts/start_node.sh NODE [--scenario NAME] [--mode lockstep|realtime] [--namespace NS]
+#                         [--duration S] [--params-dir DIR] [-- extra ros args]
+# NODE: plant | controller | coordinator | valve_loop. Defaults: stage12, lockstep, /sap/leg.
+# The process started is the node itself (exec): its PID is the one a kill reaches.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+usage() { sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+[ $# -ge 1 ] || usage
+node=$1; shift
+case "$node" in plant|controller|coordinator|valve_loop) ;; *) echo "start_node.sh: unknown node '$node'; expected plant, controller, coordinator or valve_loop" >&2; exit 2;; esac
+scenario=stage12 mode=lockstep namespace=/sap/leg duration="" params_dir="" extra=()
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --scenario) scenario=${2:?}; shift 2;;
+    --mode) mode=${2:?}; shift 2;;
+    --namespace) namespace=${2:?}; shift 2;;
+    --duration) duration=${2:?}; shift 2;;
+    --params-dir) params_dir=${2:?}; shift 2;;
+    --) shift; extra=("$@"); break;;
+    *) echo "start_node.sh: unknown argument '$1'" >&2; usage;;
+  esac
+done
+[ -x "$root/.venv/bin/sapleg" ] || "$root/scripts/setup.sh" >&2
+if [ -z "$params_dir" ]; then
+  params_dir=$(mktemp -d "${TMPDIR:-/tmp}/sapleg-params.XXXXXX")
+  args=(--scenario "$scenario" --out-dir "$params_dir" --mode "$mode")
+  [ -n "$duration" ] && args+=(--duration "$duration")
+  "$root/.venv/bin/sapleg" params "${args[@]}" > /dev/null
+fi
+exec "$root/.venv/bin/python" -m "sap_leg.nodes.$node" --ros-args -r "__ns:=$namespace" \
+  --params-file "$params_dir/$node.yaml" "${extra[@]}"

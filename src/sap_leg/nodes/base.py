@@ -1,0 +1,218 @@
+"""What every leg node shares: parameters, QoS, the lockstep inbox, /diagnostics, a clean exit.
+
+A node subclass declares its blocks, its subscriptions and publishers, and implements ``inputs(tick)``
+(lockstep: which (topic, tick) it waits for, from the schedule) and ``process(tick, values)``; in
+realtime mode it implements ``realtime_step()`` on a wall-clock timer. Callbacks only convert messages
+and call core.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from sap_leg.core.config import ConfigError, GraphParams, ScheduleParams
+from sap_leg.core.schedule import Schedule, TickInbox
+from sap_leg.core.stats import LoopStats
+from sap_leg.nodes.conversions import tick_of_stamp
+from sap_leg.nodes.params import declare_blocks
+from sap_leg.nodes.topics import qos_for
+
+__all__ = ["LegNode", "run_node"]
+
+
+class LegNode(Node):
+    """Base of the four nodes.
+
+    Args:
+        name: node name (the namespace comes from ``--ros-args -r __ns:=...``).
+        block_classes: the node's own parameter dataclasses (schedule and graph are added).
+        loop_every: "tick" (1 kHz blocks) or "control" (every h = control_period_ticks ticks).
+    """
+
+    def __init__(self, name: str, block_classes: list[type[Any]], loop_every: str) -> None:
+        super().__init__(name)
+        blocks = declare_blocks(self, [*block_classes, ScheduleParams, GraphParams])
+        self.blocks = blocks[:-2]
+        schedule_params, self.graph = blocks[-2], blocks[-1]
+        self.schedule = Schedule.from_params(schedule_params)
+        self.tick_ns = int(round(self.schedule.tick_s * 1e9))
+        self.lockstep = self.graph.mode == "lockstep"
+        self.qos = qos_for(self.graph.mode, self.graph.qos_depth)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.loop_period_ticks = 1 if loop_every == "tick" else self.schedule.control_period_ticks
+        self.stats = LoopStats(period_s=self.loop_period_ticks * self.schedule.tick_s)
+        self.inbox = TickInbox()
+        self.latest: dict[str, Any] = {}
+        self.next_tick = 0
+        self.exit_code: int | None = None
+        self.exit_message = ""
+        self.done = rclpy.task.Future()
+        self.level = DiagnosticStatus.OK
+        self.status_message = "starting"
+        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._last_diag = (time.monotonic(), 0)
+        self.create_timer(self.graph.diagnostics_period_s, self._publish_diagnostics, clock=self.steady)
+
+    # --- lockstep -----------------------------------------------------------------------------
+    def inputs(self, tick: int) -> list[tuple[str, int]]:
+        """The (topic, tick) pairs this node consumes at ``tick`` (lockstep)."""
+        raise NotImplementedError
+
+    def process(self, tick: int, values: dict[str, Any]) -> None:
+        """Compute and publish the outputs of ``tick`` from the received ``values`` (messages)."""
+        raise NotImplementedError
+
+    def lockstep_receiver(self, topic: str) -> Callable[[Any], None]:
+        """Subscription callback: store the message under its tick, then run every tick now complete."""
+
+        def receive(msg: Any) -> None:
+            tick = tick_of_stamp(msg.header.stamp, self.tick_ns)
+            if tick < self._oldest_needed(topic, self.next_tick):
+                return  # already consumed (a transient-local history replayed to a late reader)
+            self.inbox.put(topic, tick, msg)
+            self.run_ready_ticks()
+
+        return receive
+
+    def latest_receiver(self, topic: str) -> Callable[[Any], None]:
+        """Subscription callback of realtime mode: keep the newest message of ``topic``."""
+
+        def keep(msg: Any) -> None:
+            self.latest[topic] = msg
+
+        return keep
+
+    def receiver(self, topic: str) -> Callable[[Any], None]:
+        """The subscription callback of ``topic`` for this node's mode."""
+        return self.lockstep_receiver(topic) if self.lockstep else self.latest_receiver(topic)
+
+    def run_ready_ticks(self) -> None:
+        """Process every tick whose inputs have all arrived, in order."""
+        while True:
+            needed = self.inputs(self.next_tick)
+            if self.inbox.missing(needed):
+                return
+            values = self.inbox.take(needed)
+            self.stats.loop(time.monotonic())
+            self.process(self.next_tick, values)
+            self.next_tick += self.loop_period_ticks
+            self.prune(self.next_tick)
+
+    def _oldest_needed(self, topic: str, next_tick: int) -> int:
+        """The oldest tick of ``topic`` that the ticks from ``next_tick`` on can still consume."""
+        if topic == "torque_command":
+            source = self.schedule.torque_command_source(next_tick)
+            return 0 if source is None else source
+        return next_tick
+
+    def prune(self, next_tick: int) -> None:
+        """Forget inputs older than any future tick can need."""
+        for topic in {t for t, _ in self.inbox.values}:
+            self.inbox.prune(topic, self._oldest_needed(topic, next_tick))
+
+    # --- lifecycle ----------------------------------------------------------------------------
+    def finish(self, code: int, message: str = "") -> None:
+        """Stop spinning and exit with ``code`` after flushing publishers."""
+        if self.exit_code is None:
+            self.exit_code = code
+            self.exit_message = message
+            if not self.done.done():
+                self.done.set_result(code)
+
+    def flush(self, timeout_s: float = 2.0) -> None:
+        """Wait (bounded) until every reliable subscriber acknowledged what we published."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + timeout_s
+        for pub in list(self.publishers):
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+
+    def summary_line(self) -> str:
+        """One line for launch_graph's summary: JSON of the node's loop statistics."""
+        s = self.stats.summary()
+        s.update(self.extra_summary())
+        return f"summary {self.get_name()} " + json.dumps({k: (None if isinstance(v, float) and v != v else v) for k, v in s.items()})
+
+    def extra_summary(self) -> dict[str, Any]:
+        """Node-specific additions to the summary."""
+        return {}
+
+    def _publish_diagnostics(self) -> None:
+        now = time.monotonic()
+        last_time, last_loops = self._last_diag
+        rate = (self.stats.loops - last_loops) / (now - last_time) if now > last_time else 0.0
+        self._last_diag = (now, self.stats.loops)
+        s = self.stats.summary()
+        values = {
+            "loop_rate_hz": f"{rate:.1f}",
+            "loops": str(self.stats.loops),
+            "overruns": str(self.stats.overruns),
+            "stale_inputs": str(self.stats.stale_inputs),
+            "rejected_messages": str(self.stats.rejected_messages),
+            "mode": self.graph.mode,
+        }
+        if s["latency_p50_s"] == s["latency_p50_s"]:
+            values["latency_p50_ms"] = f"{1e3 * s['latency_p50_s']:.3f}"
+            values["latency_p99_ms"] = f"{1e3 * s['latency_p99_s']:.3f}"
+        values.update(self.extra_diagnostics())
+        status = DiagnosticStatus(
+            level=self.level, name=self.get_fully_qualified_name(), message=self.status_message, hardware_id="sap_leg",
+            values=[KeyValue(key=k, value=v) for k, v in values.items()],
+        )
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
+
+    def extra_diagnostics(self) -> dict[str, str]:
+        """Node-specific key/values of /diagnostics."""
+        return {}
+
+
+def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> int:
+    """Init rclpy, build the node (a bad parameter exits 2 with one line), spin with the
+    EventsExecutor until the node finishes or SIGINT/SIGTERM arrives, flush, and return the exit code."""
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
+
+    rclpy.init(args=argv if argv is not None else sys.argv)
+    node = None
+    try:
+        try:
+            node = factory()
+        except ConfigError as exc:
+            print(f"{os.path.basename(sys.argv[0])}: error: {exc}", file=sys.stderr, flush=True)
+            return 2
+        executor = EventsExecutor()
+        executor.add_node(node)
+        try:
+            # bounded slices: in rclpy 7.1.6 EventsExecutor.spin_until_future_complete without a
+            # timeout never runs a callback (measured here); with one it behaves
+            while not node.done.done() and rclpy.ok():
+                executor.spin_until_future_complete(node.done, timeout_sec=0.5)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass
+        if rclpy.ok():
+            node.flush()
+        code = node.exit_code if node.exit_code is not None else 0
+        if node.exit_message:
+            print(f"[{node.get_name()}] {node.exit_message}", file=sys.stderr if code else sys.stdout, flush=True)
+        print(node.summary_line(), flush=True)
+        return code
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

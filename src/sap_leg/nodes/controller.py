@@ -1,0 +1,79 @@
+"""The leg-level controller node: impedance law (16), (18)-(19) and stage I (30), every h = 3 ms.
+
+Consumes joint_states, foot_wrench and reference; publishes torque_command and parameter_estimate.
+lockstep: on each control tick, once that tick's sample and reference have arrived.
+realtime: on a 333.3 Hz wall-clock timer, from the latest sample and reference.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from sap_leg_interfaces.msg import ParameterEstimate, Reference, TorqueCommand
+from sensor_msgs.msg import JointState
+
+from sap_leg.core.config import ControllerParams
+from sap_leg.core.impedance import ImpedanceController
+from sap_leg.nodes.base import LegNode, run_node
+from sap_leg.nodes.conversions import (
+    parameter_estimate_to_msg,
+    reference_from_msg,
+    sample_from_msgs,
+    tick_of_stamp,
+    torque_command_to_msg,
+)
+
+__all__ = ["ControllerNode", "main"]
+
+
+class ControllerNode(LegNode):
+    """Adaptive impedance control of the leg."""
+
+    def __init__(self) -> None:
+        super().__init__("controller", [ControllerParams], loop_every="control")
+        (self.params,) = self.blocks
+        self.core = ImpedanceController(self.params, self.schedule.control_period_s)
+        self.pub_tau = self.create_publisher(TorqueCommand, "torque_command", self.qos)
+        self.pub_theta = self.create_publisher(ParameterEstimate, "parameter_estimate", self.qos)
+        for topic, kind in (("joint_states", JointState), ("foot_wrench", WrenchStamped), ("reference", Reference)):
+            self.create_subscription(kind, topic, self.receiver(topic), self.qos)
+        if not self.lockstep:
+            self.last_tick = -1
+            self.create_timer(self.schedule.control_period_s, self._realtime_step, clock=self.steady)
+        self.status_message = "running"
+
+    def inputs(self, tick: int) -> list[tuple[str, int]]:
+        return self.schedule.controller_inputs(tick)
+
+    def process(self, tick: int, values: dict[str, Any]) -> None:
+        sample = sample_from_msgs(values["joint_states"], values["foot_wrench"], tick_ns=self.tick_ns)
+        command, estimate = self.core.step(sample, reference_from_msg(values["reference"], self.tick_ns))
+        self.pub_tau.publish(torque_command_to_msg(command, self.tick_ns))
+        self.pub_theta.publish(parameter_estimate_to_msg(estimate, self.tick_ns))
+
+    def _realtime_step(self) -> None:
+        js, fw, ref = (self.latest.get(t) for t in ("joint_states", "foot_wrench", "reference"))
+        if js is None or fw is None or ref is None:
+            return
+        tick = tick_of_stamp(js.header.stamp, self.tick_ns)
+        if tick <= self.last_tick:
+            self.stats.stale_inputs += 1
+            return
+        self.last_tick = tick
+        self.stats.loop(time.monotonic())
+        self.process(tick, {"joint_states": js, "foot_wrench": fw, "reference": ref})
+
+    def extra_diagnostics(self) -> dict[str, str]:
+        return {"theta_hat": " ".join(f"{v:.4f}" for v in self.core.theta_hat)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point ``sapleg-controller``."""
+    return run_node(ControllerNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,194 @@
+"""Messages <-> core signals (sap_leg.core.signals). Stamps carry graph time: tick * tick_s.
+
+Float64 fields travel exactly, so a lockstep graph computes the same numbers as the reference run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import WrenchStamped
+from sap_leg_interfaces.msg import (
+    ActuatorState,
+    Contact,
+    GroundEstimate as GroundEstimateMsg,
+    ParameterEstimate as ParameterEstimateMsg,
+    Reference as ReferenceMsg,
+    TorqueCommand as TorqueCommandMsg,
+    ValveCurrents,
+)
+from sensor_msgs.msg import JointState
+
+from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Reference, SensorSample, TorqueCommand, ValveCommand
+
+__all__ = [
+    "JOINT_NAMES",
+    "PLATFORM_FRAME",
+    "ground_estimate_from_msg",
+    "ground_estimate_to_msg",
+    "parameter_estimate_from_msg",
+    "parameter_estimate_to_msg",
+    "reference_from_msg",
+    "reference_to_msg",
+    "sample_from_msgs",
+    "sample_to_msgs",
+    "stamp_of_tick",
+    "tick_of_stamp",
+    "torque_command_from_msg",
+    "torque_command_to_msg",
+    "valve_command_from_msg",
+    "valve_command_to_msg",
+]
+
+JOINT_NAMES = ["hip", "knee"]
+PLATFORM_FRAME = "sap_leg_platform"
+_NS = 1_000_000_000
+
+
+def stamp_of_tick(tick: int, tick_ns: int) -> Time:
+    """Graph-time stamp of a tick."""
+    ns = tick * tick_ns
+    return Time(sec=ns // _NS, nanosec=ns % _NS)
+
+
+def tick_of_stamp(stamp: Time, tick_ns: int) -> int:
+    """The tick a stamp belongs to (nearest)."""
+    return (stamp.sec * _NS + stamp.nanosec + tick_ns // 2) // tick_ns
+
+
+def sample_to_msgs(sample: SensorSample, tick_ns: int) -> tuple[JointState, WrenchStamped, ActuatorState, Contact]:
+    """The plant's four sensor messages for one tick."""
+    stamp = stamp_of_tick(sample.tick, tick_ns)
+    js = JointState()
+    js.header.stamp = stamp
+    js.name = JOINT_NAMES
+    js.position = sample.q_rad.tolist()
+    js.velocity = sample.qd_rad_s.tolist()
+    js.effort = sample.tau_n_m.tolist()
+    fw = WrenchStamped()
+    fw.header.stamp = stamp
+    fw.header.frame_id = PLATFORM_FRAME
+    fw.wrench.force.x = float(sample.wrench_raw_n[0])
+    fw.wrench.force.y = float(sample.wrench_raw_n[1])
+    act = ActuatorState()
+    act.header.stamp = stamp
+    act.pressure = sample.pressure_pa
+    act.torque = sample.tau_n_m
+    contact = Contact()
+    contact.header.stamp = stamp
+    contact.in_contact = sample.in_contact
+    contact.slipping = sample.slipping
+    contact.belt_position = sample.belt_position_m
+    return js, fw, act, contact
+
+
+def sample_from_msgs(
+    js: JointState, fw: WrenchStamped | None = None, act: ActuatorState | None = None, contact: Contact | None = None, *, tick_ns: int
+) -> SensorSample:
+    """A SensorSample from the messages a node receives; parts it does not subscribe to are zero."""
+    return SensorSample(
+        tick=tick_of_stamp(js.header.stamp, tick_ns),
+        q_rad=np.array(js.position, dtype=np.float64),
+        qd_rad_s=np.array(js.velocity, dtype=np.float64),
+        tau_n_m=np.array(js.effort, dtype=np.float64),
+        pressure_pa=np.array(act.pressure, dtype=np.float64) if act is not None else np.zeros(2),
+        wrench_raw_n=np.array([fw.wrench.force.x, fw.wrench.force.y]) if fw is not None else np.zeros(2),
+        in_contact=bool(contact.in_contact) if contact is not None else False,
+        slipping=bool(contact.slipping) if contact is not None else False,
+        belt_position_m=float(contact.belt_position) if contact is not None else 0.0,
+    )
+
+
+def reference_to_msg(ref: Reference, tick_ns: int) -> ReferenceMsg:
+    """Reference -> sap_leg_interfaces/Reference."""
+    msg = ReferenceMsg()
+    msg.header.stamp = stamp_of_tick(ref.tick, tick_ns)
+    msg.position = ref.x_d_m
+    msg.velocity = ref.xd_d_m_s
+    msg.acceleration = ref.xdd_d_m_s2
+    msg.force = ref.f_d_n
+    msg.phase = ref.phase
+    msg.step_index = ref.step_index
+    msg.phase_start = ref.phase_start_s
+    return msg
+
+
+def reference_from_msg(msg: ReferenceMsg, tick_ns: int) -> Reference:
+    """sap_leg_interfaces/Reference -> Reference."""
+    return Reference(
+        tick=tick_of_stamp(msg.header.stamp, tick_ns),
+        x_d_m=np.array(msg.position, dtype=np.float64),
+        xd_d_m_s=np.array(msg.velocity, dtype=np.float64),
+        xdd_d_m_s2=np.array(msg.acceleration, dtype=np.float64),
+        f_d_n=np.array(msg.force, dtype=np.float64),
+        phase=int(msg.phase),
+        step_index=int(msg.step_index),
+        phase_start_s=float(msg.phase_start),
+    )
+
+
+def ground_estimate_to_msg(est: GroundEstimate, tick_ns: int) -> GroundEstimateMsg:
+    """GroundEstimate -> sap_leg_interfaces/GroundEstimate."""
+    msg = GroundEstimateMsg()
+    msg.header.stamp = stamp_of_tick(est.tick, tick_ns)
+    msg.stiffness = est.stiffness_hat_n_per_m
+    msg.height = est.height_hat_m
+    msg.force_prediction = est.force_hat_n
+    msg.prediction_error = est.prediction_error_n
+    msg.active = est.active
+    return msg
+
+
+def ground_estimate_from_msg(msg: GroundEstimateMsg, tick_ns: int) -> GroundEstimate:
+    """sap_leg_interfaces/GroundEstimate -> GroundEstimate."""
+    return GroundEstimate(
+        tick=tick_of_stamp(msg.header.stamp, tick_ns), stiffness_hat_n_per_m=float(msg.stiffness), height_hat_m=float(msg.height),
+        force_hat_n=float(msg.force_prediction), prediction_error_n=float(msg.prediction_error), active=bool(msg.active),
+    )
+
+
+def torque_command_to_msg(cmd: TorqueCommand, tick_ns: int) -> TorqueCommandMsg:
+    """TorqueCommand -> sap_leg_interfaces/TorqueCommand."""
+    msg = TorqueCommandMsg()
+    msg.header.stamp = stamp_of_tick(cmd.tick, tick_ns)
+    msg.torque = cmd.tau_d_n_m
+    return msg
+
+
+def torque_command_from_msg(msg: TorqueCommandMsg, tick_ns: int) -> TorqueCommand:
+    """sap_leg_interfaces/TorqueCommand -> TorqueCommand."""
+    return TorqueCommand(tick=tick_of_stamp(msg.header.stamp, tick_ns), tau_d_n_m=np.array(msg.torque, dtype=np.float64))
+
+
+def parameter_estimate_to_msg(est: ParameterEstimate, tick_ns: int) -> ParameterEstimateMsg:
+    """ParameterEstimate -> sap_leg_interfaces/ParameterEstimate."""
+    msg = ParameterEstimateMsg()
+    msg.header.stamp = stamp_of_tick(est.tick, tick_ns)
+    msg.theta_hat = est.theta_hat
+    msg.impedance_error = est.s_m_s
+    return msg
+
+
+def parameter_estimate_from_msg(msg: ParameterEstimateMsg, tick_ns: int) -> ParameterEstimate:
+    """sap_leg_interfaces/ParameterEstimate -> ParameterEstimate."""
+    return ParameterEstimate(
+        tick=tick_of_stamp(msg.header.stamp, tick_ns), theta_hat=np.array(msg.theta_hat, dtype=np.float64),
+        s_m_s=np.array(msg.impedance_error, dtype=np.float64),
+    )
+
+
+def valve_command_to_msg(cmd: ValveCommand, tick_ns: int) -> ValveCurrents:
+    """ValveCommand -> sap_leg_interfaces/ValveCurrents."""
+    msg = ValveCurrents()
+    msg.header.stamp = stamp_of_tick(cmd.tick, tick_ns)
+    msg.current = cmd.current_a
+    msg.saturated = [bool(v) for v in cmd.saturated]
+    return msg
+
+
+def valve_command_from_msg(msg: ValveCurrents, tick_ns: int) -> ValveCommand:
+    """sap_leg_interfaces/ValveCurrents -> ValveCommand."""
+    return ValveCommand(
+        tick=tick_of_stamp(msg.header.stamp, tick_ns), current_a=np.array(msg.current, dtype=np.float64),
+        saturated=np.array(msg.saturated, dtype=bool),
+    )

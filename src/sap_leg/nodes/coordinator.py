@@ -1,0 +1,73 @@
+"""The coordinator node (Fig. 6, upper level): references x_d, F_d and stage II, every h = 3 ms.
+
+Consumes joint_states and foot_wrench; publishes reference and ground_estimate.
+lockstep: on each control tick, once that tick's joint_states and foot_wrench have arrived.
+realtime: on a 333.3 Hz wall-clock timer, from the latest sample.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+from geometry_msgs.msg import WrenchStamped
+from sap_leg_interfaces.msg import GroundEstimate, Reference
+from sensor_msgs.msg import JointState
+
+from sap_leg.core.config import CoordinatorParams
+from sap_leg.core.coordinator import Coordinator
+from sap_leg.nodes.base import LegNode, run_node
+from sap_leg.nodes.conversions import ground_estimate_to_msg, reference_to_msg, sample_from_msgs, tick_of_stamp
+
+__all__ = ["CoordinatorNode", "main"]
+
+
+class CoordinatorNode(LegNode):
+    """Gait, force profile and ground estimation."""
+
+    def __init__(self) -> None:
+        super().__init__("coordinator", [CoordinatorParams], loop_every="control")
+        (self.params,) = self.blocks
+        self.core = Coordinator(self.params, self.schedule.control_period_s, self.schedule.tick_s)
+        self.pub_ref = self.create_publisher(Reference, "reference", self.qos)
+        self.pub_ground = self.create_publisher(GroundEstimate, "ground_estimate", self.qos)
+        for topic, kind in (("joint_states", JointState), ("foot_wrench", WrenchStamped)):
+            self.create_subscription(kind, topic, self.receiver(topic), self.qos)
+        if not self.lockstep:
+            self.last_tick = -1
+            self.create_timer(self.schedule.control_period_s, self._realtime_step, clock=self.steady)
+        self.status_message = "running"
+
+    def inputs(self, tick: int) -> list[tuple[str, int]]:
+        return self.schedule.coordinator_inputs(tick)
+
+    def process(self, tick: int, values: dict[str, Any]) -> None:
+        sample = sample_from_msgs(values["joint_states"], values["foot_wrench"], tick_ns=self.tick_ns)
+        ref, ground = self.core.step(sample)
+        self.pub_ref.publish(reference_to_msg(ref, self.tick_ns))
+        self.pub_ground.publish(ground_estimate_to_msg(ground, self.tick_ns))
+
+    def _realtime_step(self) -> None:
+        js, fw = self.latest.get("joint_states"), self.latest.get("foot_wrench")
+        if js is None or fw is None:
+            return
+        tick = tick_of_stamp(js.header.stamp, self.tick_ns)
+        if tick <= self.last_tick:
+            self.stats.stale_inputs += 1
+            return
+        self.last_tick = tick
+        self.stats.loop(time.monotonic())
+        self.process(tick, {"joint_states": js, "foot_wrench": fw})
+
+    def extra_diagnostics(self) -> dict[str, str]:
+        return {"K_e_hat_n_per_m": f"{self.core.stiffness_hat:.1f}", "y_e_hat_m": f"{self.core.height_hat:.5f}"}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point ``sapleg-coordinator``."""
+    return run_node(CoordinatorNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

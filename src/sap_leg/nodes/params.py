@@ -1,0 +1,115 @@
+"""ROS parameters of a node, declared from the config dataclasses (unit, range, meaning) and validated
+by the dataclasses' own checks, so a params file gets the same one-line errors as a scenario file.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from sap_leg.core.config import ConfigError, _allowed, _kind_word, block_from_mapping
+
+__all__ = ["declare_blocks", "params_source"]
+
+_TYPES = {
+    "bool": (Parameter.Type.BOOL, ParameterType.PARAMETER_BOOL),
+    "int": (Parameter.Type.INTEGER, ParameterType.PARAMETER_INTEGER),
+    "float": (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
+    "str": (Parameter.Type.STRING, ParameterType.PARAMETER_STRING),
+}
+
+
+def params_source(argv: list[str] | None = None) -> str:
+    """The params file(s) named on the command line, for error messages."""
+    argv = sys.argv if argv is None else argv
+    files = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == "--params-file"]
+    return ", ".join(files) if files else "the node's parameters"
+
+
+def _param_types(f: dataclasses.Field[Any]) -> tuple[Parameter.Type, int]:
+    kind = str(f.type)
+    if kind.startswith("tuple"):
+        return Parameter.Type.DOUBLE_ARRAY, ParameterType.PARAMETER_DOUBLE_ARRAY
+    return _TYPES[kind]
+
+
+def _descriptor(f: dataclasses.Field[Any]) -> ParameterDescriptor:
+    meta = f.metadata
+    _, type_id = _param_types(f)
+    descriptor = ParameterDescriptor(
+        name=f.name,
+        type=type_id,
+        description=f"{meta['doc']} [{meta['unit']}]",
+        additional_constraints=_allowed(meta, _kind_word(str(f.type))),
+        read_only=False,
+    )
+    low, high = meta["low"], meta["high"]
+    if low is not None and high is not None and meta["choices"] is None:
+        if type_id == ParameterType.PARAMETER_DOUBLE:
+            descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+        elif type_id == ParameterType.PARAMETER_INTEGER:
+            descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+    return descriptor
+
+
+def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[dict[str, Any]]:
+    # rclpy keeps the --params-file / -p values in Node._parameter_overrides; read them before declaring
+    # so that a bad value is reported by our validator (file, key, value, what is allowed)
+    overrides = getattr(node, "_parameter_overrides", {})
+    out = []
+    for cls in classes:
+        values: dict[str, Any] = {}
+        for f in dataclasses.fields(cls):
+            if f.name not in overrides:
+                continue
+            value = overrides[f.name].value
+            if str(f.type) == "float" and isinstance(value, int) and not isinstance(value, bool):
+                raise ConfigError(
+                    f"{where}: key '{f.name}': value {value!r} is not allowed; expected {_allowed(f.metadata, 'a number')} "
+                    "written with a dot (ROS reads it as an integer)"
+                )
+            values[f.name] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
+        out.append(values)
+    return out
+
+
+def declare_blocks(node: Node, classes: list[type[Any]]) -> list[Any]:
+    """Declare every field of ``classes`` as a parameter and build the validated dataclasses.
+
+    Setting a parameter at run time is refused: with the validator's reason when the value is bad,
+    and otherwise because the node reads its parameters once at start.
+
+    Raises:
+        ConfigError: a missing, unknown-typed or out-of-range value (one line: file, key, value, allowed).
+    """
+    where = params_source()
+    mappings = _override_values(node, classes, where)
+    blocks = [block_from_mapping(cls, values, where) for cls, values in zip(classes, mappings)]
+    for cls in classes:
+        for f in dataclasses.fields(cls):
+            node.declare_parameter(f.name, _param_types(f)[0], _descriptor(f))
+    owners = {f.name: (i, f) for i, cls in enumerate(classes) for f in dataclasses.fields(cls)}
+
+    def on_set(params: list[Parameter]) -> SetParametersResult:
+        for p in params:
+            if p.name not in owners:
+                continue
+            index, _ = owners[p.name]
+            values = {**dataclasses.asdict(blocks[index]), p.name: p.value if not hasattr(p.value, "tolist") else list(p.value)}
+            try:
+                block_from_mapping(classes[index], values, f"parameter set on {node.get_fully_qualified_name()}")
+            except ConfigError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            return SetParametersResult(
+                successful=False,
+                reason=f"{p.name}: the node reads its parameters once at start; restart it with a new params file",
+            )
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return blocks

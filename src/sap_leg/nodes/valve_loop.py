@@ -1,0 +1,77 @@
+"""The servovalve loop node: eq (7) at 1 kHz, currents saturated at the limit.
+
+Consumes joint_states (q'), actuator_state (pressures) and torque_command; publishes valve_currents.
+lockstep: every tick, once that tick's sample and the torque command the schedule names have arrived.
+realtime: on a 1 kHz wall-clock timer, from the latest sample and command.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import Any
+
+from sap_leg_interfaces.msg import ActuatorState, TorqueCommand, ValveCurrents
+from sensor_msgs.msg import JointState
+
+from sap_leg.core.config import ValveLoopParams
+from sap_leg.core.valve_loop import ValveLoop
+from sap_leg.nodes.base import LegNode, run_node
+from sap_leg.nodes.conversions import sample_from_msgs, tick_of_stamp, torque_command_from_msg, valve_command_to_msg
+
+__all__ = ["ValveLoopNode", "main"]
+
+
+class ValveLoopNode(LegNode):
+    """Inner torque loop of the pneumatic actuators."""
+
+    def __init__(self) -> None:
+        super().__init__("valve_loop", [ValveLoopParams], loop_every="tick")
+        (self.params,) = self.blocks
+        self.core = ValveLoop(self.params)
+        self.pub_i = self.create_publisher(ValveCurrents, "valve_currents", self.qos)
+        for topic, kind in (("joint_states", JointState), ("actuator_state", ActuatorState), ("torque_command", TorqueCommand)):
+            self.create_subscription(kind, topic, self.receiver(topic), self.qos)
+        self.saturated_ticks = 0
+        if not self.lockstep:
+            self.last_tick = -1
+            self.create_timer(self.schedule.tick_s, self._realtime_step, clock=self.steady)
+        self.status_message = "running"
+
+    def inputs(self, tick: int) -> list[tuple[str, int]]:
+        return self.schedule.valve_loop_inputs(tick)
+
+    def process(self, tick: int, values: dict[str, Any]) -> None:
+        sample = sample_from_msgs(values["joint_states"], act=values["actuator_state"], tick_ns=self.tick_ns)
+        command = values.get("torque_command")
+        tau_d = None if command is None else torque_command_from_msg(command, self.tick_ns).tau_d_n_m
+        out = self.core.step(tau_d, sample)
+        self.saturated_ticks += int(out.saturated.any())
+        self.pub_i.publish(valve_command_to_msg(out, self.tick_ns))
+
+    def _realtime_step(self) -> None:
+        js, act = self.latest.get("joint_states"), self.latest.get("actuator_state")
+        if js is None or act is None:
+            return
+        tick = tick_of_stamp(js.header.stamp, self.tick_ns)
+        if tick <= self.last_tick:
+            self.stats.stale_inputs += 1
+            return
+        self.last_tick = tick
+        self.stats.loop(time.monotonic())
+        values = {"joint_states": js, "actuator_state": act}
+        if "torque_command" in self.latest:
+            values["torque_command"] = self.latest["torque_command"]
+        self.process(tick, values)
+
+    def extra_summary(self) -> dict[str, Any]:
+        return {"saturated_ticks": self.saturated_ticks}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Console entry point ``sapleg-valve-loop``."""
+    return run_node(ValveLoopNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

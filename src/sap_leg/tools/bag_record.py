@@ -1,0 +1,140 @@
+"""``sapleg bag record``: record topics of a live ROS 2 graph into a rosbag2 directory (MCAP by default).
+
+Messages are taken as serialized bytes (raw subscriptions) and written straight into a rosbags Writer;
+each topic is subscribed with the reliability and durability its publishers offer, and topics that
+appear while recording are picked up. SIGINT or SIGTERM closes the bag (metadata.yaml written) and
+prints per-topic counts.
+"""
+
+from __future__ import annotations
+
+import re
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = ["RecordOptions", "record"]
+
+DISCOVERY_PERIOD_S = 0.05
+
+
+@dataclass
+class RecordOptions:
+    """What to record: ``topics`` (exact names), or all (``all_topics``) filtered by regexes."""
+
+    output: Path
+    topics: list[str] = field(default_factory=list)
+    all_topics: bool = False
+    include_regex: str | None = None
+    exclude_regex: str | None = None
+    storage: str = "mcap"
+    duration_s: float | None = None
+
+    def wants(self, topic: str) -> bool:
+        """Is ``topic`` selected?"""
+        if self.exclude_regex and re.search(self.exclude_regex, topic):
+            return False
+        if self.topics and topic in self.topics:
+            return True
+        if self.include_regex:
+            return re.search(self.include_regex, topic) is not None
+        return self.all_topics
+
+
+def _matched_qos(node: Any, topic: str) -> Any:
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    infos = node.get_publishers_info_by_topic(topic)
+    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+    transient = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1000,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
+    )
+
+
+def record(options: RecordOptions) -> int:
+    """Record until SIGINT/SIGTERM or ``duration_s``; returns the exit status."""
+    import rclpy
+    from rclpy.clock import Clock, ClockType
+    from rclpy.experimental import EventsExecutor
+    from rclpy.signals import SignalHandlerOptions
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from sap_leg.tools.schemas import typestore
+
+    store = typestore()
+    if options.output.exists():
+        print(f"sapleg bag record: error: {options.output} exists already; choose a new -o directory", file=sys.stderr)
+        return 2
+    plugin = StoragePlugin.MCAP if options.storage == "mcap" else StoragePlugin.SQLITE3
+    writer = Writer(options.output, version=9, storage_plugin=plugin)
+    writer.open()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    node = rclpy.create_node(f"sapleg_recorder_{__import__('os').getpid()}")
+    connections: dict[str, Any] = {}
+    counts: dict[str, int] = {}
+    skipped: set[str] = set()
+    stop = {"flag": False}
+
+    def on_signal(signum: int, _frame: Any) -> None:
+        stop["flag"] = True
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+
+    def subscribe_new() -> None:
+        for topic, types in node.get_topic_names_and_types():
+            if topic in connections or topic in skipped or not options.wants(topic):
+                continue
+            msgtype = types[0]
+            if msgtype not in store.fielddefs:
+                skipped.add(topic)
+                print(f"[record] skipping {topic}: type {msgtype} unknown to the typestore", flush=True)
+                continue
+            if not node.get_publishers_info_by_topic(topic):
+                continue
+            connection = writer.add_connection(topic, msgtype, typestore=store)
+            connections[topic] = connection
+            counts[topic] = 0
+            msg_class = _message_class(msgtype)
+
+            def on_message(data: bytes, topic: str = topic, connection: Any = connection) -> None:
+                writer.write(connection, time.time_ns(), data)
+                counts[topic] += 1
+
+            node.create_subscription(msg_class, topic, on_message, _matched_qos(node, topic), raw=True)
+
+    steady = Clock(clock_type=ClockType.STEADY_TIME)
+    node.create_timer(DISCOVERY_PERIOD_S, subscribe_new, clock=steady)
+    executor = EventsExecutor()
+    executor.add_node(node)
+    started = time.monotonic()
+    print(f"[record] recording into {options.output} ({options.storage})", flush=True)
+    try:
+        while not stop["flag"]:
+            executor.spin_once(timeout_sec=0.1)
+            if options.duration_s is not None and time.monotonic() - started >= options.duration_s:
+                break
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        writer.close()
+    total = sum(counts.values())
+    print(f"[record] closed {options.output}: {total} messages on {len(counts)} topics", flush=True)
+    for topic in sorted(counts):
+        print(f"[record]   {topic}: {counts[topic]}", flush=True)
+    return 0
+
+
+def _message_class(msgtype: str) -> Any:
+    """The generated Python class of ``pkg/msg/Name`` (rosidl_runtime_py has no wheel here)."""
+    import importlib
+
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
