@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Bring up the whole graph: coordinator, controller, valve_loop, plant (and a recorder with --record).
 #   scripts/launch_graph.sh --scenario NAME --mode lockstep|realtime --duration S [--record DIR]
-#                           [--namespace NS] [--keep-going] [--run-dir DIR]
+#                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
 # Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
 # prints a summary. A node that dies is reported (exit status or signal); the rest are stopped and the
@@ -9,8 +9,8 @@
 # scripts/start_node.sh). Ctrl-C stops the graph cleanly and closes the bag. Logs: RUN_DIR/logs/.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
-scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir=""
+usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
@@ -19,6 +19,7 @@ while [ $# -gt 0 ]; do
     --record) record=${2:-}; shift 2 || usage;;
     --namespace) namespace=${2:-}; shift 2 || usage;;
     --run-dir) run_dir=${2:-}; shift 2 || usage;;
+    --rt-priority) rt_priority=${2:-}; shift 2 || usage;;
     --keep-going) keep_going=1; shift;;
     -h|--help) usage;;
     *) echo "launch_graph.sh: unknown argument '$1'" >&2; usage;;
@@ -76,10 +77,11 @@ trap 'interrupted=1' INT TERM
 
 if [ -n "$record" ]; then
   mkdir -p "$(dirname "$record")"
-  start recorder "$root/.venv/bin/sapleg" bag record -o "$record" -e "^(${namespace}/|/clock\$|/diagnostics\$)"
+  start recorder "$root/.venv/bin/sapleg" bag record -o "$record" -e "^(${namespace}/|/clock\$|/diagnostics\$)" \
+    --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace"
 fi
 for node in coordinator controller valve_loop plant; do
-  start "$node" "$root/scripts/start_node.sh" "$node" --namespace "$namespace" --params-dir "$run_dir/params"
+  start "$node" "$root/scripts/start_node.sh" "$node" --namespace "$namespace" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
 done
 
 # readiness: the plant prints one line once every publisher and subscriber of the graph is matched

@@ -1,16 +1,18 @@
 #!/usr/bin/env bash
 # Start one node of the graph in the foreground with a scenario's parameters.
 #   scripts/start_node.sh NODE [--scenario NAME] [--mode lockstep|realtime] [--namespace NS]
-#                         [--duration S] [--params-dir DIR] [-- extra ros args]
+#                         [--duration S] [--params-dir DIR] [--rt-priority N] [-- extra ros args]
 # NODE: plant | controller | coordinator | valve_loop. Defaults: stage12, lockstep, /sap/leg.
 # The process started is the node itself (exec): its PID is the one a kill reaches.
+# --rt-priority N (1-99) runs it under SCHED_FIFO priority N (chrt; root or CAP_SYS_NICE), as the
+# hardware's control processes would run; without permission it warns and runs at normal priority.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 usage() { sed -n '2,6p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 [ $# -ge 1 ] || usage
 node=$1; shift
 case "$node" in plant|controller|coordinator|valve_loop) ;; *) echo "start_node.sh: unknown node '$node'; expected plant, controller, coordinator or valve_loop" >&2; exit 2;; esac
-scenario=stage12 mode=lockstep namespace=/sap/leg duration="" params_dir="" extra=()
+scenario=stage12 mode=lockstep namespace=/sap/leg duration="" params_dir="" rt_priority=${SAPLEG_RT_PRIORITY:-} extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:?}; shift 2;;
@@ -18,6 +20,7 @@ while [ $# -gt 0 ]; do
     --namespace) namespace=${2:?}; shift 2;;
     --duration) duration=${2:?}; shift 2;;
     --params-dir) params_dir=${2:?}; shift 2;;
+    --rt-priority) rt_priority=${2:?}; shift 2;;
     --) shift; extra=("$@"); break;;
     *) echo "start_node.sh: unknown argument '$1'" >&2; usage;;
   esac
@@ -29,5 +32,16 @@ if [ -z "$params_dir" ]; then
   [ -n "$duration" ] && args+=(--duration "$duration")
   "$root/.venv/bin/sapleg" params "${args[@]}" > /dev/null
 fi
-exec "$root/.venv/bin/python" -m "sap_leg.nodes.$node" --ros-args -r "__ns:=$namespace" \
+prefix=()
+if [ -n "$rt_priority" ] && [ "$rt_priority" != 0 ]; then
+  if ! [[ "$rt_priority" =~ ^[0-9]+$ ]] || [ "$rt_priority" -gt 99 ]; then
+    echo "start_node.sh: --rt-priority must be an integer in 0..99, got '$rt_priority'" >&2; exit 2
+  fi
+  if chrt -f "$rt_priority" true 2> /dev/null; then
+    prefix=(chrt -f "$rt_priority")
+  else
+    echo "start_node.sh: warning: no permission for SCHED_FIFO priority $rt_priority; running at normal priority" >&2
+  fi
+fi
+exec "${prefix[@]}" "$root/.venv/bin/python" -m "sap_leg.nodes.$node" --ros-args -r "__ns:=$namespace" \
   --params-file "$params_dir/$node.yaml" "${extra[@]}"

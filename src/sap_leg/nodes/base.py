@@ -27,7 +27,13 @@ from sap_leg.nodes.conversions import tick_of_stamp
 from sap_leg.nodes.params import declare_blocks
 from sap_leg.nodes.topics import qos_for
 
-__all__ = ["LegNode", "run_node"]
+__all__ = ["STALE_PERIODS", "WAKES_PER_PERIOD", "LegNode", "run_node"]
+
+WAKES_PER_PERIOD = 4
+"""Realtime: timer wakes per loop period (see LegNode.start_realtime_loop)."""
+
+STALE_PERIODS = 3
+"""Realtime: periods in a row on the same sample after which the input counts as stale."""
 
 
 class LegNode(Node):
@@ -53,6 +59,8 @@ class LegNode(Node):
         self.stats = LoopStats(period_s=self.loop_period_ticks * self.schedule.tick_s)
         self.inbox = TickInbox()
         self.latest: dict[str, Any] = {}
+        self._last_tick = -1
+        self._repeats = 0
         self.next_tick = 0
         self.exit_code: int | None = None
         self.exit_message = ""
@@ -91,6 +99,46 @@ class LegNode(Node):
             self.latest[topic] = msg
 
         return keep
+
+    def start_realtime_loop(self, period_s: float, step: Callable[[], None]) -> None:
+        """Run ``step`` once per ``period_s`` of wall time, on the node's own fixed schedule.
+
+        The timer wakes ``WAKES_PER_PERIOD`` times per period and runs ``step`` at the first wake of each
+        new period, so a late callback does not shift the schedule (rclpy's EventsExecutor re-arms a
+        timer from its late call, which drifted a 1 kHz loop to ~965 Hz under load here); a period with
+        no wake at all counts as an overrun.
+        """
+        origin = time.monotonic()
+        state = {"period": -1}
+
+        def wake() -> None:
+            period = int((time.monotonic() - origin) / period_s)
+            if period <= state["period"]:
+                return
+            if state["period"] >= 0 and period > state["period"] + 1:
+                self.stats.overruns += period - state["period"] - 1
+            state["period"] = period
+            step()
+
+        self.create_timer(period_s / WAKES_PER_PERIOD, wake, clock=self.steady)
+
+    def realtime_step(self, required: tuple[str, ...], optional: tuple[str, ...] = ()) -> None:
+        """One wall-clock timer period: ``process`` the freshest inputs, stamped with the sample's tick.
+
+        Before every required input has arrived nothing runs. A sample that has not advanced for
+        ``STALE_PERIODS`` periods counts as a stale input (it is still used).
+        """
+        values = {t: self.latest.get(t) for t in required}
+        if any(v is None for v in values.values()):
+            return
+        values.update({t: self.latest[t] for t in optional if t in self.latest})
+        tick = tick_of_stamp(values[required[0]].header.stamp, self.tick_ns)
+        self._repeats = self._repeats + 1 if tick == self._last_tick else 0
+        self._last_tick = tick
+        if self._repeats >= STALE_PERIODS:
+            self.stats.stale_inputs += 1
+        self.stats.loop(time.monotonic())
+        self.process(tick, values)
 
     def receiver(self, topic: str) -> Callable[[Any], None]:
         """The subscription callback of ``topic`` for this node's mode."""
@@ -181,10 +229,22 @@ class LegNode(Node):
         return {}
 
 
+def _quiet_garbage_collector() -> None:
+    """Move everything built at start-up out of the collector's view and collect young objects
+    less often: a full collection pass stalls a 1 kHz loop for milliseconds."""
+    import gc
+
+    if os.environ.get("SAPLEG_GC") == "default":
+        return
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(50_000, 50, 1000)
+
+
 def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> int:
     """Init rclpy, build the node (a bad parameter exits 2 with one line), spin with the
     EventsExecutor until the node finishes or SIGINT/SIGTERM arrives, flush, and return the exit code."""
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.experimental import EventsExecutor
 
     rclpy.init(args=argv if argv is not None else sys.argv)
@@ -195,8 +255,9 @@ def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> i
         except ConfigError as exc:
             print(f"{os.path.basename(sys.argv[0])}: error: {exc}", file=sys.stderr, flush=True)
             return 2
-        executor = EventsExecutor()
+        executor = EventsExecutor() if os.environ.get("SAPLEG_EXECUTOR", "events") == "events" else SingleThreadedExecutor()
         executor.add_node(node)
+        _quiet_garbage_collector()
         try:
             # bounded slices: in rclpy 7.1.6 EventsExecutor.spin_until_future_complete without a
             # timeout never runs a callback (measured here); with one it behaves
@@ -204,6 +265,11 @@ def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> i
                 executor.spin_until_future_complete(node.done, timeout_sec=0.5)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        except Exception:
+            # SIGINT/SIGTERM invalidates the context while a callback may still publish: that is a
+            # normal stop; anything raised while the context is alive is a real error
+            if rclpy.ok():
+                raise
         if rclpy.ok():
             node.flush()
         code = node.exit_code if node.exit_code is not None else 0

@@ -41,8 +41,7 @@ class ControllerNode(LegNode):
         for topic, kind in (("joint_states", JointState), ("foot_wrench", WrenchStamped), ("reference", Reference)):
             self.create_subscription(kind, topic, self.receiver(topic), self.qos)
         if not self.lockstep:
-            self.last_tick = -1
-            self.create_timer(self.schedule.control_period_s, self._realtime_step, clock=self.steady)
+            self.start_realtime_loop(self.schedule.control_period_s, self._realtime_step)
         self.status_message = "running"
 
     def inputs(self, tick: int) -> list[tuple[str, int]]:
@@ -55,16 +54,7 @@ class ControllerNode(LegNode):
         self.pub_theta.publish(parameter_estimate_to_msg(estimate, self.tick_ns))
 
     def _realtime_step(self) -> None:
-        js, fw, ref = (self.latest.get(t) for t in ("joint_states", "foot_wrench", "reference"))
-        if js is None or fw is None or ref is None:
-            return
-        tick = tick_of_stamp(js.header.stamp, self.tick_ns)
-        if tick <= self.last_tick:
-            self.stats.stale_inputs += 1
-            return
-        self.last_tick = tick
-        self.stats.loop(time.monotonic())
-        self.process(tick, {"joint_states": js, "foot_wrench": fw, "reference": ref})
+        self.realtime_step(("joint_states", "foot_wrench", "reference"))
 
     def extra_diagnostics(self) -> dict[str, str]:
         return {"theta_hat": " ".join(f"{v:.4f}" for v in self.core.theta_hat)}

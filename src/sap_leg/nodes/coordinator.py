@@ -35,8 +35,7 @@ class CoordinatorNode(LegNode):
         for topic, kind in (("joint_states", JointState), ("foot_wrench", WrenchStamped)):
             self.create_subscription(kind, topic, self.receiver(topic), self.qos)
         if not self.lockstep:
-            self.last_tick = -1
-            self.create_timer(self.schedule.control_period_s, self._realtime_step, clock=self.steady)
+            self.start_realtime_loop(self.schedule.control_period_s, self._realtime_step)
         self.status_message = "running"
 
     def inputs(self, tick: int) -> list[tuple[str, int]]:
@@ -49,16 +48,7 @@ class CoordinatorNode(LegNode):
         self.pub_ground.publish(ground_estimate_to_msg(ground, self.tick_ns))
 
     def _realtime_step(self) -> None:
-        js, fw = self.latest.get("joint_states"), self.latest.get("foot_wrench")
-        if js is None or fw is None:
-            return
-        tick = tick_of_stamp(js.header.stamp, self.tick_ns)
-        if tick <= self.last_tick:
-            self.stats.stale_inputs += 1
-            return
-        self.last_tick = tick
-        self.stats.loop(time.monotonic())
-        self.process(tick, {"joint_states": js, "foot_wrench": fw})
+        self.realtime_step(("joint_states", "foot_wrench"))
 
     def extra_diagnostics(self) -> dict[str, str]:
         return {"K_e_hat_n_per_m": f"{self.core.stiffness_hat:.1f}", "y_e_hat_m": f"{self.core.height_hat:.5f}"}

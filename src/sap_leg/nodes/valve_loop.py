@@ -34,8 +34,7 @@ class ValveLoopNode(LegNode):
             self.create_subscription(kind, topic, self.receiver(topic), self.qos)
         self.saturated_ticks = 0
         if not self.lockstep:
-            self.last_tick = -1
-            self.create_timer(self.schedule.tick_s, self._realtime_step, clock=self.steady)
+            self.start_realtime_loop(self.schedule.tick_s, self._realtime_step)
         self.status_message = "running"
 
     def inputs(self, tick: int) -> list[tuple[str, int]]:
@@ -50,19 +49,7 @@ class ValveLoopNode(LegNode):
         self.pub_i.publish(valve_command_to_msg(out, self.tick_ns))
 
     def _realtime_step(self) -> None:
-        js, act = self.latest.get("joint_states"), self.latest.get("actuator_state")
-        if js is None or act is None:
-            return
-        tick = tick_of_stamp(js.header.stamp, self.tick_ns)
-        if tick <= self.last_tick:
-            self.stats.stale_inputs += 1
-            return
-        self.last_tick = tick
-        self.stats.loop(time.monotonic())
-        values = {"joint_states": js, "actuator_state": act}
-        if "torque_command" in self.latest:
-            values["torque_command"] = self.latest["torque_command"]
-        self.process(tick, values)
+        self.realtime_step(("joint_states", "actuator_state"), ("torque_command",))
 
     def extra_summary(self) -> dict[str, Any]:
         return {"saturated_ticks": self.saturated_ticks}

@@ -32,6 +32,7 @@ class RecordOptions:
     exclude_regex: str | None = None
     storage: str = "mcap"
     duration_s: float | None = None
+    custom_data: dict[str, str] = field(default_factory=dict)
 
     def wants(self, topic: str) -> bool:
         """Is ``topic`` selected?"""
@@ -75,6 +76,8 @@ def record(options: RecordOptions) -> int:
     plugin = StoragePlugin.MCAP if options.storage == "mcap" else StoragePlugin.SQLITE3
     writer = Writer(options.output, version=9, storage_plugin=plugin)
     writer.open()
+    for key, value in options.custom_data.items():
+        writer.set_custom_data(key, value)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f"sapleg_recorder_{__import__('os').getpid()}")
     connections: dict[str, Any] = {}

@@ -4,6 +4,7 @@ Sub-commands:
     simulate  the in-process reference run of a scenario: metrics.json, trace.npz, figures.
     params    ROS 2 params files of the four nodes for a scenario.
     bag       record a live graph into a rosbag2 directory (bag record).
+    analyze   a recorded bag into the same metrics.json, trace.npz and figures as simulate.
 """
 
 from __future__ import annotations
@@ -32,6 +33,12 @@ def _duration(text: str) -> float:
     if not 0.0 < value <= MAX_DURATION_S:
         raise argparse.ArgumentTypeError(f"duration {text} s is not allowed; expected a number of seconds in (0, {MAX_DURATION_S:g}]")
     return value
+
+
+def _key_value(text: str) -> str:
+    if "=" not in text or text.startswith("="):
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE, got {text!r}")
+    return text
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -94,8 +101,42 @@ def _cmd_bag_record(args: argparse.Namespace) -> int:
         RecordOptions(
             output=Path(args.output), topics=args.topics, all_topics=args.all, include_regex=args.regex,
             exclude_regex=args.exclude, storage=args.storage, duration_s=args.duration,
+            custom_data=dict(item.split("=", 1) for item in args.custom),
         )
     )
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from sap_leg.core.config import ConfigError, load_scenario
+    from sap_leg.tools.bag_trace import BagError, bag_custom_data, trace_from_bag
+    from sap_leg.tools.outputs import write_run_outputs
+
+    bag = Path(args.bag)
+    if not bag.is_dir():
+        print(f"sapleg analyze: error: {bag}: no such bag directory", file=sys.stderr)
+        return 2
+    custom = bag_custom_data(bag)
+    name = args.scenario or custom.get("scenario")
+    if not name:
+        print(f"sapleg analyze: error: {bag}: the bag does not name its scenario; give --scenario", file=sys.stderr)
+        return 2
+    try:
+        scenario = load_scenario(name)
+        result = trace_from_bag(bag, scenario, namespace=args.namespace or custom.get("namespace", "/sap/leg"))
+    except (ConfigError, BagError) as exc:
+        print(f"sapleg analyze: error: {exc}", file=sys.stderr)
+        return 2
+    trace = result.trace
+    duration = float(trace["t"][-1] - trace["t"][0] + scenario.schedule.tick_s) if trace["t"].size else 0.0
+    out_dir = Path(args.out)
+    metrics = write_run_outputs(out_dir, trace, scenario, duration_s=duration, wall_s=result.wall_s,
+                                title=f"{scenario.name} ({custom.get('mode', 'graph')} bag)")
+    print(
+        f"{bag}: {trace['t'].size} ticks ({duration:g} s of graph time, {result.wall_s:.2f} s recorded); "
+        f"pos_rms_free {1e3 * (metrics['pos_rms_free_m'] or float('nan')):.2f} mm, "
+        f"force_err_last {metrics['force_err_last_N'] if metrics['force_err_last_N'] is not None else float('nan'):.2f} N; wrote {out_dir}/"
+    )
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -123,7 +164,14 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("-x", "--exclude", help="leave out topics matching this regular expression")
     rec.add_argument("-s", "--storage", choices=("mcap", "sqlite3"), default="mcap")
     rec.add_argument("--duration", type=_duration, help="stop after this many seconds (wall)")
+    rec.add_argument("--custom", action="append", default=[], type=_key_value, metavar="KEY=VALUE", help="custom_data entry of metadata.yaml")
     rec.set_defaults(func=_cmd_bag_record)
+    ana = sub.add_parser("analyze", help="metrics, trace and figures of a recorded bag")
+    ana.add_argument("bag", help="rosbag2 directory")
+    ana.add_argument("--out", required=True, help="output directory")
+    ana.add_argument("--scenario", help="scenario of the run (default: the one the recorder stored)")
+    ana.add_argument("--namespace", help="the graph's namespace (default: the one the recorder stored, or /sap/leg)")
+    ana.set_defaults(func=_cmd_analyze)
     return parser
 
 

@@ -1,0 +1,125 @@
+"""A recorded bag back into a trace (sap_leg.core.trace): the same TraceRecorder the reference run
+uses, fed tick by tick from the decoded messages, so metrics and figures have one implementation.
+
+Ticks come from the header stamps (graph time). The plant's four sensor topics share each tick's
+stamp; the other topics are held from their latest message at or before the tick (in lockstep every
+one of them exists for its tick, so the trace equals the reference run's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sap_leg.core.config import Scenario
+from sap_leg.core.leg import make_geometry
+from sap_leg.core.trace import TraceRecorder
+
+__all__ = ["BagError", "BagTrace", "bag_custom_data", "trace_from_bag"]
+
+SENSOR_TOPICS = ("joint_states", "foot_wrench", "actuator_state", "contact")
+HELD_TOPICS = ("reference", "ground_estimate", "torque_command", "parameter_estimate", "valve_currents")
+
+
+class BagError(Exception):
+    """A bag that cannot be analysed; the message is one line for the user."""
+
+
+@dataclass(frozen=True)
+class BagTrace:
+    """The trace of a bag and what it was read from."""
+
+    trace: dict[str, np.ndarray]
+    counts: dict[str, int]
+    wall_s: float
+    custom: dict[str, str]
+
+
+def _held(messages: dict[int, Any], ticks: np.ndarray) -> list[Any]:
+    """For every tick, the message with the largest tick <= it (None before the first)."""
+    keys = np.array(sorted(messages), dtype=np.int64)
+    if keys.size == 0:
+        return [None] * len(ticks)
+    index = np.searchsorted(keys, ticks, side="right") - 1
+    return [messages[int(keys[i])] if i >= 0 else None for i in index]
+
+
+def bag_custom_data(bag: Path) -> dict[str, str]:
+    """The ``custom_data`` of a bag's metadata.yaml (the recorder stores scenario, mode, namespace)."""
+    import yaml
+
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return {}
+    return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+
+
+def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg") -> BagTrace:
+    """Decode ``bag`` and rebuild the trace of the run it recorded.
+
+    Raises:
+        BagError: missing or unreadable bag, or a topic the trace needs is not in it.
+    """
+    from rosbags.rosbag2 import Reader
+
+    from sap_leg.nodes.conversions import (
+        ground_estimate_from_msg,
+        parameter_estimate_from_msg,
+        reference_from_msg,
+        sample_from_msgs,
+        tick_of_stamp,
+        torque_command_from_msg,
+        valve_command_from_msg,
+    )
+    from sap_leg.tools.schemas import typestore
+
+    if not (bag / "metadata.yaml").is_file():
+        raise BagError(f"{bag}: not a rosbag2 directory (no metadata.yaml)")
+    store = typestore()
+    tick_ns = int(round(scenario.schedule.tick_s * 1e9))
+    names = {f"{namespace.rstrip('/')}/{name}": name for name in (*SENSOR_TOPICS, *HELD_TOPICS)}
+    msgs: dict[str, dict[int, Any]] = {name: {} for name in names.values()}
+    custom = bag_custom_data(bag)
+    try:
+        with Reader(bag) as reader:
+            present = {c.topic for c in reader.connections}
+            missing = [topic for topic in names if topic not in present]
+            if missing:
+                raise BagError(f"{bag}: the bag has no {', '.join(missing)}; record the graph's namespace ({namespace})")
+            connections = [c for c in reader.connections if c.topic in names]
+            for connection, _, raw in reader.messages(connections=connections):
+                msg = store.deserialize_cdr(raw, connection.msgtype)
+                msgs[names[connection.topic]][tick_of_stamp(msg.header.stamp, tick_ns)] = msg
+            wall_s = reader.duration / 1e9
+    except BagError:
+        raise
+    except Exception as exc:  # rosbags raises several reader errors for damaged files
+        raise BagError(f"{bag}: cannot read the bag: {exc}") from None
+    ticks = np.array(sorted(set(msgs["joint_states"]) & set(msgs["foot_wrench"]) & set(msgs["actuator_state"]) & set(msgs["contact"])), dtype=np.int64)
+    if ticks.size == 0:
+        raise BagError(f"{bag}: no tick has all of {', '.join(SENSOR_TOPICS)}")
+    p = scenario.plant
+    l1, l2 = p.link_lengths_m
+    geom = make_geometry(l1_m=l1, l2_m=l2, lc1_m=p.com_fraction[0] * l1, lc2_m=p.com_fraction[1] * l2, gravity_m_s2=p.gravity_m_s2)
+    recorder = TraceRecorder(len(ticks), scenario.schedule.tick_s, geom, np.array([0.0, p.pad_mass_kg * p.gravity_m_s2]))
+    held = {name: _held(msgs[name], ticks) for name in HELD_TOPICS}
+    for i, tick in enumerate(ticks):
+        if any(held[name][i] is None for name in ("reference", "ground_estimate", "parameter_estimate", "valve_currents")):
+            continue  # before the first control tick's outputs
+        k = int(tick)
+        sample = sample_from_msgs(msgs["joint_states"][k], msgs["foot_wrench"][k], msgs["actuator_state"][k], msgs["contact"][k], tick_ns=tick_ns)
+        command = held["torque_command"][i]
+        recorder.add(
+            sample,
+            reference_from_msg(held["reference"][i], tick_ns),
+            ground_estimate_from_msg(held["ground_estimate"][i], tick_ns),
+            None if command is None else torque_command_from_msg(command, tick_ns),
+            parameter_estimate_from_msg(held["parameter_estimate"][i], tick_ns),
+            valve_command_from_msg(held["valve_currents"][i], tick_ns),
+        )
+    counts = {name: len(msgs[name]) for name in msgs}
+    return BagTrace(trace=recorder.arrays(), counts=counts, wall_s=wall_s, custom=custom)
