@@ -31,6 +31,9 @@ if ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]] || [ "$(awk -v d="$duration" 'BEG
   echo "launch_graph.sh: --duration must be a number of seconds > 0, got '$duration'" >&2; exit 2
 fi
 case "$namespace" in /*) ;; *) echo "launch_graph.sh: --namespace must start with /, got '$namespace'" >&2; exit 2;; esac
+if ! [[ "$rt_priority" =~ ^[0-9]+$ ]] || [ "$rt_priority" -gt 99 ]; then
+  echo "launch_graph.sh: --rt-priority must be an integer in 0..99, got '$rt_priority'" >&2; exit 2
+fi
 if [ -n "$record" ] && [ -e "$record" ]; then
   echo "launch_graph.sh: --record $record exists already; choose a new directory" >&2; exit 2
 fi
@@ -77,7 +80,11 @@ trap 'interrupted=1' INT TERM
 
 if [ -n "$record" ]; then
   mkdir -p "$(dirname "$record")"
-  start recorder "$root/.venv/bin/sapleg" bag record -o "$record" -e "^(${namespace}/|/clock\$|/diagnostics\$)" \
+  recorder_prefix=()
+  # with --rt-priority the recorder runs one step below the nodes: still ahead of ordinary processes,
+  # so it keeps up (a starved recorder falls behind the writers' history and loses messages)
+  if [ "$rt_priority" -gt 1 ] && chrt -f $((rt_priority - 1)) true 2> /dev/null; then recorder_prefix=(chrt -f $((rt_priority - 1))); fi
+  start recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "^(${namespace}/|/clock\$|/diagnostics\$)" \
     --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace"
 fi
 for node in coordinator controller valve_loop plant; do

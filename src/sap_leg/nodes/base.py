@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
@@ -22,12 +23,13 @@ from rclpy.node import Node
 
 from sap_leg.core.config import ConfigError, GraphParams, ScheduleParams
 from sap_leg.core.schedule import Schedule, TickInbox
+from sap_leg.core.signals import SensorSample
 from sap_leg.core.stats import LoopStats
 from sap_leg.nodes.conversions import tick_of_stamp
 from sap_leg.nodes.params import declare_blocks
 from sap_leg.nodes.topics import qos_for
 
-__all__ = ["STALE_PERIODS", "WAKES_PER_PERIOD", "LegNode", "run_node"]
+__all__ = ["STALE_PERIODS", "WAKES_PER_PERIOD", "LegNode", "resting_sample", "run_node"]
 
 WAKES_PER_PERIOD = 4
 """Realtime: timer wakes per loop period (see LegNode.start_realtime_loop)."""
@@ -227,6 +229,14 @@ class LegNode(Node):
     def extra_diagnostics(self) -> dict[str, str]:
         """Node-specific key/values of /diagnostics."""
         return {}
+
+
+def resting_sample(q_rad: np.ndarray, tick: int = 0) -> SensorSample:
+    """A still, airborne sample at ``q_rad``: the input that warms a block's kernels up at start."""
+    return SensorSample(
+        tick=tick, q_rad=np.asarray(q_rad, dtype=np.float64), qd_rad_s=np.zeros(2), tau_n_m=np.zeros(2),
+        pressure_pa=np.zeros(2), wrench_raw_n=np.zeros(2), in_contact=False, slipping=False, belt_position_m=0.0,
+    )
 
 
 def _quiet_garbage_collector() -> None:

@@ -7,22 +7,24 @@ realtime: on a 333.3 Hz wall-clock timer, from the latest sample and reference.
 
 from __future__ import annotations
 
+import copy
 import sys
-import time
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from sap_leg_interfaces.msg import ParameterEstimate, Reference, TorqueCommand
 from sensor_msgs.msg import JointState
 
 from sap_leg.core.config import ControllerParams
 from sap_leg.core.impedance import ImpedanceController
-from sap_leg.nodes.base import LegNode, run_node
+from sap_leg.core.leg import inverse_kinematics
+from sap_leg.core.signals import Reference as ReferenceSignal
+from sap_leg.nodes.base import LegNode, resting_sample, run_node
 from sap_leg.nodes.conversions import (
     parameter_estimate_to_msg,
     reference_from_msg,
     sample_from_msgs,
-    tick_of_stamp,
     torque_command_to_msg,
 )
 
@@ -36,6 +38,7 @@ class ControllerNode(LegNode):
         super().__init__("controller", [ControllerParams], loop_every="control")
         (self.params,) = self.blocks
         self.core = ImpedanceController(self.params, self.schedule.control_period_s)
+        self._warm_up()
         self.pub_tau = self.create_publisher(TorqueCommand, "torque_command", self.qos)
         self.pub_theta = self.create_publisher(ParameterEstimate, "parameter_estimate", self.qos)
         for topic, kind in (("joint_states", JointState), ("foot_wrench", WrenchStamped), ("reference", Reference)):
@@ -43,6 +46,13 @@ class ControllerNode(LegNode):
         if not self.lockstep:
             self.start_realtime_loop(self.schedule.control_period_s, self._realtime_step)
         self.status_message = "running"
+
+    def _warm_up(self) -> None:
+        """Run the law once on a copy, so numba's kernels are loaded before the graph starts."""
+        q = inverse_kinematics(np.array([-0.05, -0.45]), self.core.geom)
+        ref = ReferenceSignal(tick=0, x_d_m=np.array([-0.05, -0.45]), xd_d_m_s=np.zeros(2), xdd_d_m_s2=np.zeros(2), f_d_n=np.zeros(2),
+                        phase=0, step_index=0, phase_start_s=0.0)
+        copy.deepcopy(self.core).step(resting_sample(q), ref)
 
     def inputs(self, tick: int) -> list[tuple[str, int]]:
         return self.schedule.controller_inputs(tick)

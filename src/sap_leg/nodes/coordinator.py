@@ -7,18 +7,20 @@ realtime: on a 333.3 Hz wall-clock timer, from the latest sample.
 
 from __future__ import annotations
 
+import copy
 import sys
-import time
 from typing import Any
 
+import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from sap_leg_interfaces.msg import GroundEstimate, Reference
 from sensor_msgs.msg import JointState
 
 from sap_leg.core.config import CoordinatorParams
 from sap_leg.core.coordinator import Coordinator
-from sap_leg.nodes.base import LegNode, run_node
-from sap_leg.nodes.conversions import ground_estimate_to_msg, reference_to_msg, sample_from_msgs, tick_of_stamp
+from sap_leg.core.leg import inverse_kinematics
+from sap_leg.nodes.base import LegNode, resting_sample, run_node
+from sap_leg.nodes.conversions import ground_estimate_to_msg, reference_to_msg, sample_from_msgs
 
 __all__ = ["CoordinatorNode", "main"]
 
@@ -30,6 +32,7 @@ class CoordinatorNode(LegNode):
         super().__init__("coordinator", [CoordinatorParams], loop_every="control")
         (self.params,) = self.blocks
         self.core = Coordinator(self.params, self.schedule.control_period_s, self.schedule.tick_s)
+        copy.deepcopy(self.core).step(resting_sample(inverse_kinematics(np.array(self.params.initial_foot_position_m), self.core.geom)))
         self.pub_ref = self.create_publisher(Reference, "reference", self.qos)
         self.pub_ground = self.create_publisher(GroundEstimate, "ground_estimate", self.qos)
         for topic, kind in (("joint_states", JointState), ("foot_wrench", WrenchStamped)):

@@ -10,6 +10,7 @@ realtime: a 1 kHz wall-clock timer integrates the ticks that are due with the la
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 import time
@@ -39,6 +40,7 @@ class PlantNode(LegNode):
         super().__init__("plant", [PlantParams], loop_every="tick")
         (self.params,) = self.blocks
         self.plant = Plant(self.params, self.schedule.tick_s)
+        copy.deepcopy(self.plant).step(np.zeros(2))  # loads the numba kernels before the graph starts
         self.total_ticks = self.schedule.ticks_for(self.graph.duration_s) if self.graph.duration_s > 0 else None
         self.pub_js = self.create_publisher(JointState, "joint_states", self.qos)
         self.pub_fw = self.create_publisher(WrenchStamped, "foot_wrench", self.qos)

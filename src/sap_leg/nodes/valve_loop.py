@@ -8,16 +8,16 @@ realtime: on a 1 kHz wall-clock timer, from the latest sample and command.
 from __future__ import annotations
 
 import sys
-import time
 from typing import Any
 
+import numpy as np
 from sap_leg_interfaces.msg import ActuatorState, TorqueCommand, ValveCurrents
 from sensor_msgs.msg import JointState
 
 from sap_leg.core.config import ValveLoopParams
 from sap_leg.core.valve_loop import ValveLoop
-from sap_leg.nodes.base import LegNode, run_node
-from sap_leg.nodes.conversions import sample_from_msgs, tick_of_stamp, torque_command_from_msg, valve_command_to_msg
+from sap_leg.nodes.base import LegNode, resting_sample, run_node
+from sap_leg.nodes.conversions import sample_from_msgs, torque_command_from_msg, valve_command_to_msg
 
 __all__ = ["ValveLoopNode", "main"]
 
@@ -29,6 +29,7 @@ class ValveLoopNode(LegNode):
         super().__init__("valve_loop", [ValveLoopParams], loop_every="tick")
         (self.params,) = self.blocks
         self.core = ValveLoop(self.params)
+        self.core.step(np.zeros(2), resting_sample(np.zeros(2)))  # loads the numba kernel before the graph starts
         self.pub_i = self.create_publisher(ValveCurrents, "valve_currents", self.qos)
         for topic, kind in (("joint_states", JointState), ("actuator_state", ActuatorState), ("torque_command", TorqueCommand)):
             self.create_subscription(kind, topic, self.receiver(topic), self.qos)

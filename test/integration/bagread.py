@@ -1,0 +1,31 @@
+"""Reading recorded topics back for assertions (rosbags + the project's schema)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def topic_messages(bag: Path, topic: str) -> list[tuple[int, Any]]:
+    """(receive time ns, decoded message) of ``topic``, in file order."""
+    from rosbags.rosbag2 import Reader
+
+    from sap_leg.tools.schemas import typestore
+
+    store = typestore()
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        return [(t, store.deserialize_cdr(raw, c.msgtype)) for c, t, raw in reader.messages(connections=conns)]
+
+
+def stamps_ns(messages: list[tuple[int, Any]]) -> np.ndarray:
+    return np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for _, m in messages], dtype=np.int64)
+
+
+def topic_types(bag: Path) -> dict[str, str]:
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        return {c.topic: c.msgtype for c in reader.connections}

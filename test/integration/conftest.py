@@ -1,0 +1,81 @@
+"""Graph fixtures: every launch gets its own ROS_DOMAIN_ID and LOCALHOST discovery, runs in its own
+process group, and is torn down (whole group killed) whatever happens; no orphan may remain."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+_domains = itertools.count(0)
+
+
+def fresh_domain() -> int:
+    """A domain id no other graph of this test session uses (Fast DDS allows 0..232)."""
+    return 101 + (os.getpid() % 8) * 15 + next(_domains) % 15
+
+
+def graph_env(domain: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+@dataclass
+class GraphRun:
+    returncode: int
+    stdout: str
+    stderr: str
+    run_dir: Path
+    bag: Path | None
+
+
+def orphans(run_dir: Path) -> list[str]:
+    """Processes still alive whose command line names this run's directory."""
+    out = subprocess.run(["pgrep", "-af", str(run_dir)], capture_output=True, text=True, check=False).stdout
+    return [line for line in out.splitlines() if "pgrep" not in line]
+
+
+def launch(tmp_path: Path, *args: str, record: bool = True, domain: int | None = None, timeout: float = 240.0) -> GraphRun:
+    """Run scripts/launch_graph.sh to completion; kill its process group on any failure."""
+    run_dir = tmp_path / "run"
+    bag = tmp_path / "bag" if record else None
+    cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(run_dir)]
+    if bag is not None:
+        cmd += ["--record", str(bag)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=graph_env(fresh_domain() if domain is None else domain), start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    left = orphans(run_dir)
+    for line in left:
+        os.kill(int(line.split()[0]), signal.SIGKILL)
+    assert not left, f"processes left behind: {left}"
+    return GraphRun(proc.returncode, stdout, stderr, run_dir, bag)
+
+
+@pytest.fixture(scope="session")
+def reference_stage12():
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.reference_run import simulate
+
+    return simulate(scenario=load_scenario("stage12"), duration_s=8.0).trace
+
+
+@pytest.fixture(scope="session")
+def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
+    """One recorded 8 s lockstep stage12 run shared by the tests that read it."""
+    run = launch(tmp_path_factory.mktemp("lockstep"), "--scenario", "stage12", "--mode", "lockstep", "--duration", "8")
+    assert run.returncode == 0, run.stderr
+    return run

@@ -1,0 +1,172 @@
+"""The graph brought up from scripts/launch_graph.sh, asserted on what it recorded."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bagread import stamps_ns, topic_messages, topic_types
+from conftest import ROOT, launch
+
+NS = "/sap/leg"
+DESIGN_TOPICS = {
+    f"{NS}/joint_states": "sensor_msgs/msg/JointState",
+    f"{NS}/foot_wrench": "geometry_msgs/msg/WrenchStamped",
+    f"{NS}/actuator_state": "sap_leg_interfaces/msg/ActuatorState",
+    f"{NS}/valve_currents": "sap_leg_interfaces/msg/ValveCurrents",
+    f"{NS}/torque_command": "sap_leg_interfaces/msg/TorqueCommand",
+    f"{NS}/reference": "sap_leg_interfaces/msg/Reference",
+    f"{NS}/ground_estimate": "sap_leg_interfaces/msg/GroundEstimate",
+    f"{NS}/parameter_estimate": "sap_leg_interfaces/msg/ParameterEstimate",
+    f"{NS}/contact": "sap_leg_interfaces/msg/Contact",
+    "/clock": "rosgraph_msgs/msg/Clock",
+    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+}
+
+
+def test_launch_reports_every_process_and_the_summary(lockstep_run) -> None:
+    started = [line.split() for line in lockstep_run.stdout.splitlines() if line.startswith("started ")]
+    assert [s[1] for s in started] == ["recorder", "coordinator", "controller", "valve_loop", "plant"]
+    assert all(s[2] == "pid" and s[3].isdigit() for s in started)
+    assert "graph connected (lockstep" in lockstep_run.stdout
+    for node in ("plant", "valve_loop", "controller", "coordinator"):
+        assert any(line.startswith(node) and "(no summary" not in line for line in lockstep_run.stdout.splitlines()), node
+
+
+def test_lockstep_run_equals_the_reference_run_at_every_tick(lockstep_run, reference_stage12) -> None:
+    messages = topic_messages(lockstep_run.bag, f"{NS}/joint_states")
+    assert len(messages) == 8000
+    stamps = stamps_ns(messages)
+    order = np.argsort(stamps)
+    np.testing.assert_array_equal(stamps[order], np.arange(8000) * 1_000_000)
+    q = np.array([m.position for _, m in messages])[order]
+    assert np.max(np.abs(q - reference_stage12["q"])) <= 1e-9
+    currents = topic_messages(lockstep_run.bag, f"{NS}/valve_currents")
+    i = np.array([m.current for _, m in currents])[np.argsort(stamps_ns(currents))]
+    assert np.max(np.abs(i - reference_stage12["i"])) <= 1e-12
+
+
+def test_lockstep_bag_analyses_to_the_reference_metrics(lockstep_run, tmp_path: Path) -> None:
+    out = tmp_path / "analysis"
+    result = subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(lockstep_run.bag), "--out", str(out)],
+                            capture_output=True, text=True, check=False, timeout=300)
+    assert result.returncode == 0, result.stderr
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.metrics import scenario_metrics
+    from sap_leg.core.reference_run import simulate
+
+    reference = scenario_metrics(simulate(scenario=load_scenario("stage12"), duration_s=8.0).trace, load_scenario("stage12"), duration_s=8.0, wall_s=1.0)
+    analysed = json.loads((out / "metrics.json").read_text())
+    for key, value in reference.items():
+        if key in ("wall_s", "real_time_factor"):
+            continue
+        if isinstance(value, float):
+            assert analysed[key] == pytest.approx(value, abs=1e-9), key
+        elif isinstance(value, list):
+            np.testing.assert_allclose(analysed[key], value, atol=1e-9, err_msg=key)
+        elif isinstance(value, dict):
+            for k, v in value.items():
+                assert analysed[key][k] == pytest.approx(v, abs=1e-9), (key, k)
+        else:
+            assert analysed[key] == value, key
+
+
+def test_bag_holds_every_topic_of_the_design_with_its_type(lockstep_run) -> None:
+    types = topic_types(lockstep_run.bag)
+    for topic, msgtype in DESIGN_TOPICS.items():
+        assert types.get(topic) == msgtype, topic
+    for topic in (f"{NS}/torque_command", f"{NS}/reference", f"{NS}/parameter_estimate", f"{NS}/ground_estimate"):
+        assert len(topic_messages(lockstep_run.bag, topic)) == 2667, topic
+    for topic in (f"{NS}/foot_wrench", f"{NS}/actuator_state", f"{NS}/contact", f"{NS}/valve_currents", "/clock"):
+        assert len(topic_messages(lockstep_run.bag, topic)) == 8000, topic
+
+
+def test_two_lockstep_runs_are_identical_even_under_load(lockstep_run, tmp_path: Path) -> None:
+    """A second run while a CPU hog competes for both cores: every recorded data message is the same."""
+    hogs = [subprocess.Popen([sys.executable, "-c", "import time\nt=time.time()\nwhile time.time()-t<60: pass"]) for _ in range(2)]
+    try:
+        again = launch(tmp_path, "--scenario", "stage12", "--mode", "lockstep", "--duration", "8")
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+    assert again.returncode == 0, again.stderr
+    for topic in DESIGN_TOPICS:
+        if topic == "/diagnostics":
+            continue
+        first = topic_messages(lockstep_run.bag, topic)
+        second = topic_messages(again.bag, topic)
+        key = (lambda m: m.clock.sec * 10**9 + m.clock.nanosec) if topic == "/clock" else (lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
+        a = sorted((key(m), repr(m)) for _, m in first)
+        b = sorted((key(m), repr(m)) for _, m in second)
+        assert a == b, topic
+
+
+def test_realtime_run_records_near_nominal_rates(tmp_path: Path) -> None:
+    """5 s realtime with the nodes at SCHED_FIFO priority 20 (as the robot's control processes run;
+    without permission launch_graph warns and runs them at normal priority).
+
+    The plant's pace comes from its own summary (publish times); a topic's rate is the number of its
+    messages computed from samples stamped before T = 4.9 s, over T (they were all sent while the plant
+    ran; receive times are skewed by the recorder's own latency). The benchmark reports exact figures.
+    """
+    run = launch(tmp_path, "--scenario", "stage12", "--mode", "realtime", "--duration", "5", "--rt-priority", "20")
+    assert run.returncode == 0, run.stderr
+    js = topic_messages(run.bag, f"{NS}/joint_states")
+    np.testing.assert_array_equal(np.sort(stamps_ns(js)), np.arange(5000) * 1_000_000)  # the plant publishes every tick
+    from sap_leg.tools.graph_summary import read_summaries
+
+    assert read_summaries(run.run_dir / "logs")["plant"]["rate_hz"] == pytest.approx(1000.0, rel=0.01)
+    horizon_ns = 4_900_000_000
+    for topic, nominal in ((f"{NS}/valve_currents", 1000.0), (f"{NS}/torque_command", 1000.0 / 3), (f"{NS}/reference", 1000.0 / 3)):
+        count = np.count_nonzero(stamps_ns(topic_messages(run.bag, topic)) < horizon_ns)
+        assert count / (horizon_ns / 1e9) == pytest.approx(nominal, rel=0.05), topic
+
+
+def test_a_dead_node_is_named_and_the_rest_stopped(tmp_path: Path) -> None:
+    """kill -9 of the controller in lockstep: the plant gives up after its bounded wait naming the
+    missing input, launch_graph says which node died and how, and exits non-zero."""
+    import os
+    import signal
+
+    from conftest import fresh_domain, graph_env, orphans
+
+    run_dir = tmp_path / "run"
+    proc = subprocess.Popen(
+        ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "lockstep", "--duration", "60", "--run-dir", str(run_dir)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(fresh_domain()), start_new_session=True,
+    )
+    try:
+        pids = {}
+        for line in proc.stdout:
+            if line.startswith("started "):
+                pids[line.split()[1]] = int(line.split()[3])
+            if line.startswith("graph connected"):
+                break
+        os.kill(pids["controller"], signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode != 0
+    assert "controller" in stderr and "died: killed by signal KILL" in stderr
+    assert not orphans(run_dir)
+
+
+def test_bad_scenario_stops_launch_before_anything_starts(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("valve_loop:\n  current_limit_a: -0.02\n")
+    started = time.monotonic()
+    run = launch(tmp_path, "--scenario", str(bad), "--mode", "lockstep", "--duration", "1", record=False)
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and "current_limit_a" in lines[0] and "-0.02" in lines[0] and str(bad) in lines[0]
+    assert "started" not in run.stdout
+    assert time.monotonic() - started < 30
