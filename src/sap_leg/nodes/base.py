@@ -49,6 +49,7 @@ class LegNode(Node):
 
     def __init__(self, name: str, block_classes: list[type[Any]], loop_every: str) -> None:
         super().__init__(name)
+        self._created = time.monotonic()
         blocks = declare_blocks(self, [*block_classes, ScheduleParams, GraphParams])
         self.blocks = blocks[:-2]
         schedule_params, self.graph = blocks[-2], blocks[-1]
@@ -193,6 +194,8 @@ class LegNode(Node):
     def summary_line(self) -> str:
         """One line for launch_graph's summary: JSON of the node's loop statistics."""
         s = self.stats.summary()
+        s["cpu_s"] = time.process_time()
+        s["alive_s"] = time.monotonic() - self._created
         s.update(self.extra_summary())
         return f"summary {self.get_name()} " + json.dumps({k: (None if isinstance(v, float) and v != v else v) for k, v in s.items()})
 

@@ -161,7 +161,9 @@ class PlantNode(LegNode):
                 return
 
     def extra_summary(self) -> dict[str, Any]:
-        return {"ticks": self.plant.tick, "graph_time_s": self.plant.tick * self.schedule.tick_s}
+        run_wall = time.monotonic() - self.run_started if self.started else None
+        return {"ticks": self.plant.tick, "graph_time_s": self.plant.tick * self.schedule.tick_s, "run_wall_s": run_wall,
+                "startup_s": self.run_started - self._created if self.started else None}
 
     def extra_diagnostics(self) -> dict[str, str]:
         return {"tick": str(self.plant.tick), "graph_time_s": f"{self.plant.tick * self.schedule.tick_s:.3f}"}

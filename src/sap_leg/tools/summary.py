@@ -21,23 +21,28 @@ ROWS = (
 
 def format_summary(metrics: list[dict[str, object]]) -> str:
     """A plain-text table: one column per run, one row per metric."""
-    names = [str(m.get("scenario", "?")) for m in metrics]
+    names = [str(m.get("label") or m.get("scenario", "?")) for m in metrics]
     width = max(len(label) for _, label, _ in ROWS)
-    lines = [" " * width + "".join(f"{n:>12}" for n in names)]
+    col = max(12, *(len(n) + 2 for n in names))
+    lines = [" " * width + "".join(f"{n:>{col}}" for n in names)]
     for key, label, scale in ROWS:
         cells = []
         for m in metrics:
             value = m.get(key)
-            cells.append(f"{float(value) * scale:12.2f}" if isinstance(value, (int, float)) else f"{'-':>12}")
+            cells.append(f"{float(value) * scale:{col}.2f}" if isinstance(value, (int, float)) else f"{'-':>{col}}")
         lines.append(f"{label:<{width}}" + "".join(cells))
-    lines.append(f"{'y_e_hat final (m)':<{width}}" + "".join(f"{m['ground_hat_final']['y_e']:12.4f}" for m in metrics))  # type: ignore[index]
+    lines.append(f"{'y_e_hat final (m)':<{width}}" + "".join(f"{m['ground_hat_final']['y_e']:{col}.4f}" for m in metrics))  # type: ignore[index]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point."""
     dirs = [Path(a) for a in (argv if argv is not None else sys.argv[1:])]
-    metrics = [json.loads((d / "metrics.json").read_text(encoding="utf-8")) for d in dirs]
+    metrics = []
+    for d in dirs:
+        m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+        m["label"] = d.name if d.name != m.get("scenario") else m.get("scenario")
+        metrics.append(m)
     print(format_summary(metrics))
     return 0
 

@@ -1,0 +1,148 @@
+"""Node parameters: declared from the config dataclasses with descriptors, loaded from a params file
+written by `sapleg params`, validated with the same one-line errors, refused when set at run time."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.parameter import Parameter
+
+from sap_leg.core.config import ConfigError, ControllerParams, load_scenario
+from sap_leg.tools.params_files import write_params_files
+
+
+@pytest.fixture
+def params_dir(tmp_path: Path) -> Path:
+    write_params_files(load_scenario("stage12"), tmp_path, {"mode": "lockstep", "duration_s": 1.0})
+    return tmp_path
+
+
+@pytest.fixture
+def ros(monkeypatch: pytest.MonkeyPatch):
+    """rclpy initialised with the given ros args (for the global context the nodes use)."""
+    started = []
+
+    def init(*ros_args: str) -> None:
+        argv = ["test_node", "--ros-args", *ros_args]
+        monkeypatch.setattr(sys, "argv", argv)
+        rclpy.init(args=argv)
+        started.append(True)
+
+    yield init
+    if started and rclpy.ok():
+        rclpy.shutdown()
+
+
+def test_params_files_hold_every_field_and_sim_time(params_dir: Path) -> None:
+    import yaml
+
+    controller = yaml.safe_load((params_dir / "controller.yaml").read_text())["/**"]["ros__parameters"]
+    plant = yaml.safe_load((params_dir / "plant.yaml").read_text())["/**"]["ros__parameters"]
+    assert controller["use_sim_time"] is True and plant["use_sim_time"] is False
+    assert controller["theta_hat_0"] == [0.0, 0.5, 0.0, 0.5] and controller["mode"] == "lockstep"
+    assert plant["ground_height_m"] == -0.48 and "theta_hat_0" not in plant  # the plant's truth stays in the plant
+
+
+def test_controller_node_declares_and_loads_its_parameters(ros, params_dir: Path) -> None:
+    ros("-r", "__ns:=/sap/leg", "--params-file", str(params_dir / "controller.yaml"))
+    from sap_leg.nodes.controller import ControllerNode
+
+    node = ControllerNode()
+    try:
+        assert node.params == load_scenario("stage12").controller
+        d = node.describe_parameter("target_stiffness_n_per_m")
+        assert "N/m" in d.description and "list of 2 numbers" in d.additional_constraints
+        gamma = node.describe_parameter("gamma_mass")
+        assert gamma.floating_point_range[0].from_value == 0.0 and gamma.floating_point_range[0].to_value == 1000.0
+        topics = {p.topic_name for p in node.publishers}
+        assert {"/sap/leg/torque_command", "/sap/leg/parameter_estimate", "/diagnostics"} <= topics
+        assert {s.topic_name for s in node.subscriptions} >= {"/sap/leg/joint_states", "/sap/leg/foot_wrench", "/sap/leg/reference"}
+    finally:
+        node.destroy_node()
+
+
+def test_a_bad_value_set_at_run_time_is_refused_with_the_reason(ros, params_dir: Path) -> None:
+    ros("--params-file", str(params_dir / "controller.yaml"))
+    from sap_leg.nodes.controller import ControllerNode
+
+    node = ControllerNode()
+    try:
+        bad = node.set_parameters([Parameter("gamma_mass", Parameter.Type.DOUBLE, -1.0)])[0]
+        # refused by the descriptor's range (rclpy's own wording names parameter, range and value)
+        assert not bad.successful and "gamma_mass" in bad.reason and "-1.0" in bad.reason and "1000" in bad.reason
+        # arrays carry no descriptor range: our validator refuses, with its one line
+        bad_array = node.set_parameters([Parameter("target_inertia_kg", Parameter.Type.DOUBLE_ARRAY, [0.0, 1.0])])[0]
+        assert not bad_array.successful
+        assert "key 'target_inertia_kg': value [0.0, 1.0] is not allowed; expected a list of 2 numbers in (0, 1000] (kg)" in bad_array.reason
+        good = node.set_parameters([Parameter("gamma_mass", Parameter.Type.DOUBLE, 1.0)])[0]
+        assert not good.successful and "restart it with a new params file" in good.reason
+        assert node.get_parameter("gamma_mass").value == 2.0 and node.params.gamma_mass == 2.0
+    finally:
+        node.destroy_node()
+
+
+def test_an_out_of_range_value_in_the_params_file_is_reported_against_the_file(ros, params_dir: Path) -> None:
+    path = params_dir / "controller.yaml"
+    path.write_text(path.read_text().replace("gamma_mass: 2.0", "gamma_mass: -2.0"))
+    ros("--params-file", str(path))
+    from sap_leg.nodes.controller import ControllerNode
+
+    with pytest.raises(ConfigError, match=rf"{path}: key 'gamma_mass': value -2.0 is not allowed; expected a number in \[0, 1000\]"):
+        ControllerNode()
+
+
+def test_an_integer_for_a_float_parameter_gets_a_clear_error(ros, params_dir: Path) -> None:
+    path = params_dir / "controller.yaml"
+    path.write_text(path.read_text().replace("gamma_mass: 2.0", "gamma_mass: 2"))
+    ros("--params-file", str(path))
+    from sap_leg.nodes.controller import ControllerNode
+
+    with pytest.raises(ConfigError, match=r"key 'gamma_mass': value 2 is not allowed.*written with a dot"):
+        ControllerNode()
+
+
+def test_a_missing_parameter_is_named(ros, params_dir: Path) -> None:
+    path = params_dir / "controller.yaml"
+    path.write_text("\n".join(line for line in path.read_text().splitlines() if "sliding_gain_per_s" not in line))
+    ros("--params-file", str(path))
+    from sap_leg.nodes.controller import ControllerNode
+
+    with pytest.raises(ConfigError, match=r"missing key 'sliding_gain_per_s'"):
+        ControllerNode()
+
+
+@pytest.mark.parametrize(
+    ("module", "cls", "publishes", "subscribes"),
+    [
+        ("plant", "PlantNode", {"joint_states", "foot_wrench", "actuator_state", "contact"}, {"valve_currents"}),
+        ("coordinator", "CoordinatorNode", {"reference", "ground_estimate"}, {"joint_states", "foot_wrench"}),
+        ("valve_loop", "ValveLoopNode", {"valve_currents"}, {"joint_states", "actuator_state", "torque_command"}),
+    ],
+)
+def test_every_node_wires_the_topics_of_the_design(ros, params_dir: Path, module: str, cls: str, publishes: set, subscribes: set) -> None:
+    import importlib
+
+    ros("-r", "__ns:=/sap/leg", "--params-file", str(params_dir / f"{module}.yaml"))
+    node = getattr(importlib.import_module(f"sap_leg.nodes.{module}"), cls)()
+    try:
+        assert {f"/sap/leg/{t}" for t in publishes} <= {p.topic_name for p in node.publishers}
+        assert {f"/sap/leg/{t}" for t in subscribes} <= {s.topic_name for s in node.subscriptions}
+    finally:
+        node.destroy_node()
+
+
+def test_controller_params_match_the_dataclass_fields(ros, params_dir: Path) -> None:
+    import dataclasses
+
+    ros("--params-file", str(params_dir / "controller.yaml"))
+    from sap_leg.nodes.controller import ControllerNode
+
+    node = ControllerNode()
+    try:
+        declared = {name for name in node._parameters}  # noqa: SLF001
+        assert {f.name for f in dataclasses.fields(ControllerParams)} <= declared
+    finally:
+        node.destroy_node()
