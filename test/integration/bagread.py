@@ -29,3 +29,20 @@ def topic_types(bag: Path) -> dict[str, str]:
 
     with Reader(bag) as reader:
         return {c.topic: c.msgtype for c in reader.connections}
+
+
+def raw_by_stamp(bag: Path, topic: str) -> list[tuple[int, bytes]]:
+    """(header or clock stamp ns, serialized CDR bytes) of ``topic``, sorted: for exact comparisons."""
+    from rosbags.rosbag2 import Reader
+
+    from sap_leg.tools.schemas import typestore
+
+    store = typestore()
+    out = []
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == topic]
+        for c, _, raw in reader.messages(connections=conns):
+            msg = store.deserialize_cdr(raw, c.msgtype)
+            stamp = msg.clock if hasattr(msg, "clock") else msg.header.stamp
+            out.append((stamp.sec * 1_000_000_000 + stamp.nanosec, bytes(raw)))
+    return sorted(out)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bagread import stamps_ns, topic_messages, topic_types
+from bagread import raw_by_stamp, stamps_ns, topic_messages, topic_types
 from conftest import ROOT, launch
 
 NS = "/sap/leg"
@@ -88,7 +88,8 @@ def test_bag_holds_every_topic_of_the_design_with_its_type(lockstep_run) -> None
 
 
 def test_two_lockstep_runs_are_identical_even_under_load(lockstep_run, tmp_path: Path) -> None:
-    """A second run while a CPU hog competes for both cores: every recorded data message is the same."""
+    """A second run while a CPU hog competes for both cores: every recorded data message is the same,
+    byte for byte (serialized CDR), on every topic but /diagnostics (wall-clock statistics)."""
     hogs = [subprocess.Popen([sys.executable, "-c", "import time\nt=time.time()\nwhile time.time()-t<60: pass"]) for _ in range(2)]
     try:
         again = launch(tmp_path, "--scenario", "stage12", "--mode", "lockstep", "--duration", "8")
@@ -100,12 +101,9 @@ def test_two_lockstep_runs_are_identical_even_under_load(lockstep_run, tmp_path:
     for topic in DESIGN_TOPICS:
         if topic == "/diagnostics":
             continue
-        first = topic_messages(lockstep_run.bag, topic)
-        second = topic_messages(again.bag, topic)
-        key = (lambda m: m.clock.sec * 10**9 + m.clock.nanosec) if topic == "/clock" else (lambda m: m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)
-        a = sorted((key(m), repr(m)) for _, m in first)
-        b = sorted((key(m), repr(m)) for _, m in second)
-        assert a == b, topic
+        first, second = raw_by_stamp(lockstep_run.bag, topic), raw_by_stamp(again.bag, topic)
+        assert len(first) in (2667, 8000), topic
+        assert first == second, topic
 
 
 def test_realtime_run_records_near_nominal_rates(tmp_path: Path) -> None:
