@@ -168,3 +168,74 @@ def test_bad_scenario_stops_launch_before_anything_starts(tmp_path: Path) -> Non
     assert len(lines) == 1 and "current_limit_a" in lines[0] and "-0.02" in lines[0] and str(bad) in lines[0]
     assert "started" not in run.stdout
     assert time.monotonic() - started < 30
+
+
+def _start_launch(run_dir: Path, *extra: str) -> tuple[subprocess.Popen, dict[str, int]]:
+    """Start launch_graph.sh and read its output until the graph is connected."""
+    from conftest import fresh_domain, graph_env
+
+    proc = subprocess.Popen(
+        ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "lockstep", "--duration", "60",
+         "--run-dir", str(run_dir), *extra],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(fresh_domain()), start_new_session=True,
+    )
+    pids = {}
+    for line in proc.stdout:
+        if line.startswith("started "):
+            pids[line.split()[1]] = int(line.split()[3])
+        if line.startswith("graph connected"):
+            break
+    return proc, pids
+
+
+def test_keep_going_leaves_the_others_up_and_the_plant_names_the_missing_input(tmp_path: Path) -> None:
+    """--keep-going: the controller's death leaves the rest running; the plant, its clock stopped,
+    exits after the bounded wait (2 s) with status 3 naming the missing input and the lost publisher."""
+    import os
+    import signal
+
+    from conftest import orphans
+
+    run_dir = tmp_path / "run"
+    proc, pids = _start_launch(run_dir, "--keep-going")
+    try:
+        killed_at = time.monotonic()
+        os.kill(pids["controller"], signal.SIGKILL)
+        stdout, stderr = proc.communicate(timeout=60)
+        elapsed = time.monotonic() - killed_at
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 1
+    assert "controller (pid" in stderr and "killed by signal KILL" in stderr and "--keep-going: the others stay up" in stderr
+    assert "plant (pid" in stderr and "exit status 3" in stderr
+    plant_log = (run_dir / "logs" / "plant.log").read_text()
+    assert "lockstep stopped: no valve_currents for tick" in plant_log and "within 2 s" in plant_log
+    # (the "no publisher on" hint appears only once DDS drops the dead participant, after its lease)
+    assert 2.0 <= elapsed < 30.0
+    assert not orphans(run_dir)
+
+
+def test_ctrl_c_stops_the_graph_and_closes_the_bag(tmp_path: Path) -> None:
+    import os
+    import signal
+
+    from conftest import orphans
+
+    run_dir, bag = tmp_path / "run", tmp_path / "bag"
+    proc, _ = _start_launch(run_dir, "--record", str(bag))
+    try:
+        time.sleep(1.0)  # let it run a while: this is the user's Ctrl-C, not a synchronisation
+        os.kill(proc.pid, signal.SIGINT)
+        proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 130
+    assert (bag / "metadata.yaml").is_file()  # the recorder closed the bag
+    js = topic_messages(bag, f"{NS}/joint_states")
+    assert len(js) > 100
+    np.testing.assert_array_equal(np.sort(stamps_ns(js)), np.arange(len(js)) * 1_000_000)  # no gap up to the stop
+    assert not orphans(run_dir)

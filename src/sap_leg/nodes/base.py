@@ -62,6 +62,7 @@ class LegNode(Node):
         self.stats = LoopStats(period_s=self.loop_period_ticks * self.schedule.tick_s)
         self.inbox = TickInbox()
         self.latest: dict[str, Any] = {}
+        self.arrival: dict[tuple[str, int], float] = {}
         self._last_tick = -1
         self._repeats = 0
         self.next_tick = 0
@@ -90,6 +91,7 @@ class LegNode(Node):
             tick = tick_of_stamp(msg.header.stamp, self.tick_ns)
             if tick < self._oldest_needed(topic, self.next_tick):
                 return  # already consumed (a transient-local history replayed to a late reader)
+            self.arrival[(topic, tick)] = time.monotonic()
             self.inbox.put(topic, tick, msg)
             self.run_ready_ticks()
 
@@ -100,6 +102,7 @@ class LegNode(Node):
 
         def keep(msg: Any) -> None:
             self.latest[topic] = msg
+            self.arrival[(topic, -1)] = time.monotonic()
 
         return keep
 
@@ -170,6 +173,12 @@ class LegNode(Node):
         """Forget inputs older than any future tick can need."""
         for topic in {t for t, _ in self.inbox.values}:
             self.inbox.prune(topic, self._oldest_needed(topic, next_tick))
+        for key in [k for k in self.arrival if 0 <= k[1] < next_tick - 1]:
+            del self.arrival[key]
+
+    def arrived_at(self, topic: str, tick: int) -> float | None:
+        """Wall time (monotonic s) at which ``topic`` of ``tick`` arrived (realtime: its latest message)."""
+        return self.arrival.get((topic, tick if self.lockstep else -1))
 
     # --- lifecycle ----------------------------------------------------------------------------
     def finish(self, code: int, message: str = "") -> None:

@@ -135,7 +135,8 @@ class PlantNode(LegNode):
             return
         waited = time.monotonic() - self.last_progress
         if waited > self.graph.lockstep_timeout_s:
-            gone = [m for m in self.missing_endpoints() if " 0 publishers" in m or "(0 publishers" in m]
+            # a killed process's publishers leave the graph only when DDS's lease expires (~20 s)
+            gone = [m for m in self.missing_endpoints() if "(0 publishers" in m]
             hint = f"; no publisher on: {', '.join(gone)}" if gone else ""
             self.level = 2
             self.finish(

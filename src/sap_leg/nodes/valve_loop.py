@@ -8,6 +8,7 @@ realtime: on a 1 kHz wall-clock timer, from the latest sample and command.
 from __future__ import annotations
 
 import sys
+import time
 from typing import Any
 
 import numpy as np
@@ -48,6 +49,9 @@ class ValveLoopNode(LegNode):
         out = self.core.step(tau_d, sample)
         self.saturated_ticks += int(out.saturated.any())
         self.pub_i.publish(valve_command_to_msg(out, self.tick_ns))
+        arrived = [self.arrived_at(t, tick) for t in ("joint_states", "actuator_state")]
+        if all(a is not None for a in arrived):
+            self.stats.latency(time.monotonic() - max(arrived))  # sample in -> currents out, in this node
 
     def _realtime_step(self) -> None:
         self.realtime_step(("joint_states", "actuator_state"), ("torque_command",))
