@@ -128,32 +128,23 @@ def test_realtime_run_records_near_nominal_rates(tmp_path: Path) -> None:
 
 
 def test_a_dead_node_is_named_and_the_rest_stopped(tmp_path: Path) -> None:
-    """kill -9 of the controller in lockstep: the plant gives up after its bounded wait naming the
-    missing input, launch_graph says which node died and how, and exits non-zero."""
+    """kill -9 of the controller in lockstep: launch_graph says which node died and how, stops the
+    rest and exits non-zero."""
     import os
     import signal
 
-    from conftest import fresh_domain, graph_env, orphans
+    from conftest import orphans
 
     run_dir = tmp_path / "run"
-    proc = subprocess.Popen(
-        ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "lockstep", "--duration", "60", "--run-dir", str(run_dir)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(fresh_domain()), start_new_session=True,
-    )
+    proc, pids = _start_launch(run_dir)
     try:
-        pids = {}
-        for line in proc.stdout:
-            if line.startswith("started "):
-                pids[line.split()[1]] = int(line.split()[3])
-            if line.startswith("graph connected"):
-                break
         os.kill(pids["controller"], signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=60)
+        _, stderr = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    assert proc.returncode != 0
+    assert proc.returncode == 1
     assert "controller" in stderr and "died: killed by signal KILL" in stderr
     assert not orphans(run_dir)
 

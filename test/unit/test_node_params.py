@@ -84,33 +84,23 @@ def test_a_bad_value_set_at_run_time_is_refused_with_the_reason(ros, params_dir:
         node.destroy_node()
 
 
-def test_an_out_of_range_value_in_the_params_file_is_reported_against_the_file(ros, params_dir: Path) -> None:
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda text: text.replace("gamma_mass: 2.0", "gamma_mass: -2.0"),
+         r"key 'gamma_mass': value -2.0 is not allowed; expected a number in \[0, 1000\]"),
+        (lambda text: text.replace("gamma_mass: 2.0", "gamma_mass: 2"), r"key 'gamma_mass': value 2 is not allowed.*written with a dot"),
+        (lambda text: "\n".join(line for line in text.splitlines() if "sliding_gain_per_s" not in line), r"missing key 'sliding_gain_per_s'"),
+    ],
+    ids=["out_of_range", "integer_for_a_float", "missing"],
+)
+def test_a_bad_params_file_is_reported_against_the_file(ros, params_dir: Path, edit, message: str) -> None:
     path = params_dir / "controller.yaml"
-    path.write_text(path.read_text().replace("gamma_mass: 2.0", "gamma_mass: -2.0"))
+    path.write_text(edit(path.read_text()))
     ros("--params-file", str(path))
     from sap_leg.nodes.controller import ControllerNode
 
-    with pytest.raises(ConfigError, match=rf"{path}: key 'gamma_mass': value -2.0 is not allowed; expected a number in \[0, 1000\]"):
-        ControllerNode()
-
-
-def test_an_integer_for_a_float_parameter_gets_a_clear_error(ros, params_dir: Path) -> None:
-    path = params_dir / "controller.yaml"
-    path.write_text(path.read_text().replace("gamma_mass: 2.0", "gamma_mass: 2"))
-    ros("--params-file", str(path))
-    from sap_leg.nodes.controller import ControllerNode
-
-    with pytest.raises(ConfigError, match=r"key 'gamma_mass': value 2 is not allowed.*written with a dot"):
-        ControllerNode()
-
-
-def test_a_missing_parameter_is_named(ros, params_dir: Path) -> None:
-    path = params_dir / "controller.yaml"
-    path.write_text("\n".join(line for line in path.read_text().splitlines() if "sliding_gain_per_s" not in line))
-    ros("--params-file", str(path))
-    from sap_leg.nodes.controller import ControllerNode
-
-    with pytest.raises(ConfigError, match=r"missing key 'sliding_gain_per_s'"):
+    with pytest.raises(ConfigError, match=rf"{path}: {message}"):
         ControllerNode()
 
 
