@@ -19,6 +19,10 @@ from typing import Any
 __all__ = ["RecordOptions", "record"]
 
 DISCOVERY_PERIOD_S = 0.05
+DRAIN_QUIET_S = 0.2
+"""On stop, keep writing until no message has arrived for this long (s)..."""
+DRAIN_MAX_S = 3.0
+"""...or this long has passed (s)."""
 
 
 @dataclass
@@ -45,20 +49,6 @@ class RecordOptions:
         return self.all_topics
 
 
-def _matched_qos(node: Any, topic: str) -> Any:
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    infos = node.get_publishers_info_by_topic(topic)
-    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-    transient = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=1000,
-        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
-    )
-
-
 def record(options: RecordOptions) -> int:
     """Record until SIGINT/SIGTERM or ``duration_s``; returns the exit status."""
     import rclpy
@@ -68,6 +58,7 @@ def record(options: RecordOptions) -> int:
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from sap_leg.tools.schemas import typestore
+    from sap_leg.tools.topic import matched_qos, message_class
 
     store = typestore()
     if options.output.exists():
@@ -105,13 +96,13 @@ def record(options: RecordOptions) -> int:
             connection = writer.add_connection(topic, msgtype, typestore=store)
             connections[topic] = connection
             counts[topic] = 0
-            msg_class = _message_class(msgtype)
+            msg_class = message_class(msgtype)
 
             def on_message(data: bytes, topic: str = topic, connection: Any = connection) -> None:
                 writer.write(connection, time.time_ns(), data)
                 counts[topic] += 1
 
-            node.create_subscription(msg_class, topic, on_message, _matched_qos(node, topic), raw=True)
+            node.create_subscription(msg_class, topic, on_message, matched_qos(node, topic, 1000), raw=True)
 
     steady = Clock(clock_type=ClockType.STEADY_TIME)
     node.create_timer(DISCOVERY_PERIOD_S, subscribe_new, clock=steady)
@@ -124,6 +115,14 @@ def record(options: RecordOptions) -> int:
             executor.spin_once(timeout_sec=0.1)
             if options.duration_s is not None and time.monotonic() - started >= options.duration_s:
                 break
+        # drain: write what DDS has already delivered before closing (bounded)
+        deadline = time.monotonic() + DRAIN_MAX_S
+        quiet_since, last_total = time.monotonic(), sum(counts.values())
+        while time.monotonic() < deadline and time.monotonic() - quiet_since < DRAIN_QUIET_S:
+            executor.spin_once(timeout_sec=0.02)
+            total = sum(counts.values())
+            if total != last_total:
+                quiet_since, last_total = time.monotonic(), total
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -133,11 +132,3 @@ def record(options: RecordOptions) -> int:
     for topic in sorted(counts):
         print(f"[record]   {topic}: {counts[topic]}", flush=True)
     return 0
-
-
-def _message_class(msgtype: str) -> Any:
-    """The generated Python class of ``pkg/msg/Name`` (rosidl_runtime_py has no wheel here)."""
-    import importlib
-
-    package, kind, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)

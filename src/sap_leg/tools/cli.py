@@ -3,8 +3,9 @@
 Sub-commands:
     simulate  the in-process reference run of a scenario: metrics.json, trace.npz, figures.
     params    ROS 2 params files of the four nodes for a scenario.
-    bag       record a live graph into a rosbag2 directory (bag record).
+    bag       record a live graph into a rosbag2 directory (bag record); summarise one (bag info).
     analyze   a recorded bag into the same metrics.json, trace.npz and figures as simulate.
+    topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
 """
 
 from __future__ import annotations
@@ -139,6 +140,19 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_topic(args: argparse.Namespace) -> int:
+    from sap_leg.tools import topic
+
+    if args.topic_command == "list":
+        return topic.list_topics(args.show_types)
+    if args.topic_command == "info":
+        return topic.info(args.topic)
+    if args.topic_command == "echo":
+        return topic.echo(args.topic, once=args.once, field=args.field, csv=args.csv, timeout_s=args.timeout,
+                          reliability=args.qos_reliability, count=args.count)
+    return topic.hz(args.topic, window=args.window, duration_s=args.duration)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = _Parser(prog="sapleg", description="SAP pneumatic leg: adaptive impedance control stack")
@@ -166,12 +180,34 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--duration", type=_duration, help="stop after this many seconds (wall)")
     rec.add_argument("--custom", action="append", default=[], type=_key_value, metavar="KEY=VALUE", help="custom_data entry of metadata.yaml")
     rec.set_defaults(func=_cmd_bag_record)
+    inf = bag.add_parser("info", help="summary of a rosbag2 directory")
+    inf.add_argument("bag")
+    inf.set_defaults(func=lambda a: __import__("sap_leg.tools.bag_info", fromlist=["bag_info"]).bag_info(Path(a.bag)))
     ana = sub.add_parser("analyze", help="metrics, trace and figures of a recorded bag")
     ana.add_argument("bag", help="rosbag2 directory")
     ana.add_argument("--out", required=True, help="output directory")
     ana.add_argument("--scenario", help="scenario of the run (default: the one the recorder stored)")
     ana.add_argument("--namespace", help="the graph's namespace (default: the one the recorder stored, or /sap/leg)")
     ana.set_defaults(func=_cmd_analyze)
+    top = sub.add_parser("topic", help="ros2 topic commands").add_subparsers(dest="topic_command", required=True, parser_class=_Parser)
+    tl = top.add_parser("list", help="topics of the graph")
+    tl.add_argument("-t", "--show-types", action="store_true", help="print each topic's type in brackets")
+    ti = top.add_parser("info", help="type and publisher/subscription counts of a topic")
+    ti.add_argument("topic")
+    te = top.add_parser("echo", help="print a topic's messages")
+    te.add_argument("topic")
+    te.add_argument("--once", action="store_true", help="print one message and exit")
+    te.add_argument("--field", help="print only this field (dotted path), one value per line")
+    te.add_argument("--csv", action="store_true", help="print each message (or --field) as one CSV row")
+    te.add_argument("--timeout", type=_duration, help="exit with status 1 when nothing arrives within S seconds")
+    te.add_argument("--qos-reliability", choices=("reliable", "best_effort"), help="default: what the publishers offer")
+    te.add_argument("--count", type=int, help="exit after this many messages")
+    th = top.add_parser("hz", help="receive rate of a topic")
+    th.add_argument("topic")
+    th.add_argument("--window", "-w", type=int, default=10000, help="messages in the rate window (default 10000)")
+    th.add_argument("--duration", type=_duration, help="stop after S seconds")
+    for p in (tl, ti, te, th):
+        p.set_defaults(func=_cmd_topic)
     return parser
 
 

@@ -1,0 +1,153 @@
+"""The ros2-like tools against a live graph and its recording, and the recorder's bags read by the
+independent mcap + mcap-ros2-support readers."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bagread import raw_by_stamp, topic_messages
+from conftest import ROOT, fresh_domain, graph_env, orphans
+from test_graph import DESIGN_TOPICS, NS
+
+
+def sapleg(env: dict[str, str], *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, env=env,
+                          timeout=timeout, check=False)
+
+
+@pytest.fixture(scope="module")
+def live_graph(tmp_path_factory: pytest.TempPathFactory):
+    """A realtime stage12 graph, recorded, running while the tests query it; stopped at the end."""
+    tmp = tmp_path_factory.mktemp("live")
+    domain = fresh_domain()
+    env = graph_env(domain)
+    run_dir, bag = tmp / "run", tmp / "bag"
+    proc = subprocess.Popen(
+        ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration", "60",
+         "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", "20"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+    )
+    for line in proc.stdout:
+        if line.startswith("graph connected"):
+            break
+    yield {"env": env, "bag": bag, "proc": proc}
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGINT)
+        try:
+            proc.communicate(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert not orphans(run_dir)
+
+
+def test_topic_list_shows_every_topic_with_its_type(live_graph) -> None:
+    result = sapleg(live_graph["env"], "topic", "list", "-t")
+    assert result.returncode == 0, result.stderr
+    lines = set(result.stdout.splitlines())
+    for topic, msgtype in DESIGN_TOPICS.items():
+        assert f"{topic} [{msgtype}]" in lines, topic
+
+
+def test_topic_info_counts_publishers_and_subscribers(live_graph) -> None:
+    result = sapleg(live_graph["env"], "topic", "info", f"{NS}/joint_states")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines()[0] == "Type: sensor_msgs/msg/JointState"
+    assert "Publisher count: 1" in result.stdout
+    subscribers = int(result.stdout.split("Subscription count: ")[1].split()[0])
+    assert subscribers >= 4  # coordinator, controller, valve_loop, recorder (+ CLI nodes of earlier tests DDS has not dropped yet)
+
+
+def test_topic_hz_reports_about_1_khz(live_graph) -> None:
+    result = sapleg(live_graph["env"], "topic", "hz", f"{NS}/joint_states", "--duration", "3")
+    assert result.returncode == 0, result.stderr
+    rates = [float(line.split(":")[1]) for line in result.stdout.splitlines() if line.startswith("average rate:")]
+    assert rates and rates[-1] == pytest.approx(1000.0, rel=0.05)
+
+
+def test_topic_echo_prints_what_the_bag_holds(live_graph) -> None:
+    once = sapleg(live_graph["env"], "topic", "echo", f"{NS}/reference", "--once")
+    field = sapleg(live_graph["env"], "topic", "echo", f"{NS}/joint_states", "--field", "position", "--count", "3")
+    stamped = sapleg(live_graph["env"], "topic", "echo", f"{NS}/joint_states", "--field", "header.stamp", "--csv", "--count", "3")
+    assert once.returncode == field.returncode == stamped.returncode == 0
+    os.kill(live_graph["proc"].pid, signal.SIGINT)  # stop and close the bag, then compare
+    live_graph["proc"].communicate(timeout=60)
+    text = once.stdout.split("---")[0]
+    sec = int(text.split("sec: ")[1].split()[0])
+    nanosec = int(text.split("nanosec: ")[1].split()[0])
+    recorded = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m for _, m in topic_messages(live_graph["bag"], f"{NS}/reference")}
+    msg = recorded[sec * 10**9 + nanosec]
+    assert f"phase: {msg.phase}" in text and f"step_index: {msg.step_index}" in text
+    for value in (*msg.position, *msg.force):
+        assert f"- {float(value)!r}" in text
+    js = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m for _, m in topic_messages(live_graph["bag"], f"{NS}/joint_states")}
+    positions = {tuple(float(v) for v in m.position) for m in js.values()}
+    for line in field.stdout.splitlines():
+        assert tuple(float(v) for v in line.strip("[]").split(",")) in positions
+    for line in stamped.stdout.splitlines():
+        s, ns = (int(v) for v in line.split(","))
+        assert s * 10**9 + ns in js
+
+
+def test_topic_echo_times_out_on_a_silent_topic(live_graph) -> None:
+    result = sapleg(live_graph["env"], "topic", "echo", "/no/such/topic", "--timeout", "1")
+    assert result.returncode == 1 and "no publisher on /no/such/topic within 1 s" in result.stderr
+
+
+def test_recorded_mcap_decodes_with_the_independent_readers(tmp_path: Path) -> None:
+    """Every message of a recorded bag, custom types included, decodes with mcap-ros2-support to the
+    same values rosbags reads."""
+    from conftest import launch
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    run = launch(tmp_path, "--scenario", "stage12", "--mode", "lockstep", "--duration", "1")
+    assert run.returncode == 0, run.stderr
+    (mcap_file,) = run.bag.glob("*.mcap")
+    decoded: dict[str, list] = {}
+    with mcap_file.open("rb") as stream:
+        for schema, channel, _message, ros_msg in make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            decoded.setdefault(channel.topic, []).append((schema.name, ros_msg))
+    assert decoded[f"{NS}/valve_currents"][0][0] == "sap_leg_interfaces/msg/ValveCurrents"
+    for topic in (f"{NS}/valve_currents", f"{NS}/reference", f"{NS}/joint_states", f"{NS}/ground_estimate"):
+        theirs = sorted(decoded[topic], key=lambda x: x[1].header.stamp.sec * 10**9 + x[1].header.stamp.nanosec)
+        ours = [m for _, m in sorted(topic_messages(run.bag, topic), key=lambda x: x[1].header.stamp.sec * 10**9 + x[1].header.stamp.nanosec)]
+        assert len(theirs) == len(ours) == len(raw_by_stamp(run.bag, topic))
+        for (_, a), b in zip(theirs, ours):
+            for name in ("current", "position", "force", "stiffness", "height", "velocity"):
+                if hasattr(b, name):
+                    np.testing.assert_array_equal(np.asarray(getattr(a, name), dtype=float), np.asarray(getattr(b, name), dtype=float))
+
+
+def test_sqlite3_recording_analyses_like_mcap(tmp_path: Path) -> None:
+    """The recorder writes sqlite3 too; a lockstep bag in either storage analyses to the same metrics."""
+    import json
+
+    env = graph_env(fresh_domain())
+    results = {}
+    for storage in ("mcap", "sqlite3"):
+        bag = tmp_path / f"bag-{storage}"
+        recorder = subprocess.Popen([sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", "-o", str(bag), "-e", f"^{NS}/",
+                                     "-s", storage, "--custom", "scenario=stage12"], env=env, stdout=subprocess.PIPE, text=True)
+        try:
+            from conftest import launch
+
+            run = launch(tmp_path / storage, "--scenario", "stage12", "--mode", "lockstep", "--duration", "4", record=False,
+                         domain=int(env["ROS_DOMAIN_ID"]))
+            assert run.returncode == 0, run.stderr
+        finally:
+            recorder.send_signal(signal.SIGINT)
+            recorder.communicate(timeout=60)
+        out = tmp_path / f"analysis-{storage}"
+        result = sapleg(env, "analyze", str(bag), "--out", str(out), timeout=300)
+        assert result.returncode == 0, result.stderr
+        results[storage] = json.loads((out / "metrics.json").read_text())
+    for key in ("pos_rms_free_m", "force_err_contact_N", "slip_fraction", "theta_hat_final", "ground_hat_final"):
+        assert results["mcap"][key] == results["sqlite3"][key], key
