@@ -151,3 +151,20 @@ def test_sqlite3_recording_analyses_like_mcap(tmp_path: Path) -> None:
         results[storage] = json.loads((out / "metrics.json").read_text())
     for key in ("pos_rms_free_m", "force_err_contact_N", "slip_fraction", "theta_hat_final", "ground_hat_final"):
         assert results["mcap"][key] == results["sqlite3"][key], key
+
+
+def test_a_realtime_stage12_run_analyses_close_to_the_reference(tmp_path: Path) -> None:
+    """12 s realtime, recorded, analysed: the last contact's force error stays under 1.5 N."""
+    import json
+
+    from conftest import launch
+
+    run = launch(tmp_path, "--scenario", "stage12", "--mode", "realtime", "--duration", "12", "--rt-priority", "20")
+    assert run.returncode == 0, run.stderr
+    out = tmp_path / "analysis"
+    result = sapleg(graph_env(fresh_domain()), "analyze", str(run.bag), "--out", str(out), timeout=300)
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert len(metrics["force_err_contact_N"]) == 5
+    assert metrics["force_err_last_N"] < 1.5
+    assert metrics["ground_hat_final"]["y_e"] == pytest.approx(-0.48, abs=2e-3)

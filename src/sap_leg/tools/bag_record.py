@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import re
 import signal
+import struct
 import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["RecordOptions", "record"]
+__all__ = ["RecordOptions", "record", "stamp_gaps"]
 
 DISCOVERY_PERIOD_S = 0.05
 DRAIN_QUIET_S = 0.2
@@ -73,6 +74,7 @@ def record(options: RecordOptions) -> int:
     node = rclpy.create_node(f"sapleg_recorder_{__import__('os').getpid()}")
     connections: dict[str, Any] = {}
     counts: dict[str, int] = {}
+    stamps: dict[str, list[int]] = {}
     skipped: set[str] = set()
     stop = {"flag": False}
 
@@ -98,9 +100,15 @@ def record(options: RecordOptions) -> int:
             counts[topic] = 0
             msg_class = message_class(msgtype)
 
-            def on_message(data: bytes, topic: str = topic, connection: Any = connection) -> None:
+            stamped = _starts_with_stamp(store, msgtype)
+            stamps[topic] = []
+
+            def on_message(data: bytes, topic: str = topic, connection: Any = connection, stamped: bool = stamped) -> None:
                 writer.write(connection, time.time_ns(), data)
                 counts[topic] += 1
+                if stamped and len(data) >= 12:
+                    sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+                    stamps[topic].append(sec * 1_000_000_000 + nanosec)
 
             node.create_subscription(msg_class, topic, on_message, matched_qos(node, topic, 1000), raw=True)
 
@@ -130,5 +138,32 @@ def record(options: RecordOptions) -> int:
     total = sum(counts.values())
     print(f"[record] closed {options.output}: {total} messages on {len(counts)} topics", flush=True)
     for topic in sorted(counts):
-        print(f"[record]   {topic}: {counts[topic]}", flush=True)
+        gaps = stamp_gaps(stamps.get(topic, []))
+        note = f" ({gaps} missing by their stamps: lost, or never published)" if gaps else ""
+        print(f"[record]   {topic}: {counts[topic]}{note}", flush=True)
     return 0
+
+
+def _starts_with_stamp(store: Any, msgtype: str) -> bool:
+    """Does the type begin with a std_msgs/Header or a builtin Time (its stamp at CDR bytes 4..12)?"""
+    fields = store.fielddefs[msgtype][1]
+    if not fields:
+        return False
+    name, (kind, sub) = fields[0][0], fields[0][1]
+    return (kind.name == "NAME" and sub in ("std_msgs/msg/Header", "builtin_interfaces/msg/Time")) or name == "clock"
+
+
+def stamp_gaps(stamps: list[int]) -> int:
+    """Messages missing from a regular stream, judged by its stamps: the number of periods (the median
+    spacing of distinct stamps) skipped in gaps longer than 1.5 periods. 0 for irregular or short streams."""
+    import numpy as np
+
+    unique = np.unique(np.asarray(stamps, dtype=np.int64))
+    if unique.size < 10:
+        return 0
+    spacing = np.diff(unique)
+    period = float(np.median(spacing))
+    if period <= 0:
+        return 0
+    long = spacing[spacing > 1.5 * period]
+    return int(np.sum(np.round(long / period) - 1))

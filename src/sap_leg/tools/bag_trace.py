@@ -58,6 +58,21 @@ def bag_custom_data(bag: Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
 
 
+PROGRESS_MIN_MESSAGES = 20_000
+"""Bags with more messages than this (a few seconds of reading) show a progress bar on stderr."""
+
+
+def _progress(done: int, total: int) -> None:
+    import sys
+
+    width = 40
+    filled = int(width * done / total) if total else width
+    sys.stderr.write(f"\ranalysing [{'#' * filled}{'.' * (width - filled)}] {100 * done / max(total, 1):5.1f}% ({done}/{total} messages)")
+    if done >= total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
 def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg") -> BagTrace:
     """Decode ``bag`` and rebuild the trace of the run it recorded.
 
@@ -91,9 +106,13 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
             if missing:
                 raise BagError(f"{bag}: the bag has no {', '.join(missing)}; record the graph's namespace ({namespace})")
             connections = [c for c in reader.connections if c.topic in names]
-            for connection, _, raw in reader.messages(connections=connections):
+            total = sum(c.msgcount for c in connections)
+            show = total > PROGRESS_MIN_MESSAGES
+            for done, (connection, _, raw) in enumerate(reader.messages(connections=connections), start=1):
                 msg = store.deserialize_cdr(raw, connection.msgtype)
                 msgs[names[connection.topic]][tick_of_stamp(msg.header.stamp, tick_ns)] = msg
+                if show and (done % 5000 == 0 or done == total):
+                    _progress(done, total)
             wall_s = reader.duration / 1e9
     except BagError:
         raise

@@ -6,6 +6,7 @@ Sub-commands:
     bag       record a live graph into a rosbag2 directory (bag record); summarise one (bag info).
     analyze   a recorded bag into the same metrics.json, trace.npz and figures as simulate.
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
+    report    several runs side by side in one HTML page.
 """
 
 from __future__ import annotations
@@ -153,6 +154,27 @@ def _cmd_topic(args: argparse.Namespace) -> int:
     return topic.hz(args.topic, window=args.window, duration_s=args.duration)
 
 
+def _cmd_report(args: argparse.Namespace) -> int:
+    from sap_leg.tools.report import write_report
+
+    out = Path(args.out)
+    runs = []
+    for item in args.runs:
+        path = Path(item)
+        if (path / "metadata.yaml").is_file():  # a bag: analyse it first
+            analysed = out / "runs" / path.name
+            code = _cmd_analyze(argparse.Namespace(bag=str(path), out=str(analysed), scenario=None, namespace=None))
+            if code:
+                return code
+            path = analysed
+        if not ((path / "metrics.json").is_file() and (path / "trace.npz").is_file()):
+            print(f"sapleg report: error: {item}: neither a bag nor a simulate/analyze output (metrics.json + trace.npz)", file=sys.stderr)
+            return 2
+        runs.append((Path(item).name, path))
+    print(f"wrote {write_report(runs, out)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = _Parser(prog="sapleg", description="SAP pneumatic leg: adaptive impedance control stack")
@@ -208,6 +230,10 @@ def build_parser() -> argparse.ArgumentParser:
     th.add_argument("--duration", type=_duration, help="stop after S seconds")
     for p in (tl, ti, te, th):
         p.set_defaults(func=_cmd_topic)
+    rep = sub.add_parser("report", help="several runs side by side in one HTML page")
+    rep.add_argument("runs", nargs="+", help="simulate/analyze output directories or bags")
+    rep.add_argument("--out", required=True, help="output directory (report.html)")
+    rep.set_defaults(func=_cmd_report)
     return parser
 
 
