@@ -29,6 +29,8 @@ __all__ = [
     "ScheduleParams",
     "ValveLoopParams",
     "block_from_mapping",
+    "describe_allowed",
+    "kind_word",
     "config_dir",
     "load_scenario",
     "resolve_scenario_path",
@@ -62,7 +64,7 @@ def _spec(
     )
 
 
-def _allowed(meta: dict[str, Any], kind: str) -> str:
+def describe_allowed(meta: dict[str, Any], kind: str) -> str:
     if meta["choices"] is not None:
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
     what = kind
@@ -101,7 +103,7 @@ def _coerce(name: str, value: Any, f: dataclasses.Field[Any], where: str) -> Any
         hint = ""
         if isinstance(value, str) and _looks_like_float(value):
             hint = " (YAML reads a number without a dot as text: write e.g. 2.0e5)"
-        return ConfigError(f"{where}: key '{name}': value {shown} is not allowed; expected {_allowed(meta, _kind_word(kind))}{hint}{extra}")
+        return ConfigError(f"{where}: key '{name}': value {shown} is not allowed; expected {describe_allowed(meta, kind_word(kind))}{hint}{extra}")
 
     if meta["choices"] is not None:
         if value not in meta["choices"] or isinstance(value, bool) != isinstance(meta["choices"][0], bool):
@@ -128,7 +130,7 @@ def _coerce(name: str, value: Any, f: dataclasses.Field[Any], where: str) -> Any
     raise AssertionError(f"unsupported field type {kind} for {name}")
 
 
-def _kind_word(kind: str) -> str:
+def kind_word(kind: str) -> str:
     return {"bool": "true or false", "int": "an integer", "float": "a number"}.get(kind, "a value")
 
 
@@ -157,7 +159,7 @@ def block_from_mapping(cls: type[Any], values: dict[str, Any], where: str) -> An
             raise ConfigError(f"{where}: unknown key '{key}'; allowed keys: {', '.join(sorted(fields))}")
     missing = [name for name in fields if name not in values]
     if missing:
-        raise ConfigError(f"{where}: missing key '{missing[0]}'; expected {_allowed(fields[missing[0]].metadata, _kind_word(str(fields[missing[0]].type)))}")
+        raise ConfigError(f"{where}: missing key '{missing[0]}'; expected {describe_allowed(fields[missing[0]].metadata, kind_word(str(fields[missing[0]].type)))}")
     kwargs = {name: _coerce(name, values[name], f, where) for name, f in fields.items()}
     obj = cls(**kwargs)
     problem = obj.check()

@@ -39,8 +39,8 @@ class Coordinator:
         self._swing_base = self.height_hat
         self._swing_step = -1
 
-    def reference(self, tick: int) -> Reference:
-        """The references at ``tick`` from the estimate held now."""
+    def _reference(self, tick: int) -> Reference:
+        """The references at ``tick`` from the estimate held now (holds the swing base at lift-off)."""
         p = self.params
         t = tick * self.tick_s
         gp = phase_at(p, t)
@@ -72,7 +72,7 @@ class Coordinator:
     def step(self, sample: SensorSample) -> tuple[Reference, GroundEstimate]:
         """References for this tick, then one stage II update from this tick's measurements."""
         p = self.params
-        ref = self.reference(sample.tick)
+        ref = self._reference(sample.tick)
         foot_y = float(forward_kinematics(sample.q_rad, self.geom)[1])
         force_y = float(tare_wrench(sample.wrench_raw_n, p.pad_mass_kg, p.gravity_m_s2)[1])
         active = p.stage2_enabled and ref.phase == Phase.CONTACT and force_y > p.stage2_force_threshold_n

@@ -12,7 +12,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from sap_leg.core.config import ConfigError, _allowed, _kind_word, block_from_mapping
+from sap_leg.core.config import ConfigError, block_from_mapping, describe_allowed, kind_word
 
 __all__ = ["declare_blocks", "params_source"]
 
@@ -45,7 +45,7 @@ def _descriptor(f: dataclasses.Field[Any]) -> ParameterDescriptor:
         name=f.name,
         type=type_id,
         description=f"{meta['doc']} [{meta['unit']}]",
-        additional_constraints=_allowed(meta, _kind_word(str(f.type))),
+        additional_constraints=describe_allowed(meta, kind_word(str(f.type))),
         read_only=False,
     )
     low, high = meta["low"], meta["high"]
@@ -70,7 +70,7 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
             value = overrides[f.name].value
             if str(f.type) == "float" and isinstance(value, int) and not isinstance(value, bool):
                 raise ConfigError(
-                    f"{where}: key '{f.name}': value {value!r} is not allowed; expected {_allowed(f.metadata, 'a number')} "
+                    f"{where}: key '{f.name}': value {value!r} is not allowed; expected {describe_allowed(f.metadata, 'a number')} "
                     "written with a dot (ROS reads it as an integer)"
                 )
             values[f.name] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value

@@ -17,6 +17,7 @@ import time
 from typing import Any
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sap_leg_interfaces.msg import ActuatorState, Contact, ValveCurrents
@@ -138,7 +139,7 @@ class PlantNode(LegNode):
             # a killed process's publishers leave the graph only when DDS's lease expires (~20 s)
             gone = [m for m in self.missing_endpoints() if "(0 publishers" in m]
             hint = f"; no publisher on: {', '.join(gone)}" if gone else ""
-            self.level = 2
+            self.level = DiagnosticStatus.ERROR
             self.finish(
                 3,
                 f"lockstep stopped: no valve_currents for tick {self.plant.tick} "

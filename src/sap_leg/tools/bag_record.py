@@ -155,7 +155,9 @@ def _starts_with_stamp(store: Any, msgtype: str) -> bool:
 
 def stamp_gaps(stamps: list[int]) -> int:
     """Messages missing from a regular stream, judged by its stamps: the number of periods (the median
-    spacing of distinct stamps) skipped in gaps longer than 1.5 periods. 0 for irregular or short streams."""
+    spacing of distinct stamps) skipped in gaps longer than 1.5 periods. 0 for short streams and for
+    irregular ones (under 80% of spacings within half a period of the median: several publishers or
+    clocks, events), where stamps say nothing about loss."""
     import numpy as np
 
     unique = np.unique(np.asarray(stamps, dtype=np.int64))
@@ -163,7 +165,7 @@ def stamp_gaps(stamps: list[int]) -> int:
         return 0
     spacing = np.diff(unique)
     period = float(np.median(spacing))
-    if period <= 0:
+    if period <= 0 or np.mean(np.abs(spacing - period) <= 0.5 * period) < 0.8:
         return 0
     long = spacing[spacing > 1.5 * period]
     return int(np.sum(np.round(long / period) - 1))

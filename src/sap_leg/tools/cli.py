@@ -175,6 +175,12 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bag_info(args: argparse.Namespace) -> int:
+    from sap_leg.tools.bag_info import bag_info
+
+    return bag_info(Path(args.bag))
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = _Parser(prog="sapleg", description="SAP pneumatic leg: adaptive impedance control stack")
@@ -204,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     rec.set_defaults(func=_cmd_bag_record)
     inf = bag.add_parser("info", help="summary of a rosbag2 directory")
     inf.add_argument("bag")
-    inf.set_defaults(func=lambda a: __import__("sap_leg.tools.bag_info", fromlist=["bag_info"]).bag_info(Path(a.bag)))
+    inf.set_defaults(func=_cmd_bag_info)
     ana = sub.add_parser("analyze", help="metrics, trace and figures of a recorded bag")
     ana.add_argument("bag", help="rosbag2 directory")
     ana.add_argument("--out", required=True, help="output directory")
