@@ -81,9 +81,9 @@ trap 'interrupted=1' INT TERM
 if [ -n "$record" ]; then
   mkdir -p "$(dirname "$record")"
   recorder_prefix=()
-  # with --rt-priority the recorder runs one step below the nodes: still ahead of ordinary processes,
-  # so it keeps up (a starved recorder falls behind the writers' history and loses messages)
-  if [ "$rt_priority" -gt 1 ] && chrt -f $((rt_priority - 1)) true 2> /dev/null; then recorder_prefix=(chrt -f $((rt_priority - 1))); fi
+  # with --rt-priority the recorder runs at the nodes' priority: one step below, it was starved on two
+  # cores, fell behind the writers' 1000-deep histories and lost messages
+  if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
   start recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "^(${namespace}/|/clock\$|/diagnostics\$)" \
     --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace"
 fi

@@ -65,3 +65,17 @@ def test_a_piece_of_a_run_counts_only_the_phases_it_holds() -> None:
         theta_true=np.zeros(4), ground_true={"K_e": 1.0, "K_e_eff": 1.0, "y_e": 0.0},
     )
     assert m["force_err_contact_N"] == pytest.approx([-0.5])
+
+
+def test_a_contact_phase_with_a_hole_in_the_recording_is_not_judged() -> None:
+    trace = synthetic_trace()
+    keep = ~((trace["t"] >= 5.1) & (trace["t"] < 5.9))  # the second contact's middle lost
+    trace = {k: v[keep] for k, v in trace.items()}
+    m = compute_metrics(
+        trace, scenario="holes", duration_s=6.0, wall_s=0.5, initial_phase_s=2.0, contact_s=1.0,
+        theta_true=np.zeros(4), ground_true={"K_e": 1.0, "K_e_eff": 1.0, "y_e": 0.0},
+    )
+    assert m["force_err_contact_N"] == pytest.approx([2.0])
+    import json
+
+    json.dumps(m, allow_nan=False)  # nothing NaN left in the file

@@ -22,7 +22,8 @@ FREE_SETTLE_S = 0.2
 
 
 def contact_phases(trace: dict[str, np.ndarray], *, contact_s: float, after_s: float) -> list[tuple[float, np.ndarray]]:
-    """Planned contact phases starting at or after ``after_s`` whose middle 60% lies in the trace.
+    """Planned contact phases starting at or after ``after_s`` whose middle 60% lies in the trace (with
+    at least half of its samples: a recording with holes there is not judged).
 
     Returns:
         (phase start (s), boolean mask of the middle-60% samples) per phase, in time order.
@@ -39,8 +40,16 @@ def contact_phases(trace: dict[str, np.ndarray], *, contact_s: float, after_s: f
         if t.size == 0 or t[0] > lo + eps or t[-1] < hi - 2e-3:
             continue
         mask = in_contact_phase & (trace["phase_start"] == start) & (t >= lo - eps) & (t < hi - eps)
+        expected = (hi - lo) / tick_s if (tick_s := _tick(t)) > 0 else 0.0
+        if np.count_nonzero(mask) < 0.5 * expected:
+            continue  # a recording with holes there: too few samples to judge the phase
         out.append((float(start), mask))
     return out
+
+
+def _tick(t: np.ndarray) -> float:
+    """The sample period of a trace (s): the median spacing."""
+    return float(np.median(np.diff(t))) if t.size > 1 else 0.0
 
 
 def _fraction(mask: np.ndarray, of: np.ndarray) -> float:
@@ -113,7 +122,18 @@ def compute_metrics(
         ),
         "ground_true": {k: float(v) for k, v in ground_true.items()},
     }
-    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in metrics.items()}
+    return {k: _json_safe(v) for k, v in metrics.items()}
+
+
+def _json_safe(value: Any) -> Any:
+    """NaN (a window without samples) as None, also inside lists and dicts: metrics.json stays JSON."""
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    return value
 
 
 def scenario_metrics(trace: dict[str, np.ndarray], scenario: Any, *, duration_s: float, wall_s: float) -> dict[str, Any]:
