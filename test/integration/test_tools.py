@@ -24,14 +24,15 @@ def sapleg(env: dict[str, str], *args: str, timeout: float = 60.0) -> subprocess
 
 @pytest.fixture(scope="module")
 def live_graph(tmp_path_factory: pytest.TempPathFactory):
-    """A realtime stage12 graph, recorded, running while the tests query it; stopped at the end."""
+    """A realtime stage12 graph, recorded, running while the tests query it; stopped at the end. Normal
+    priority: with the nodes at SCHED_FIFO on two cores, a normal-priority CLI's discovery is starved."""
     tmp = tmp_path_factory.mktemp("live")
     domain = fresh_domain()
     env = graph_env(domain)
     run_dir, bag = tmp / "run", tmp / "bag"
     proc = subprocess.Popen(
         ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration", "60",
-         "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", "20"],
+         "--record", str(bag), "--run-dir", str(run_dir)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
     )
     for line in proc.stdout:
@@ -66,7 +67,8 @@ def test_topic_info_counts_publishers_and_subscribers(live_graph) -> None:
 
 
 def test_topic_hz_reports_about_1_khz(live_graph) -> None:
-    result = sapleg(live_graph["env"], "topic", "hz", f"{NS}/joint_states", "--duration", "3")
+    """The last 2000 arrivals after 5 s: steady state, past any catch-up burst of a CLI that started behind."""
+    result = sapleg(live_graph["env"], "topic", "hz", f"{NS}/joint_states", "--duration", "5", "--window", "2000")
     assert result.returncode == 0, result.stderr
     rates = [float(line.split(":")[1]) for line in result.stdout.splitlines() if line.startswith("average rate:")]
     assert rates and rates[-1] == pytest.approx(1000.0, rel=0.05)
@@ -168,3 +170,53 @@ def test_a_realtime_stage12_run_analyses_close_to_the_reference(tmp_path: Path) 
     assert len(metrics["force_err_contact_N"]) == 5
     assert metrics["force_err_last_N"] < 1.5
     assert metrics["ground_hat_final"]["y_e"] == pytest.approx(-0.48, abs=2e-3)
+
+
+def test_a_split_recording_is_one_bag_whose_metadata_counts_what_its_files_hold(tmp_path: Path) -> None:
+    """bag record -d 1 over a 3 s lockstep run: several MCAP files in one rosbag2 directory; the
+    metadata's per-topic counts equal what the files hold (independent mcap reader); the bag analyses
+    to the reference run's metrics."""
+    import json
+
+    import yaml
+    from mcap.reader import make_reader
+
+    from conftest import launch
+
+    env = graph_env(fresh_domain())
+    bag = tmp_path / "bag"
+    recorder = subprocess.Popen([sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", "-o", str(bag), "-e", f"^{NS}/|^/clock$",
+                                 "-d", "1", "--custom", "scenario=stage12"], env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        assert recorder.stdout.readline().startswith("[record] recording into")
+        run = launch(tmp_path / "graph", "--scenario", "stage12", "--mode", "lockstep", "--duration", "3", record=False,
+                     domain=int(env["ROS_DOMAIN_ID"]))
+        assert run.returncode == 0, run.stderr
+    finally:
+        recorder.send_signal(signal.SIGINT)
+        report, _ = recorder.communicate(timeout=60)
+    assert "/sap/leg/joint_states: 3000" in report
+    files = sorted(bag.glob("*.mcap"))
+    assert len(files) >= 2 and not (bag / ".parts").exists()
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["relative_file_paths"] == [f.name for f in sorted(files, key=lambda f: int(f.stem.rsplit("_", 1)[1]))]
+    held: dict[str, int] = {}
+    for f in files:
+        with f.open("rb") as stream:
+            for _, channel, _ in make_reader(stream).iter_messages():
+                held[channel.topic] = held.get(channel.topic, 0) + 1
+    assert {t["topic_metadata"]["name"]: t["message_count"] for t in info["topics_with_message_count"]} == held
+    assert info["message_count"] == sum(held.values())
+    assert held[f"{NS}/joint_states"] == 3000
+    out = tmp_path / "analysis"
+    assert sapleg(env, "analyze", str(bag), "--out", str(out), timeout=300).returncode == 0
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.metrics import scenario_metrics
+    from sap_leg.core.reference_run import simulate
+
+    reference = scenario_metrics(simulate(scenario=load_scenario("stage12"), duration_s=3.0).trace, load_scenario("stage12"), duration_s=3.0, wall_s=1.0)
+    analysed = json.loads((out / "metrics.json").read_text())
+    assert analysed["pos_rms_free_m"] == pytest.approx(reference["pos_rms_free_m"], abs=1e-12)
+    assert analysed["theta_hat_final"] == reference["theta_hat_final"]
+    info_out = sapleg(env, "bag", "info", str(bag))
+    assert info_out.returncode == 0 and f"Count: 3000" in info_out.stdout and files[1].name in info_out.stdout

@@ -1,4 +1,5 @@
-"""``sapleg bag record``: record topics of a live ROS 2 graph into a rosbag2 directory (MCAP by default).
+"""``sapleg bag record``: record topics of a live ROS 2 graph into a rosbag2 directory (MCAP by default,
+split into several storage files with ``-d``).
 
 Messages are taken as serialized bytes (raw subscriptions) and written straight into a rosbags Writer;
 each topic is subscribed with the reliability and durability its publishers offer, and topics that
@@ -17,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["RecordOptions", "record", "stamp_gaps"]
+__all__ = ["RecordOptions", "SplitWriter", "record", "stamp_gaps"]
 
 DISCOVERY_PERIOD_S = 0.05
 DRAIN_QUIET_S = 0.2
@@ -37,6 +38,7 @@ class RecordOptions:
     exclude_regex: str | None = None
     storage: str = "mcap"
     duration_s: float | None = None
+    split_s: float | None = None
     custom_data: dict[str, str] = field(default_factory=dict)
 
     def wants(self, topic: str) -> bool:
@@ -50,13 +52,91 @@ class RecordOptions:
         return self.all_topics
 
 
+class SplitWriter:
+    """A rosbag2 directory written as one or more storage files (``<name>_<i>.mcap``, a new one every
+    ``split_s`` seconds of wall time): each part is a rosbags bag of its own until :meth:`close`
+    moves the files in and writes one metadata.yaml that lists them all."""
+
+    def __init__(self, output: Path, plugin: Any, split_s: float | None, custom_data: dict[str, str]) -> None:
+        self.output = output
+        self.plugin = plugin
+        self.split_s = split_s
+        self.custom_data = custom_data
+        output.mkdir(parents=True)
+        self.parts_dir = output / ".parts"
+        self.parts: list[Path] = []
+        self.topics: list[tuple[str, str, Any]] = []
+        self.connections: dict[str, Any] = {}
+        self._open()
+
+    def _open(self) -> None:
+        from rosbags.rosbag2 import Writer
+
+        path = self.parts_dir / f"{self.output.name}_{len(self.parts)}"
+        self.parts.append(path)
+        self.writer = Writer(path, version=9, storage_plugin=self.plugin)
+        self.writer.open()
+        for key, value in self.custom_data.items():
+            self.writer.set_custom_data(key, value)
+        for topic, msgtype, store in self.topics:
+            self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
+        self.part_started = time.monotonic()
+
+    def add_topic(self, topic: str, msgtype: str, store: Any) -> None:
+        """Start recording ``topic`` (in this part and the following ones)."""
+        self.topics.append((topic, msgtype, store))
+        self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
+
+    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        """Write one serialized message, opening the next part when the split time has passed."""
+        if self.split_s is not None and time.monotonic() - self.part_started >= self.split_s:
+            self.writer.close()
+            self._open()
+        self.writer.write(self.connections[topic], timestamp_ns, data)
+
+    def close(self) -> None:
+        """Close the last part and assemble the parts into one rosbag2 directory."""
+        import shutil
+
+        import yaml
+
+        self.writer.close()
+        infos = []
+        for part in self.parts:
+            info = yaml.safe_load((part / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+            for name in info["relative_file_paths"]:
+                (part / name).rename(self.output / name)
+            infos.append(info)
+        shutil.rmtree(self.parts_dir)
+        combined = dict(infos[0])
+        starts = [i["starting_time"]["nanoseconds_since_epoch"] for i in infos if i["message_count"]]
+        ends = [i["starting_time"]["nanoseconds_since_epoch"] + i["duration"]["nanoseconds"] for i in infos if i["message_count"]]
+        start = min(starts) if starts else infos[0]["starting_time"]["nanoseconds_since_epoch"]
+        combined["starting_time"] = {"nanoseconds_since_epoch": start}
+        combined["duration"] = {"nanoseconds": (max(ends) - start) if ends else 0}
+        combined["message_count"] = sum(i["message_count"] for i in infos)
+        combined["relative_file_paths"] = [name for i in infos for name in i["relative_file_paths"]]
+        combined["files"] = [f for i in infos for f in i["files"]]
+        topics: dict[str, dict[str, Any]] = {}
+        for info in infos:
+            for entry in info["topics_with_message_count"]:
+                name = entry["topic_metadata"]["name"]
+                if name in topics:
+                    topics[name]["message_count"] += entry["message_count"]
+                else:
+                    topics[name] = dict(entry)
+        combined["topics_with_message_count"] = list(topics.values())
+        text = yaml.safe_dump({"rosbag2_bagfile_information": combined}, sort_keys=False)
+        (self.output / "metadata.yaml").write_text(text, encoding="utf-8")
+
+
 def record(options: RecordOptions) -> int:
     """Record until SIGINT/SIGTERM or ``duration_s``; returns the exit status."""
     import rclpy
     from rclpy.clock import Clock, ClockType
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
-    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2 import StoragePlugin
 
     from sap_leg.tools.schemas import typestore
     from sap_leg.tools.topic import matched_qos, message_class
@@ -66,10 +146,7 @@ def record(options: RecordOptions) -> int:
         print(f"sapleg bag record: error: {options.output} exists already; choose a new -o directory", file=sys.stderr)
         return 2
     plugin = StoragePlugin.MCAP if options.storage == "mcap" else StoragePlugin.SQLITE3
-    writer = Writer(options.output, version=9, storage_plugin=plugin)
-    writer.open()
-    for key, value in options.custom_data.items():
-        writer.set_custom_data(key, value)
+    writer = SplitWriter(options.output, plugin, options.split_s, options.custom_data)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(f"sapleg_recorder_{__import__('os').getpid()}")
     connections: dict[str, Any] = {}
@@ -95,16 +172,16 @@ def record(options: RecordOptions) -> int:
                 continue
             if not node.get_publishers_info_by_topic(topic):
                 continue
-            connection = writer.add_connection(topic, msgtype, typestore=store)
-            connections[topic] = connection
+            writer.add_topic(topic, msgtype, store)
+            connections[topic] = msgtype
             counts[topic] = 0
             msg_class = message_class(msgtype)
 
             stamped = _starts_with_stamp(store, msgtype)
             stamps[topic] = []
 
-            def on_message(data: bytes, topic: str = topic, connection: Any = connection, stamped: bool = stamped) -> None:
-                writer.write(connection, time.time_ns(), data)
+            def on_message(data: bytes, topic: str = topic, stamped: bool = stamped) -> None:
+                writer.write(topic, time.time_ns(), data)
                 counts[topic] += 1
                 if stamped and len(data) >= 12:
                     sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)

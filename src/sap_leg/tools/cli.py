@@ -102,7 +102,7 @@ def _cmd_bag_record(args: argparse.Namespace) -> int:
     return record(
         RecordOptions(
             output=Path(args.output), topics=args.topics, all_topics=args.all, include_regex=args.regex,
-            exclude_regex=args.exclude, storage=args.storage, duration_s=args.duration,
+            exclude_regex=args.exclude, storage=args.storage, duration_s=args.duration, split_s=args.split,
             custom_data=dict(item.split("=", 1) for item in args.custom),
         )
     )
@@ -206,6 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("-x", "--exclude", help="leave out topics matching this regular expression")
     rec.add_argument("-s", "--storage", choices=("mcap", "sqlite3"), default="mcap")
     rec.add_argument("--duration", type=_duration, help="stop after this many seconds (wall)")
+    rec.add_argument("-d", "--max-bag-duration", dest="split", type=_duration, help="start a new storage file every SPLIT_S seconds")
     rec.add_argument("--custom", action="append", default=[], type=_key_value, metavar="KEY=VALUE", help="custom_data entry of metadata.yaml")
     rec.set_defaults(func=_cmd_bag_record)
     inf = bag.add_parser("info", help="summary of a rosbag2 directory")

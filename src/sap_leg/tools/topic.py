@@ -12,8 +12,14 @@ import numpy as np
 
 __all__ = ["echo", "hz", "info", "list_topics", "matched_qos", "message_class"]
 
+DISCOVERY_MIN_S = 3.5
+"""There is no daemon: a command listens at least this long for the graph's endpoints (s). Measured
+here: a new participant usually sees the whole graph within 0.3-0.9 s, but now and then one peer only
+shows up with Fast DDS's periodic announcement, ~3 s later..."""
 DISCOVERY_SETTLE_S = 0.5
-DISCOVERY_MAX_S = 3.0
+"""...then until nothing new has appeared for this long (s)..."""
+DISCOVERY_MAX_S = 8.0
+"""...and at most this long (s)."""
 
 
 def message_class(msgtype: str) -> Any:
@@ -62,16 +68,19 @@ class _Session:
             self.executor.spin_once(timeout_sec=min(0.05, left))
 
     def settle(self) -> list[tuple[str, list[str]]]:
-        """Topics once discovery has stopped finding new ones (or after DISCOVERY_MAX_S)."""
+        """Topics once discovery has stopped finding new topics or endpoints (or after DISCOVERY_MAX_S)."""
         start, last, seen = time.monotonic(), time.monotonic(), None
         while time.monotonic() - start < DISCOVERY_MAX_S:
             self.spin_for(0.05)
-            now = sorted((n, tuple(t)) for n, t in self.node.get_topic_names_and_types())
+            now = sorted(
+                (n, tuple(t), self.node.count_publishers(n), self.node.count_subscribers(n))
+                for n, t in self.node.get_topic_names_and_types()
+            )
             if now != seen:
                 seen, last = now, time.monotonic()
-            elif time.monotonic() - last >= DISCOVERY_SETTLE_S:
+            elif time.monotonic() - last >= DISCOVERY_SETTLE_S and time.monotonic() - start >= DISCOVERY_MIN_S:
                 break
-        return [(n, list(t)) for n, t in (seen or [])]
+        return [(n, list(t)) for n, t, _, _ in (seen or [])]
 
     def wait_for_publisher(self, topic: str, timeout_s: float) -> str | None:
         """The topic's type once it has a publisher, or None after ``timeout_s``."""
