@@ -219,4 +219,4 @@ def test_a_split_recording_is_one_bag_whose_metadata_counts_what_its_files_hold(
     assert analysed["pos_rms_free_m"] == pytest.approx(reference["pos_rms_free_m"], abs=1e-12)
     assert analysed["theta_hat_final"] == reference["theta_hat_final"]
     info_out = sapleg(env, "bag", "info", str(bag))
-    assert info_out.returncode == 0 and f"Count: 3000" in info_out.stdout and files[1].name in info_out.stdout
+    assert info_out.returncode == 0 and "Count: 3000" in info_out.stdout and files[1].name in info_out.stdout
