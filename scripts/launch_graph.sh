@@ -2,15 +2,17 @@
 # Bring up the whole graph: coordinator, controller, valve_loop, plant (and a recorder with --record).
 #   scripts/launch_graph.sh --scenario NAME --mode lockstep|realtime --duration S [--record DIR]
 #                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
+#                           [--wait-for-recorders N]
 # Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
 # prints a summary. A node that dies is reported (exit status or signal); the rest are stopped and the
 # exit status is 1, unless --keep-going keeps the others up (restart the node by hand with
 # scripts/start_node.sh). Ctrl-C stops the graph cleanly and closes the bag. Logs: RUN_DIR/logs/.
+# --wait-for-recorders N: the plant also waits for N recorders started by you (on every topic and /clock).
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
-scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0
+usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
@@ -20,6 +22,7 @@ while [ $# -gt 0 ]; do
     --namespace) namespace=${2:-}; shift 2 || usage;;
     --run-dir) run_dir=${2:-}; shift 2 || usage;;
     --rt-priority) rt_priority=${2:-}; shift 2 || usage;;
+    --wait-for-recorders) external_recorders=${2:-}; shift 2 || usage;;
     --keep-going) keep_going=1; shift;;
     -h|--help) usage;;
     *) echo "launch_graph.sh: unknown argument '$1'" >&2; usage;;
@@ -31,6 +34,9 @@ if ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]] || [ "$(awk -v d="$duration" 'BEG
   echo "launch_graph.sh: --duration must be a number of seconds > 0, got '$duration'" >&2; exit 2
 fi
 case "$namespace" in /*) ;; *) echo "launch_graph.sh: --namespace must start with /, got '$namespace'" >&2; exit 2;; esac
+if ! [[ "$external_recorders" =~ ^[0-9]$ ]]; then
+  echo "launch_graph.sh: --wait-for-recorders must be an integer in 0..9, got '$external_recorders'" >&2; exit 2
+fi
 if ! [[ "$rt_priority" =~ ^[0-9]+$ ]] || [ "$rt_priority" -gt 99 ]; then
   echo "launch_graph.sh: --rt-priority must be an integer in 0..99, got '$rt_priority'" >&2; exit 2
 fi
@@ -42,7 +48,7 @@ fi
 py="$root/.venv/bin/python"
 [ -n "$run_dir" ] || run_dir="$root/out/graph/$(date +%Y%m%d-%H%M%S)-$scenario-$mode-$$"
 mkdir -p "$run_dir/logs"
-recorders=0; [ -n "$record" ] && recorders=1
+recorders=$external_recorders; [ -n "$record" ] && recorders=$((recorders + 1))
 "$root/.venv/bin/sapleg" params --scenario "$scenario" --out-dir "$run_dir/params" --mode "$mode" \
   --duration "$duration" --expected-recorders "$recorders" > /dev/null || exit 2
 

@@ -136,13 +136,13 @@ def test_sqlite3_recording_analyses_like_mcap(tmp_path: Path) -> None:
     results = {}
     for storage in ("mcap", "sqlite3"):
         bag = tmp_path / f"bag-{storage}"
-        recorder = subprocess.Popen([sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", "-o", str(bag), "-e", f"^{NS}/",
+        recorder = subprocess.Popen([sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", "-o", str(bag), "-e", f"^{NS}/|^/clock$",
                                      "-s", storage, "--custom", "scenario=stage12"], env=env, stdout=subprocess.PIPE, text=True)
         try:
             from conftest import launch
 
-            run = launch(tmp_path / storage, "--scenario", "stage12", "--mode", "lockstep", "--duration", "4", record=False,
-                         domain=int(env["ROS_DOMAIN_ID"]))
+            run = launch(tmp_path / storage, "--scenario", "stage12", "--mode", "lockstep", "--duration", "4", "--wait-for-recorders", "1",
+                         record=False, domain=int(env["ROS_DOMAIN_ID"]))
             assert run.returncode == 0, run.stderr
         finally:
             recorder.send_signal(signal.SIGINT)
@@ -189,8 +189,8 @@ def test_a_split_recording_is_one_bag_whose_metadata_counts_what_its_files_hold(
                                  "-d", "1", "--custom", "scenario=stage12"], env=env, stdout=subprocess.PIPE, text=True)
     try:
         assert recorder.stdout.readline().startswith("[record] recording into")
-        run = launch(tmp_path / "graph", "--scenario", "stage12", "--mode", "lockstep", "--duration", "3", record=False,
-                     domain=int(env["ROS_DOMAIN_ID"]))
+        run = launch(tmp_path / "graph", "--scenario", "stage12", "--mode", "lockstep", "--duration", "3", "--wait-for-recorders", "1",
+                     record=False, domain=int(env["ROS_DOMAIN_ID"]))
         assert run.returncode == 0, run.stderr
     finally:
         recorder.send_signal(signal.SIGINT)
