@@ -14,7 +14,7 @@ from sap_leg.core.config import CoordinatorParams
 from sap_leg.core.gait import contact_force_reference, cycloid, phase_at, quintic
 from sap_leg.core.ground_estimator import ground_prediction, stage2_update
 from sap_leg.core.impedance import tare_wrench
-from sap_leg.core.leg import forward_kinematics, make_geometry
+from sap_leg.core.leg import forward_kinematics, geometry_from
 from sap_leg.core.signals import GroundEstimate, Phase, Reference, SensorSample
 
 __all__ = ["Coordinator"]
@@ -27,9 +27,8 @@ class Coordinator:
         self.params = params
         self.h = control_period_s
         self.tick_s = tick_s
-        l1, l2 = params.link_lengths_m
-        # lc and the mass parameters do not enter the foot position
-        self.geom = make_geometry(l1_m=l1, l2_m=l2, lc1_m=0.5 * l1, lc2_m=0.5 * l2, gravity_m_s2=params.gravity_m_s2)
+        # the COM positions do not enter the foot position: any fraction will do
+        self.geom = geometry_from(params.link_lengths_m, (0.5, 0.5), params.gravity_m_s2)
         self.reset()
 
     def reset(self) -> None:

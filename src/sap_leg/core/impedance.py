@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from sap_leg.core.config import ControllerParams
-from sap_leg.core.leg import cartesian_regressor, forward_kinematics, jacobian, make_geometry, matvec2, matvec2_t
+from sap_leg.core.leg import cartesian_regressor, forward_kinematics, geometry_from, jacobian, matvec2, matvec2_t
 from sap_leg.core.signals import ParameterEstimate, Reference, SensorSample, TorqueCommand
 
 __all__ = ["ImpedanceController", "impedance_step", "tare_wrench"]
@@ -95,11 +95,7 @@ class ImpedanceController:
     def __init__(self, params: ControllerParams, control_period_s: float) -> None:
         self.params = params
         self.h = control_period_s
-        l1, l2 = params.link_lengths_m
-        self.geom = make_geometry(
-            l1_m=l1, l2_m=l2, lc1_m=params.com_fraction[0] * l1, lc2_m=params.com_fraction[1] * l2,
-            gravity_m_s2=params.gravity_m_s2,
-        )
+        self.geom = geometry_from(params.link_lengths_m, params.com_fraction, params.gravity_m_s2)
         self._m_r = np.asarray(params.target_inertia_kg)
         self._b_r = np.asarray(params.target_damping_n_s_per_m)
         self._k_r = np.asarray(params.target_stiffness_n_per_m)

@@ -27,6 +27,7 @@ __all__ = [
     "cartesian_regressor",
     "fk_scalar",
     "forward_kinematics",
+    "geometry_from",
     "inverse_kinematics",
     "jacobian",
     "jacobian_scalar",
@@ -53,6 +54,12 @@ def make_geometry(
         float64 array ``[l1, l2, lc1, lc2, g]`` (m, m, m, m, m/s^2).
     """
     return np.array([l1_m, l2_m, lc1_m, lc2_m, gravity_m_s2], dtype=np.float64)
+
+
+def geometry_from(link_lengths_m: tuple[float, float], com_fraction: tuple[float, float], gravity_m_s2: float) -> np.ndarray:
+    """The kernels' geometry from a parameter block's link lengths (m), COM fractions (-) and gravity (m/s^2)."""
+    l1, l2 = link_lengths_m
+    return make_geometry(l1_m=l1, l2_m=l2, lc1_m=com_fraction[0] * l1, lc2_m=com_fraction[1] * l2, gravity_m_s2=gravity_m_s2)
 
 
 @njit(cache=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from sap_leg.core.config import PlantParams
-from sap_leg.core.leg import bias_torque, inverse_kinematics, jacobian, make_geometry
+from sap_leg.core.leg import bias_torque, geometry_from, inverse_kinematics, jacobian
 from sap_leg.core.plant_model import (
     P_B,
     P_BE,
@@ -40,12 +40,8 @@ __all__ = ["Plant", "plant_parameter_vector"]
 
 def plant_parameter_vector(params: PlantParams) -> np.ndarray:
     """Pack the true parameters for the numba kernels (layout: sap_leg.core.plant_model.P_*)."""
-    l1, l2 = params.link_lengths_m
     P = np.zeros(PARAM_SIZE)
-    P[P_GEOM : P_GEOM + 5] = make_geometry(
-        l1_m=l1, l2_m=l2, lc1_m=params.com_fraction[0] * l1, lc2_m=params.com_fraction[1] * l2,
-        gravity_m_s2=params.gravity_m_s2,
-    )
+    P[P_GEOM : P_GEOM + 5] = geometry_from(params.link_lengths_m, params.com_fraction, params.gravity_m_s2)
     P[P_THETA : P_THETA + 4] = theta_true(params)
     P[P_B : P_B + 2] = params.actuator_B_per_s
     P[P_G : P_G + 2] = params.actuator_G_n_m_per_a_s

@@ -48,8 +48,7 @@ def simulate(*, scenario: Scenario, duration_s: float) -> RunResult:
     controller = ImpedanceController(scenario.controller, schedule.control_period_s)
     valve = ValveLoop(scenario.valve_loop)
     n = schedule.ticks_for(duration_s)
-    p = scenario.plant
-    recorder = TraceRecorder(n, schedule.tick_s, plant.geom, np.array([0.0, p.pad_mass_kg * p.gravity_m_s2]))
+    recorder = TraceRecorder.for_plant(n, schedule.tick_s, scenario.plant)
     commands: dict[int, np.ndarray] = {}
     sample = plant.sample()
     start = time.perf_counter()

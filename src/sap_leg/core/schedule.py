@@ -23,7 +23,7 @@ from typing import Any
 
 from sap_leg.core.config import ScheduleParams
 
-__all__ = ["Schedule", "TickInbox"]
+__all__ = ["Schedule", "TickInbox", "WallSchedule"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +79,15 @@ class Schedule:
             inputs.append(("torque_command", source))
         return inputs
 
+    def oldest_tick_needed(self, topic: str, next_tick: int) -> int:
+        """The oldest tick of ``topic`` that a block at ``next_tick`` or later can still consume: the
+        torque command is consumed from the latest control tick (lag included), every other input at
+        its own tick."""
+        if topic == "torque_command":
+            source = self.torque_command_source(next_tick)
+            return 0 if source is None else source
+        return next_tick
+
     def plant_inputs(self, tick: int) -> list[tuple[str, int]]:
         """What the plant consumes to integrate from ``tick`` to ``tick + 1``."""
         return [("valve_currents", tick)]
@@ -106,3 +115,25 @@ class TickInbox:
         """Forget ``topic``'s values of ticks before ``below_tick``."""
         for key in [k for k in self.values if k[0] == topic and k[1] < below_tick]:
             del self.values[key]
+
+
+@dataclass
+class WallSchedule:
+    """Periods of a realtime loop on a fixed wall-clock grid, started at ``origin_s``.
+
+    ``advance(now)`` tells how many periods have begun since the last call: 0 (nothing to do), 1 (on
+    time), more (periods were skipped). The grid never shifts with late calls (rclpy's EventsExecutor
+    re-arms a timer from its late call; a plain 1 kHz timer drifted to ~965 Hz under load here).
+    ``done`` is the index of the last period handled (-1: none yet).
+    """
+
+    period_s: float
+    origin_s: float
+    done: int = -1
+
+    def advance(self, now_s: float) -> int:
+        """Periods begun since the last call, marking them handled."""
+        current = int((now_s - self.origin_s) // self.period_s)
+        begun = max(0, current - self.done)
+        self.done = max(self.done, current)
+        return begun

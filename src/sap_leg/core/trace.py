@@ -11,9 +11,11 @@ analysis of a recorded bag, so metrics and figures have one source. Fields (SI u
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from sap_leg.core.leg import forward_kinematics
+from sap_leg.core.leg import forward_kinematics, geometry_from
 from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Reference, SensorSample, TorqueCommand, ValveCommand
 
 __all__ = ["TRACE_FIELDS", "TraceRecorder"]
@@ -63,6 +65,14 @@ class TraceRecorder:
         self.tare_n = tare_n
         self.data = {name: np.zeros((n, *shape), dtype=kind) for name, (shape, kind) in TRACE_FIELDS.items()}
         self.count = 0
+
+    @classmethod
+    def for_plant(cls, n: int, tick_s: float, plant: Any) -> TraceRecorder:
+        """A recorder whose foot position and tare use the plant's truth (``PlantParams``)."""
+        from sap_leg.core.impedance import tare_wrench
+
+        geom = geometry_from(plant.link_lengths_m, plant.com_fraction, plant.gravity_m_s2)
+        return cls(n, tick_s, geom, tare_wrench(np.zeros(2), plant.pad_mass_kg, plant.gravity_m_s2))
 
     def add(
         self,

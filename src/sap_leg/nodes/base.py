@@ -22,7 +22,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from sap_leg.core.config import ConfigError, GraphParams, ScheduleParams
-from sap_leg.core.schedule import Schedule, TickInbox
+from sap_leg.core.schedule import Schedule, TickInbox, WallSchedule
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.stats import LoopStats
 from sap_leg.nodes.conversions import tick_of_stamp
@@ -89,7 +89,7 @@ class LegNode(Node):
 
         def receive(msg: Any) -> None:
             tick = tick_of_stamp(msg.header.stamp, self.tick_ns)
-            if tick < self._oldest_needed(topic, self.next_tick):
+            if tick < self.schedule.oldest_tick_needed(topic, self.next_tick):
                 return  # already consumed (a transient-local history replayed to a late reader)
             self.arrival[(topic, tick)] = time.monotonic()
             self.inbox.put(topic, tick, msg)
@@ -110,20 +110,18 @@ class LegNode(Node):
         """Run ``step`` once per ``period_s`` of wall time, on the node's own fixed schedule.
 
         The timer wakes ``WAKES_PER_PERIOD`` times per period and runs ``step`` at the first wake of each
-        new period, so a late callback does not shift the schedule (rclpy's EventsExecutor re-arms a
-        timer from its late call, which drifted a 1 kHz loop to ~965 Hz under load here); a period with
-        no wake at all counts as an overrun.
+        new period of a :class:`WallSchedule`, so a late callback does not shift the schedule; a period
+        with no wake at all counts as an overrun.
         """
-        origin = time.monotonic()
-        state = {"period": -1}
+        grid = WallSchedule(period_s, time.monotonic())
 
         def wake() -> None:
-            period = int((time.monotonic() - origin) / period_s)
-            if period <= state["period"]:
+            first = grid.done < 0
+            begun = grid.advance(time.monotonic())
+            if begun == 0:
                 return
-            if state["period"] >= 0 and period > state["period"] + 1:
-                self.stats.overruns += period - state["period"] - 1
-            state["period"] = period
+            if not first:
+                self.stats.overruns += begun - 1
             step()
 
         self.create_timer(period_s / WAKES_PER_PERIOD, wake, clock=self.steady)
@@ -162,17 +160,10 @@ class LegNode(Node):
             self.next_tick += self.loop_period_ticks
             self.prune(self.next_tick)
 
-    def _oldest_needed(self, topic: str, next_tick: int) -> int:
-        """The oldest tick of ``topic`` that the ticks from ``next_tick`` on can still consume."""
-        if topic == "torque_command":
-            source = self.schedule.torque_command_source(next_tick)
-            return 0 if source is None else source
-        return next_tick
-
     def prune(self, next_tick: int) -> None:
         """Forget inputs older than any future tick can need."""
         for topic in {t for t, _ in self.inbox.values}:
-            self.inbox.prune(topic, self._oldest_needed(topic, next_tick))
+            self.inbox.prune(topic, self.schedule.oldest_tick_needed(topic, next_tick))
         for key in [k for k in self.arrival if 0 <= k[1] < next_tick - 1]:
             del self.arrival[key]
 

@@ -11,12 +11,12 @@ from geometry_msgs.msg import WrenchStamped
 from sap_leg_interfaces.msg import (
     ActuatorState,
     Contact,
-    GroundEstimate as GroundEstimateMsg,
-    ParameterEstimate as ParameterEstimateMsg,
-    Reference as ReferenceMsg,
-    TorqueCommand as TorqueCommandMsg,
     ValveCurrents,
 )
+from sap_leg_interfaces.msg import GroundEstimate as GroundEstimateMsg
+from sap_leg_interfaces.msg import ParameterEstimate as ParameterEstimateMsg
+from sap_leg_interfaces.msg import Reference as ReferenceMsg
+from sap_leg_interfaces.msg import TorqueCommand as TorqueCommandMsg
 from sensor_msgs.msg import JointState
 
 from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Reference, SensorSample, TorqueCommand, ValveCommand

@@ -11,7 +11,6 @@ realtime: a 1 kHz wall-clock timer integrates the ticks that are due with the la
 from __future__ import annotations
 
 import copy
-import math
 import sys
 import time
 from typing import Any
@@ -25,6 +24,7 @@ from sensor_msgs.msg import JointState
 
 from sap_leg.core.config import PlantParams
 from sap_leg.core.plant import Plant
+from sap_leg.core.schedule import WallSchedule
 from sap_leg.nodes.base import LegNode, run_node
 from sap_leg.nodes.conversions import sample_to_msgs, stamp_of_tick, tick_of_stamp
 from sap_leg.nodes.topics import TOPICS, qos_for
@@ -90,6 +90,7 @@ class PlantNode(LegNode):
         print(f"[plant] graph connected after {time.monotonic() - self.wait_started:.2f} s ({self.graph.mode})", flush=True)
         self.last_progress = time.monotonic()
         self.run_started = time.monotonic()
+        self.grid = WallSchedule(self.schedule.tick_s, self.run_started, done=0)  # tick 0 is published now
         self._publish_sample()
         if not self.lockstep:
             self.create_timer(self.schedule.tick_s, self._realtime_tick, clock=self.steady)
@@ -149,9 +150,8 @@ class PlantNode(LegNode):
     def _realtime_tick(self) -> None:
         if self.exit_code is not None:
             return
-        due = int(math.floor((time.monotonic() - self.run_started) / self.schedule.tick_s))
-        behind = due - self.plant.tick
-        if behind <= 0:
+        behind = self.grid.advance(time.monotonic())
+        if behind == 0:
             return
         if behind > 1:
             self.stats.overruns += 1

@@ -15,7 +15,6 @@ from typing import Any
 import numpy as np
 
 from sap_leg.core.config import Scenario
-from sap_leg.core.leg import make_geometry
 from sap_leg.core.trace import TraceRecorder
 
 __all__ = ["BagError", "BagTrace", "bag_custom_data", "trace_from_bag"]
@@ -121,10 +120,7 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
     ticks = np.array(sorted(set(msgs["joint_states"]) & set(msgs["foot_wrench"]) & set(msgs["actuator_state"]) & set(msgs["contact"])), dtype=np.int64)
     if ticks.size == 0:
         raise BagError(f"{bag}: no tick has all of {', '.join(SENSOR_TOPICS)}")
-    p = scenario.plant
-    l1, l2 = p.link_lengths_m
-    geom = make_geometry(l1_m=l1, l2_m=l2, lc1_m=p.com_fraction[0] * l1, lc2_m=p.com_fraction[1] * l2, gravity_m_s2=p.gravity_m_s2)
-    recorder = TraceRecorder(len(ticks), scenario.schedule.tick_s, geom, np.array([0.0, p.pad_mass_kg * p.gravity_m_s2]))
+    recorder = TraceRecorder.for_plant(len(ticks), scenario.schedule.tick_s, scenario.plant)
     held = {name: _held(msgs[name], ticks) for name in HELD_TOPICS}
     for i, tick in enumerate(ticks):
         if any(held[name][i] is None for name in ("reference", "ground_estimate", "parameter_estimate", "valve_currents")):

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main"]
+__all__ = ["graph_env", "main"]
 
 ROOT = Path(__file__).resolve().parents[3]
 NS = "/sap/leg"
@@ -59,7 +59,8 @@ else:
 '''
 
 
-def _env(domain: int) -> dict[str, str]:
+def graph_env(domain: int) -> dict[str, str]:
+    """The environment of a benchmark graph: its own domain, discovery kept on this machine."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -73,7 +74,7 @@ def _launch(work: Path, mode: str, duration: float, domain: int, rt_priority: in
     start = time.monotonic()
     subprocess.run(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", mode,
                     "--duration", str(duration), "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", str(rt_priority)],
-                   env=_env(domain), check=True, stdout=subprocess.DEVNULL)
+                   env=graph_env(domain), check=True, stdout=subprocess.DEVNULL)
     return read_summaries(run_dir / "logs"), bag, time.monotonic() - start
 
 
@@ -98,7 +99,7 @@ def _topic_rates(bag: Path, duration: float) -> dict[str, float]:
 
 
 def _ping_pong(domain: int, n: int = 5000) -> tuple[float, float]:
-    env = _env(domain)
+    env = graph_env(domain)
     echo = subprocess.Popen([sys.executable, "-c", PING_PONG, "echo", str(n)], env=env)
     try:
         out = subprocess.run([sys.executable, "-c", PING_PONG, "ping", str(n)], env=env, capture_output=True, text=True, check=True, timeout=120)

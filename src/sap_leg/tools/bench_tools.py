@@ -9,7 +9,6 @@ with CDR deserialization).
 from __future__ import annotations
 
 import argparse
-import os
 import re
 import subprocess
 import sys
@@ -23,7 +22,9 @@ ROOT = Path(__file__).resolve().parents[3]
 
 
 def _record_run(work: Path, mode: str, duration: float, domain: int) -> tuple[Path, str]:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    from sap_leg.tools.bench_graph import graph_env
+
+    env = graph_env(domain)
     bag, run_dir = work / f"{mode}-bag", work / f"{mode}-run"
     subprocess.run(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", mode, "--duration", str(duration),
                     "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", "20"], env=env, check=True, stdout=subprocess.DEVNULL)

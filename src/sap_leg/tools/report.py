@@ -13,18 +13,11 @@ from typing import Any
 
 import numpy as np
 
+from sap_leg.tools.summary import ROWS as SUMMARY_ROWS
+
 __all__ = ["write_report"]
 
-ROWS = (
-    ("pos_rms_free_m", "free-motion position RMS", "mm", 1e3),
-    ("force_err_last_N", "force error, last contact", "N", 1.0),
-    ("slip_fraction", "slip / in-contact time after 2 s", "%", 100.0),
-    ("swing_contact_fraction", "swing time on the belt", "%", 100.0),
-    ("no_contact_fraction", "planned contact in the air", "%", 100.0),
-    ("current_peak_A", "peak valve current", "mA", 1e3),
-    ("current_saturation_fraction", "time at the current limit", "%", 100.0),
-    ("wall_s", "wall time", "s", 1.0),
-)
+ROWS = (*SUMMARY_ROWS, ("no_contact_fraction", "planned contact in the air", "%", 100.0))
 
 
 def _figure(runs: list[tuple[str, dict[str, np.ndarray]]], title: str, panels: list[tuple[str, str, str, int | None, str | None]]) -> str:

@@ -9,23 +9,25 @@ from pathlib import Path
 __all__ = ["format_summary", "main"]
 
 ROWS = (
-    ("pos_rms_free_m", "free-motion position RMS (mm)", 1e3),
-    ("force_err_last_N", "last contact force error (N)", 1.0),
-    ("slip_fraction", "slip / in-contact time after 2 s (%)", 100.0),
-    ("swing_contact_fraction", "swing time on the belt (%)", 100.0),
-    ("current_peak_A", "peak valve current (mA)", 1e3),
-    ("current_saturation_fraction", "time at the current limit (%)", 100.0),
-    ("wall_s", "wall time of the run (s)", 1.0),
+    ("pos_rms_free_m", "free-motion position RMS", "mm", 1e3),
+    ("force_err_last_N", "last contact force error", "N", 1.0),
+    ("slip_fraction", "slip / in-contact time after 2 s", "%", 100.0),
+    ("swing_contact_fraction", "swing time on the belt", "%", 100.0),
+    ("current_peak_A", "peak valve current", "mA", 1e3),
+    ("current_saturation_fraction", "time at the current limit", "%", 100.0),
+    ("wall_s", "wall time of the run", "s", 1.0),
 )
+"""(metrics.json key, label, unit, scale to the unit) of the rows runs are compared by."""
 
 
 def format_summary(metrics: list[dict[str, object]]) -> str:
     """A plain-text table: one column per run, one row per metric."""
     names = [str(m.get("label") or m.get("scenario", "?")) for m in metrics]
-    width = max(len(label) for _, label, _ in ROWS)
+    labels = [f"{label} ({unit})" for _, label, unit, _ in ROWS]
+    width = max(len(label) for label in labels)
     col = max(12, *(len(n) + 2 for n in names))
     lines = [" " * width + "".join(f"{n:>{col}}" for n in names)]
-    for key, label, scale in ROWS:
+    for (key, _, _, scale), label in zip(ROWS, labels):
         cells = []
         for m in metrics:
             value = m.get(key)
