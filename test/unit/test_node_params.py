@@ -3,37 +3,12 @@ written by `sapleg params`, validated with the same one-line errors, refused whe
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
-import rclpy
 from rclpy.parameter import Parameter
 
 from sap_leg.core.config import ConfigError, ControllerParams, load_scenario
-from sap_leg.tools.params_files import write_params_files
-
-
-@pytest.fixture
-def params_dir(tmp_path: Path) -> Path:
-    write_params_files(load_scenario("stage12"), tmp_path, {"mode": "lockstep", "duration_s": 1.0})
-    return tmp_path
-
-
-@pytest.fixture
-def ros(monkeypatch: pytest.MonkeyPatch):
-    """rclpy initialised with the given ros args (for the global context the nodes use)."""
-    started = []
-
-    def init(*ros_args: str) -> None:
-        argv = ["test_node", "--ros-args", *ros_args]
-        monkeypatch.setattr(sys, "argv", argv)
-        rclpy.init(args=argv)
-        started.append(True)
-
-    yield init
-    if started and rclpy.ok():
-        rclpy.shutdown()
 
 
 def test_params_files_hold_every_field_and_sim_time(params_dir: Path) -> None:
@@ -132,7 +107,7 @@ def test_controller_params_match_the_dataclass_fields(ros, params_dir: Path) -> 
 
     node = ControllerNode()
     try:
-        declared = {name for name in node._parameters}  # noqa: SLF001
+        declared = {name for name in node._parameters}
         assert {f.name for f in dataclasses.fields(ControllerParams)} <= declared
     finally:
         node.destroy_node()

@@ -25,13 +25,14 @@ __all__ = [
     "CoordinatorParams",
     "GraphParams",
     "PlantParams",
+    "SafetyParams",
     "Scenario",
     "ScheduleParams",
     "ValveLoopParams",
     "block_from_mapping",
+    "config_dir",
     "describe_allowed",
     "kind_word",
-    "config_dir",
     "load_scenario",
     "resolve_scenario_path",
 ]
@@ -313,6 +314,34 @@ class GraphParams(_Block):
     diagnostics_period_s: float = _spec(unit="s", doc="period of /diagnostics (wall clock)", low=0.0, low_open=True, high=60.0)
 
 
+@dataclass(frozen=True)
+class SafetyParams(_Block):
+    """What every node accepts on its inputs, and how old an input may be before the node goes to its
+    safe state (realtime mode; sap_leg.core.validation and sap_leg.core.watchdog)."""
+
+    joint_position_min_rad: tuple[float, float] = _spec(unit="rad", doc="lower end of each joint's range", low=-10.0, high=10.0, length=2)
+    joint_position_max_rad: tuple[float, float] = _spec(unit="rad", doc="upper end of each joint's range", low=-10.0, high=10.0, length=2)
+    joint_speed_max_rad_s: float = _spec(unit="rad/s", doc="largest |q'| a joint can reach", low=0.0, low_open=True, high=1.0e4)
+    joint_torque_max_n_m: float = _spec(unit="N m", doc="largest |tau| the actuators' pressures can give (joint_states effort, actuator_state torque)", low=0.0, low_open=True, high=1.0e4)
+    pressure_max_pa: float = _spec(unit="Pa", doc="largest |differential pressure| (actuator_state)", low=0.0, low_open=True, high=1.0e8)
+    force_max_n: float = _spec(unit="N", doc="force-sensor range: largest |F| of foot_wrench and of a reference force", low=0.0, low_open=True, high=1.0e6)
+    torque_command_max_n_m: float = _spec(unit="N m", doc="largest |tau_d| of a torque_command that is taken as a command, not a fault", low=0.0, low_open=True, high=1.0e4)
+    current_max_a: float = _spec(unit="A", doc="largest |i| of valve_currents the plant accepts", low=0.0, low_open=True, high=1.0)
+    reference_position_max_m: float = _spec(unit="m", doc="largest |x_d| of a reference", low=0.0, low_open=True, high=100.0)
+    reference_speed_max_m_s: float = _spec(unit="m/s", doc="largest |x_d'| of a reference", low=0.0, low_open=True, high=1.0e3)
+    reference_acceleration_max_m_s2: float = _spec(unit="m/s^2", doc="largest |x_d''| of a reference", low=0.0, low_open=True, high=1.0e6)
+    torque_command_timeout_s: float = _spec(unit="s", doc="valve loop: age of the last torque_command after which the currents go to zero", low=0.0, low_open=True, high=10.0)
+    sensor_timeout_s: float = _spec(unit="s", doc="controller, coordinator, valve loop: age of the last sensor sample after which they go to their safe state", low=0.0, low_open=True, high=10.0)
+    reference_timeout_s: float = _spec(unit="s", doc="controller: age of the last reference after which it commands zero torque", low=0.0, low_open=True, high=10.0)
+    current_timeout_s: float = _spec(unit="s", doc="plant: age of the last valve_currents after which it applies zero current", low=0.0, low_open=True, high=10.0)
+
+    def check(self) -> tuple[str, Any, str] | None:
+        for j in range(2):
+            if self.joint_position_min_rad[j] >= self.joint_position_max_rad[j]:
+                return ("joint_position_max_rad", list(self.joint_position_max_rad), f"each entry above joint_position_min_rad {list(self.joint_position_min_rad)}")
+        return None
+
+
 BLOCKS: dict[str, type[Any]] = {
     "plant": PlantParams,
     "controller": ControllerParams,
@@ -320,6 +349,7 @@ BLOCKS: dict[str, type[Any]] = {
     "valve_loop": ValveLoopParams,
     "schedule": ScheduleParams,
     "graph": GraphParams,
+    "safety": SafetyParams,
 }
 
 
@@ -336,6 +366,7 @@ class Scenario:
     valve_loop: ValveLoopParams
     schedule: ScheduleParams
     graph: GraphParams
+    safety: SafetyParams
 
     SCENARIO_KEYS: ClassVar[tuple[str, ...]] = ("description", *BLOCKS)
 
@@ -371,7 +402,7 @@ def read_yaml_mapping(path: Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: file not found")
     try:
         with path.open(encoding="utf-8") as stream:
-            data = yaml.load(stream, Loader=_UniqueKeyLoader)  # noqa: S506 - SafeLoader subclass
+            data = yaml.load(stream, Loader=_UniqueKeyLoader)
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
     except yaml.YAMLError as exc:

@@ -2,8 +2,12 @@
 
 A node subclass declares its blocks, its subscriptions and publishers, and implements ``inputs(tick)``
 (lockstep: which (topic, tick) it waits for, from the schedule) and ``process(tick, values)``; in
-realtime mode it implements ``realtime_step()`` on a wall-clock timer. Callbacks only convert messages
-and call core.
+realtime mode it calls ``realtime_step()`` from a wall-clock timer and implements ``safe_output`` (what
+it publishes while an input is stale). Callbacks only convert messages and call core.
+
+Every message received is checked first (sap_leg.core.validation): a rejected one is counted in
+/diagnostics and never stored, so it cannot reach an output. In realtime mode a watchdog
+(sap_leg.core.watchdog) puts the node in its safe state while an input is older than its timeout.
 """
 
 from __future__ import annotations
@@ -21,21 +25,19 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
-from sap_leg.core.config import ConfigError, GraphParams, ScheduleParams
+from sap_leg.core.config import ConfigError, GraphParams, SafetyParams, ScheduleParams
 from sap_leg.core.schedule import Schedule, TickInbox, WallSchedule
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.stats import LoopStats
-from sap_leg.nodes.conversions import tick_of_stamp
+from sap_leg.core.watchdog import Watchdog
+from sap_leg.nodes.conversions import message_problem, tick_of_stamp
 from sap_leg.nodes.params import declare_blocks
 from sap_leg.nodes.topics import qos_for
 
-__all__ = ["STALE_PERIODS", "WAKES_PER_PERIOD", "LegNode", "resting_sample", "run_node"]
+__all__ = ["WAKES_PER_PERIOD", "LegNode", "resting_sample", "run_node"]
 
 WAKES_PER_PERIOD = 4
 """Realtime: timer wakes per loop period (see LegNode.start_realtime_loop)."""
-
-STALE_PERIODS = 3
-"""Realtime: periods in a row on the same sample after which the input counts as stale."""
 
 
 class LegNode(Node):
@@ -43,16 +45,23 @@ class LegNode(Node):
 
     Args:
         name: node name (the namespace comes from ``--ros-args -r __ns:=...``).
-        block_classes: the node's own parameter dataclasses (schedule and graph are added).
+        block_classes: the node's own parameter dataclasses (schedule, graph and safety are added).
         loop_every: "tick" (1 kHz blocks) or "control" (every h = control_period_ticks ticks).
+        watched: realtime inputs -> name of their timeout in the safety block (the watchdog's inputs).
     """
 
-    def __init__(self, name: str, block_classes: list[type[Any]], loop_every: str) -> None:
+    def __init__(self, name: str, block_classes: list[type[Any]], loop_every: str, watched: dict[str, str]) -> None:
         super().__init__(name)
         self._created = time.monotonic()
-        blocks = declare_blocks(self, [*block_classes, ScheduleParams, GraphParams])
-        self.blocks = blocks[:-2]
-        schedule_params, self.graph = blocks[-2], blocks[-1]
+        self.clock_s: Callable[[], float] = time.monotonic
+        """Wall clock (s) of arrivals and watchdogs (a test may replace it)."""
+        blocks = declare_blocks(self, [*block_classes, ScheduleParams, GraphParams, SafetyParams])
+        self.blocks = blocks[:-3]
+        schedule_params, self.graph, self.safety = blocks[-3], blocks[-2], blocks[-1]
+        self.watchdog = Watchdog({topic: getattr(self.safety, key) for topic, key in watched.items()})
+        self.rejected_by_topic: dict[str, int] = {}
+        self.last_rejection = ""
+        self.output_faults = 0
         self.schedule = Schedule.from_params(schedule_params)
         self.tick_ns = int(round(self.schedule.tick_s * 1e9))
         self.lockstep = self.graph.mode == "lockstep"
@@ -63,16 +72,15 @@ class LegNode(Node):
         self.inbox = TickInbox()
         self.latest: dict[str, Any] = {}
         self.arrival: dict[tuple[str, int], float] = {}
-        self._last_tick = -1
-        self._repeats = 0
         self.next_tick = 0
         self.exit_code: int | None = None
         self.exit_message = ""
         self.done = rclpy.task.Future()
-        self.level = DiagnosticStatus.OK
+        self.fault = ""
+        """A fault that ends the run (reported as ERROR until the node exits)."""
         self.status_message = "starting"
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._last_diag = (time.monotonic(), 0)
+        self._last_diag = (time.monotonic(), 0, 0)
         self.create_timer(self.graph.diagnostics_period_s, self._publish_diagnostics, clock=self.steady)
 
     # --- lockstep -----------------------------------------------------------------------------
@@ -88,10 +96,12 @@ class LegNode(Node):
         """Subscription callback: store the message under its tick, then run every tick now complete."""
 
         def receive(msg: Any) -> None:
+            if not self.accept(topic, msg):
+                return
             tick = tick_of_stamp(msg.header.stamp, self.tick_ns)
             if tick < self.schedule.oldest_tick_needed(topic, self.next_tick):
                 return  # already consumed (a transient-local history replayed to a late reader)
-            self.arrival[(topic, tick)] = time.monotonic()
+            self.arrival[(topic, tick)] = self.clock_s()
             self.inbox.put(topic, tick, msg)
             self.run_ready_ticks()
 
@@ -101,10 +111,30 @@ class LegNode(Node):
         """Subscription callback of realtime mode: keep the newest message of ``topic``."""
 
         def keep(msg: Any) -> None:
+            if not self.accept(topic, msg):
+                return
             self.latest[topic] = msg
-            self.arrival[(topic, -1)] = time.monotonic()
+            self.arrival[(topic, -1)] = self.clock_s()
 
         return keep
+
+    def accept(self, topic: str, msg: Any) -> bool:
+        """Check a received message (sap_leg.core.validation); count and remember a rejected one."""
+        problem = message_problem(topic, msg, self.safety)
+        if problem is None:
+            return True
+        self.stats.rejected_messages += 1
+        self.rejected_by_topic[topic] = self.rejected_by_topic.get(topic, 0) + 1
+        self.last_rejection = f"{topic}: {problem}"
+        return False
+
+    def finite_or_zero(self, values: np.ndarray) -> np.ndarray:
+        """An output about to be published: itself if finite, else zeros (counted as an output fault)."""
+        values = np.asarray(values, dtype=np.float64)
+        if np.all(np.isfinite(values)):
+            return values
+        self.output_faults += 1
+        return np.zeros_like(values)
 
     def start_realtime_loop(self, period_s: float, step: Callable[[], None]) -> None:
         """Run ``step`` once per ``period_s`` of wall time, on the node's own fixed schedule.
@@ -129,20 +159,36 @@ class LegNode(Node):
     def realtime_step(self, required: tuple[str, ...], optional: tuple[str, ...] = ()) -> None:
         """One wall-clock timer period: ``process`` the freshest inputs, stamped with the sample's tick.
 
-        Before every required input has arrived nothing runs. A sample that has not advanced for
-        ``STALE_PERIODS`` periods counts as a stale input (it is still used).
+        Before every required input has arrived nothing runs. Then the watchdog judges every watched
+        input by its age: while one is stale the node publishes ``safe_output`` instead (and does not
+        run its core on old data); it resumes as soon as all are fresh.
         """
         values = {t: self.latest.get(t) for t in required}
         if any(v is None for v in values.values()):
             return
         values.update({t: self.latest[t] for t in optional if t in self.latest})
         tick = tick_of_stamp(values[required[0]].header.stamp, self.tick_ns)
-        self._repeats = self._repeats + 1 if tick == self._last_tick else 0
-        self._last_tick = tick
-        if self._repeats >= STALE_PERIODS:
+        now = self.clock_s()
+        was_stale = bool(self.watchdog.stale)
+        stale = self.watchdog.check(now, {t: self.arrival.get((t, -1)) for t in self.watchdog.timeouts_s})
+        self.stats.loop(now)
+        if stale:
             self.stats.stale_inputs += 1
-        self.stats.loop(time.monotonic())
+            if not was_stale:
+                self.get_logger().error(f"stale input: {self.watchdog.describe()}; safe state: {self.safe_state()}")
+            self.safe_output(tick, values)
+            return
+        if was_stale:
+            self.get_logger().info("inputs fresh again: resuming")
         self.process(tick, values)
+
+    def safe_state(self) -> str:
+        """What the node does while an input is stale (for logs and /diagnostics)."""
+        raise NotImplementedError
+
+    def safe_output(self, tick: int, values: dict[str, Any]) -> None:
+        """Publish the safe state's output for ``tick`` (realtime, an input stale)."""
+        raise NotImplementedError
 
     def receiver(self, topic: str) -> Callable[[Any], None]:
         """The subscription callback of ``topic`` for this node's mode."""
@@ -195,6 +241,8 @@ class LegNode(Node):
         """One line for launch_graph's summary: JSON of the node's loop statistics."""
         s = self.stats.summary()
         s["cpu_s"] = time.process_time()
+        s["watchdog_trips"] = self.watchdog.trips
+        s["output_faults"] = self.output_faults
         s["alive_s"] = time.monotonic() - self._created
         s.update(self.extra_summary())
         return f"summary {self.get_name()} " + json.dumps({k: (None if isinstance(v, float) and v != v else v) for k, v in s.items()})
@@ -203,26 +251,46 @@ class LegNode(Node):
         """Node-specific additions to the summary."""
         return {}
 
+    def diagnostic_state(self, rejected_since: int) -> tuple[bytes, str]:
+        """Level and message: ERROR on a fault or a stale input (safe state), WARN when messages were
+        rejected since the last report, OK otherwise."""
+        if self.fault:
+            return DiagnosticStatus.ERROR, self.fault
+        if self.watchdog.stale:
+            return DiagnosticStatus.ERROR, f"stale input: {self.watchdog.describe()}; safe state: {self.safe_state()}"
+        if rejected_since:
+            return DiagnosticStatus.WARN, f"rejected {rejected_since} messages; last: {self.last_rejection}"
+        return DiagnosticStatus.OK, self.status_message
+
     def _publish_diagnostics(self) -> None:
         now = time.monotonic()
-        last_time, last_loops = self._last_diag
+        last_time, last_loops, last_rejected = self._last_diag
         rate = (self.stats.loops - last_loops) / (now - last_time) if now > last_time else 0.0
-        self._last_diag = (now, self.stats.loops)
+        rejected_since = self.stats.rejected_messages - last_rejected
+        self._last_diag = (now, self.stats.loops, self.stats.rejected_messages)
+        if rejected_since:
+            self.get_logger().warning(f"rejected {rejected_since} messages in the last {now - last_time:.1f} s; last: {self.last_rejection}")
         s = self.stats.summary()
         values = {
             "loop_rate_hz": f"{rate:.1f}",
             "loops": str(self.stats.loops),
             "overruns": str(self.stats.overruns),
             "stale_inputs": str(self.stats.stale_inputs),
+            "watchdog_trips": str(self.watchdog.trips),
             "rejected_messages": str(self.stats.rejected_messages),
+            "output_faults": str(self.output_faults),
             "mode": self.graph.mode,
         }
+        values.update({f"rejected_{topic}": str(n) for topic, n in sorted(self.rejected_by_topic.items())})
+        if self.last_rejection:
+            values["last_rejection"] = self.last_rejection
         if s["latency_p50_s"] == s["latency_p50_s"]:
             values["latency_p50_ms"] = f"{1e3 * s['latency_p50_s']:.3f}"
             values["latency_p99_ms"] = f"{1e3 * s['latency_p99_s']:.3f}"
         values.update(self.extra_diagnostics())
+        level, message = self.diagnostic_state(rejected_since)
         status = DiagnosticStatus(
-            level=self.level, name=self.get_fully_qualified_name(), message=self.status_message, hardware_id="sap_leg",
+            level=level, name=self.get_fully_qualified_name(), message=message, hardware_id="sap_leg",
             values=[KeyValue(key=k, value=v) for k, v in values.items()],
         )
         array = DiagnosticArray(status=[status])

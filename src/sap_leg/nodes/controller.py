@@ -2,7 +2,9 @@
 
 Consumes joint_states, foot_wrench and reference; publishes torque_command and parameter_estimate.
 lockstep: on each control tick, once that tick's sample and reference have arrived.
-realtime: on a 333.3 Hz wall-clock timer, from the latest sample and reference.
+realtime: on a 333.3 Hz wall-clock timer, from the latest sample and reference; with a stale sample
+(sensor_timeout_s) or reference (reference_timeout_s) it commands zero torque and does not adapt, until
+fresh inputs come back. Started again mid-run, it begins from the configured theta_hat_0.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from sap_leg.core.config import ControllerParams
 from sap_leg.core.impedance import ImpedanceController
 from sap_leg.core.leg import inverse_kinematics
 from sap_leg.core.signals import Reference as ReferenceSignal
+from sap_leg.core.signals import TorqueCommand as TorqueCommandSignal
 from sap_leg.nodes.base import LegNode, resting_sample, run_node
 from sap_leg.nodes.conversions import (
     parameter_estimate_to_msg,
@@ -35,7 +38,10 @@ class ControllerNode(LegNode):
     """Adaptive impedance control of the leg."""
 
     def __init__(self) -> None:
-        super().__init__("controller", [ControllerParams], loop_every="control")
+        super().__init__(
+            "controller", [ControllerParams], loop_every="control",
+            watched={"joint_states": "sensor_timeout_s", "foot_wrench": "sensor_timeout_s", "reference": "reference_timeout_s"},
+        )
         (self.params,) = self.blocks
         self.core = ImpedanceController(self.params, self.schedule.control_period_s)
         self._warm_up()
@@ -60,8 +66,15 @@ class ControllerNode(LegNode):
     def process(self, tick: int, values: dict[str, Any]) -> None:
         sample = sample_from_msgs(values["joint_states"], values["foot_wrench"], tick_ns=self.tick_ns)
         command, estimate = self.core.step(sample, reference_from_msg(values["reference"], self.tick_ns))
+        command = TorqueCommandSignal(tick=command.tick, tau_d_n_m=self.finite_or_zero(command.tau_d_n_m))
         self.pub_tau.publish(torque_command_to_msg(command, self.tick_ns))
         self.pub_theta.publish(parameter_estimate_to_msg(estimate, self.tick_ns))
+
+    def safe_state(self) -> str:
+        return "zero torque command, no adaptation"
+
+    def safe_output(self, tick: int, values: dict[str, Any]) -> None:
+        self.pub_tau.publish(torque_command_to_msg(TorqueCommandSignal(tick=tick, tau_d_n_m=np.zeros(2)), self.tick_ns))
 
     def _realtime_step(self) -> None:
         self.realtime_step(("joint_states", "foot_wrench", "reference"))

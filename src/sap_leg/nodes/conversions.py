@@ -19,13 +19,23 @@ from sap_leg_interfaces.msg import Reference as ReferenceMsg
 from sap_leg_interfaces.msg import TorqueCommand as TorqueCommandMsg
 from sensor_msgs.msg import JointState
 
+from sap_leg.core.config import SafetyParams
 from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Reference, SensorSample, TorqueCommand, ValveCommand
+from sap_leg.core.validation import (
+    check_actuator_state,
+    check_currents,
+    check_joint_state,
+    check_reference,
+    check_torque_command,
+    check_wrench,
+)
 
 __all__ = [
     "JOINT_NAMES",
     "PLATFORM_FRAME",
     "ground_estimate_from_msg",
     "ground_estimate_to_msg",
+    "message_problem",
     "parameter_estimate_from_msg",
     "parameter_estimate_to_msg",
     "reference_from_msg",
@@ -192,3 +202,21 @@ def valve_command_from_msg(msg: ValveCurrents, tick_ns: int) -> ValveCommand:
         tick=tick_of_stamp(msg.header.stamp, tick_ns), current_a=np.array(msg.current, dtype=np.float64),
         saturated=np.array(msg.saturated, dtype=bool),
     )
+
+
+def message_problem(topic: str, msg: object, limits: SafetyParams) -> str | None:
+    """Why the message of ``topic`` (relative name) must not be used, or None (sap_leg.core.validation)."""
+    if topic == "joint_states":
+        return check_joint_state(msg.position, msg.velocity, msg.effort, limits)
+    if topic == "foot_wrench":
+        f, t = msg.wrench.force, msg.wrench.torque
+        return check_wrench([f.x, f.y, f.z], [t.x, t.y, t.z], limits)
+    if topic == "actuator_state":
+        return check_actuator_state(msg.pressure, msg.torque, limits)
+    if topic == "torque_command":
+        return check_torque_command(msg.torque, limits)
+    if topic == "reference":
+        return check_reference(msg.position, msg.velocity, msg.acceleration, msg.force, limits)
+    if topic == "valve_currents":
+        return check_currents(msg.current, limits)
+    raise ValueError(f"no validity check for topic '{topic}'")

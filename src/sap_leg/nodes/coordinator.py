@@ -2,7 +2,8 @@
 
 Consumes joint_states and foot_wrench; publishes reference and ground_estimate.
 lockstep: on each control tick, once that tick's joint_states and foot_wrench have arrived.
-realtime: on a 333.3 Hz wall-clock timer, from the latest sample.
+realtime: on a 333.3 Hz wall-clock timer, from the latest sample; with a stale sample (sensor_timeout_s)
+it publishes nothing and does not adapt (the controller, its reference growing old, commands zero torque).
 """
 
 from __future__ import annotations
@@ -29,7 +30,10 @@ class CoordinatorNode(LegNode):
     """Gait, force profile and ground estimation."""
 
     def __init__(self) -> None:
-        super().__init__("coordinator", [CoordinatorParams], loop_every="control")
+        super().__init__(
+            "coordinator", [CoordinatorParams], loop_every="control",
+            watched={"joint_states": "sensor_timeout_s", "foot_wrench": "sensor_timeout_s"},
+        )
         (self.params,) = self.blocks
         self.core = Coordinator(self.params, self.schedule.control_period_s, self.schedule.tick_s)
         copy.deepcopy(self.core).step(resting_sample(inverse_kinematics(np.array(self.params.initial_foot_position_m), self.core.geom)))
@@ -49,6 +53,12 @@ class CoordinatorNode(LegNode):
         ref, ground = self.core.step(sample)
         self.pub_ref.publish(reference_to_msg(ref, self.tick_ns))
         self.pub_ground.publish(ground_estimate_to_msg(ground, self.tick_ns))
+
+    def safe_state(self) -> str:
+        return "no reference published, no stage II adaptation"
+
+    def safe_output(self, tick: int, values: dict[str, Any]) -> None:
+        return
 
     def _realtime_step(self) -> None:
         self.realtime_step(("joint_states", "foot_wrench"))

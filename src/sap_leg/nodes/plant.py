@@ -5,7 +5,8 @@ consumes valve_currents.
 lockstep: waits until the whole graph is connected, then owns the clock: publishes tick k, waits for
 valve_currents of tick k, integrates one tick, publishes k + 1. A missing input stops the advance and,
 after ``lockstep_timeout_s`` of wall time, the node exits with status 3 naming it.
-realtime: a 1 kHz wall-clock timer integrates the ticks that are due with the latest currents.
+realtime: a 1 kHz wall-clock timer integrates the ticks that are due with the latest currents, or with
+zero current (valves closed) once the latest valve_currents is older than current_timeout_s.
 """
 
 from __future__ import annotations
@@ -16,7 +17,6 @@ import time
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sap_leg_interfaces.msg import ActuatorState, Contact, ValveCurrents
@@ -38,7 +38,7 @@ class PlantNode(LegNode):
     """The simulated leg on the graph."""
 
     def __init__(self) -> None:
-        super().__init__("plant", [PlantParams], loop_every="tick")
+        super().__init__("plant", [PlantParams], loop_every="tick", watched={"valve_currents": "current_timeout_s"})
         (self.params,) = self.blocks
         self.plant = Plant(self.params, self.schedule.tick_s)
         copy.deepcopy(self.plant).step(np.zeros(2))  # loads the numba kernels before the graph starts
@@ -122,10 +122,10 @@ class PlantNode(LegNode):
         sent = self.published_at.get(tick)
         if sent is not None:
             self.stats.latency(time.monotonic() - sent)
-        current = np.array(msg.current, dtype=np.float64)
-        if not np.all(np.isfinite(current)):
-            self.stats.rejected_messages += 1
+        if not self.accept("valve_currents", msg):
             return
+        current = np.array(msg.current, dtype=np.float64)
+        self.arrival[("valve_currents", -1)] = self.clock_s()
         if tick > self.latest_current_tick:
             self.latest_current, self.latest_current_tick = current, tick
         if self.lockstep and self.started and self.exit_code is None and tick == self.plant.tick:
@@ -140,12 +140,11 @@ class PlantNode(LegNode):
             # a killed process's publishers leave the graph only when DDS's lease expires (~20 s)
             gone = [m for m in self.missing_endpoints() if "(0 publishers" in m]
             hint = f"; no publisher on: {', '.join(gone)}" if gone else ""
-            self.level = DiagnosticStatus.ERROR
-            self.finish(
-                3,
+            self.fault = (
                 f"lockstep stopped: no valve_currents for tick {self.plant.tick} "
-                f"(t = {self.plant.tick * self.schedule.tick_s:.3f} s) within {self.graph.lockstep_timeout_s:g} s{hint}",
+                f"(t = {self.plant.tick * self.schedule.tick_s:.3f} s) within {self.graph.lockstep_timeout_s:g} s{hint}"
             )
+            self.finish(3, self.fault)
 
     def _realtime_tick(self) -> None:
         if self.exit_code is not None:
@@ -155,12 +154,27 @@ class PlantNode(LegNode):
             return
         if behind > 1:
             self.stats.overruns += 1
-        if self.latest_current_tick < self.plant.tick - 2:
-            self.stats.stale_inputs += 1
+        current = self.current_to_apply()
         for _ in range(behind):
-            self._advance(self.latest_current)
+            self._advance(current)
             if self.exit_code is not None:
                 return
+
+    def current_to_apply(self) -> np.ndarray:
+        """Realtime: the latest valve currents, or zero once they are older than current_timeout_s."""
+        was_stale = bool(self.watchdog.stale)
+        stale = self.watchdog.check(self.clock_s(), {"valve_currents": self.arrival.get(("valve_currents", -1))})
+        if stale:
+            self.stats.stale_inputs += 1
+            if not was_stale:
+                self.get_logger().error(f"stale input: {self.watchdog.describe()}; safe state: {self.safe_state()}")
+            return np.zeros(2)
+        if was_stale:
+            self.get_logger().info("valve_currents fresh again: applying them")
+        return self.latest_current
+
+    def safe_state(self) -> str:
+        return "zero valve current applied (valves closed)"
 
     def extra_summary(self) -> dict[str, Any]:
         run_wall = time.monotonic() - self.run_started if self.started else None

@@ -1,7 +1,7 @@
 """ROS 2 params files for the nodes, written from a validated scenario (one file per node).
 
 Each file is ``/**: ros__parameters: {...}`` so it applies whatever the namespace; it holds the node's
-own block, the schedule and the graph block, and ``use_sim_time`` (true for every node but the plant in
+own block, the schedule, graph and safety blocks, and ``use_sim_time`` (true for every node but the plant in
 lockstep mode, where the plant publishes /clock).
 """
 
@@ -41,7 +41,7 @@ def node_parameters(scenario: Scenario, node: str, graph_overrides: dict[str, An
     if graph_overrides:
         graph = block_from_mapping(GraphParams, {**dataclasses.asdict(graph), **graph_overrides}, "the command line")
     params: dict[str, Any] = {}
-    for block in (scenario.block(NODE_BLOCKS[node]), scenario.schedule, graph):
+    for block in (scenario.block(NODE_BLOCKS[node]), scenario.schedule, graph, scenario.safety):
         params.update({k: _plain(v) for k, v in dataclasses.asdict(block).items()})
     params["use_sim_time"] = graph.mode == "lockstep" and node != "plant"
     return params

@@ -1,0 +1,88 @@
+"""Is an input value one a node may use? Each check returns None (usable) or a one-line reason.
+
+A value is rejected when it is not finite, has the wrong number of entries, or lies beyond what the
+hardware can produce (sap_leg.core.config.SafetyParams: joint range, speeds, torques, pressures, the
+force sensor's range, the valve amplifier's current). Nodes count rejected messages in /diagnostics
+and keep their last good input (or their safe state when it gets too old).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from sap_leg.core.config import SafetyParams
+
+__all__ = [
+    "check_actuator_state",
+    "check_currents",
+    "check_joint_state",
+    "check_reference",
+    "check_torque_command",
+    "check_wrench",
+]
+
+
+def _vector(name: str, values: Sequence[float] | np.ndarray, length: int, limit: float, unit: str) -> str | None:
+    """Reason why ``values`` is not ``length`` finite numbers of magnitude <= ``limit``, or None."""
+    v = np.asarray(values, dtype=np.float64).reshape(-1)
+    if v.size != length:
+        return f"{name} has {v.size} values, expected {length}"
+    for j, x in enumerate(v):
+        if not np.isfinite(x):
+            return f"{name}[{j}] = {x} is not finite"
+        if abs(x) > limit:
+            return f"{name}[{j}] = {x:g} {unit} is beyond +-{limit:g} {unit}"
+    return None
+
+
+def check_joint_state(q_rad: Sequence[float], qd_rad_s: Sequence[float], tau_n_m: Sequence[float], limits: SafetyParams) -> str | None:
+    """joint_states: q within each joint's range, |q'| and |tau| within the hardware's."""
+    problem = _vector("position", q_rad, 2, np.inf, "rad") or _vector("velocity", qd_rad_s, 2, limits.joint_speed_max_rad_s, "rad/s")
+    problem = problem or _vector("effort", tau_n_m, 2, limits.joint_torque_max_n_m, "N m")
+    if problem:
+        return problem
+    for j, q in enumerate(q_rad):
+        low, high = limits.joint_position_min_rad[j], limits.joint_position_max_rad[j]
+        if not low <= q <= high:
+            return f"position[{j}] = {q:g} rad is outside the joint range [{low:g}, {high:g}] rad"
+    return None
+
+
+def check_wrench(force_n: Sequence[float], torque_n_m: Sequence[float], limits: SafetyParams) -> str | None:
+    """foot_wrench: every component finite, |F| within the sensor's range."""
+    problem = _vector("force", force_n, 3, np.inf, "N") or _vector("torque", torque_n_m, 3, np.inf, "N m")
+    if problem:
+        return problem
+    magnitude = float(np.linalg.norm(np.asarray(force_n, dtype=np.float64)))
+    if magnitude > limits.force_max_n:
+        return f"|force| = {magnitude:g} N is beyond the sensor's range {limits.force_max_n:g} N"
+    return None
+
+
+def check_actuator_state(pressure_pa: Sequence[float], torque_n_m: Sequence[float], limits: SafetyParams) -> str | None:
+    """actuator_state: differential pressures and torques within the actuators'."""
+    return _vector("pressure", pressure_pa, 2, limits.pressure_max_pa, "Pa") or _vector("torque", torque_n_m, 2, limits.joint_torque_max_n_m, "N m")
+
+
+def check_torque_command(tau_d_n_m: Sequence[float], limits: SafetyParams) -> str | None:
+    """torque_command: two finite torques of plausible size."""
+    return _vector("torque", tau_d_n_m, 2, limits.torque_command_max_n_m, "N m")
+
+
+def check_currents(current_a: Sequence[float], limits: SafetyParams) -> str | None:
+    """valve_currents: two finite currents the valve amplifier can give."""
+    return _vector("current", current_a, 2, limits.current_max_a, "A")
+
+
+def check_reference(
+    x_d_m: Sequence[float], xd_d_m_s: Sequence[float], xdd_d_m_s2: Sequence[float], f_d_n: Sequence[float], limits: SafetyParams
+) -> str | None:
+    """reference: position, velocity, acceleration and force of plausible size."""
+    return (
+        _vector("position", x_d_m, 2, limits.reference_position_max_m, "m")
+        or _vector("velocity", xd_d_m_s, 2, limits.reference_speed_max_m_s, "m/s")
+        or _vector("acceleration", xdd_d_m_s2, 2, limits.reference_acceleration_max_m_s2, "m/s^2")
+        or _vector("force", f_d_n, 2, limits.force_max_n, "N")
+    )

@@ -1,0 +1,56 @@
+"""Freshness of a realtime node's inputs, judged by when each last arrived (wall clock).
+
+An input is stale once its newest message is older than its timeout. An input that has not arrived
+yet counts from the moment the watchdog was armed (the node's first complete set of inputs), so a
+node starting up is not in error before its peers had a chance to speak. The node goes to its safe
+state while any input is stale and leaves it as soon as every input is fresh again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+__all__ = ["Watchdog"]
+
+
+@dataclass
+class Watchdog:
+    """Timeouts (s) per input name; ``check`` gives the stale inputs at a time.
+
+    Attributes:
+        timeouts_s: input name -> largest age (s) of its newest message.
+        armed_s: wall time (s) from which inputs not yet received count as old; None: not armed.
+        stale: the inputs stale at the last check.
+        trips: times the node went from all-fresh to some-stale.
+        stale_checks: checks that found a stale input.
+    """
+
+    timeouts_s: dict[str, float]
+    armed_s: float | None = None
+    stale: dict[str, float] = field(default_factory=dict)
+    trips: int = 0
+    stale_checks: int = 0
+
+    def check(self, now_s: float, arrivals_s: dict[str, float | None]) -> dict[str, float]:
+        """Stale inputs at ``now_s`` (name -> age in s) given each input's last arrival (None: never).
+
+        Arms the watchdog at the first call.
+        """
+        if self.armed_s is None:
+            self.armed_s = now_s
+        stale = {}
+        for name, timeout in self.timeouts_s.items():
+            arrived = arrivals_s.get(name)
+            age = now_s - (self.armed_s if arrived is None else arrived)
+            if age > timeout:
+                stale[name] = age
+        if stale and not self.stale:
+            self.trips += 1
+        if stale:
+            self.stale_checks += 1
+        self.stale = stale
+        return stale
+
+    def describe(self) -> str:
+        """One line for /diagnostics: which inputs are stale and how old they are."""
+        return ", ".join(f"{name} {1e3 * age:.1f} ms old (limit {1e3 * self.timeouts_s[name]:.1f} ms)" for name, age in sorted(self.stale.items()))

@@ -1,0 +1,85 @@
+"""Input checks (sap_leg.core.validation) and the realtime watchdog (sap_leg.core.watchdog)."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import pytest
+
+from sap_leg.core.config import load_scenario
+from sap_leg.core.validation import (
+    check_actuator_state,
+    check_currents,
+    check_joint_state,
+    check_reference,
+    check_torque_command,
+    check_wrench,
+)
+from sap_leg.core.watchdog import Watchdog
+
+LIMITS = load_scenario("stage12").safety
+GOOD_Q = [-2.3, 1.4]
+
+
+def test_values_of_a_normal_run_pass_every_check() -> None:
+    assert check_joint_state(GOOD_Q, [0.5, -0.7], [-3.6, 1.6], LIMITS) is None
+    assert check_wrench([3.0, 45.0, 0.0], [0.0, 0.0, 0.0], LIMITS) is None
+    assert check_actuator_state([-1.1e5, 5.2e4], [-3.6, 1.6], LIMITS) is None
+    assert check_torque_command([-3.6, -7.2], LIMITS) is None
+    assert check_currents([-0.02, 0.02], LIMITS) is None
+    assert check_reference([-0.05, -0.48], [-0.1, 0.0], [0.0, 9.0], [4.0, 45.0], LIMITS) is None
+
+
+@pytest.mark.parametrize(
+    ("q", "qd", "tau", "reason"),
+    [
+        ([math.nan, 1.4], [0.0, 0.0], [0.0, 0.0], r"position\[0\] = nan is not finite"),
+        (GOOD_Q, [0.0, math.inf], [0.0, 0.0], r"velocity\[1\] = inf is not finite"),
+        (GOOD_Q, [0.0, 0.0], [-math.inf, 0.0], r"effort\[0\] = -inf is not finite"),
+        ([-2.3, 3.5], [0.0, 0.0], [0.0, 0.0], r"position\[1\] = 3.5 rad is outside the joint range \[-3.14159, 3.14159\] rad"),
+        ([0.2, 1.4], [0.0, 0.0], [0.0, 0.0], r"position\[0\] = 0.2 rad is outside the joint range \[-3.14159, 0\] rad"),
+        (GOOD_Q, [150.0, 0.0], [0.0, 0.0], r"velocity\[0\] = 150 rad/s is beyond \+-100 rad/s"),
+        (GOOD_Q, [0.0, 0.0], [0.0, 80.0], r"effort\[1\] = 80 N m is beyond \+-50 N m"),
+        ([-2.3], [0.0, 0.0], [0.0, 0.0], r"position has 1 values, expected 2"),
+    ],
+    ids=["nan_q", "inf_qd", "inf_tau", "knee_past_range", "hip_past_range", "too_fast", "impossible_torque", "short"],
+)
+def test_joint_state_rejections(q, qd, tau, reason: str) -> None:
+    problem = check_joint_state(q, qd, tau, LIMITS)
+    assert problem is not None
+    assert re.search(reason, problem), problem
+
+
+@pytest.mark.parametrize(
+    ("check", "args", "reason"),
+    [
+        (check_wrench, ([0.0, 2.0e6, 0.0], [0.0, 0.0, 0.0]), r"\|force\| = 2e\+06 N is beyond the sensor's range 2000 N"),
+        (check_wrench, ([0.0, 10.0, 0.0], [math.nan, 0.0, 0.0]), r"torque\[0\] = nan is not finite"),
+        (check_actuator_state, ([2.0e6, 0.0], [0.0, 0.0]), r"pressure\[0\] = 2e\+06 Pa is beyond \+-1e\+06 Pa"),
+        (check_torque_command, ([math.nan, 0.0],), r"torque\[0\] = nan is not finite"),
+        (check_torque_command, ([0.0, -500.0],), r"torque\[1\] = -500 N m is beyond \+-100 N m"),
+        (check_currents, ([0.0, 0.5],), r"current\[1\] = 0.5 A is beyond \+-0.04 A"),
+        (check_currents, ([math.inf, 0.0],), r"current\[0\] = inf is not finite"),
+        (check_reference, ([0.0, -5.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]), r"position\[1\] = -5 m is beyond \+-1 m"),
+        (check_reference, ([0.0, -0.5], [0.0, 0.0], [0.0, 0.0], [0.0, 1.0e6]), r"force\[1\] = 1e\+06 N is beyond \+-2000 N"),
+    ],
+    ids=["megaNewton_wrench", "nan_wrench_torque", "impossible_pressure", "nan_torque_command", "huge_torque_command",
+         "current_far_above_limit", "inf_current", "reference_out_of_reach", "reference_force_megaNewton"],
+)
+def test_other_inputs_rejections(check, args, reason: str) -> None:
+    problem = check(*args, LIMITS)
+    assert problem is not None and re.search(reason, problem), problem
+
+
+def test_watchdog_counts_from_arming_then_from_each_arrival() -> None:
+    dog = Watchdog({"torque_command": 0.010, "joint_states": 0.010})
+    assert dog.check(100.0, {"joint_states": 100.0, "torque_command": None}) == {}  # armed now
+    assert dog.check(100.0099, {"joint_states": 100.009, "torque_command": None}) == {}
+    stale = dog.check(100.0101, {"joint_states": 100.010, "torque_command": None})
+    assert list(stale) == ["torque_command"] and stale["torque_command"] == pytest.approx(0.0101)
+    assert dog.trips == 1 and "torque_command 10.1 ms old (limit 10.0 ms)" in dog.describe()
+    assert dog.check(100.0102, {"joint_states": 100.010, "torque_command": 100.0102}) == {}  # fresh again
+    assert dog.check(100.0201, {"joint_states": 100.020, "torque_command": 100.0102}) == {}
+    assert list(dog.check(100.0203, {"joint_states": 100.020, "torque_command": 100.0102})) == ["torque_command"]
+    assert dog.trips == 2 and dog.stale_checks == 2
