@@ -19,28 +19,22 @@ TOPIC_TYPES = {
 }
 
 
-def write_reference_bag(path: Path, *, seconds: float, storage: str = "mcap", leave_out: tuple[str, ...] = ()) -> dict:
-    """Write the stage12 reference run of ``seconds`` as the graph would record it; returns its trace."""
+def reference_messages(seconds: float) -> tuple[dict, list[tuple[str, int, bytes]]]:
+    """The stage12 reference run of ``seconds`` as the graph publishes it: its trace, and
+    (topic name, tick, serialized message) in publication order."""
     from rclpy.serialization import serialize_message
-    from rosbags.rosbag2 import StoragePlugin, Writer
 
     from sap_leg.core.config import load_scenario
     from sap_leg.core.reference_run import simulate
     from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Reference, SensorSample, TorqueCommand, ValveCommand
     from sap_leg.nodes import conversions as cv
-    from sap_leg.tools.schemas import typestore
 
     trace = simulate(scenario=load_scenario("stage12"), duration_s=seconds).trace
     tick_ns = 1_000_000
-    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3)
-    writer.open()
-    writer.set_custom_data("scenario", "stage12")
-    store = typestore()
-    conns = {name: writer.add_connection(f"/sap/leg/{name}", t, typestore=store) for name, t in TOPIC_TYPES.items() if name not in leave_out}
+    out: list[tuple[str, int, bytes]] = []
 
     def put(name: str, tick: int, msg: object) -> None:
-        if name in conns:
-            writer.write(conns[name], 1_000_000_000_000 + tick * tick_ns, serialize_message(msg))
+        out.append((name, tick, serialize_message(msg)))
 
     for k in range(trace["t"].size):
         sample = SensorSample(k, trace["q"][k], trace["qd"][k], trace["tau"][k], trace["pressure"][k], trace["F_raw"][k],
@@ -55,5 +49,23 @@ def write_reference_bag(path: Path, *, seconds: float, storage: str = "mcap", le
             put("parameter_estimate", k, cv.parameter_estimate_to_msg(ParameterEstimate(k, trace["theta_hat"][k], trace["s"][k]), tick_ns))
             put("torque_command", k, cv.torque_command_to_msg(TorqueCommand(k, trace["tau_d"][k]), tick_ns))
         put("valve_currents", k, cv.valve_command_to_msg(ValveCommand(k, trace["i"][k], trace["saturated"][k]), tick_ns))
+    return trace, out
+
+
+def write_reference_bag(path: Path, *, seconds: float, storage: str = "mcap", leave_out: tuple[str, ...] = ()) -> dict:
+    """Write the stage12 reference run of ``seconds`` as the graph would record it; returns its trace."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from sap_leg.tools.schemas import typestore
+
+    trace, messages = reference_messages(seconds)
+    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3)
+    writer.open()
+    writer.set_custom_data("scenario", "stage12")
+    store = typestore()
+    conns = {name: writer.add_connection(f"/sap/leg/{name}", t, typestore=store) for name, t in TOPIC_TYPES.items() if name not in leave_out}
+    for name, tick, data in messages:
+        if name in conns:
+            writer.write(conns[name], 1_000_000_000_000 + tick * 1_000_000, data)
     writer.close()
     return trace

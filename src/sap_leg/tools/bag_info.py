@@ -22,12 +22,17 @@ def _when(ns: int) -> str:
     return f"{stamp.strftime('%b %d %Y %H:%M:%S.%f')[:-3]} UTC ({ns / 1e9:.9f})"
 
 
-def bag_info(bag: Path) -> int:
-    """Print the bag's summary; exit 2 with one line for a missing or unreadable bag."""
+def bag_info(bag: Path, shown_as: Path | None = None) -> int:
+    """Print the bag's summary; exit 2 with one line for a missing or unreadable bag.
+
+    Args:
+        bag: the rosbag2 directory read.
+        shown_as: the name to use in messages (a recovered copy is read in place of the user's bag).
+    """
     from rosbags.rosbag2 import Reader
 
     if not (bag / "metadata.yaml").is_file():
-        print(f"sapleg bag info: error: {bag}: not a rosbag2 directory (no metadata.yaml)", file=sys.stderr)
+        print(f"sapleg bag info: error: {shown_as or bag}: not a rosbag2 directory (no metadata.yaml)", file=sys.stderr)
         return 2
     try:
         with Reader(bag) as reader:
@@ -47,6 +52,6 @@ def bag_info(bag: Path) -> int:
                 lines.append(f"Topic: {topic} | Type: {meta.msgtype} | Count: {meta.msgcount} | Rate: {rate:.1f} Hz | Serialization Format: cdr")
             print("Topic information: " + ("\n                   ".join(lines) if lines else "(none)"))
     except Exception as exc:  # rosbags raises several reader errors for damaged files
-        print(f"sapleg bag info: error: {bag}: cannot read the bag: {exc}", file=sys.stderr)
+        print(f"sapleg bag info: error: {shown_as or bag}: cannot read the bag: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -4,7 +4,8 @@ split into several storage files with ``-d``).
 Messages are taken as serialized bytes (raw subscriptions) and written straight into a rosbags Writer;
 each topic is subscribed with the reliability and durability its publishers offer, and topics that
 appear while recording are picked up. SIGINT or SIGTERM closes the bag (metadata.yaml written) and
-prints per-topic counts.
+prints per-topic counts. Data reach the files every FLUSH_PERIOD_S, so a recorder killed outright
+leaves all but its last fraction of a second readable (sap_leg.tools.bag_repair, ``sapleg bag reindex``).
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ DRAIN_QUIET_S = 0.2
 """On stop, keep writing until no message has arrived for this long (s)..."""
 DRAIN_MAX_S = 3.0
 """...or this long has passed (s)."""
+FLUSH_PERIOD_S = 0.5
+"""Wall time (s) after which what was recorded is written to the storage file (MCAP chunk, sqlite3 commit)."""
 
 
 @dataclass
@@ -55,14 +58,24 @@ class RecordOptions:
 class SplitWriter:
     """A rosbag2 directory written as one or more storage files (``<name>_<i>.mcap``, a new one every
     ``split_s`` seconds of wall time): each part is a rosbags bag of its own until :meth:`close`
-    moves the files in and writes one metadata.yaml that lists them all."""
+    moves the files in and writes one metadata.yaml that lists them all.
 
-    def __init__(self, output: Path, plugin: Any, split_s: float | None, custom_data: dict[str, str]) -> None:
+    While open, the directory holds the marker of sap_leg.tools.bag_repair (with the custom data), and
+    every FLUSH_PERIOD_S the pending data is written out: rosbags 0.11.9's MCAP writer would otherwise
+    keep up to 1 MiB (~1.5 s of the graph) in memory, its sqlite3 writer everything until close."""
+
+    def __init__(self, output: Path, plugin: Any, split_s: float | None, custom_data: dict[str, str],
+                 flush_period_s: float = FLUSH_PERIOD_S) -> None:
         self.output = output
+        self.flush_period_s = flush_period_s
         self.plugin = plugin
         self.split_s = split_s
         self.custom_data = custom_data
         output.mkdir(parents=True)
+        from sap_leg.tools.bag_repair import MARKER
+
+        self.marker = output / MARKER
+        self.marker.write_text(yaml_dump({"storage": getattr(plugin, "name", str(plugin)).lower(), "custom_data": custom_data}), encoding="utf-8")
         self.parts_dir = output / ".parts"
         self.parts: list[Path] = []
         self.topics: list[tuple[str, str, Any]] = []
@@ -81,6 +94,18 @@ class SplitWriter:
         for topic, msgtype, store in self.topics:
             self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
         self.part_started = time.monotonic()
+        self.flushed = time.monotonic()
+
+    def flush(self) -> None:
+        """Write what is pending to the storage file (rosbags 0.11.9 storage internals)."""
+        storage = self.writer.storage
+        if hasattr(storage, "close_chunk"):  # MCAP: a complete chunk (schemas and channels in the first)
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+            storage.bio.flush()
+        elif hasattr(storage, "conn"):  # sqlite3
+            storage.conn.commit()
+        self.flushed = time.monotonic()
 
     def add_topic(self, topic: str, msgtype: str, store: Any) -> None:
         """Start recording ``topic`` (in this part and the following ones)."""
@@ -93,6 +118,8 @@ class SplitWriter:
             self.writer.close()
             self._open()
         self.writer.write(self.connections[topic], timestamp_ns, data)
+        if time.monotonic() - self.flushed >= self.flush_period_s:
+            self.flush()
 
     def close(self) -> None:
         """Close the last part and assemble the parts into one rosbag2 directory."""
@@ -128,6 +155,7 @@ class SplitWriter:
         combined["topics_with_message_count"] = list(topics.values())
         text = yaml.safe_dump({"rosbag2_bagfile_information": combined}, sort_keys=False)
         (self.output / "metadata.yaml").write_text(text, encoding="utf-8")
+        self.marker.unlink()
 
 
 def record(options: RecordOptions) -> int:
@@ -198,6 +226,8 @@ def record(options: RecordOptions) -> int:
     try:
         while not stop["flag"]:
             executor.spin_once(timeout_sec=0.1)
+            if time.monotonic() - writer.flushed >= writer.flush_period_s:
+                writer.flush()
             if options.duration_s is not None and time.monotonic() - started >= options.duration_s:
                 break
         # drain: write what DDS has already delivered before closing (bounded)
@@ -219,6 +249,13 @@ def record(options: RecordOptions) -> int:
         note = f" ({gaps} missing by their stamps: lost, or never published)" if gaps else ""
         print(f"[record]   {topic}: {counts[topic]}{note}", flush=True)
     return 0
+
+
+def yaml_dump(data: dict[str, Any]) -> str:
+    """Block-style YAML of ``data``."""
+    import yaml
+
+    return yaml.safe_dump(data, sort_keys=False)
 
 
 def _starts_with_stamp(store: Any, msgtype: str) -> bool:

@@ -47,9 +47,14 @@ def _held(messages: dict[int, Any], ticks: np.ndarray) -> list[Any]:
 
 
 def bag_custom_data(bag: Path) -> dict[str, str]:
-    """The ``custom_data`` of a bag's metadata.yaml (the recorder stores scenario, mode, namespace)."""
+    """The ``custom_data`` of a bag's metadata.yaml (the recorder stores scenario, mode, namespace); of
+    an unclosed bag, the recorder's marker."""
     import yaml
 
+    from sap_leg.tools.bag_repair import is_unclosed, marker_custom_data
+
+    if is_unclosed(bag):
+        return marker_custom_data(bag)
     try:
         info = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
     except (OSError, KeyError, TypeError, yaml.YAMLError):

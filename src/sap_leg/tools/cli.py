@@ -3,7 +3,8 @@
 Sub-commands:
     simulate  the in-process reference run of a scenario: metrics.json, trace.npz, figures.
     params    ROS 2 params files of the four nodes for a scenario.
-    bag       record a live graph into a rosbag2 directory (bag record); summarise one (bag info).
+    bag       record a live graph into a rosbag2 directory (bag record); summarise one (bag info);
+              repair one whose recorder was killed (bag reindex).
     analyze   a recorded bag into the same metrics.json, trace.npz and figures as simulate.
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
     report    several runs side by side in one HTML page.
@@ -12,7 +13,10 @@ Sub-commands:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
+import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 __all__ = ["main"]
@@ -108,8 +112,47 @@ def _cmd_bag_record(args: argparse.Namespace) -> int:
     )
 
 
+@contextlib.contextmanager
+def _readable(bag: Path, who: str) -> Iterator[Path]:
+    """``bag`` itself, or for a bag its recorder did not close, a closed copy of what it holds (in a
+    temporary directory, removed afterwards), announced on stderr."""
+    from sap_leg.tools.bag_repair import is_unclosed, recover
+
+    if not is_unclosed(bag):
+        yield bag
+        return
+    with tempfile.TemporaryDirectory(prefix="sapleg-recovered-") as tmp:
+        found = recover(bag, Path(tmp) / bag.name)
+        span = "" if found.first_ns is None else f", {(found.last_ns - found.first_ns) / 1e9:.3f} s"
+        print(
+            f"{who}: warning: {bag}: the bag was not closed (its recorder was killed?); reading the "
+            f"{sum(found.counts.values())} messages written before that{span} "
+            f"({found.dropped_bytes} bytes of a torn last chunk dropped); 'sapleg bag reindex {bag}' repairs it",
+            file=sys.stderr,
+        )
+        yield Path(tmp) / bag.name
+
+
+def _cmd_bag_reindex(args: argparse.Namespace) -> int:
+    from sap_leg.tools.bag_repair import BagRepairError, reindex
+
+    bag = Path(args.bag)
+    if not bag.is_dir():
+        print(f"sapleg bag reindex: error: {bag}: no such bag directory", file=sys.stderr)
+        return 2
+    try:
+        found = reindex(bag)
+    except BagRepairError as exc:
+        print(f"sapleg bag reindex: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{bag}: rewritten closed: {sum(found.counts.values())} messages on {len(found.counts)} topics "
+          f"({found.dropped_bytes} bytes of a torn last chunk dropped)")
+    return 0
+
+
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario
+    from sap_leg.tools.bag_repair import BagRepairError
     from sap_leg.tools.bag_trace import BagError, bag_custom_data, trace_from_bag
     from sap_leg.tools.outputs import write_run_outputs
 
@@ -124,8 +167,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         return 2
     try:
         scenario = load_scenario(name)
-        result = trace_from_bag(bag, scenario, namespace=args.namespace or custom.get("namespace", "/sap/leg"))
-    except (ConfigError, BagError) as exc:
+        with _readable(bag, "sapleg analyze") as readable:
+            result = trace_from_bag(readable, scenario, namespace=args.namespace or custom.get("namespace", "/sap/leg"))
+    except (ConfigError, BagError, BagRepairError) as exc:
         print(f"sapleg analyze: error: {exc}", file=sys.stderr)
         return 2
     trace = result.trace
@@ -177,8 +221,20 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 def _cmd_bag_info(args: argparse.Namespace) -> int:
     from sap_leg.tools.bag_info import bag_info
+    from sap_leg.tools.bag_repair import BagRepairError, is_unclosed
 
-    return bag_info(Path(args.bag))
+    bag = Path(args.bag)
+    if not bag.is_dir():
+        print(f"sapleg bag info: error: {bag}: no such bag directory", file=sys.stderr)
+        return 2
+    try:
+        with _readable(bag, "sapleg bag info") as readable:
+            if is_unclosed(bag):
+                print("Closed:            no (recorder killed?); below: what was recovered. 'sapleg bag reindex' repairs it")
+            return bag_info(readable, shown_as=bag)
+    except BagRepairError as exc:
+        print(f"sapleg bag info: error: {exc}", file=sys.stderr)
+        return 2
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -212,6 +268,9 @@ def build_parser() -> argparse.ArgumentParser:
     inf = bag.add_parser("info", help="summary of a rosbag2 directory")
     inf.add_argument("bag")
     inf.set_defaults(func=_cmd_bag_info)
+    rei = bag.add_parser("reindex", help="repair a bag whose recorder was killed: rewrite what it holds as a closed bag")
+    rei.add_argument("bag")
+    rei.set_defaults(func=_cmd_bag_reindex)
     ana = sub.add_parser("analyze", help="metrics, trace and figures of a recorded bag")
     ana.add_argument("bag", help="rosbag2 directory")
     ana.add_argument("--out", required=True, help="output directory")
