@@ -24,3 +24,9 @@ stick_damping_n_s_per_m: 150.0        # N s/m, D: as the ground's normal damping
 integration_substeps: 10              # -, D: RK4 at 0.1 ms inside each 1 ms tick (0.05 ms gives the same numbers)
 initial_foot_position_m: [-0.05, -0.42]  # m, D: foot at rest 6 cm above the true ground at t = 0
 knee_sign: 1                          # -, D: q2 > 0, knee behind the hip
+ground_stiffness_step_s: 0.0          # s, D: no step of the ground stiffness (the robustness scenario steps it mid-run)
+ground_stiffness_after_step_n_per_m: 2.0e+5  # N/m, D: K_e after the step (unused without a step)
+encoder_noise_rad: 0.0                # rad, D: the paper's simulations are noise-free; scenario stage12_noise adds a real encoder's
+velocity_noise_rad_s: 0.0             # rad/s, D: as above
+force_noise_n: 0.0                    # N, D: as above
+noise_seed: 1                         # -, D: any fixed seed: a lockstep graph reproduces the reference run's noise exactly

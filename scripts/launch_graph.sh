@@ -5,9 +5,10 @@
 #                           [--wait-for-recorders N]
 # Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
-# prints a summary. A node that dies is reported (exit status or signal); the rest are stopped and the
-# exit status is 1, unless --keep-going keeps the others up (restart the node by hand with
-# scripts/start_node.sh). Ctrl-C stops the graph cleanly and closes the bag. Logs: RUN_DIR/logs/.
+# prints a summary. A node that dies is reported at once (exit status or signal); the rest are stopped
+# and the exit status is 1, unless --keep-going keeps the others up (restart the node by hand with
+# scripts/start_node.sh; the exit status is still 1). Ctrl-C stops the graph cleanly and closes the bag.
+# Logs: RUN_DIR/logs/.
 # --wait-for-recorders N: the plant also waits for N recorders started by you (on every topic and /clock).
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -90,7 +91,9 @@ if [ -n "$record" ]; then
   # with --rt-priority the recorder runs at the nodes' priority: one step below, it was starved on two
   # cores, fell behind the writers' 1000-deep histories and lost messages
   if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
-  start recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "^(${namespace}/|/clock\$|/diagnostics\$)" \
+  topics="^(${namespace}/|/clock\$|/diagnostics\$)"
+  [ "$namespace" != /sap/leg ] && topics="^${namespace}/"  # its clock and diagnostics are in the namespace (start_node.sh)
+  start recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "$topics" \
     --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace"
 fi
 for node in coordinator controller valve_loop plant; do
@@ -116,7 +119,7 @@ until grep -q "graph connected" "$run_dir/logs/plant.log" 2> /dev/null; do
 done
 echo "graph connected ($mode, namespace $namespace); running $duration s of graph time"
 
-status_all=0
+status_all=0 died_during_run=0
 running=("${pid_of[@]}")
 while true; do
   wait -n -p done_pid "${running[@]}"; status=$?
@@ -127,8 +130,11 @@ while true; do
   if [ "$name" = plant ] && [ "$status" = 0 ]; then break; fi
   echo "launch_graph.sh: $name (pid $done_pid) died: $(describe "$status"); log: $run_dir/logs/$name.log" >&2
   tail -n 2 "$run_dir/logs/$name.log" | sed 's/^/    /' >&2
-  if [ "$keep_going" = 1 ] && [ "$name" != plant ]; then
-    echo "launch_graph.sh: --keep-going: the others stay up; restart it with scripts/start_node.sh $name --namespace $namespace --params-dir $run_dir/params" >&2
+  if [ "$keep_going" = 1 ]; then
+    rt_hint=""; [ "$rt_priority" -gt 0 ] && rt_hint=" --rt-priority $rt_priority"
+    echo "launch_graph.sh: --keep-going: the others stay up; restart it with scripts/start_node.sh $name --namespace $namespace --params-dir $run_dir/params$rt_hint" >&2
+    died_during_run=1
+    [ "$name" = plant ] && echo "launch_graph.sh: --keep-going: without the plant the others stay in their safe states until Ctrl-C" >&2
     [ ${#running[@]} -gt 0 ] || { status_all=1; break; }
     continue
   fi
@@ -136,5 +142,6 @@ while true; do
   break
 done
 stop_all
+[ "$died_during_run" = 1 ] && [ "$status_all" = 0 ] && status_all=1  # a node died (--keep-going): not a clean run
 "$py" -m sap_leg.tools.graph_summary "$run_dir/logs" ${record:+--bag "$record"}
 exit "$status_all"

@@ -192,13 +192,20 @@ def test_keep_going_leaves_the_others_up_and_the_plant_names_the_missing_input(t
     try:
         killed_at = time.monotonic()
         os.kill(pids["controller"], signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=60)
+        stderr = ""
+        for line in proc.stderr:  # --keep-going keeps the rest up even without the plant: wait for its end
+            stderr += line
+            if "plant (pid" in line:
+                break
         elapsed = time.monotonic() - killed_at
+        os.kill(proc.pid, signal.SIGINT)  # the user's Ctrl-C
+        _, rest = proc.communicate(timeout=60)
+        stderr += rest
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-    assert proc.returncode == 1
+    assert proc.returncode == 130
     assert "controller (pid" in stderr and "killed by signal KILL" in stderr and "--keep-going: the others stay up" in stderr
     assert "plant (pid" in stderr and "exit status 3" in stderr
     plant_log = (run_dir / "logs" / "plant.log").read_text()

@@ -4,14 +4,12 @@ process) is read up to the last flush by bag info and analyze, which say it was 
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
-
 from bagfactory import TOPIC_TYPES
 
 HERE = Path(__file__).resolve().parent
@@ -97,6 +95,7 @@ def test_analyze_reads_an_unclosed_bag_and_says_so(tmp_path: Path) -> None:
     import json
 
     from bagfactory import reference_messages
+
     from sap_leg.core.config import load_scenario
     from sap_leg.core.metrics import scenario_metrics
 

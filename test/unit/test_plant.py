@@ -79,3 +79,44 @@ def test_plant_starts_above_the_ground_or_refuses(stage12: Scenario) -> None:
     values["initial_foot_position_m"] = [-0.05, -0.49]
     with pytest.raises(ConfigError, match="initial_foot_position_m.*above the ground"):
         block_from_mapping(PlantParams, values, "plant.yaml")
+
+
+def test_sensor_noise_is_the_configured_rms_and_the_same_for_every_call_of_a_tick(stage12) -> None:
+    import dataclasses
+
+    from sap_leg.core.config import load_scenario
+
+    noisy_params = load_scenario("stage12_noise").plant
+    clean, noisy = Plant(stage12.plant, 0.001), Plant(noisy_params, 0.001)
+    dq, dqd, df = [], [], []
+    for _ in range(4000):
+        a, b = clean.sample(), noisy.sample()
+        again = noisy.sample()
+        np.testing.assert_array_equal(again.q_rad, b.q_rad)  # the plant node asks twice per tick
+        dq.append(b.q_rad - a.q_rad)
+        dqd.append(b.qd_rad_s - a.qd_rad_s)
+        df.append(b.wrench_raw_n - a.wrench_raw_n)
+        clean.step(np.zeros(2))
+        noisy.state = clean.state.copy()  # the same true state: only the measurement differs
+        noisy.tick = clean.tick
+    for values, rms in ((dq, noisy_params.encoder_noise_rad), (dqd, noisy_params.velocity_noise_rad_s), (df, noisy_params.force_noise_n)):
+        measured = np.sqrt(np.mean(np.square(values), axis=0))
+        np.testing.assert_allclose(measured, rms, rtol=0.05)  # 4000 samples: the rms within ~2%
+    seeded = Plant(dataclasses.replace(noisy_params, noise_seed=2), 0.001)
+    assert not np.array_equal(seeded.sample().q_rad, Plant(noisy_params, 0.001).sample().q_rad)
+
+
+def test_ground_stiffness_steps_at_its_time_and_reset_restores_it() -> None:
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.plant_model import P_KE
+
+    params = load_scenario("stage12_soft_ground").plant
+    plant = Plant(params, 0.001)
+    assert plant.P[P_KE] == 2.0e5
+    while plant.tick * 0.001 < params.ground_stiffness_step_s:
+        plant.step(np.zeros(2))
+    assert plant.P[P_KE] == 2.0e5  # the tick that starts at the step time integrates with the new value
+    plant.step(np.zeros(2))
+    assert plant.P[P_KE] == 5.0e4
+    plant.reset()
+    assert plant.P[P_KE] == 2.0e5

@@ -203,6 +203,12 @@ class PlantParams(_Block):
     integration_substeps: int = _spec(unit="-", doc="RK4 steps inside one plant tick", low=1, high=1000)
     initial_foot_position_m: tuple[float, float] = _spec(unit="m", doc="foot tip at t = 0, at rest", low=-2.0, high=2.0, length=2)
     knee_sign: int = _spec(unit="-", doc="sign of q2 in the initial posture", choices=(-1, 1))
+    ground_stiffness_step_s: float = _spec(unit="s", doc="time at which K_e steps to ground_stiffness_after_step_n_per_m (0: never)", low=0.0, high=86400.0)
+    ground_stiffness_after_step_n_per_m: float = _spec(unit="N/m", doc="ground stiffness K_e after the step", low=0.0, low_open=True, high=1.0e8)
+    encoder_noise_rad: float = _spec(unit="rad", doc="rms noise of the measured joint angles", low=0.0, high=0.1)
+    velocity_noise_rad_s: float = _spec(unit="rad/s", doc="rms noise of the measured joint velocities", low=0.0, high=10.0)
+    force_noise_n: float = _spec(unit="N", doc="rms noise of each measured force component", low=0.0, high=100.0)
+    noise_seed: int = _spec(unit="-", doc="seed of the sensor noise (the same noise on every run)", low=0, high=2**31 - 1)
 
     def check(self) -> tuple[str, Any, str] | None:
         x, y = self.initial_foot_position_m

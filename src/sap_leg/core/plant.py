@@ -80,6 +80,7 @@ class Plant:
     def reset(self) -> None:
         """Back to t = 0, at rest in static equilibrium at the initial foot position."""
         p = self.params
+        self.P[P_KE] = p.ground_stiffness_n_per_m  # before any stiffness step
         q0 = inverse_kinematics(np.asarray(p.initial_foot_position_m), self.geom, float(p.knee_sign))
         sag = p.pad_mass_kg * p.gravity_m_s2 / p.sensor_stiffness_n_per_m
         x = np.zeros(STATE_SIZE)
@@ -95,17 +96,25 @@ class Plant:
         self._slipping = False
 
     def sample(self) -> SensorSample:
-        """Measurements at the current tick."""
+        """Measurements at the current tick (with the configured sensor noise: white, Gaussian, drawn
+        from a generator seeded by (noise_seed, tick), so every call for a tick gives the same sample)."""
         x = self.state
         _, _, _, in_contact, _ = contact_forces(x, self.P)
         tau = x[4:6].copy()
+        q, qd, wrench = x[0:2].copy(), x[2:4].copy(), sensor_wrench(x, self.P)
+        p = self.params
+        if p.encoder_noise_rad or p.velocity_noise_rad_s or p.force_noise_n:
+            noise = np.random.default_rng([p.noise_seed, self.tick]).standard_normal(6)
+            q = q + p.encoder_noise_rad * noise[0:2]
+            qd = qd + p.velocity_noise_rad_s * noise[2:4]
+            wrench = wrench + p.force_noise_n * noise[4:6]
         return SensorSample(
             tick=self.tick,
-            q_rad=x[0:2].copy(),
-            qd_rad_s=x[2:4].copy(),
+            q_rad=q,
+            qd_rad_s=qd,
             tau_n_m=tau,
             pressure_pa=tau / self._k0sl,
-            wrench_raw_n=sensor_wrench(x, self.P),
+            wrench_raw_n=wrench,
             in_contact=bool(in_contact),
             slipping=bool(in_contact and self._slipping),
             belt_position_m=self.params.belt_speed_m_s * self.tick * self.tick_s,
@@ -115,6 +124,9 @@ class Plant:
         """Integrate one tick with the valve currents (A) held; returns the next tick's sample."""
         if not np.all(np.isfinite(current_a)):
             raise ValueError(f"valve currents must be finite, got {current_a}")
+        step_s = self.params.ground_stiffness_step_s
+        if step_s > 0.0 and self.tick * self.tick_s >= step_s:
+            self.P[P_KE] = self.params.ground_stiffness_after_step_n_per_m
         self.state, self._slipping = plant_tick(self.state, np.asarray(current_a, dtype=np.float64), self.P, self._substeps, self._dt)
         self.tick += 1
         return self.sample()

@@ -47,10 +47,15 @@ class LoopStats:
             return float("nan")
         return (self.loops - 1) / (self._last_s - self._first_s)
 
-    def summary(self) -> dict[str, float | int]:
-        """rate_hz, period error p50/p99 (s), late share (> 2x nominal), latency p50/p99 (s), counters."""
-        periods = np.asarray(self._periods)
-        lat = np.asarray(self._latencies)
+    def summary(self, recent: int | None = None) -> dict[str, float | int]:
+        """rate_hz, period error p50/p99 (s), late share (> 2x nominal), latency p50/p99 (s), counters.
+
+        Args:
+            recent: judge periods and latencies on the last ``recent`` samples only (the 1 Hz
+                diagnostics: percentiles of a whole long run stall a 1 kHz loop for milliseconds).
+        """
+        periods = np.asarray(self._periods if recent is None else self._periods[-recent:])
+        lat = np.asarray(self._latencies if recent is None else self._latencies[-recent:])
         err = np.abs(periods - self.period_s) if periods.size else periods
         return {
             "loops": self.loops,

@@ -31,7 +31,7 @@ from sap_leg.core.signals import SensorSample
 from sap_leg.core.stats import LoopStats
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes.conversions import message_problem, tick_of_stamp
-from sap_leg.nodes.params import declare_blocks
+from sap_leg.nodes.params import declare_blocks, params_source
 from sap_leg.nodes.topics import qos_for
 
 __all__ = ["WAKES_PER_PERIOD", "LegNode", "resting_sample", "run_node"]
@@ -169,6 +169,8 @@ class LegNode(Node):
         values.update({t: self.latest[t] for t in optional if t in self.latest})
         tick = tick_of_stamp(values[required[0]].header.stamp, self.tick_ns)
         now = self.clock_s()
+        if self.watchdog.armed_s is None:
+            print(f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s); running", flush=True)
         was_stale = bool(self.watchdog.stale)
         stale = self.watchdog.check(now, {t: self.arrival.get((t, -1)) for t in self.watchdog.timeouts_s})
         self.stats.loop(now)
@@ -270,7 +272,7 @@ class LegNode(Node):
         self._last_diag = (now, self.stats.loops, self.stats.rejected_messages)
         if rejected_since:
             self.get_logger().warning(f"rejected {rejected_since} messages in the last {now - last_time:.1f} s; last: {self.last_rejection}")
-        s = self.stats.summary()
+        s = self.stats.summary(recent=max(1, self.stats.loops - last_loops))  # this period's samples only
         values = {
             "loop_rate_hz": f"{rate:.1f}",
             "loops": str(self.stats.loops),
@@ -322,20 +324,52 @@ def _quiet_garbage_collector() -> None:
     gc.set_threshold(50_000, 50, 1000)
 
 
+def params_file_problem(argv: list[str]) -> str | None:
+    """Why a ``--params-file`` of the command line cannot be read (one line), or None."""
+    import yaml
+
+    for i, arg in enumerate(argv[:-1]):
+        if arg != "--params-file":
+            continue
+        path = argv[i + 1]
+        if not os.path.isfile(path):
+            return f"{path}: params file not found"
+        try:
+            with open(path, encoding="utf-8") as stream:
+                data = yaml.safe_load(stream)
+        except (OSError, yaml.YAMLError) as exc:
+            mark = getattr(exc, "problem_mark", None)
+            return f"{path}: not a readable YAML params file{f' (line {mark.line + 1})' if mark else ''}: {getattr(exc, 'problem', exc)}"
+        if not isinstance(data, dict) or not all(isinstance(v, dict) and "ros__parameters" in v for v in data.values()):
+            return f"{path}: not a ROS 2 params file (expected '<node or /**>: ros__parameters: {{...}}')"
+    return None
+
+
 def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> int:
     """Init rclpy, build the node (a bad parameter exits 2 with one line), spin with the
     EventsExecutor until the node finishes or SIGINT/SIGTERM arrives, flush, and return the exit code."""
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.experimental import EventsExecutor
 
-    rclpy.init(args=argv if argv is not None else sys.argv)
+    args = argv if argv is not None else sys.argv
+    prog = os.path.splitext(os.path.basename(sys.argv[0]))[0]
+    problem = params_file_problem(args)
+    if problem:
+        print(f"{prog}: error: {problem}", file=sys.stderr, flush=True)
+        return 2
+    try:
+        rclpy.init(args=args)
+    except RuntimeError as exc:  # rcl's own parse of the ROS arguments, e.g. a params file it cannot read
+        print(f"{prog}: error: {params_source(args)}: {str(exc).splitlines()[0].split(', at /')[0]}", file=sys.stderr, flush=True)
+        return 2
     node = None
     try:
         try:
             node = factory()
         except ConfigError as exc:
-            print(f"{os.path.basename(sys.argv[0])}: error: {exc}", file=sys.stderr, flush=True)
+            print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
             return 2
+        print(f"[{node.get_name()}] endpoints up at {time.time():.6f} (unix time, s)", flush=True)
         executor = EventsExecutor() if os.environ.get("SAPLEG_EXECUTOR", "events") == "events" else SingleThreadedExecutor()
         executor.add_node(node)
         _quiet_garbage_collector()

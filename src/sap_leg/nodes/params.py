@@ -61,6 +61,10 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
     # rclpy keeps the --params-file / -p values in Node._parameter_overrides; read them before declaring
     # so that a bad value is reported by our validator (file, key, value, what is allowed)
     overrides = getattr(node, "_parameter_overrides", {})
+    known = {f.name for cls in classes for f in dataclasses.fields(cls)} | {"use_sim_time"}
+    unknown = sorted(set(overrides) - known)
+    if unknown:
+        raise ConfigError(f"{where}: unknown parameter '{unknown[0]}' for {node.get_name()}; `sapleg params` writes every key it takes")
     out = []
     for cls in classes:
         values: dict[str, Any] = {}

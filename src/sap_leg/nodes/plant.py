@@ -64,9 +64,8 @@ class PlantNode(LegNode):
     def missing_endpoints(self) -> list[str]:
         """Topics whose publisher or subscribers (per sap_leg.nodes.topics, plus recorders) are not there yet."""
         missing = []
-        ns = self.get_namespace().rstrip("/")
         for spec in TOPICS:
-            full = spec.name if spec.name.startswith("/") else f"{ns}/{spec.name}"
+            full = self.resolve_topic_name(spec.name)  # the namespace and remaps (/clock of a namespaced graph) applied
             wanted = len(spec.subscribers) + self.graph.expected_recorders
             if spec.name == "/clock" and self.lockstep:
                 wanted += 3  # coordinator, controller, valve_loop run on /clock (use_sim_time)

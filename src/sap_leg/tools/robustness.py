@@ -1,0 +1,78 @@
+"""Robustness of the control itself: the stage12 scenario against sensor noise, an extra tick of delay
+on torque_command, a ground stiffness step mid-run and a ground 3 cm off (and all of them at once),
+each an in-process reference run on the graph's schedule. Prints a table (markdown) and writes
+``robustness.json``: ``python -m sap_leg.tools.robustness [--duration S] [--out DIR]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+__all__ = ["VARIANTS", "main"]
+
+FORCE_ERROR_LIMIT_N = 1.5
+VARIANTS = (
+    ("stage12", "nominal (section 4.2)"),
+    ("stage12_noise", "sensor noise: encoder 2.3e-4 rad, velocity 0.05 rad/s, force 0.3 N rms"),
+    ("stage12_lag", "torque_command one tick (1 ms) late"),
+    ("stage12_soft_ground", "K_e 2e5 -> 5e4 N/m at 4.5 s"),
+    ("stage12_ground_3cm", "ground 3 cm above the belief (y_e = -0.47 m)"),
+    ("all", "all four at once"),
+)
+
+
+def _all_at_once():
+    from sap_leg.core.config import load_scenario
+
+    noise, lag, soft, high = (load_scenario(n) for n in ("stage12_noise", "stage12_lag", "stage12_soft_ground", "stage12_ground_3cm"))
+    plant = dataclasses.replace(
+        high.plant, encoder_noise_rad=noise.plant.encoder_noise_rad, velocity_noise_rad_s=noise.plant.velocity_noise_rad_s,
+        force_noise_n=noise.plant.force_noise_n, ground_stiffness_step_s=soft.plant.ground_stiffness_step_s,
+        ground_stiffness_after_step_n_per_m=soft.plant.ground_stiffness_after_step_n_per_m,
+    )
+    return dataclasses.replace(high, name="all", plant=plant, schedule=lag.schedule)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run every variant, print the table, write robustness.json."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--duration", type=float, default=8.0, help="simulated time per run (s)")
+    parser.add_argument("--out", default="out/robustness", help="output directory")
+    args = parser.parse_args(argv)
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.metrics import scenario_metrics
+    from sap_leg.core.reference_run import simulate
+
+    rows = []
+    print(f"| variant | what | force_err_last (N) | < {FORCE_ERROR_LIMIT_N} N | pos_rms_free (mm) | slip | y_e_hat - y_e (mm) | K_e_hat (N/m) | K_ef true at end (N/m) |")
+    print("|---|---|---:|:---:|---:|---:|---:|---:|---:|")
+    for name, what in VARIANTS:
+        scenario = _all_at_once() if name == "all" else load_scenario(name)
+        result = simulate(scenario=scenario, duration_s=args.duration)
+        m = scenario_metrics(result.trace, scenario, duration_s=args.duration, wall_s=result.wall_s)
+        p = scenario.plant
+        k_e = p.ground_stiffness_after_step_n_per_m if 0.0 < p.ground_stiffness_step_s < args.duration else p.ground_stiffness_n_per_m
+        k_ef = k_e * p.sensor_stiffness_n_per_m / (k_e + p.sensor_stiffness_n_per_m)
+        err = m["force_err_last_N"]
+        row = {
+            "variant": name, "what": what, "force_err_last_N": err, "passes": err is not None and abs(err) < FORCE_ERROR_LIMIT_N,
+            "force_err_contact_N": m["force_err_contact_N"], "pos_rms_free_m": m["pos_rms_free_m"], "slip_fraction": m["slip_fraction"],
+            "y_e_hat_error_m": m["ground_hat_final"]["y_e"] - p.ground_height_m, "K_e_hat_n_per_m": m["ground_hat_final"]["K_e"],
+            "K_ef_true_n_per_m": k_ef,
+        }
+        rows.append(row)
+        print(f"| {name} | {what} | {err:+.2f} | {'yes' if row['passes'] else 'NO'} | {1e3 * row['pos_rms_free_m']:.2f} | "
+              f"{100 * row['slip_fraction']:.1f}% | {1e3 * row['y_e_hat_error_m']:+.2f} | {row['K_e_hat_n_per_m']:.0f} | {k_ef:.0f} |", flush=True)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "robustness.json").write_text(json.dumps({"duration_s": args.duration, "rows": rows}, indent=2) + "\n", encoding="utf-8")
+    print(f"wrote {out / 'robustness.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,341 @@
+"""When things go wrong on a live graph: a node killed in realtime (safe states, launch_graph's notice,
+a restarted controller rejoining), a recorder killed, two graphs side by side, bad parameters at start.
+
+Realtime runs use SCHED_FIFO priority 20 as the robot's control processes would (without permission
+launch_graph warns and runs at normal priority, where a busy 2-core machine trips the 10 ms watchdogs).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from bagread import stamps_ns, topic_messages
+from conftest import ROOT, fresh_domain, graph_env, launch, orphans
+
+NS = "/sap/leg"
+SAPLEG = [sys.executable, "-m", "sap_leg.tools.cli"]
+
+
+class Launch:
+    """scripts/launch_graph.sh running in its own process group; stderr lines kept with arrival times."""
+
+    def __init__(self, run_dir: Path, *args: str, domain: int | None = None) -> None:
+        self.run_dir = run_dir
+        self.domain = fresh_domain() if domain is None else domain
+        self.env = graph_env(self.domain)
+        self.proc = subprocess.Popen(
+            ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(run_dir)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=self.env, start_new_session=True,
+        )
+        self.pids: dict[str, int] = {}
+        self.stdout: list[str] = []
+        self.stderr: list[tuple[float, str]] = []
+        for line in self.proc.stdout:
+            self.stdout.append(line)
+            if line.startswith("started "):
+                self.pids[line.split()[1]] = int(line.split()[3])
+            if line.startswith("graph connected"):
+                break
+        self._threads = [threading.Thread(target=self._drain, args=(self.proc.stdout, False), daemon=True),
+                         threading.Thread(target=self._drain, args=(self.proc.stderr, True), daemon=True)]
+        for t in self._threads:
+            t.start()
+
+    def _drain(self, stream, is_err: bool) -> None:
+        for line in stream:
+            if is_err:
+                self.stderr.append((time.monotonic(), line))
+            else:
+                self.stdout.append(line)
+
+    def wait_for_stderr(self, text: str, timeout: float = 30.0) -> float:
+        """Monotonic time at which a stderr line containing ``text`` arrived (waits on the pipe)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for at, line in list(self.stderr):
+                if text in line:
+                    return at
+            if self.proc.poll() is not None and not self._threads[1].is_alive():
+                break
+            time.sleep(0.01)  # polling the reader thread's list, not a synchronisation on the graph
+        raise AssertionError(f"no stderr line with {text!r}: {self.err()}")
+
+    def messages(self, topic: str, count: int) -> None:
+        """Wait until ``count`` messages of ``topic`` arrived at a fresh subscriber (the graph is working)."""
+        result = subprocess.run([*SAPLEG, "topic", "echo", topic, "--count", str(count), "--timeout", "30", "--field", "header.stamp.sec"],
+                                capture_output=True, text=True, env=self.env, check=False, timeout=90)
+        assert result.returncode == 0, result.stderr
+
+    def finish(self, interrupt: bool = False, timeout: float = 120.0) -> int:
+        try:
+            if interrupt:
+                os.kill(self.proc.pid, signal.SIGINT)
+            self.proc.wait(timeout=timeout)
+        finally:
+            if self.proc.poll() is None:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+            for t in self._threads:
+                t.join(timeout=10)
+        left = orphans(self.run_dir)
+        for line in left:
+            os.kill(int(line.split()[0]), signal.SIGKILL)
+        assert not left, f"processes left behind: {left}"
+        return self.proc.returncode
+
+    def err(self) -> str:
+        return "".join(line for _, line in self.stderr)
+
+    def log(self, node: str) -> str:
+        return (self.run_dir / "logs" / f"{node}.log").read_text()
+
+
+def _sorted(bag: Path, topic: str, field: str) -> tuple[np.ndarray, np.ndarray]:
+    msgs = topic_messages(bag, topic)
+    stamps = stamps_ns(msgs) / 1e9
+    values = np.array([getattr(m, field) for _, m in msgs], dtype=float)
+    order = np.argsort(stamps, kind="stable")
+    return stamps[order], values[order]
+
+
+@pytest.mark.parametrize("victim", ["controller", "coordinator", "valve_loop", "plant"])
+def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_path: Path, victim: str) -> None:
+    bag = tmp_path / "bag"
+    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "12", "--keep-going",
+                 "--rt-priority", "20", "--record", str(bag))
+    try:
+        run.messages(f"{NS}/torque_command", 300)  # controlling for ~1 s
+        killed_at = time.monotonic()
+        os.kill(run.pids[victim], signal.SIGKILL)
+        noticed = run.wait_for_stderr(f"{victim} (pid {run.pids[victim]}) died: killed by signal KILL") - killed_at
+        assert noticed < 1.0, noticed
+        if victim == "plant":
+            run.wait_for_stderr("without the plant the others stay in their safe states")
+            for node in ("valve_loop", "controller", "coordinator"):  # each saw its sample grow old
+                deadline = time.monotonic() + 10
+                while "stale input" not in run.log(node) and time.monotonic() < deadline:
+                    time.sleep(0.05)  # polling a log file for a line, bounded
+            code = run.finish(interrupt=True)
+            assert code == 130
+        else:
+            code = run.finish()  # the plant runs its 12 s to the end
+            assert code == 1, run.err()
+    except BaseException:
+        run.finish(interrupt=True)
+        raise
+    assert (bag / "metadata.yaml").is_file()  # the bag was closed
+    t_js, q = _sorted(bag, f"{NS}/joint_states", "position")
+    assert np.all(np.isfinite(q))
+    t_i, current = _sorted(bag, f"{NS}/valve_currents", "current")
+    t_tau, tau = _sorted(bag, f"{NS}/torque_command", "torque")
+    assert np.all(np.isfinite(current)) and np.all(np.isfinite(tau))
+    if victim == "controller":
+        last = t_tau[-1]
+        after = t_i > last + 0.020
+        assert after.sum() > 1000 and np.all(current[after] == 0.0)  # limp from 20 ms after the last command to the end
+        first_zero = t_i[(t_i > last) & np.all(current == 0.0, axis=1)][0]
+        assert first_zero - last <= 0.020, first_zero - last
+        assert len(t_js) == 12000 and _sorted(bag, f"{NS}/reference", "force")[0][-1] > 11.9  # plant, coordinator ran on
+        assert "stale input: torque_command" in run.log("valve_loop")
+    if victim == "coordinator":
+        last = _sorted(bag, f"{NS}/reference", "force")[0][-1]
+        after = t_tau > last + 0.020
+        assert after.sum() > 100 and np.all(tau[after] == 0.0)  # the controller commands zero torque
+        assert t_i[-1] > 11.9 and len(t_js) == 12000
+        assert "stale input: reference" in run.log("controller")
+    if victim == "valve_loop":
+        assert len(t_js) == 12000 and t_tau[-1] > 11.9  # plant and controller ran on
+        assert "stale input: valve_currents" in run.log("plant") and "zero valve current applied" in run.log("plant")
+    if victim == "plant":
+        last = t_js[-1]
+        assert np.all(current[t_i >= last][-1:] == 0.0) and np.all(tau[-1:] == 0.0)  # the last outputs: the safe ones
+        for node in ("valve_loop", "controller", "coordinator"):
+            assert "stale input" in run.log(node), node
+
+
+def test_launch_graph_stops_the_rest_when_a_realtime_node_dies(tmp_path: Path) -> None:
+    bag = tmp_path / "bag"
+    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "30", "--rt-priority", "20", "--record", str(bag))
+    try:
+        run.messages(f"{NS}/torque_command", 100)
+        killed_at = time.monotonic()
+        os.kill(run.pids["valve_loop"], signal.SIGKILL)
+        noticed = run.wait_for_stderr("valve_loop (pid") - killed_at
+        code = run.finish(timeout=60)
+    except BaseException:
+        run.finish(interrupt=True)
+        raise
+    assert noticed < 1.0 and code == 1
+    assert "died: killed by signal KILL" in run.err()
+    info = subprocess.run([*SAPLEG, "bag", "info", str(bag)], capture_output=True, text=True, check=False, timeout=120)
+    assert info.returncode == 0 and "Closed:" not in info.stdout and "/sap/leg/joint_states" in info.stdout
+
+
+def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: Path) -> None:
+    """--keep-going, kill -9 of the controller, scripts/start_node.sh controller again: the valve loop
+    resumes; the new controller's first estimate is theta_hat_0 after one adaptation step, and its first
+    command follows its first complete inputs within 100 ms (discovery of the running graph before that
+    is Fast DDS's and is reported, not asserted)."""
+    bag = tmp_path / "bag"
+    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "20", "--keep-going",
+                 "--rt-priority", "20", "--record", str(bag))
+    restarted = None
+    try:
+        run.messages(f"{NS}/torque_command", 300)
+        os.kill(run.pids["controller"], signal.SIGKILL)
+        hint = run.wait_for_stderr("restart it with scripts/start_node.sh controller")
+        assert hint
+        line = next(line for _, line in run.stderr if "restart it with" in line)
+        command = line.split("restart it with ", 1)[1].split()
+        log = tmp_path / "controller2.log"
+        with log.open("w") as out:
+            restarted = subprocess.Popen(["bash", str(ROOT / command[0]), *command[1:]], stdout=out, stderr=subprocess.STDOUT,
+                                         env=run.env, start_new_session=True)
+        run.proc.wait(timeout=120)  # the plant runs its 20 s to the end; launch_graph stops what it started
+    finally:
+        if restarted is not None and restarted.poll() is None:
+            os.killpg(restarted.pid, signal.SIGINT)  # the controller started by hand is the user's to stop
+            restarted.wait(timeout=30)
+        code = run.finish(interrupt=run.proc.poll() is None)
+    assert code == 1  # a node died during the run
+    text = log.read_text()
+    first_inputs = float(text.split("first inputs at ")[1].split()[0])
+    msgs = topic_messages(bag, f"{NS}/torque_command")
+    received = np.array([t for t, _ in msgs]) / 1e9
+    gap = int(np.argmax(np.diff(received)))
+    assert received[gap + 1] - received[gap] > 0.5  # the controller's absence
+    assert received[gap + 1] - first_inputs < 0.100, received[gap + 1] - first_inputs
+    theta0 = np.array([0.0, 0.5, 0.0, 0.5])
+    estimates = topic_messages(bag, f"{NS}/parameter_estimate")
+    after = [m.theta_hat for t, m in estimates if t / 1e9 >= received[gap + 1] - 1e-6]
+    assert np.max(np.abs(np.array(after[0]) - theta0)) < 1e-3  # one step from the configured estimate
+    t_i, current = _sorted(bag, f"{NS}/valve_currents", "current")
+    resumed = t_i > stamps_ns(msgs[gap + 1:gap + 2])[0] / 1e9 + 0.01
+    assert np.any(current[resumed] != 0.0)  # the valve loop left its safe state
+    assert "inputs fresh again" in run.log("valve_loop")
+
+
+def test_a_killed_recorder_leaves_a_bag_that_info_and_analyze_read(tmp_path: Path) -> None:
+    run_dir, bag = tmp_path / "run", tmp_path / "bag"
+    run = Launch(run_dir, "--scenario", "stage12", "--mode", "realtime", "--duration", "20", "--rt-priority", "20", "--record", str(bag))
+    try:
+        run.messages(f"{NS}/torque_command", 700)  # ~2 s recorded
+        killed_wall = time.time()
+        os.kill(run.pids["recorder"], signal.SIGKILL)
+        run.wait_for_stderr("recorder (pid")
+        code = run.finish(timeout=60)
+    except BaseException:
+        run.finish(interrupt=True)
+        raise
+    assert code == 1
+    info = subprocess.run([*SAPLEG, "bag", "info", str(bag)], capture_output=True, text=True, check=False, timeout=120)
+    assert info.returncode == 0, info.stderr
+    assert "Closed:            no" in info.stdout and "the bag was not closed" in info.stderr
+    end = next(line for line in info.stdout.splitlines() if line.startswith("End:"))
+    last_written = float(end.split("(")[1].rstrip(")"))
+    assert killed_wall - last_written < 1.0, killed_wall - last_written  # all but the last fraction of a second
+    analysis = subprocess.run([*SAPLEG, "analyze", str(bag), "--out", str(tmp_path / "out")], capture_output=True, text=True,
+                              check=False, timeout=300)
+    assert analysis.returncode == 0, analysis.stderr
+    assert "the bag was not closed" in analysis.stderr and (tmp_path / "out" / "metrics.json").is_file()
+
+
+def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, reference_stage12) -> None:
+    """Lockstep stage12 and fixed at once: one pair in two namespaces of one domain, the third graph on
+    another domain. Each bag holds only its own graph's topics, and each equals its reference run."""
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.reference_run import simulate
+
+    domain = fresh_domain()
+    jobs = {
+        "a": ("stage12", "/sap/leg", domain),
+        "b": ("fixed", "/robot2/leg", domain),
+        "c": ("fixed", "/sap/leg", fresh_domain()),
+    }
+    procs = {}
+    for key, (scenario, namespace, dom) in jobs.items():
+        cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", scenario, "--mode", "lockstep", "--duration", "2",
+               "--namespace", namespace, "--run-dir", str(tmp_path / key / "run"), "--record", str(tmp_path / key / "bag")]
+        procs[key] = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(dom), start_new_session=True)
+    try:
+        for key, proc in procs.items():
+            _, err = proc.communicate(timeout=240)
+            assert proc.returncode == 0, (key, err)
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+    from bagread import topic_types
+
+    fixed = simulate(scenario=load_scenario("fixed"), duration_s=2.0).trace
+    for key, (scenario, namespace, _) in jobs.items():
+        bag = tmp_path / key / "bag"
+        topics = set(topic_types(bag))
+        own = {t for t in topics if t.startswith(namespace + "/")}
+        shared = {"/clock", "/diagnostics"} if namespace == "/sap/leg" else set()
+        assert topics == own | (topics & shared), (key, topics)
+        if namespace != "/sap/leg":
+            assert f"{namespace}/clock" in topics and f"{namespace}/diagnostics" in topics
+        clock = topic_messages(bag, "/clock" if namespace == "/sap/leg" else f"{namespace}/clock")
+        assert len(clock) == 2000  # one clock message per tick of its own graph, none of the other's
+        js = topic_messages(bag, f"{namespace}/joint_states")
+        q = np.array([m.position for _, m in js])[np.argsort(stamps_ns(js))]
+        expected = (reference_stage12 if scenario == "stage12" else fixed)["q"][:2000]
+        assert len(js) == 2000 and np.max(np.abs(q - expected)) <= 1e-9, key
+        diagnostics = topic_messages(bag, "/diagnostics" if namespace == "/sap/leg" else f"{namespace}/diagnostics")
+        names = {s.name for _, m in diagnostics for s in m.status}
+        assert names and all(n.startswith(namespace + "/") for n in names), (key, names)
+
+
+@pytest.mark.parametrize(
+    ("node", "edit", "message"),
+    [
+        ("plant", ("ground_stiffness_n_per_m: 200000.0", "ground_stiffness_n_per_m: -200000.0"), "key 'ground_stiffness_n_per_m': value -200000.0 is not allowed"),
+        ("valve_loop", ("current_limit_a: 0.02", "current_limit_a: 0.0"), "key 'current_limit_a': value 0.0 is not allowed; expected a number in (0, 1] (A)"),
+        ("valve_loop", ("torque_gain_per_s: 300.0", "torque_gain_per_s: 3000.0"), "a gain below 2472 1/s"),
+        ("controller", ("tick_s: 0.001", "tick_s: 0.0"), "key 'tick_s': value 0.0 is not allowed"),
+        ("coordinator", ("swing_s: 1.0", "swing_s: one"), "key 'swing_s': value 'one' is not allowed"),
+        ("controller", ("gamma_mass: 2.0", "gamma_mass: 2.0\n    gama_mass: 2.0"), "unknown parameter 'gama_mass'"),
+    ],
+    ids=["plant_negative_stiffness", "valve_zero_current_limit", "valve_unstable_gain", "controller_zero_period", "coordinator_wrong_type",
+         "controller_unknown_key"],
+)
+def test_a_node_refuses_a_bad_params_file_with_one_line(tmp_path: Path, node: str, edit: tuple[str, str], message: str) -> None:
+    params = tmp_path / "params"
+    subprocess.run([*SAPLEG, "params", "--scenario", "stage12", "--out-dir", str(params)], check=True, capture_output=True, timeout=60)
+    path = params / f"{node}.yaml"
+    text = path.read_text()
+    assert edit[0] in text
+    path.write_text(text.replace(edit[0], edit[1]))
+    result = subprocess.run(["bash", str(ROOT / "scripts" / "start_node.sh"), node, "--params-dir", str(params)], capture_output=True,
+                            text=True, env=graph_env(fresh_domain()), check=False, timeout=120)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(path) in lines[0] and message in lines[0], lines
+    assert "endpoints up" not in result.stdout  # nothing started
+
+
+def test_a_node_refuses_a_missing_params_file(tmp_path: Path) -> None:
+    result = subprocess.run([sys.executable, "-m", "sap_leg.nodes.controller", "--ros-args", "--params-file", str(tmp_path / "nope.yaml")],
+                            capture_output=True, text=True, env=graph_env(fresh_domain()), check=False, timeout=120)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [f"controller: error: {tmp_path / 'nope.yaml'}: params file not found"]
+
+
+def test_launch_graph_refuses_an_unstable_valve_gain_before_anything_starts(tmp_path: Path) -> None:
+    bad = tmp_path / "unstable.yaml"
+    bad.write_text("valve_loop:\n  torque_gain_per_s: 2500.0\n")
+    run = launch(tmp_path, "--scenario", str(bad), "--mode", "realtime", "--duration", "1", record=False)
+    assert run.returncode == 2 and "started" not in run.stdout
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(bad) in lines[0] and "torque_gain_per_s" in lines[0] and "2500.0" in lines[0] and "below 2472 1/s" in lines[0]
+    assert not (tmp_path / "run" / "logs").exists() or not any((tmp_path / "run" / "logs").iterdir())
