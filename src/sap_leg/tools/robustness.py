@@ -37,11 +37,34 @@ def _all_at_once():
     return dataclasses.replace(high, name="all", plant=plant, schedule=lag.schedule)
 
 
+STRESS = (
+    ("lag_10_ticks", "torque_command 10 ticks (10 ms) late"),
+    ("noise_x10", "10x the sensor noise of stage12_noise"),
+    ("ground_5cm", "ground 5 cm above the belief"),
+)
+"""Beyond the issue's cases (``--stress``): where the margins are."""
+
+
+def _stressed(name: str):  # a Scenario
+    from sap_leg.core.config import load_scenario
+
+    base, noise = load_scenario("stage12"), load_scenario("stage12_noise")
+    if name == "lag_10_ticks":
+        return dataclasses.replace(base, name=name, schedule=dataclasses.replace(base.schedule, torque_command_lag_ticks=10))
+    if name == "noise_x10":
+        n = noise.plant
+        plant = dataclasses.replace(n, encoder_noise_rad=10 * n.encoder_noise_rad, velocity_noise_rad_s=10 * n.velocity_noise_rad_s,
+                                    force_noise_n=10 * n.force_noise_n)
+        return dataclasses.replace(base, name=name, plant=plant)
+    return dataclasses.replace(base, name=name, plant=dataclasses.replace(base.plant, ground_height_m=-0.45))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run every variant, print the table, write robustness.json."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=8.0, help="simulated time per run (s)")
     parser.add_argument("--out", default="out/robustness", help="output directory")
+    parser.add_argument("--stress", action="store_true", help="also run harder cases than the issue's, to show the margins")
     args = parser.parse_args(argv)
     from sap_leg.core.config import load_scenario
     from sap_leg.core.metrics import scenario_metrics
@@ -50,8 +73,11 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     print(f"| variant | what | force_err_last (N) | < {FORCE_ERROR_LIMIT_N} N | pos_rms_free (mm) | slip | y_e_hat - y_e (mm) | K_e_hat (N/m) | K_ef true at end (N/m) |")
     print("|---|---|---:|:---:|---:|---:|---:|---:|---:|")
-    for name, what in VARIANTS:
-        scenario = _all_at_once() if name == "all" else load_scenario(name)
+    for name, what in (*VARIANTS, *(STRESS if args.stress else ())):
+        if name in dict(STRESS):
+            scenario = _stressed(name)
+        else:
+            scenario = _all_at_once() if name == "all" else load_scenario(name)
         result = simulate(scenario=scenario, duration_s=args.duration)
         m = scenario_metrics(result.trace, scenario, duration_s=args.duration, wall_s=result.wall_s)
         p = scenario.plant
