@@ -1,13 +1,20 @@
-"""Shared fixtures: the project's scenarios, loaded once per test session."""
+"""Shared fixtures: the project's scenarios, loaded once per test session; params files and rclpy for
+the in-process node tests. (One conftest per directory is imported as the module ``conftest``: the
+integration tests import theirs by that name, so the unit tests keep their fixtures here.)"""
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
+import rclpy
 
 from sap_leg.core.config import Scenario, load_scenario
 from sap_leg.core.plant import plant_parameter_vector
 from sap_leg.core.reference_run import simulate
+from sap_leg.tools.params_files import write_params_files
 
 
 @pytest.fixture(scope="session")
@@ -30,4 +37,35 @@ def paper_runs() -> dict[str, dict]:
         scenario = load_scenario(name)
         result = simulate(scenario=scenario, duration_s=8.0)
         out[name] = {"trace": result.trace, "metrics": scenario_metrics(result.trace, scenario, duration_s=8.0, wall_s=result.wall_s)}
+    return out
+
+
+@pytest.fixture
+def params_dir(tmp_path: Path) -> Path:
+    """Params files of stage12 in lockstep mode."""
+    write_params_files(load_scenario("stage12"), tmp_path, {"mode": "lockstep", "duration_s": 1.0})
+    return tmp_path
+
+
+@pytest.fixture
+def ros(monkeypatch: pytest.MonkeyPatch):
+    """rclpy initialised with the given ros args (for the global context the nodes use)."""
+    started = []
+
+    def init(*ros_args: str) -> None:
+        argv = ["test_node", "--ros-args", *ros_args]
+        monkeypatch.setattr(sys, "argv", argv)
+        rclpy.init(args=argv)
+        started.append(True)
+
+    yield init
+    if started and rclpy.ok():
+        rclpy.shutdown()
+
+
+@pytest.fixture
+def realtime_params_dir(tmp_path: Path) -> Path:
+    """Params files of stage12 in realtime mode."""
+    out = tmp_path / "realtime"
+    write_params_files(load_scenario("stage12"), out, {"mode": "realtime", "duration_s": 1.0})
     return out

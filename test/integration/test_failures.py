@@ -249,20 +249,24 @@ def test_a_killed_recorder_leaves_a_bag_that_info_and_analyze_read(tmp_path: Pat
 
 
 def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, reference_stage12) -> None:
-    """Lockstep stage12 and fixed at once: one pair in two namespaces of one domain, the third graph on
-    another domain. Each bag holds only its own graph's topics, and each equals its reference run."""
+    """Lockstep graphs at once: stage12 (2 s) and fixed (3 s) in two namespaces of one domain, and fixed
+    (2.5 s) on another domain. Each bag holds only its own graph's topics, its clock only its own ticks
+    (a foreign clock would repeat ticks or pass its duration), its diagnostics only its own nodes, and its
+    joint_states equal its reference run."""
+    from bagread import topic_types
+
     from sap_leg.core.config import load_scenario
     from sap_leg.core.reference_run import simulate
 
     domain = fresh_domain()
     jobs = {
-        "a": ("stage12", "/sap/leg", domain),
-        "b": ("fixed", "/robot2/leg", domain),
-        "c": ("fixed", "/sap/leg", fresh_domain()),
+        "a": ("stage12", "/sap/leg", domain, 2.0),
+        "b": ("fixed", "/robot2/leg", domain, 3.0),
+        "c": ("fixed", "/sap/leg", fresh_domain(), 2.5),
     }
     procs = {}
-    for key, (scenario, namespace, dom) in jobs.items():
-        cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", scenario, "--mode", "lockstep", "--duration", "2",
+    for key, (scenario, namespace, dom, duration) in jobs.items():
+        cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", scenario, "--mode", "lockstep", "--duration", str(duration),
                "--namespace", namespace, "--run-dir", str(tmp_path / key / "run"), "--record", str(tmp_path / key / "bag")]
         procs[key] = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(dom), start_new_session=True)
     try:
@@ -274,23 +278,20 @@ def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, refere
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
-    from bagread import topic_types
-
-    fixed = simulate(scenario=load_scenario("fixed"), duration_s=2.0).trace
-    for key, (scenario, namespace, _) in jobs.items():
+    fixed = simulate(scenario=load_scenario("fixed"), duration_s=3.0).trace
+    for key, (scenario, namespace, _, duration) in jobs.items():
         bag = tmp_path / key / "bag"
+        ticks = round(duration * 1000)
         topics = set(topic_types(bag))
-        own = {t for t in topics if t.startswith(namespace + "/")}
-        shared = {"/clock", "/diagnostics"} if namespace == "/sap/leg" else set()
-        assert topics == own | (topics & shared), (key, topics)
-        if namespace != "/sap/leg":
-            assert f"{namespace}/clock" in topics and f"{namespace}/diagnostics" in topics
+        shared = {"/clock", "/diagnostics"} if namespace == "/sap/leg" else {f"{namespace}/clock", f"{namespace}/diagnostics"}
+        assert shared <= topics and all(t.startswith(namespace + "/") or t in shared for t in topics), (key, topics)
         clock = topic_messages(bag, "/clock" if namespace == "/sap/leg" else f"{namespace}/clock")
-        assert len(clock) == 2000  # one clock message per tick of its own graph, none of the other's
+        clock_ns = np.array([m.clock.sec * 1_000_000_000 + m.clock.nanosec for _, m in clock])
+        np.testing.assert_array_equal(np.sort(clock_ns), np.arange(ticks) * 1_000_000, err_msg=key)
         js = topic_messages(bag, f"{namespace}/joint_states")
         q = np.array([m.position for _, m in js])[np.argsort(stamps_ns(js))]
-        expected = (reference_stage12 if scenario == "stage12" else fixed)["q"][:2000]
-        assert len(js) == 2000 and np.max(np.abs(q - expected)) <= 1e-9, key
+        expected = (reference_stage12 if scenario == "stage12" else fixed)["q"][:ticks]
+        assert len(js) == ticks and np.max(np.abs(q - expected)) <= 1e-9, key
         diagnostics = topic_messages(bag, "/diagnostics" if namespace == "/sap/leg" else f"{namespace}/diagnostics")
         names = {s.name for _, m in diagnostics for s in m.status}
         assert names and all(n.startswith(namespace + "/") for n in names), (key, names)

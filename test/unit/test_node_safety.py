@@ -54,6 +54,12 @@ def _reference(tick: int) -> Any:
     return msg
 
 
+def _feed(node: Any, messages: dict[str, Any], topics: Any) -> None:
+    """Hand ``messages`` of ``topics`` to the node's subscription callbacks."""
+    for topic in topics:
+        node.receiver(topic)(messages[topic])
+
+
 def _node(ros, params: Path, module: str, cls: str, clock: FakeClock) -> Any:
     import importlib
 
@@ -89,8 +95,7 @@ def test_valve_loop_goes_limp_after_10_ms_without_torque_command_and_resumes(ros
         expected = core.step(np.array([-3.0, -6.0]), sensors["sample"]).current_a
         assert np.all(expected != 0.0)
         start = clock.t
-        for topic in ("joint_states", "actuator_state"):
-            node.receiver(topic)(sensors[topic])
+        _feed(node, sensors, ("joint_states", "actuator_state"))
         node.receiver("torque_command")(_torque_command(0, [-3.0, -6.0]))
         timeout = SCENARIO.safety.torque_command_timeout_s
         for dt, zero in ((0.0, False), (timeout - 1e-4, False), (timeout + 1e-4, True), (timeout + 2e-3, True)):
@@ -122,8 +127,7 @@ def test_valve_loop_goes_limp_without_fresh_sensor_samples(ros, realtime_params_
         sent = _capture(node, "pub_i", monkeypatch)
         sensors = _sensor_msgs()
         start = clock.t
-        for topic in ("joint_states", "actuator_state"):
-            node.receiver(topic)(sensors[topic])
+        _feed(node, sensors, ("joint_states", "actuator_state"))
         node.receiver("torque_command")(_torque_command(0, [-3.0, -6.0]))
         node._realtime_step()
         assert np.any(np.array(sent[-1].current) != 0.0)
@@ -144,15 +148,13 @@ def test_controller_commands_zero_torque_and_stops_adapting_on_a_stale_input(ros
         sent = _capture(node, "pub_tau", monkeypatch)
         inputs = {**_sensor_msgs(), "reference": _reference(0)}
         start = clock.t
-        for topic in ("joint_states", "foot_wrench", "reference"):
-            node.receiver(topic)(inputs[topic])
+        _feed(node, inputs, ("joint_states", "foot_wrench", "reference"))
         node._realtime_step()
         assert np.any(np.array(sent[-1].torque) != 0.0)
         theta = node.core.theta_hat.copy()
         timeout = SCENARIO.safety.reference_timeout_s if silent == "reference" else SCENARIO.safety.sensor_timeout_s
         clock.t = start + timeout + 1e-4
-        for topic in {"joint_states", "foot_wrench", "reference"} - {silent}:
-            node.receiver(topic)(inputs[topic])
+        _feed(node, inputs, {"joint_states", "foot_wrench", "reference"} - {silent})
         node._realtime_step()
         np.testing.assert_array_equal(np.array(sent[-1].torque), [0.0, 0.0])
         np.testing.assert_array_equal(node.core.theta_hat, theta)
@@ -168,8 +170,7 @@ def test_coordinator_publishes_nothing_from_a_stale_sample(ros, realtime_params_
         sent = _capture(node, "pub_ref", monkeypatch)
         sensors = _sensor_msgs()
         start = clock.t
-        for topic in ("joint_states", "foot_wrench"):
-            node.receiver(topic)(sensors[topic])
+        _feed(node, sensors, ("joint_states", "foot_wrench"))
         node._realtime_step()
         assert len(sent) == 1
         clock.t = start + SCENARIO.safety.sensor_timeout_s + 1e-4

@@ -5,11 +5,15 @@ Pure Python: the nodes feed it wall-clock times; the benchmark and /diagnostics 
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["LoopStats"]
+__all__ = ["RECENT_SAMPLES", "LoopStats"]
+
+RECENT_SAMPLES = 10_000
+"""Samples kept for ``summary(recent=...)`` whatever the run's length (10 s of a 1 kHz loop)."""
 
 
 @dataclass
@@ -25,6 +29,8 @@ class LoopStats:
     _last_s: float | None = None
     _periods: list[float] = field(default_factory=list)
     _latencies: list[float] = field(default_factory=list)
+    _recent_periods: deque[float] = field(default_factory=lambda: deque(maxlen=RECENT_SAMPLES))
+    _recent_latencies: deque[float] = field(default_factory=lambda: deque(maxlen=RECENT_SAMPLES))
     _first_s: float | None = None
 
     def loop(self, now_s: float) -> None:
@@ -32,12 +38,15 @@ class LoopStats:
         self.loops += 1
         if self._first_s is None:
             self._first_s = now_s
-        if self._last_s is not None and len(self._periods) < self.max_samples:
-            self._periods.append(now_s - self._last_s)
+        if self._last_s is not None:
+            self._recent_periods.append(now_s - self._last_s)
+            if len(self._periods) < self.max_samples:
+                self._periods.append(now_s - self._last_s)
         self._last_s = now_s
 
     def latency(self, seconds: float) -> None:
         """One measured latency (s)."""
+        self._recent_latencies.append(seconds)
         if len(self._latencies) < self.max_samples:
             self._latencies.append(seconds)
 
@@ -51,11 +60,12 @@ class LoopStats:
         """rate_hz, period error p50/p99 (s), late share (> 2x nominal), latency p50/p99 (s), counters.
 
         Args:
-            recent: judge periods and latencies on the last ``recent`` samples only (the 1 Hz
-                diagnostics: percentiles of a whole long run stall a 1 kHz loop for milliseconds).
+            recent: judge periods and latencies on the last ``recent`` samples only (at most
+                RECENT_SAMPLES; the 1 Hz diagnostics: percentiles of a whole long run stall a 1 kHz
+                loop for milliseconds).
         """
-        periods = np.asarray(self._periods if recent is None else self._periods[-recent:])
-        lat = np.asarray(self._latencies if recent is None else self._latencies[-recent:])
+        periods = np.asarray(self._periods if recent is None else list(self._recent_periods)[-recent:])
+        lat = np.asarray(self._latencies if recent is None else list(self._recent_latencies)[-recent:])
         err = np.abs(periods - self.period_s) if periods.size else periods
         return {
             "loops": self.loops,
