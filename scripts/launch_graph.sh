@@ -122,7 +122,8 @@ echo "graph connected ($mode, namespace $namespace); running $duration s of grap
 status_all=0 died_during_run=0
 running=("${pid_of[@]}")
 while true; do
-  wait -n -p done_pid "${running[@]}"; status=$?
+  # (a Ctrl-C that came while we were not waiting, e.g. while reporting a death, is seen here)
+  [ "$interrupted" = 1 ] || { wait -n -p done_pid "${running[@]}"; status=$?; }
   if [ "$interrupted" = 1 ]; then echo "interrupted: stopping the graph"; stop_all; status_all=130; break; fi
   [ -n "${done_pid:-}" ] || continue
   name=${name_of[$done_pid]}

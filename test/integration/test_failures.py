@@ -340,3 +340,25 @@ def test_launch_graph_refuses_an_unstable_valve_gain_before_anything_starts(tmp_
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and str(bad) in lines[0] and "torque_gain_per_s" in lines[0] and "2500.0" in lines[0] and "below 2472 1/s" in lines[0]
     assert not (tmp_path / "run" / "logs").exists() or not any((tmp_path / "run" / "logs").iterdir())
+
+
+def test_a_parameter_set_over_the_wire_is_refused_and_changes_nothing(tmp_path: Path) -> None:
+    """`sapleg param set` (rclpy's parameter client, what ros2 param set uses) on a running node."""
+    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "lockstep", "--duration", "120")
+    try:
+        def param(*args: str) -> subprocess.CompletedProcess:
+            return subprocess.run([*SAPLEG, "param", *args], capture_output=True, text=True, env=run.env, check=False, timeout=60)
+
+        unstable = param("set", f"{NS}/valve_loop", "torque_gain_per_s", "3000.0")
+        plausible = param("set", f"{NS}/valve_loop", "torque_gain_per_s", "800.0")
+        negative = param("set", f"{NS}/plant", "ground_stiffness_n_per_m", "-1.0")
+        after = param("get", f"{NS}/valve_loop", "torque_gain_per_s")
+        missing = param("get", "/no/such_node", "x")
+    finally:
+        code = run.finish(interrupt=True)
+    assert code == 130
+    assert unstable.returncode == 1 and "Setting parameter failed:" in unstable.stdout and "a gain below 2472 1/s" in unstable.stdout
+    assert plausible.returncode == 1 and "reads its parameters once at start" in plausible.stdout
+    assert negative.returncode == 1 and "ground_stiffness_n_per_m" in negative.stdout
+    assert after.returncode == 0 and after.stdout.strip() == "Double value is: 300.0"
+    assert missing.returncode == 1 and "node '/no/such_node' not found" in missing.stderr

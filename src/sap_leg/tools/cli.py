@@ -7,6 +7,7 @@ Sub-commands:
               repair one whose recorder was killed (bag reindex).
     analyze   a recorded bag into the same metrics.json, trace.npz and figures as simulate.
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
+    param     get, set: the ros2 param commands (a node refuses a set, with its reason).
     report    several runs side by side in one HTML page.
 """
 
@@ -198,6 +199,14 @@ def _cmd_topic(args: argparse.Namespace) -> int:
     return topic.hz(args.topic, window=args.window, duration_s=args.duration)
 
 
+def _cmd_param(args: argparse.Namespace) -> int:
+    from sap_leg.tools import param
+
+    if args.param_command == "get":
+        return param.get(args.node, args.name)
+    return param.set_(args.node, args.name, args.value)
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from sap_leg.tools.report import write_report
 
@@ -296,6 +305,16 @@ def build_parser() -> argparse.ArgumentParser:
     th.add_argument("--duration", type=_duration, help="stop after S seconds")
     for p in (tl, ti, te, th):
         p.set_defaults(func=_cmd_topic)
+    prm = sub.add_parser("param", help="ros2 param commands").add_subparsers(dest="param_command", required=True, parser_class=_Parser)
+    pg = prm.add_parser("get", help="a parameter's value")
+    pg.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
+    pg.add_argument("name")
+    ps = prm.add_parser("set", help="set a parameter (the leg's nodes refuse: they read their parameters once)")
+    ps.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
+    ps.add_argument("name")
+    ps.add_argument("value", help="YAML text, as ros2 param set reads it")
+    for p in (pg, ps):
+        p.set_defaults(func=_cmd_param)
     rep = sub.add_parser("report", help="several runs side by side in one HTML page")
     rep.add_argument("runs", nargs="+", help="simulate/analyze output directories or bags")
     rep.add_argument("--out", required=True, help="output directory (report.html)")

@@ -1,0 +1,88 @@
+"""``sapleg param get|set NODE NAME [VALUE]``: the ros2 param commands, over the nodes' parameter
+services (rclpy's AsyncParameterClient), with ros2's wording. A value is read as YAML, as ``ros2 param
+set`` does (``2.0`` a double, ``2`` an integer, ``[1.0, 2.0]`` a double array)."""
+
+from __future__ import annotations
+
+import sys
+
+__all__ = ["get", "set_"]
+
+SERVICE_WAIT_S = 10.0
+
+
+def _client(node_name: str):  # -> (rclpy node, parameter client, executor)
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter_client import AsyncParameterClient
+
+    rclpy.init()
+    node = rclpy.create_node("sapleg_param_client")
+    client = AsyncParameterClient(node, node_name)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    return node, client, executor
+
+
+def _call(executor, future):
+    executor.spin_until_future_complete(future, timeout_sec=SERVICE_WAIT_S)
+    return future.result() if future.done() else None
+
+
+def _run(node_name: str, action) -> int:
+    import rclpy
+
+    node, client, executor = _client(node_name)
+    try:
+        if not client.wait_for_services(timeout_sec=SERVICE_WAIT_S):
+            print(f"sapleg param: error: node '{node_name}' not found (no parameter services within {SERVICE_WAIT_S:g} s)", file=sys.stderr)
+            return 1
+        return action(client, executor)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def get(node_name: str, name: str) -> int:
+    """Print a parameter's value as ``ros2 param get`` does."""
+    from rcl_interfaces.msg import ParameterType
+    from rclpy.parameter import parameter_value_to_python
+
+    words = {ParameterType.PARAMETER_BOOL: "Boolean value", ParameterType.PARAMETER_INTEGER: "Integer value",
+             ParameterType.PARAMETER_DOUBLE: "Double value", ParameterType.PARAMETER_STRING: "String value",
+             ParameterType.PARAMETER_DOUBLE_ARRAY: "Double values"}
+
+    def action(client, executor) -> int:
+        response = _call(executor, client.get_parameters([name]))
+        if response is None:
+            print(f"sapleg param: error: no answer from '{node_name}'", file=sys.stderr)
+            return 1
+        value = response.values[0]
+        if value.type == ParameterType.PARAMETER_NOT_SET:
+            print(f"Parameter not set: {name}")
+            return 1
+        shown = parameter_value_to_python(value)
+        print(f"{words.get(value.type, 'Value')} {'are' if isinstance(shown, list) else 'is'}: {list(shown) if not isinstance(shown, (bool, int, float, str)) else shown}")
+        return 0
+
+    return _run(node_name, action)
+
+
+def set_(node_name: str, name: str, text: str) -> int:
+    """Set a parameter as ``ros2 param set`` does; exit 1 with the node's reason when it refuses."""
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rclpy.parameter import get_parameter_value
+
+    def action(client, executor) -> int:
+        response = _call(executor, client.set_parameters([ParameterMsg(name=name, value=get_parameter_value(text))]))
+        if response is None:
+            print(f"sapleg param: error: no answer from '{node_name}'", file=sys.stderr)
+            return 1
+        result = response.results[0]
+        if result.successful:
+            print("Set parameter successful")
+            return 0
+        print(f"Setting parameter failed: {result.reason}")
+        return 1
+
+    return _run(node_name, action)
