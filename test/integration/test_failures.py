@@ -68,11 +68,21 @@ class Launch:
             time.sleep(0.01)  # polling the reader thread's list, not a synchronisation on the graph
         raise AssertionError(f"no stderr line with {text!r}: {self.err()}")
 
-    def messages(self, topic: str, count: int) -> None:
-        """Wait until ``count`` messages of ``topic`` arrived at a fresh subscriber (the graph is working)."""
-        result = subprocess.run([*SAPLEG, "topic", "echo", topic, "--count", str(count), "--timeout", "30", "--field", "header.stamp.sec"],
-                                capture_output=True, text=True, env=self.env, check=False, timeout=90)
-        assert result.returncode == 0, result.stderr
+    def wait_for_log(self, node: str, text: str, timeout: float = 30.0) -> None:
+        """Wait until ``node``'s log holds ``text`` (polling the file, bounded)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            path = self.run_dir / "logs" / f"{node}.log"
+            if path.is_file() and text in path.read_text():
+                return
+            time.sleep(0.02)
+        raise AssertionError(f"{node}'s log has no {text!r} within {timeout} s")
+
+    def controlling(self) -> None:
+        """Wait until controller, valve loop and coordinator run on their inputs (each logs its first
+        complete inputs once)."""
+        for node in ("controller", "valve_loop", "coordinator"):
+            self.wait_for_log(node, "first inputs at")
 
     def finish(self, interrupt: bool = False, timeout: float = 120.0) -> int:
         try:
@@ -90,6 +100,17 @@ class Launch:
             os.kill(int(line.split()[0]), signal.SIGKILL)
         assert not left, f"processes left behind: {left}"
         return self.proc.returncode
+
+    def bag_holds(self, bag: Path, size: int, timeout: float = 30.0) -> None:
+        """Wait until the bag's storage files hold ``size`` bytes (the recorder has flushed that much)."""
+        from sap_leg.tools.bag_repair import storage_files
+
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if sum(p.stat().st_size for p in storage_files(bag)) >= size:
+                return
+            time.sleep(0.05)
+        raise AssertionError(f"{bag} did not reach {size} bytes within {timeout} s")
 
     def err(self) -> str:
         return "".join(line for _, line in self.stderr)
@@ -112,7 +133,7 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
     run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "12", "--keep-going",
                  "--rt-priority", "20", "--record", str(bag))
     try:
-        run.messages(f"{NS}/torque_command", 300)  # controlling for ~1 s
+        run.controlling()
         killed_at = time.monotonic()
         os.kill(run.pids[victim], signal.SIGKILL)
         noticed = run.wait_for_stderr(f"{victim} (pid {run.pids[victim]}) died: killed by signal KILL") - killed_at
@@ -165,7 +186,7 @@ def test_launch_graph_stops_the_rest_when_a_realtime_node_dies(tmp_path: Path) -
     bag = tmp_path / "bag"
     run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "30", "--rt-priority", "20", "--record", str(bag))
     try:
-        run.messages(f"{NS}/torque_command", 100)
+        run.controlling()
         killed_at = time.monotonic()
         os.kill(run.pids["valve_loop"], signal.SIGKILL)
         noticed = run.wait_for_stderr("valve_loop (pid") - killed_at
@@ -189,7 +210,7 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
                  "--rt-priority", "20", "--record", str(bag))
     restarted = None
     try:
-        run.messages(f"{NS}/torque_command", 300)
+        run.controlling()
         os.kill(run.pids["controller"], signal.SIGKILL)
         hint = run.wait_for_stderr("restart it with scripts/start_node.sh controller")
         assert hint
@@ -227,7 +248,8 @@ def test_a_killed_recorder_leaves_a_bag_that_info_and_analyze_read(tmp_path: Pat
     run_dir, bag = tmp_path / "run", tmp_path / "bag"
     run = Launch(run_dir, "--scenario", "stage12", "--mode", "realtime", "--duration", "20", "--rt-priority", "20", "--record", str(bag))
     try:
-        run.messages(f"{NS}/torque_command", 700)  # ~2 s recorded
+        run.controlling()
+        run.bag_holds(bag, 1_000_000)  # ~1.5 s recorded and flushed
         killed_wall = time.time()
         os.kill(run.pids["recorder"], signal.SIGKILL)
         run.wait_for_stderr("recorder (pid")

@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from bagread import raw_by_stamp, stamps_ns, topic_messages, topic_types
 from conftest import ROOT, launch
 

@@ -11,28 +11,32 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from bagread import raw_by_stamp, topic_messages
 from conftest import ROOT, fresh_domain, graph_env, orphans
 from test_graph import DESIGN_TOPICS, NS
 
+PRIORITY = ["chrt", "-f", "20"] if subprocess.run(["chrt", "-f", "20", "true"], capture_output=True, check=False).returncode == 0 else []
+"""The live graph's nodes and the tools run at SCHED_FIFO 20 when permitted: at normal priority a busy
+two-core machine delays the nodes' inputs past their 10 ms watchdogs (the leg goes limp, control
+degrades), and a normal-priority tool next to FIFO nodes is starved of discovery."""
+
 
 def sapleg(env: dict[str, str], *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, env=env,
+    return subprocess.run([*PRIORITY, sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, env=env,
                           timeout=timeout, check=False)
 
 
 @pytest.fixture(scope="module")
 def live_graph(tmp_path_factory: pytest.TempPathFactory):
-    """A realtime stage12 graph, recorded, running while the tests query it; stopped at the end. Normal
-    priority: with the nodes at SCHED_FIFO on two cores, a normal-priority CLI's discovery is starved."""
+    """A realtime stage12 graph, recorded, running while the tests query it; stopped at the end (nodes
+    and tools at SCHED_FIFO 20 when permitted, see PRIORITY)."""
     tmp = tmp_path_factory.mktemp("live")
     domain = fresh_domain()
     env = graph_env(domain)
     run_dir, bag = tmp / "run", tmp / "bag"
     proc = subprocess.Popen(
         ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration", "60",
-         "--record", str(bag), "--run-dir", str(run_dir)],
+         "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", "20" if PRIORITY else "0"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
     )
     for line in proc.stdout:
@@ -179,9 +183,8 @@ def test_a_split_recording_is_one_bag_whose_metadata_counts_what_its_files_hold(
     import json
 
     import yaml
-    from mcap.reader import make_reader
-
     from conftest import launch
+    from mcap.reader import make_reader
 
     env = graph_env(fresh_domain())
     bag = tmp_path / "bag"
