@@ -122,8 +122,13 @@ echo "graph connected ($mode, namespace $namespace); running $duration s of grap
 status_all=0 died_during_run=0
 running=("${pid_of[@]}")
 while true; do
-  # (a Ctrl-C that came while we were not waiting, e.g. while reporting a death, is seen here)
-  [ "$interrupted" = 1 ] || { wait -n -p done_pid "${running[@]}"; status=$?; }
+  # a node that died while we were not inside `wait -n` (bash may have reaped and reported it already,
+  # then `wait -n` no longer knows it), and a Ctrl-C that came then, are seen here
+  done_pid=""
+  for p in "${running[@]}"; do
+    if ! alive "$p"; then done_pid=$p; wait "$p"; status=$?; break; fi
+  done
+  if [ -z "$done_pid" ] && [ "$interrupted" != 1 ]; then wait -n -p done_pid "${running[@]}"; status=$?; fi
   if [ "$interrupted" = 1 ]; then echo "interrupted: stopping the graph"; stop_all; status_all=130; break; fi
   [ -n "${done_pid:-}" ] || continue
   name=${name_of[$done_pid]}

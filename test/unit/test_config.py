@@ -144,3 +144,21 @@ def test_bad_value_in_a_base_file_is_reported_against_that_file(config_copy: Pat
     base.write_text(base.read_text().replace("swing_s: 1.0", "swing_s: -1.0"), encoding="utf-8")
     with pytest.raises(ConfigError, match=rf"{base}: key 'swing_s': value -1.0"):
         load_scenario("stage12", base=config_copy)
+
+
+def test_a_joint_range_that_is_empty_is_refused(config_copy: Path) -> None:
+    path = write_scenario(config_copy, "safety:\n  joint_position_max_rad: [-3.2, 3.14159]\n")
+    with pytest.raises(ConfigError, match=r"key 'joint_position_max_rad': value \[-3.2, 3.14159\] is not allowed; expected each entry above"):
+        load_scenario(str(path), base=config_copy)
+
+
+def test_a_zero_watchdog_timeout_is_refused(config_copy: Path) -> None:
+    path = write_scenario(config_copy, "safety:\n  torque_command_timeout_s: 0.0\n")
+    with pytest.raises(ConfigError, match=r"key 'torque_command_timeout_s': value 0.0 is not allowed; expected a number in \(0, 10\] \(s\)"):
+        load_scenario(str(path), base=config_copy)
+
+
+def test_a_ground_stiffness_step_to_zero_is_refused(config_copy: Path) -> None:
+    path = write_scenario(config_copy, "plant:\n  ground_stiffness_after_step_n_per_m: 0.0\n")
+    with pytest.raises(ConfigError, match=r"key 'ground_stiffness_after_step_n_per_m': value 0.0 is not allowed"):
+        load_scenario(str(path), base=config_copy)

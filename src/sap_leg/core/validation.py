@@ -8,6 +8,7 @@ and keep their last good input (or their safe state when it gets too old).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -25,12 +26,14 @@ __all__ = [
 
 
 def _vector(name: str, values: Sequence[float] | np.ndarray, length: int, limit: float, unit: str) -> str | None:
-    """Reason why ``values`` is not ``length`` finite numbers of magnitude <= ``limit``, or None."""
-    v = np.asarray(values, dtype=np.float64).reshape(-1)
-    if v.size != length:
-        return f"{name} has {v.size} values, expected {length}"
-    for j, x in enumerate(v):
-        if not np.isfinite(x):
+    """Reason why ``values`` is not ``length`` finite numbers of magnitude <= ``limit``, or None.
+
+    Plain floats, not numpy: this runs on every message a 1 kHz node receives (~1 us a vector)."""
+    if len(values) != length:
+        return f"{name} has {len(values)} values, expected {length}"
+    for j, x in enumerate(values.tolist() if isinstance(values, np.ndarray) else values):
+        x = float(x)
+        if not math.isfinite(x):
             return f"{name}[{j}] = {x} is not finite"
         if abs(x) > limit:
             return f"{name}[{j}] = {x:g} {unit} is beyond +-{limit:g} {unit}"
@@ -55,7 +58,7 @@ def check_wrench(force_n: Sequence[float], torque_n_m: Sequence[float], limits: 
     problem = _vector("force", force_n, 3, np.inf, "N") or _vector("torque", torque_n_m, 3, np.inf, "N m")
     if problem:
         return problem
-    magnitude = float(np.linalg.norm(np.asarray(force_n, dtype=np.float64)))
+    magnitude = math.sqrt(sum(float(f) * float(f) for f in force_n))
     if magnitude > limits.force_max_n:
         return f"|force| = {magnitude:g} N is beyond the sensor's range {limits.force_max_n:g} N"
     return None

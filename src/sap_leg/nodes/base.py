@@ -13,6 +13,7 @@ Every message received is checked first (sap_leg.core.validation): a rejected on
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import time
@@ -131,7 +132,7 @@ class LegNode(Node):
     def finite_or_zero(self, values: np.ndarray) -> np.ndarray:
         """An output about to be published: itself if finite, else zeros (counted as an output fault)."""
         values = np.asarray(values, dtype=np.float64)
-        if np.all(np.isfinite(values)):
+        if all(math.isfinite(v) for v in values.tolist()):  # plain floats: cheaper than numpy on 2 values
             return values
         self.output_faults += 1
         return np.zeros_like(values)
