@@ -83,7 +83,11 @@ describe() {  # status -> text
   if [ "$status" -gt 128 ]; then echo "killed by signal $(kill -l $((status - 128)) 2> /dev/null || echo $((status - 128)))"; else echo "exit status $status"; fi
 }
 interrupted=0
-trap 'interrupted=1' INT TERM
+trap 'interrupted=1' INT TERM HUP
+# whatever ends this script (its reader gone, an error), it takes its nodes with it; writes to a closed
+# stdout fail instead of killing the script with SIGPIPE
+trap '' PIPE
+trap 'stop_all' EXIT
 
 if [ -n "$record" ]; then
   mkdir -p "$(dirname "$record")"
