@@ -27,7 +27,7 @@ from sap_leg.core.plant import Plant
 from sap_leg.core.schedule import WallSchedule
 from sap_leg.nodes.base import LegNode, run_node
 from sap_leg.nodes.conversions import sample_to_msgs, stamp_of_tick, tick_of_stamp
-from sap_leg.nodes.topics import TOPICS, qos_for
+from sap_leg.nodes.topics import TOPICS
 
 __all__ = ["PlantNode", "main"]
 
@@ -47,7 +47,7 @@ class PlantNode(LegNode):
         self.pub_fw = self.create_publisher(WrenchStamped, "foot_wrench", self.qos)
         self.pub_act = self.create_publisher(ActuatorState, "actuator_state", self.qos)
         self.pub_contact = self.create_publisher(Contact, "contact", self.qos)
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", qos_for(self.graph.mode, 10))
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", self.qos)  # as deep as the data: a recorder behind loses none
         self.create_subscription(ValveCurrents, "valve_currents", self._on_currents, self.qos)
         self.published_at: dict[int, float] = {}
         self.latest_current = np.zeros(2)
