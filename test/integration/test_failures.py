@@ -20,6 +20,8 @@ import pytest
 from bagread import stamps_ns, topic_messages
 from conftest import ROOT, fresh_domain, graph_env, launch, orphans
 
+from sap_leg.tools.launch_output import read_until_connected
+
 NS = "/sap/leg"
 SAPLEG = [sys.executable, "-m", "sap_leg.tools.cli"]
 
@@ -35,15 +37,9 @@ class Launch:
             ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(run_dir)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=self.env, start_new_session=True,
         )
-        self.pids: dict[str, int] = {}
         self.stdout: list[str] = []
         self.stderr: list[tuple[float, str]] = []
-        for line in self.proc.stdout:
-            self.stdout.append(line)
-            if line.startswith("started "):
-                self.pids[line.split()[1]] = int(line.split()[3])
-            if line.startswith("graph connected"):
-                break
+        self.pids = read_until_connected(self.proc.stdout, self.stdout)
         self._threads = [threading.Thread(target=self._drain, args=(self.proc.stdout, False), daemon=True),
                          threading.Thread(target=self._drain, args=(self.proc.stderr, True), daemon=True)]
         for t in self._threads:

@@ -13,6 +13,8 @@ import pytest
 from bagread import raw_by_stamp, stamps_ns, topic_messages, topic_types
 from conftest import ROOT, launch
 
+from sap_leg.tools.launch_output import read_until_connected
+
 NS = "/sap/leg"
 DESIGN_TOPICS = {
     f"{NS}/joint_states": "sensor_msgs/msg/JointState",
@@ -169,13 +171,7 @@ def _start_launch(run_dir: Path, *extra: str) -> tuple[subprocess.Popen, dict[st
          "--run-dir", str(run_dir), *extra],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(fresh_domain()), start_new_session=True,
     )
-    pids = {}
-    for line in proc.stdout:
-        if line.startswith("started "):
-            pids[line.split()[1]] = int(line.split()[3])
-        if line.startswith("graph connected"):
-            break
-    return proc, pids
+    return proc, read_until_connected(proc.stdout)
 
 
 def test_keep_going_leaves_the_others_up_and_the_plant_names_the_missing_input(tmp_path: Path) -> None:

@@ -15,6 +15,8 @@ from bagread import raw_by_stamp, topic_messages
 from conftest import ROOT, fresh_domain, graph_env, orphans
 from test_graph import DESIGN_TOPICS, NS
 
+from sap_leg.tools.launch_output import read_until_connected
+
 PRIORITY = ["chrt", "-f", "20"] if subprocess.run(["chrt", "-f", "20", "true"], capture_output=True, check=False).returncode == 0 else []
 """The live graph's nodes and the tools run at SCHED_FIFO 20 when permitted: at normal priority a busy
 two-core machine delays the nodes' inputs past their 10 ms watchdogs (the leg goes limp, control
@@ -39,9 +41,7 @@ def live_graph(tmp_path_factory: pytest.TempPathFactory):
          "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", "20" if PRIORITY else "0"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
     )
-    for line in proc.stdout:
-        if line.startswith("graph connected"):
-            break
+    read_until_connected(proc.stdout)
     yield {"env": env, "bag": bag, "proc": proc}
     if proc.poll() is None:
         os.kill(proc.pid, signal.SIGINT)

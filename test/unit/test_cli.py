@@ -56,3 +56,13 @@ def test_bad_duration_exits_2(duration: str) -> None:
     result = sapleg("simulate", "--scenario", "exact", "--duration", duration)
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and "duration" in result.stderr
+
+
+def test_launch_output_gives_the_pids_up_to_the_connected_line() -> None:
+    from sap_leg.tools.launch_output import read_until_connected
+
+    lines = iter(["started recorder pid 11\n", "started plant pid 12\n", "graph connected (lockstep, namespace /sap/leg)\n", "later\n"])
+    seen: list[str] = []
+    assert read_until_connected(lines, seen) == {"recorder": 11, "plant": 12}
+    assert seen[-1].startswith("graph connected") and next(lines) == "later\n"  # nothing read past it
+    assert read_until_connected(["started plant\n", "the end\n"]) == {}  # no pid: not a started line

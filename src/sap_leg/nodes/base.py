@@ -172,18 +172,25 @@ class LegNode(Node):
         now = self.clock_s()
         if self.watchdog.armed_s is None:
             print(f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s); running", flush=True)
-        was_stale = bool(self.watchdog.stale)
-        stale = self.watchdog.check(now, {t: self.arrival.get((t, -1)) for t in self.watchdog.timeouts_s})
+        stale = self.stale_inputs(now)
         self.stats.loop(now)
+        if stale:
+            self.safe_output(tick, values)
+            return
+        self.process(tick, values)
+
+    def stale_inputs(self, now_s: float) -> dict[str, float]:
+        """The watched inputs stale at ``now_s`` (name -> age, s); counts a stale period and logs the
+        moves into and out of the safe state (realtime)."""
+        was_stale = bool(self.watchdog.stale)
+        stale = self.watchdog.check(now_s, {t: self.arrival.get((t, -1)) for t in self.watchdog.timeouts_s})
         if stale:
             self.stats.stale_inputs += 1
             if not was_stale:
                 self.get_logger().error(f"stale input: {self.watchdog.describe()}; safe state: {self.safe_state()}")
-            self.safe_output(tick, values)
-            return
-        if was_stale:
+        elif was_stale:
             self.get_logger().info("inputs fresh again: resuming")
-        self.process(tick, values)
+        return stale
 
     def safe_state(self) -> str:
         """What the node does while an input is stale (for logs and /diagnostics)."""

@@ -161,16 +161,7 @@ class PlantNode(LegNode):
 
     def current_to_apply(self) -> np.ndarray:
         """Realtime: the latest valve currents, or zero once they are older than current_timeout_s."""
-        was_stale = bool(self.watchdog.stale)
-        stale = self.watchdog.check(self.clock_s(), {"valve_currents": self.arrival.get(("valve_currents", -1))})
-        if stale:
-            self.stats.stale_inputs += 1
-            if not was_stale:
-                self.get_logger().error(f"stale input: {self.watchdog.describe()}; safe state: {self.safe_state()}")
-            return np.zeros(2)
-        if was_stale:
-            self.get_logger().info("valve_currents fresh again: applying them")
-        return self.latest_current
+        return np.zeros(2) if self.stale_inputs(self.clock_s()) else self.latest_current
 
     def safe_state(self) -> str:
         return "zero valve current applied (valves closed)"

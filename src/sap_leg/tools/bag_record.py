@@ -75,7 +75,10 @@ class SplitWriter:
         from sap_leg.tools.bag_repair import MARKER
 
         self.marker = output / MARKER
-        self.marker.write_text(yaml_dump({"storage": getattr(plugin, "name", str(plugin)).lower(), "custom_data": custom_data}), encoding="utf-8")
+        import yaml
+
+        self.marker.write_text(yaml.safe_dump({"storage": getattr(plugin, "name", str(plugin)).lower(), "custom_data": custom_data}, sort_keys=False),
+                               encoding="utf-8")
         self.parts_dir = output / ".parts"
         self.parts: list[Path] = []
         self.topics: list[tuple[str, str, Any]] = []
@@ -249,13 +252,6 @@ def record(options: RecordOptions) -> int:
         note = f" ({gaps} missing by their stamps: lost, or never published)" if gaps else ""
         print(f"[record]   {topic}: {counts[topic]}{note}", flush=True)
     return 0
-
-
-def yaml_dump(data: dict[str, Any]) -> str:
-    """Block-style YAML of ``data``."""
-    import yaml
-
-    return yaml.safe_dump(data, sort_keys=False)
 
 
 def _starts_with_stamp(store: Any, msgtype: str) -> bool:

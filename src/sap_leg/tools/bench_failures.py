@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sap_leg.tools.launch_output import read_until_connected
+
 __all__ = ["main"]
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -34,13 +36,7 @@ def _launch(run_dir: Path, bag: Path, env: dict[str, str], duration_s: float) ->
          "--keep-going", "--rt-priority", "20", "--run-dir", str(run_dir), "--record", str(bag)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
     )
-    pids = {}
-    for line in proc.stdout:
-        if line.startswith("started "):
-            pids[line.split()[1]] = int(line.split()[3])
-        if line.startswith("graph connected"):
-            break
-    return proc, pids
+    return proc, read_until_connected(proc.stdout)
 
 
 def _messages(bag: Path, topic: str) -> tuple[np.ndarray, np.ndarray, list]:

@@ -113,6 +113,15 @@ def _cmd_bag_record(args: argparse.Namespace) -> int:
     )
 
 
+def _bag_dir(text: str, who: str) -> Path | None:
+    """The bag directory named on the command line, or None after one line saying it does not exist."""
+    bag = Path(text)
+    if bag.is_dir():
+        return bag
+    print(f"{who}: error: {bag}: no such bag directory", file=sys.stderr)
+    return None
+
+
 @contextlib.contextmanager
 def _readable(bag: Path, who: str) -> Iterator[Path]:
     """``bag`` itself, or for a bag its recorder did not close, a closed copy of what it holds (in a
@@ -137,9 +146,8 @@ def _readable(bag: Path, who: str) -> Iterator[Path]:
 def _cmd_bag_reindex(args: argparse.Namespace) -> int:
     from sap_leg.tools.bag_repair import BagRepairError, reindex
 
-    bag = Path(args.bag)
-    if not bag.is_dir():
-        print(f"sapleg bag reindex: error: {bag}: no such bag directory", file=sys.stderr)
+    bag = _bag_dir(args.bag, "sapleg bag reindex")
+    if bag is None:
         return 2
     try:
         found = reindex(bag)
@@ -157,9 +165,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     from sap_leg.tools.bag_trace import BagError, bag_custom_data, trace_from_bag
     from sap_leg.tools.outputs import write_run_outputs
 
-    bag = Path(args.bag)
-    if not bag.is_dir():
-        print(f"sapleg analyze: error: {bag}: no such bag directory", file=sys.stderr)
+    bag = _bag_dir(args.bag, "sapleg analyze")
+    if bag is None:
         return 2
     custom = bag_custom_data(bag)
     name = args.scenario or custom.get("scenario")
@@ -232,9 +239,8 @@ def _cmd_bag_info(args: argparse.Namespace) -> int:
     from sap_leg.tools.bag_info import bag_info
     from sap_leg.tools.bag_repair import BagRepairError, is_unclosed
 
-    bag = Path(args.bag)
-    if not bag.is_dir():
-        print(f"sapleg bag info: error: {bag}: no such bag directory", file=sys.stderr)
+    bag = _bag_dir(args.bag, "sapleg bag info")
+    if bag is None:
         return 2
     try:
         with _readable(bag, "sapleg bag info") as readable:
