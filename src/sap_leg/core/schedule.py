@@ -12,8 +12,10 @@ One plant tick is ``tick_s`` (1 ms). At tick k (graph time t_k = k tick_s):
 5. plant: consumes valve_currents k, integrates [t_k, t_k+1] with them held, and moves to tick k + 1.
 
 Both the reference run and the graph's nodes follow this, so lockstep runs reproduce the reference run.
-The ``*_inputs`` methods name, for each block, the (topic, tick) pairs it consumes at a tick: the nodes
-wait on exactly these in lockstep mode (:class:`TickInbox` joins them by stamp).
+The ``*_inputs`` methods name, for each block, the (topic, tick) pairs it consumes at a tick, in the order
+the graph produces them within a tick (the plant publishes joint_states, foot_wrench, actuator_state,
+contact in that order; references and torque commands come later, from the samples): the nodes wait on
+exactly these, in both modes (sap_leg.core.block_runner; :class:`TickInbox` joins them by stamp).
 """
 
 from __future__ import annotations
@@ -23,7 +25,12 @@ from typing import Any
 
 from sap_leg.core.config import ScheduleParams
 
-__all__ = ["Schedule", "TickInbox", "WallSchedule"]
+__all__ = ["BLOCKS", "SAMPLE_TOPIC", "Schedule", "TickInbox", "WallSchedule"]
+
+BLOCKS = ("coordinator", "controller", "valve_loop")
+"""The blocks that run on the plant's samples (the plant runs on the valve currents)."""
+SAMPLE_TOPIC = "joint_states"
+"""The topic that marks each tick: the plant publishes it first, every tick."""
 
 
 @dataclass(frozen=True)
@@ -63,6 +70,26 @@ class Schedule:
         """Graph time of ``tick`` (s)."""
         return tick * self.tick_s
 
+    def runs_at(self, block: str, tick: int) -> bool:
+        """Does ``block`` run at ``tick``? (valve loop every tick, coordinator and controller on control ticks)."""
+        return block == "valve_loop" or self.is_control_tick(tick)
+
+    def next_run_tick(self, block: str, tick: int) -> int:
+        """The first tick at or after ``tick`` at which ``block`` runs."""
+        if block == "valve_loop":
+            return tick
+        return tick + (-tick % self.control_period_ticks)
+
+    def inputs(self, block: str, tick: int) -> list[tuple[str, int]]:
+        """What ``block`` (one of :data:`BLOCKS`) consumes at ``tick``, in the order the graph produces it."""
+        if block == "coordinator":
+            return self.coordinator_inputs(tick)
+        if block == "controller":
+            return self.controller_inputs(tick)
+        if block == "valve_loop":
+            return self.valve_loop_inputs(tick)
+        raise ValueError(f"unknown block '{block}'; expected one of {', '.join(BLOCKS)}")
+
     def coordinator_inputs(self, tick: int) -> list[tuple[str, int]]:
         """What the coordinator consumes at a control tick."""
         return [("joint_states", tick), ("foot_wrench", tick)]
@@ -88,33 +115,35 @@ class Schedule:
             return 0 if source is None else source
         return next_tick
 
-    def plant_inputs(self, tick: int) -> list[tuple[str, int]]:
-        """What the plant consumes to integrate from ``tick`` to ``tick + 1``."""
-        return [("valve_currents", tick)]
-
 
 @dataclass
 class TickInbox:
-    """Values received per (topic, tick), for a lockstep block waiting on its inputs."""
+    """Values received per topic and tick, for a block waiting on the inputs of its ticks."""
 
-    values: dict[tuple[str, int], Any] = field(default_factory=dict)
+    values: dict[str, dict[int, Any]] = field(default_factory=dict)
 
     def put(self, topic: str, tick: int, value: Any) -> None:
         """Store ``value`` of ``topic`` for ``tick`` (a repeat replaces the earlier one)."""
-        self.values[(topic, tick)] = value
+        self.values.setdefault(topic, {})[tick] = value
+
+    def has(self, topic: str, tick: int) -> bool:
+        """Has ``topic`` of ``tick`` arrived?"""
+        return tick in self.values.get(topic, ())
 
     def missing(self, inputs: list[tuple[str, int]]) -> list[tuple[str, int]]:
         """The inputs not received yet."""
-        return [key for key in inputs if key not in self.values]
+        return [(topic, tick) for topic, tick in inputs if tick not in self.values.get(topic, ())]
 
     def take(self, inputs: list[tuple[str, int]]) -> dict[str, Any]:
         """The values of ``inputs`` by topic (all must be present)."""
-        return {topic: self.values[(topic, tick)] for topic, tick in inputs}
+        return {topic: self.values[topic][tick] for topic, tick in inputs}
 
     def prune(self, topic: str, below_tick: int) -> None:
         """Forget ``topic``'s values of ticks before ``below_tick``."""
-        for key in [k for k in self.values if k[0] == topic and k[1] < below_tick]:
-            del self.values[key]
+        ticks = self.values.get(topic)
+        if ticks:
+            for tick in [t for t in ticks if t < below_tick]:
+                del ticks[tick]
 
 
 @dataclass

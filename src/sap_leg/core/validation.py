@@ -28,10 +28,14 @@ __all__ = [
 def _vector(name: str, values: Sequence[float] | np.ndarray, length: int, limit: float, unit: str) -> str | None:
     """Reason why ``values`` is not ``length`` finite numbers of magnitude <= ``limit``, or None.
 
-    Plain floats, not numpy: this runs on every message a 1 kHz node receives (~1 us a vector)."""
+    Plain floats, not numpy: this runs on every message a 1 kHz node receives. The usual case (all
+    good) is one sum and a min and max; the reason is worked out only for a bad vector."""
     if len(values) != length:
         return f"{name} has {len(values)} values, expected {length}"
-    for j, x in enumerate(values.tolist() if isinstance(values, np.ndarray) else values):
+    plain = values.tolist() if isinstance(values, np.ndarray) else values
+    if math.isfinite(sum(plain)) and max(plain) <= limit and min(plain) >= -limit:  # a NaN or inf makes the sum non-finite
+        return None
+    for j, x in enumerate(plain):
         x = float(x)
         if not math.isfinite(x):
             return f"{name}[{j}] = {x} is not finite"
