@@ -2,7 +2,7 @@
 # Bring up the whole graph: coordinator, controller, valve_loop, plant (and a recorder with --record).
 #   scripts/launch_graph.sh --scenario NAME --mode lockstep|realtime --duration S [--record DIR]
 #                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
-#                           [--wait-for-recorders N]
+#                           [--wait-for-recorders N] [--composed]
 # Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
 # prints a summary. A node that dies is reported at once (exit status or signal); the rest are stopped
@@ -10,10 +10,11 @@
 # scripts/start_node.sh; the exit status is still 1). Ctrl-C stops the graph cleanly and closes the bag.
 # Logs: RUN_DIR/logs/.
 # --wait-for-recorders N: the plant also waits for N recorders started by you (on every topic and /clock).
+# --composed: the four nodes in one process ("graph", sap_leg.nodes.composed) instead of one each.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
-scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0
+usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
@@ -25,6 +26,7 @@ while [ $# -gt 0 ]; do
     --rt-priority) rt_priority=${2:-}; shift 2 || usage;;
     --wait-for-recorders) external_recorders=${2:-}; shift 2 || usage;;
     --keep-going) keep_going=1; shift;;
+    --composed) composed=1; shift;;
     -h|--help) usage;;
     *) echo "launch_graph.sh: unknown argument '$1'" >&2; usage;;
   esac
@@ -74,7 +76,7 @@ stop_one() {  # pid: SIGINT, then SIGTERM, then SIGKILL, bounded waits
 }
 stop_all() {
   local name
-  for name in plant valve_loop controller coordinator recorder; do
+  for name in graph plant valve_loop controller coordinator recorder; do
     [ -n "${pid_of[$name]:-}" ] && stop_one "${pid_of[$name]}"
   done
 }
@@ -100,13 +102,15 @@ if [ -n "$record" ]; then
   start recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "$topics" \
     --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace"
 fi
-for node in coordinator controller valve_loop plant; do
+nodes=(coordinator controller valve_loop plant); [ "$composed" = 1 ] && nodes=(graph)
+for node in "${nodes[@]}"; do
   start "$node" "$root/scripts/start_node.sh" "$node" --namespace "$namespace" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
 done
+log_of_plant="$run_dir/logs/plant.log"; [ "$composed" = 1 ] && log_of_plant="$run_dir/logs/graph.log"
 
 # readiness: the plant prints one line once every publisher and subscriber of the graph is matched
 started_wait=$(date +%s.%N)
-until grep -q "graph connected" "$run_dir/logs/plant.log" 2> /dev/null; do
+until grep -q "graph connected" "$log_of_plant" 2> /dev/null; do
   for name in "${order[@]}"; do
     if ! alive "${pid_of[$name]}"; then
       wait "${pid_of[$name]}"; status=$?
@@ -137,7 +141,7 @@ while true; do
   [ -n "${done_pid:-}" ] || continue
   name=${name_of[$done_pid]}
   running=(); for p in "${pid_of[@]}"; do [ "$p" != "$done_pid" ] && alive "$p" && running+=("$p"); done
-  if [ "$name" = plant ] && [ "$status" = 0 ]; then break; fi
+  if { [ "$name" = plant ] || [ "$name" = graph ]; } && [ "$status" = 0 ]; then break; fi
   echo "launch_graph.sh: $name (pid $done_pid) died: $(describe "$status"); log: $run_dir/logs/$name.log" >&2
   tail -n 2 "$run_dir/logs/$name.log" | sed 's/^/    /' >&2
   if [ "$keep_going" = 1 ]; then

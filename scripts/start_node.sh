@@ -2,17 +2,18 @@
 # Start one node of the graph in the foreground with a scenario's parameters.
 #   scripts/start_node.sh NODE [--scenario NAME] [--mode lockstep|realtime] [--namespace NS]
 #                         [--duration S] [--params-dir DIR] [--rt-priority N] [-- extra ros args]
-# NODE: plant | controller | coordinator | valve_loop. Defaults: stage12, lockstep, /sap/leg.
+# NODE: plant | controller | coordinator | valve_loop, or graph: the four nodes in one process
+# (sap_leg.nodes.composed). Defaults: stage12, lockstep, /sap/leg.
 # Outside /sap/leg the graph's /clock and /diagnostics are NS/clock and NS/diagnostics.
 # The process started is the node itself (exec): its PID is the one a kill reaches.
 # --rt-priority N (1-99) runs it under SCHED_FIFO priority N (chrt; root or CAP_SYS_NICE), as the
 # hardware's control processes would run; without permission it warns and runs at normal priority.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 [ $# -ge 1 ] || usage
 node=$1; shift
-case "$node" in plant|controller|coordinator|valve_loop) ;; *) echo "start_node.sh: unknown node '$node'; expected plant, controller, coordinator or valve_loop" >&2; exit 2;; esac
+case "$node" in plant|controller|coordinator|valve_loop|graph) ;; *) echo "start_node.sh: unknown node '$node'; expected plant, controller, coordinator, valve_loop or graph" >&2; exit 2;; esac
 scenario=stage12 mode=lockstep namespace=/sap/leg duration="" params_dir="" rt_priority=${SAPLEG_RT_PRIORITY:-} extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -44,9 +45,15 @@ if [ -n "$rt_priority" ] && [ "$rt_priority" != 0 ]; then
     echo "start_node.sh: warning: no permission for SCHED_FIFO priority $rt_priority; running at normal priority" >&2
   fi
 fi
+# the graph's Fast DDS profile (config/fastdds.xml: why each setting), unless the user brings one
+export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$root/config/fastdds.xml}
 # a graph outside the default namespace is self-contained: its clock and diagnostics live in it too,
 # so two graphs can share one ROS domain without a message crossing
 own=()
 [ "$namespace" != /sap/leg ] && own=(-r "/clock:=$namespace/clock" -r "/diagnostics:=$namespace/diagnostics")
+if [ "$node" = graph ]; then
+  exec "${prefix[@]}" "$root/.venv/bin/python" -m sap_leg.nodes.composed --params-dir "$params_dir" \
+    --ros-args -r "__ns:=$namespace" "${own[@]}" "${extra[@]}"
+fi
 exec "${prefix[@]}" "$root/.venv/bin/python" -m "sap_leg.nodes.$node" --ros-args -r "__ns:=$namespace" "${own[@]}" \
   --params-file "$params_dir/$node.yaml" "${extra[@]}"

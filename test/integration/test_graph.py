@@ -107,25 +107,52 @@ def test_two_lockstep_runs_are_identical_even_under_load(lockstep_run, tmp_path:
         assert first == second, topic
 
 
-def test_realtime_run_records_near_nominal_rates(tmp_path: Path) -> None:
-    """5 s realtime with the nodes at SCHED_FIFO priority 20 (as the robot's control processes run;
-    without permission launch_graph warns and runs them at normal priority).
+def _answers(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Ticks of joint_states, ticks of valve_currents and whether each of those is all zero (safe state)."""
+    js = stamps_ns(topic_messages(bag, f"{NS}/joint_states")) // 1_000_000
+    currents = topic_messages(bag, f"{NS}/valve_currents")
+    answered = stamps_ns(currents) // 1_000_000
+    zero = np.array([m.current[0] == 0.0 and m.current[1] == 0.0 for _, m in currents])
+    return js, answered, zero
 
-    The plant's pace comes from its own summary (publish times); a topic's rate is the number of its
-    messages computed from samples stamped before T = 4.9 s, over T (they were all sent while the plant
-    ran; receive times are skewed by the recorder's own latency). The benchmark reports exact figures.
-    """
-    run = launch(tmp_path, "--scenario", "stage12", "--mode", "realtime", "--duration", "5", "--rt-priority", "20")
+
+@pytest.mark.parametrize("composed", [False, True], ids=["one_process_per_node", "composed"])
+def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, composed: bool) -> None:
+    """5 s realtime at normal priority: the plant publishes every tick on its own deadlines; the valve loop
+    answers every sample once, with valve_currents stamped with the sample's tick (data-triggered: this
+    holds whatever the machine's load; a tick answered twice may only be a safe-state repeat). Each control
+    tick gets one torque command and one reference. Rates and latency are the benchmark's (they depend on
+    the machine), not asserted here."""
+    run = launch(tmp_path, "--scenario", "stage12", "--mode", "realtime", "--duration", "5", *(["--composed"] if composed else []))
     assert run.returncode == 0, run.stderr
-    js = topic_messages(run.bag, f"{NS}/joint_states")
-    np.testing.assert_array_equal(np.sort(stamps_ns(js)), np.arange(5000) * 1_000_000)  # the plant publishes every tick
-    from sap_leg.tools.graph_summary import read_summaries
+    js, answered, zero = _answers(run.bag)
+    np.testing.assert_array_equal(np.sort(js), np.arange(5000))  # every tick published, none twice
+    ticks, counts = np.unique(answered, return_counts=True)
+    assert set(range(4990)) <= set(ticks.tolist())  # every sample answered (the last few may be cut by the stop)
+    repeated = ticks[counts > 1]
+    assert all(zero[answered == t].any() for t in repeated), repeated[:10]  # a repeat is only the safe state's
+    for topic in ("torque_command", "reference"):
+        control = stamps_ns(topic_messages(run.bag, f"{NS}/{topic}")) // 1_000_000
+        assert np.all(control % 3 == 0) and set(range(0, 4980, 3)) <= set(control.tolist()), topic
+        assert len(control) == len(set(control.tolist())), topic  # once each
 
-    assert read_summaries(run.run_dir / "logs")["plant"]["rate_hz"] == pytest.approx(1000.0, rel=0.01)
-    horizon_ns = 4_900_000_000
-    for topic, nominal in ((f"{NS}/valve_currents", 1000.0), (f"{NS}/torque_command", 1000.0 / 3), (f"{NS}/reference", 1000.0 / 3)):
-        count = np.count_nonzero(stamps_ns(topic_messages(run.bag, topic)) < horizon_ns)
-        assert count / (horizon_ns / 1e9) == pytest.approx(nominal, rel=0.05), topic
+
+def test_composed_lockstep_run_equals_the_reference_run_at_every_tick(tmp_path: Path, reference_stage12) -> None:
+    """The four nodes in one process (--composed) run the same code on the same schedule: the same
+    numbers as the reference run, to the bit, and every topic of the design in the bag."""
+    run = launch(tmp_path, "--scenario", "stage12", "--mode", "lockstep", "--duration", "8", "--composed")
+    assert run.returncode == 0, run.stderr
+    assert [line.split()[1] for line in run.stdout.splitlines() if line.startswith("started ")] == ["recorder", "graph"]
+    messages = topic_messages(run.bag, f"{NS}/joint_states")
+    order = np.argsort(stamps_ns(messages))
+    np.testing.assert_array_equal(stamps_ns(messages)[order], np.arange(8000) * 1_000_000)
+    assert np.max(np.abs(np.array([m.position for _, m in messages])[order] - reference_stage12["q"])) == 0.0
+    currents = topic_messages(run.bag, f"{NS}/valve_currents")
+    i = np.array([m.current for _, m in currents])[np.argsort(stamps_ns(currents))]
+    assert np.max(np.abs(i - reference_stage12["i"])) == 0.0
+    types = topic_types(run.bag)
+    for topic, msgtype in DESIGN_TOPICS.items():
+        assert types.get(topic) == msgtype, topic
 
 
 def test_a_dead_node_is_named_and_the_rest_stopped(tmp_path: Path) -> None:

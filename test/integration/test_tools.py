@@ -17,28 +17,26 @@ from test_graph import DESIGN_TOPICS, NS
 
 from sap_leg.tools.launch_output import read_until_connected
 
-PRIORITY = ["chrt", "-f", "20"] if subprocess.run(["chrt", "-f", "20", "true"], capture_output=True, check=False).returncode == 0 else []
-"""The live graph's nodes and the tools run at SCHED_FIFO 20 when permitted: at normal priority a busy
-two-core machine delays the nodes' inputs past their 10 ms watchdogs (the leg goes limp, control
-degrades), and a normal-priority tool next to FIFO nodes is starved of discovery."""
+REALTIME_TOPICS = {topic: msgtype for topic, msgtype in DESIGN_TOPICS.items() if topic != "/clock"}
+"""A realtime graph's topics: /clock is the lockstep plant's (in realtime the wall clock is the clock)."""
 
 
 def sapleg(env: dict[str, str], *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([*PRIORITY, sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, env=env,
+    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, env=env,
                           timeout=timeout, check=False)
 
 
 @pytest.fixture(scope="module")
 def live_graph(tmp_path_factory: pytest.TempPathFactory):
-    """A realtime stage12 graph, recorded, running while the tests query it; stopped at the end (nodes
-    and tools at SCHED_FIFO 20 when permitted, see PRIORITY)."""
+    """A realtime stage12 graph at normal priority, recorded, running while the tools (also at normal
+    priority) query it; stopped at the end."""
     tmp = tmp_path_factory.mktemp("live")
     domain = fresh_domain()
     env = graph_env(domain)
     run_dir, bag = tmp / "run", tmp / "bag"
     proc = subprocess.Popen(
         ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration", "60",
-         "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", "20" if PRIORITY else "0"],
+         "--record", str(bag), "--run-dir", str(run_dir)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
     )
     read_until_connected(proc.stdout)
@@ -57,8 +55,9 @@ def test_topic_list_shows_every_topic_with_its_type(live_graph) -> None:
     result = sapleg(live_graph["env"], "topic", "list", "-t")
     assert result.returncode == 0, result.stderr
     lines = set(result.stdout.splitlines())
-    for topic, msgtype in DESIGN_TOPICS.items():
+    for topic, msgtype in REALTIME_TOPICS.items():
         assert f"{topic} [{msgtype}]" in lines, topic
+    assert not any(line.startswith("/clock ") for line in lines)
 
 
 def test_topic_info_counts_publishers_and_subscribers(live_graph) -> None:

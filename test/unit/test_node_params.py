@@ -11,14 +11,22 @@ from rclpy.parameter import Parameter
 from sap_leg.core.config import ConfigError, ControllerParams, load_scenario
 
 
-def test_params_files_hold_every_field_and_sim_time(params_dir: Path) -> None:
+def test_params_files_hold_every_field_and_no_sim_time(params_dir: Path) -> None:
+    """Every node computes from its inputs' stamps (graph time), none from /clock: use_sim_time is false
+    for all (a node on sim time would run a /clock callback per tick)."""
     import yaml
 
     controller = yaml.safe_load((params_dir / "controller.yaml").read_text())["/**"]["ros__parameters"]
     plant = yaml.safe_load((params_dir / "plant.yaml").read_text())["/**"]["ros__parameters"]
-    assert controller["use_sim_time"] is True and plant["use_sim_time"] is False
+    assert controller["use_sim_time"] is False and plant["use_sim_time"] is False
     assert controller["theta_hat_0"] == [0.0, 0.5, 0.0, 0.5] and controller["mode"] == "lockstep"
     assert plant["ground_height_m"] == -0.48 and "theta_hat_0" not in plant  # the plant's truth stays in the plant
+
+
+def _subscribed(node) -> set[str]:
+    """The topics the ROS graph sees ``node`` subscribe to (its data subscriptions are taken by its data
+    thread, outside rclpy's executor bookkeeping: the graph is what tools see)."""
+    return {name for name, _ in node.get_subscriber_names_and_types_by_node(node.get_name(), node.get_namespace())}
 
 
 def test_controller_node_declares_and_loads_its_parameters(ros, params_dir: Path) -> None:
@@ -34,7 +42,7 @@ def test_controller_node_declares_and_loads_its_parameters(ros, params_dir: Path
         assert gamma.floating_point_range[0].from_value == 0.0 and gamma.floating_point_range[0].to_value == 1000.0
         topics = {p.topic_name for p in node.publishers}
         assert {"/sap/leg/torque_command", "/sap/leg/parameter_estimate", "/diagnostics"} <= topics
-        assert {s.topic_name for s in node.subscriptions} >= {"/sap/leg/joint_states", "/sap/leg/foot_wrench", "/sap/leg/reference"}
+        assert _subscribed(node) >= {"/sap/leg/joint_states", "/sap/leg/foot_wrench", "/sap/leg/reference"}
     finally:
         node.destroy_node()
 
@@ -94,7 +102,7 @@ def test_every_node_wires_the_topics_of_the_design(ros, params_dir: Path, module
     node = getattr(importlib.import_module(f"sap_leg.nodes.{module}"), cls)()
     try:
         assert {f"/sap/leg/{t}" for t in publishes} <= {p.topic_name for p in node.publishers}
-        assert {f"/sap/leg/{t}" for t in subscribes} <= {s.topic_name for s in node.subscriptions}
+        assert {f"/sap/leg/{t}" for t in subscribes} <= _subscribed(node)
     finally:
         node.destroy_node()
 

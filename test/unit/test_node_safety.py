@@ -1,5 +1,6 @@
 """The nodes in process (rclpy, no graph): bad messages rejected and counted, watchdogs driving the
-safe states, resuming on fresh inputs. The wall clock of arrivals and watchdogs is a fake one."""
+safe states, resuming on fresh inputs. Messages are handed to the nodes as the bytes the graph carries;
+the clock of arrivals and watchdogs is a fake one, and each node's data step is called by hand."""
 
 from __future__ import annotations
 
@@ -12,11 +13,13 @@ import pytest
 
 from sap_leg.core.config import load_scenario
 from sap_leg.core.plant import Plant
+from sap_leg.core.signals import SensorSample
 from sap_leg.core.valve_loop import ValveLoop
-from sap_leg.nodes.conversions import sample_to_msgs, stamp_of_tick
+from sap_leg.nodes import wire
 
 TICK_NS = 1_000_000
 SCENARIO = load_scenario("stage12")
+CORE_SAMPLE = Plant(SCENARIO.plant, 0.001).sample()
 
 
 class FakeClock:
@@ -27,37 +30,32 @@ class FakeClock:
         return self.t
 
 
-def _sensor_msgs(tick: int = 0) -> dict[str, Any]:
-    plant = Plant(SCENARIO.plant, 0.001)
-    sample = plant.sample()
-    js, fw, act, contact = sample_to_msgs(sample, TICK_NS)
-    for msg in (js, fw, act, contact):
-        msg.header.stamp = stamp_of_tick(tick, TICK_NS)
-    return {"joint_states": js, "foot_wrench": fw, "actuator_state": act, "sample": sample}
+def _sample(tick: int) -> SensorSample:
+    s = CORE_SAMPLE
+    return SensorSample(tick, s.q_rad, s.qd_rad_s, s.tau_n_m, s.pressure_pa, s.wrench_raw_n, s.in_contact, s.slipping, s.belt_position_m)
 
 
-def _torque_command(tick: int, tau: list[float]) -> Any:
-    from sap_leg_interfaces.msg import TorqueCommand
-
-    msg = TorqueCommand()
-    msg.header.stamp = stamp_of_tick(tick, TICK_NS)
-    msg.torque = np.array(tau)
-    return msg
+def _sensors(tick: int) -> dict[str, bytes]:
+    js, fw, act, _ = wire.encode_sample(_sample(tick), TICK_NS)
+    return {"joint_states": js, "foot_wrench": fw, "actuator_state": act}
 
 
-def _reference(tick: int) -> Any:
-    from sap_leg_interfaces.msg import Reference
-
-    msg = Reference()
-    msg.header.stamp = stamp_of_tick(tick, TICK_NS)
-    msg.position = np.array([-0.05, -0.42])
-    return msg
+def _torque_command(tick: int, tau: list[float]) -> bytes:
+    return wire.encode_torque_command(tick, tau, TICK_NS)
 
 
-def _feed(node: Any, messages: dict[str, Any], topics: Any) -> None:
-    """Hand ``messages`` of ``topics`` to the node's subscription callbacks."""
+def _reference(tick: int) -> bytes:
+    return wire.REFERENCE.encode(*wire.stamp_of(tick, TICK_NS), -0.05, -0.42, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0, 0.0)
+
+
+def _inputs(tick: int) -> dict[str, bytes]:
+    """Good messages of every input topic of the graph's nodes for ``tick``."""
+    return {**_sensors(tick), "reference": _reference(tick), "torque_command": _torque_command(tick, [-3.0, -6.0])}
+
+
+def _feed(node: Any, messages: dict[str, bytes], topics: Any, at: float) -> None:
     for topic in topics:
-        node.receiver(topic)(messages[topic])
+        node.receive(topic, messages[topic], at)
 
 
 @pytest.fixture
@@ -82,10 +80,15 @@ def nodes(ros, realtime_params_dir: Path, params_dir: Path):
         node.destroy_node()
 
 
-def _capture(node: Any, publisher_attr: str, monkeypatch: pytest.MonkeyPatch) -> list[Any]:
-    sent: list[Any] = []
-    monkeypatch.setattr(getattr(node, publisher_attr), "publish", sent.append)
+def _capture(node: Any, sender_attr: str, layout: Any, monkeypatch: pytest.MonkeyPatch) -> list[tuple]:
+    """What the node sends through ``sender_attr``, decoded (stamp first)."""
+    sent: list[tuple] = []
+    monkeypatch.setattr(node, sender_attr, lambda data: sent.append(layout.decode(data)))
     return sent
+
+
+def _tick(values: tuple) -> int:
+    return (values[0] * 1_000_000_000 + values[1]) // TICK_NS
 
 
 def _diagnostics(node: Any, monkeypatch: pytest.MonkeyPatch) -> Any:
@@ -101,21 +104,19 @@ def test_valve_loop_goes_limp_after_10_ms_without_torque_command_and_resumes(nod
 
     clock = FakeClock()
     node = nodes("valve_loop", "ValveLoopNode", clock)
-    sent = _capture(node, "pub_i", monkeypatch)
-    sensors = _sensor_msgs()
-    core = ValveLoop(SCENARIO.valve_loop)
-    expected = core.step(np.array([-3.0, -6.0]), sensors["sample"]).current_a
+    sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
+    expected = ValveLoop(SCENARIO.valve_loop).step(np.array([-3.0, -6.0]), _sample(0)).current_a
     assert np.all(expected != 0.0)
     start = clock.t
-    _feed(node, sensors, ("joint_states", "actuator_state"))
-    node.receiver("torque_command")(_torque_command(0, [-3.0, -6.0]))
     timeout = SCENARIO.safety.torque_command_timeout_s
-    for dt, zero in ((0.0, False), (timeout - 1e-4, False), (timeout + 1e-4, True), (timeout + 2e-3, True)):
+    node.receive("torque_command", _torque_command(0, [-3.0, -6.0]), start)
+    # ticks 0, 1, 2 use the command of tick 0; the sensors stay fresh, the command grows old
+    for tick, dt, zero in ((0, 0.0, False), (1, timeout - 1e-4, False), (2, timeout + 1e-4, True)):
         clock.t = start + dt
-        for topic in ("joint_states", "actuator_state"):  # the sensors stay fresh
-            node.receiver(topic)(sensors[topic])
-        node._realtime_step()
-        current = np.array(sent[-1].current)
+        _feed(node, _sensors(tick), ("joint_states", "actuator_state"), clock.t)
+        node.step()
+        assert _tick(sent[-1]) == tick  # each sample answered, stamped with its tick
+        current = np.array(sent[-1][2:4])
         if zero:
             np.testing.assert_array_equal(current, [0.0, 0.0])
         else:
@@ -123,9 +124,12 @@ def test_valve_loop_goes_limp_after_10_ms_without_torque_command_and_resumes(nod
     status, values = _diagnostics(node, monkeypatch)
     assert status.level == DiagnosticStatus.ERROR and "stale input: torque_command" in status.message
     assert "zero valve currents" in status.message and values["watchdog_trips"] == "1"
-    node.receiver("torque_command")(_torque_command(12, [-3.0, -6.0]))  # the controller is back
-    node._realtime_step()
-    np.testing.assert_allclose(np.array(sent[-1].current), expected, rtol=1e-12)
+    clock.t = start + timeout + 2e-3  # the controller is back
+    node.receive("torque_command", _torque_command(3, [-3.0, -6.0]), clock.t)
+    _feed(node, _sensors(3), ("joint_states", "actuator_state"), clock.t)
+    node.step()
+    assert _tick(sent[-1]) == 3
+    np.testing.assert_allclose(np.array(sent[-1][2:4]), expected, rtol=1e-12)
     status, _ = _diagnostics(node, monkeypatch)
     assert status.level == DiagnosticStatus.OK
 
@@ -133,134 +137,138 @@ def test_valve_loop_goes_limp_after_10_ms_without_torque_command_and_resumes(nod
 def test_valve_loop_goes_limp_without_fresh_sensor_samples(nodes, monkeypatch) -> None:
     clock = FakeClock()
     node = nodes("valve_loop", "ValveLoopNode", clock)
-    sent = _capture(node, "pub_i", monkeypatch)
-    sensors = _sensor_msgs()
+    sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
     start = clock.t
-    _feed(node, sensors, ("joint_states", "actuator_state"))
-    node.receiver("torque_command")(_torque_command(0, [-3.0, -6.0]))
-    node._realtime_step()
-    assert np.any(np.array(sent[-1].current) != 0.0)
+    _feed(node, _inputs(0), ("joint_states", "actuator_state", "torque_command"), start)
+    node.step()
+    assert np.any(np.array(sent[-1][2:4]) != 0.0)
     clock.t = start + SCENARIO.safety.sensor_timeout_s + 1e-4
-    node.receiver("torque_command")(_torque_command(9, [-3.0, -6.0]))  # commands fresh, the plant silent
-    node._realtime_step()
-    np.testing.assert_array_equal(np.array(sent[-1].current), [0.0, 0.0])
-    assert set(node.watchdog.stale) == {"joint_states", "actuator_state"}
+    node.receive("torque_command", _torque_command(9, [-3.0, -6.0]), clock.t)  # commands fresh, the plant silent
+    node.step()  # no sample to answer: the watchdog's own look
+    assert len(sent) == 2 and _tick(sent[-1]) == 0  # the safe output, once, for the last sample it had
+    np.testing.assert_array_equal(np.array(sent[-1][2:4]), [0.0, 0.0])
+    assert set(node.runner.watchdog.stale) == {"joint_states", "actuator_state"}
+    node.step()
+    assert len(sent) == 2  # and not again while the state lasts
 
 
 @pytest.mark.parametrize("silent", ["joint_states", "foot_wrench", "reference"])
 def test_controller_commands_zero_torque_and_stops_adapting_on_a_stale_input(nodes, monkeypatch, silent: str) -> None:
     clock = FakeClock()
     node = nodes("controller", "ControllerNode", clock)
-    sent = _capture(node, "pub_tau", monkeypatch)
-    inputs = {**_sensor_msgs(), "reference": _reference(0)}
+    sent = _capture(node, "send_tau", wire.TORQUE_COMMAND, monkeypatch)
     start = clock.t
-    _feed(node, inputs, ("joint_states", "foot_wrench", "reference"))
-    node._realtime_step()
-    assert np.any(np.array(sent[-1].torque) != 0.0)
+    _feed(node, _inputs(0), ("joint_states", "foot_wrench", "reference"), start)
+    node.step()
+    assert np.any(np.array(sent[-1][2:4]) != 0.0)
     theta = node.core.theta_hat.copy()
     timeout = SCENARIO.safety.reference_timeout_s if silent == "reference" else SCENARIO.safety.sensor_timeout_s
     clock.t = start + timeout + 1e-4
-    _feed(node, inputs, {"joint_states", "foot_wrench", "reference"} - {silent})
-    node._realtime_step()
-    np.testing.assert_array_equal(np.array(sent[-1].torque), [0.0, 0.0])
+    _feed(node, _inputs(3), {"joint_states", "foot_wrench", "reference"} - {silent}, clock.t)
+    node.step()
+    np.testing.assert_array_equal(np.array(sent[-1][2:4]), [0.0, 0.0])
     np.testing.assert_array_equal(node.core.theta_hat, theta)
-    assert list(node.watchdog.stale) == [silent]
+    assert list(node.runner.watchdog.stale) == [silent]
 
 
 def test_coordinator_publishes_nothing_from_a_stale_sample(nodes, monkeypatch) -> None:
     clock = FakeClock()
     node = nodes("coordinator", "CoordinatorNode", clock)
-    sent = _capture(node, "pub_ref", monkeypatch)
-    sensors = _sensor_msgs()
+    sent = _capture(node, "send_ref", wire.REFERENCE, monkeypatch)
     start = clock.t
-    _feed(node, sensors, ("joint_states", "foot_wrench"))
-    node._realtime_step()
+    _feed(node, _inputs(0), ("joint_states", "foot_wrench"), start)
+    node.step()
     assert len(sent) == 1
     clock.t = start + SCENARIO.safety.sensor_timeout_s + 1e-4
-    node._realtime_step()
-    assert len(sent) == 1 and set(node.watchdog.stale) == {"joint_states", "foot_wrench"}
+    node.step()
+    assert len(sent) == 1 and set(node.runner.watchdog.stale) == {"joint_states", "foot_wrench"}
+
+
+def test_a_late_reference_is_replaced_by_the_freshest_once_the_next_sample_is_in(nodes, monkeypatch) -> None:
+    """Realtime: control tick 3's reference has not come; when a newer sample is seen, tick 3 runs with
+    the reference of tick 0 (counted as substituted), so every control tick is answered once."""
+    clock = FakeClock()
+    node = nodes("controller", "ControllerNode", clock)
+    sent = _capture(node, "send_tau", wire.TORQUE_COMMAND, monkeypatch)
+    _feed(node, _inputs(0), ("joint_states", "foot_wrench", "reference"), clock.t)
+    node.step()
+    clock.t += 3e-3
+    _feed(node, _inputs(3), ("joint_states", "foot_wrench"), clock.t)
+    node.step()
+    assert [_tick(v) for v in sent] == [0]  # tick 3 waits for its reference
+    clock.t += 1e-3
+    node.receive("joint_states", _sensors(4)["joint_states"], clock.t)  # the next sample
+    node.step()
+    assert [_tick(v) for v in sent] == [0, 3] and node.runner.substituted == 1
+    assert np.any(np.array(sent[-1][2:4]) != 0.0)  # a command from the held reference, not the safe state
 
 
 def test_plant_applies_zero_current_once_valve_currents_are_stale(nodes, monkeypatch) -> None:
-    from sap_leg_interfaces.msg import ValveCurrents
-
     clock = FakeClock()
     node = nodes("plant", "PlantNode", clock)
-    msg = ValveCurrents()
-    msg.current = np.array([-0.004, -0.009])
     start = clock.t
-    node._on_currents(msg)
-    np.testing.assert_array_equal(node.current_to_apply(), [-0.004, -0.009])
-    clock.t = start + SCENARIO.safety.current_timeout_s - 1e-4
-    np.testing.assert_array_equal(node.current_to_apply(), [-0.004, -0.009])
-    clock.t = start + SCENARIO.safety.current_timeout_s + 1e-4
-    np.testing.assert_array_equal(node.current_to_apply(), [0.0, 0.0])
-    msg.header.stamp = stamp_of_tick(1, TICK_NS)
-    node._on_currents(msg)
-    np.testing.assert_array_equal(node.current_to_apply(), [-0.004, -0.009])
+    node.receive("valve_currents", wire.encode_valve_currents(0, [-0.004, -0.009], [False, False], TICK_NS), start)
+    assert node.current_to_apply(start) == (-0.004, -0.009)
+    assert node.current_to_apply(start + SCENARIO.safety.current_timeout_s - 1e-4) == (-0.004, -0.009)
+    assert node.current_to_apply(start + SCENARIO.safety.current_timeout_s + 1e-4) == (0.0, 0.0)
+    later = start + SCENARIO.safety.current_timeout_s + 2e-4
+    node.receive("valve_currents", wire.encode_valve_currents(1, [-0.004, -0.009], [False, False], TICK_NS), later)
+    assert node.current_to_apply(later) == (-0.004, -0.009)
 
 
-def _bad(topic: str) -> Any:
+def _bad(topic: str, tick: int) -> bytes:
     """A message of ``topic`` with a value no hardware gives."""
-    from sap_leg_interfaces.msg import ValveCurrents
-
-    msgs = _sensor_msgs(tick=0)
+    s = _sample(tick)
+    sec, nsec = wire.stamp_of(tick, TICK_NS)
     if topic == "joint_states":
-        msgs[topic].position = [math.nan, 1.4]
-        return msgs[topic]
+        return wire.JOINT_STATE.encode(sec, nsec, math.nan, 1.4, *s.qd_rad_s.tolist(), *s.tau_n_m.tolist())
     if topic == "foot_wrench":
-        msgs[topic].wrench.force.y = 3.0e6
-        return msgs[topic]
+        return wire.WRENCH.encode(sec, nsec, 0.0, 3.0e6, 0.0, 0.0, 0.0, 0.0)
     if topic == "actuator_state":
-        msgs[topic].pressure = np.array([math.inf, 0.0])
-        return msgs[topic]
+        return wire.ACTUATOR_STATE.encode(sec, nsec, math.inf, 0.0, *s.tau_n_m.tolist())
     if topic == "torque_command":
-        return _torque_command(0, [math.nan, 0.0])
+        return _torque_command(tick, [math.nan, 0.0])
     if topic == "reference":
-        ref = _reference(0)
-        ref.force = np.array([0.0, math.inf])
-        return ref
-    cur = ValveCurrents()
-    cur.current = np.array([0.0, 5.0])
-    return cur
+        return wire.REFERENCE.encode(sec, nsec, -0.05, -0.42, 0.0, 0.0, 0.0, 0.0, 0.0, math.inf, 0, 0, 0.0)
+    return wire.encode_valve_currents(tick, [0.0, 5.0], [False, False], TICK_NS)
 
 
 @pytest.mark.parametrize(
-    ("module", "cls", "topic", "publisher", "field"),
+    ("module", "cls", "topic", "sender", "layout"),
     [
-        ("valve_loop", "ValveLoopNode", "joint_states", "pub_i", "current"),
-        ("valve_loop", "ValveLoopNode", "actuator_state", "pub_i", "current"),
-        ("valve_loop", "ValveLoopNode", "torque_command", "pub_i", "current"),
-        ("controller", "ControllerNode", "joint_states", "pub_tau", "torque"),
-        ("controller", "ControllerNode", "foot_wrench", "pub_tau", "torque"),
-        ("controller", "ControllerNode", "reference", "pub_tau", "torque"),
-        ("coordinator", "CoordinatorNode", "joint_states", "pub_ref", "position"),
-        ("coordinator", "CoordinatorNode", "foot_wrench", "pub_ref", "force"),
+        ("valve_loop", "ValveLoopNode", "joint_states", "send_i", "VALVE_CURRENTS"),
+        ("valve_loop", "ValveLoopNode", "actuator_state", "send_i", "VALVE_CURRENTS"),
+        ("valve_loop", "ValveLoopNode", "torque_command", "send_i", "VALVE_CURRENTS"),
+        ("controller", "ControllerNode", "joint_states", "send_tau", "TORQUE_COMMAND"),
+        ("controller", "ControllerNode", "foot_wrench", "send_tau", "TORQUE_COMMAND"),
+        ("controller", "ControllerNode", "reference", "send_tau", "TORQUE_COMMAND"),
+        ("coordinator", "CoordinatorNode", "joint_states", "send_ref", "REFERENCE"),
+        ("coordinator", "CoordinatorNode", "foot_wrench", "send_ref", "REFERENCE"),
     ],
 )
 def test_a_bad_message_is_rejected_counted_and_never_reaches_an_output(
-    nodes, monkeypatch, module: str, cls: str, topic: str, publisher: str, field: str
+    nodes, monkeypatch, module: str, cls: str, topic: str, sender: str, layout: str
 ) -> None:
-    """Node A gets good inputs, steps, gets the bad message, steps; twin B the same without the bad
-    message: both publish the same numbers, bit for bit (the node's state moves on between steps)."""
+    """Node A and twin B get the good inputs of ticks 0 and 3; A also gets a bad message of tick 3
+    before the good one: both publish the same numbers, bit for bit, and A keeps its last good input."""
     from diagnostic_msgs.msg import DiagnosticStatus
 
     clock = FakeClock()
     node = nodes(module, cls, clock)
     twin = nodes(module, cls, clock)
     outputs = {}
-    good = {**_sensor_msgs(), "reference": _reference(0), "torque_command": _torque_command(0, [-3.0, -6.0])}
     for who, n in (("node", node), ("twin", twin)):
-        sent = _capture(n, publisher, monkeypatch)
-        subscribed = {s.topic_name.rsplit("/", 1)[-1] for s in n.subscriptions}
-        for name in subscribed & set(good):
-            n.receiver(name)(good[name])
-        n._realtime_step()
+        sent = _capture(n, sender, getattr(wire, layout), monkeypatch)
+        _feed(n, _inputs(0), n.io.handles, clock.t)
+        n.step()
         if who == "node":
-            n.receiver(topic)(_bad(topic))
-            assert n.latest[topic] is good[topic]  # the last good message is kept
-        n._realtime_step()
-        outputs[who] = np.array(getattr(sent[-1], field), dtype=float)
+            held = n.runner.latest[topic]
+            n.receive(topic, _bad(topic, 3), clock.t)
+            assert n.runner.latest[topic] is held  # the last good message is kept
+        _feed(n, _inputs(3), n.io.handles, clock.t)
+        n.step()
+        assert [_tick(v) for v in sent] == [0, 3]
+        outputs[who] = np.array(sent[-1][2:], dtype=float)
     assert np.all(np.isfinite(outputs["node"]))
     np.testing.assert_array_equal(outputs["node"], outputs["twin"])
     status, values = _diagnostics(node, monkeypatch)
@@ -272,22 +280,53 @@ def test_a_bad_message_is_rejected_counted_and_never_reaches_an_output(
 def test_plant_rejects_currents_far_above_the_limit(nodes, monkeypatch) -> None:
     clock = FakeClock()
     node = nodes("plant", "PlantNode", clock)
-    node._on_currents(_bad("valve_currents"))
+    node.receive("valve_currents", _bad("valve_currents", 0), clock.t)
     assert node.stats.rejected_messages == 1 and node.latest_current_tick == -1
-    np.testing.assert_array_equal(node.current_to_apply(), [0.0, 0.0])
+    assert node.current_to_apply(clock.t) == (0.0, 0.0)
     assert "current[1] = 5 A is beyond +-0.04 A" in node.last_rejection
 
 
 def test_lockstep_a_bad_message_does_not_replace_the_good_one_of_its_tick(nodes, monkeypatch) -> None:
     clock = FakeClock()
     node = nodes("valve_loop", "ValveLoopNode", clock, lockstep=True)
-    sent = _capture(node, "pub_i", monkeypatch)
-    sensors = _sensor_msgs()
-    node.receiver("joint_states")(sensors["joint_states"])
-    node.receiver("joint_states")(_bad("joint_states"))  # same stamp (tick 0), arrives later
-    node.receiver("actuator_state")(sensors["actuator_state"])
+    sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
+    sensors = _sensors(0)
+    node.receive("joint_states", sensors["joint_states"], clock.t)
+    node.receive("joint_states", _bad("joint_states", 0), clock.t)  # same stamp (tick 0), arrives later
+    node.receive("actuator_state", sensors["actuator_state"], clock.t)
+    node.step()
     assert not sent  # tick 0 also waits for its torque command
-    node.receiver("torque_command")(_torque_command(0, [-3.0, -6.0]))
-    expected = ValveLoop(SCENARIO.valve_loop).step(np.array([-3.0, -6.0]), sensors["sample"]).current_a
-    np.testing.assert_allclose(np.array(sent[-1].current), expected, rtol=1e-12)
+    node.receive("torque_command", _torque_command(0, [-3.0, -6.0]), clock.t)
+    node.step()
+    expected = ValveLoop(SCENARIO.valve_loop).step(np.array([-3.0, -6.0]), _sample(0)).current_a
+    np.testing.assert_allclose(np.array(sent[-1][2:4]), expected, rtol=1e-12)
     assert node.stats.rejected_messages == 1
+
+
+def test_a_message_of_a_foreign_layout_is_read_through_rclpy_and_judged_alike(nodes, monkeypatch) -> None:
+    """A JointState from another publisher (a frame_id, three joints) does not fit the graph's fixed
+    layout: rclpy deserializes it; a good one is used as ours would be, a bad one is rejected."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+
+    clock = FakeClock()
+    node = nodes("valve_loop", "ValveLoopNode", clock)
+    twin = nodes("valve_loop", "ValveLoopNode", clock)
+    out = {"node": _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch),
+           "twin": _capture(twin, "send_i", wire.VALVE_CURRENTS, monkeypatch)}
+    foreign = JointState()
+    foreign.header.stamp.sec, foreign.header.stamp.nanosec = 0, 0
+    foreign.header.frame_id = "sap_leg_base"
+    foreign.name = ["hip", "knee"]
+    foreign.position, foreign.velocity, foreign.effort = (v.tolist() for v in (CORE_SAMPLE.q_rad, CORE_SAMPLE.qd_rad_s, CORE_SAMPLE.tau_n_m))
+    data = serialize_message(foreign)
+    assert wire.JOINT_STATE.decode(data) is None
+    for n, js in ((node, data), (twin, _sensors(0)["joint_states"])):
+        n.receive("joint_states", js, clock.t)
+        _feed(n, _inputs(0), ("actuator_state", "torque_command"), clock.t)
+        n.step()
+    assert out["node"] == out["twin"] and len(out["node"]) == 1
+    foreign.name, foreign.position = ["hip", "knee", "ankle"], [*foreign.position, 0.0]
+    foreign.header.stamp.nanosec = TICK_NS  # tick 1, the one the node waits for
+    node.receive("joint_states", serialize_message(foreign), clock.t)
+    assert node.last_rejection == "joint_states: position has 3 values, expected 2"

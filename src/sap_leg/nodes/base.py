@@ -1,13 +1,16 @@
-"""What every leg node shares: parameters, QoS, the lockstep inbox, /diagnostics, a clean exit.
+"""What every leg node shares: parameters, input checks, /diagnostics, the data thread, a clean exit.
 
-A node subclass declares its blocks, its subscriptions and publishers, and implements ``inputs(tick)``
-(lockstep: which (topic, tick) it waits for, from the schedule) and ``process(tick, values)``; in
-realtime mode it calls ``realtime_step()`` from a wall-clock timer and implements ``safe_output`` (what
-it publishes while an input is stale). Callbacks only convert messages and call core.
+Each node has two threads. Its data thread (the process's main thread, :meth:`LegNode.run_loop`) does the
+1 kHz work: it waits on the node's raw data subscriptions (sap_leg.nodes.transport), takes every pending
+message as bytes, decodes it (sap_leg.nodes.wire), checks it (sap_leg.core.validation), and runs the
+block's ticks that are due; it publishes bytes. An EventsExecutor in a second thread serves the node's
+parameter services and its 1 Hz /diagnostics timer. The same data path runs in both modes: the plant
+paces it (lockstep: on the valve currents; realtime: on its wall-clock deadlines) and the other nodes run
+on their inputs (:class:`SampleDrivenNode`, sap_leg.core.block_runner).
 
-Every message received is checked first (sap_leg.core.validation): a rejected one is counted in
-/diagnostics and never stored, so it cannot reach an output. In realtime mode a watchdog
-(sap_leg.core.watchdog) puts the node in its safe state while an input is older than its timeout.
+Every message received is checked first: a rejected one is counted in /diagnostics and never stored,
+so it cannot reach an output. In realtime mode a watchdog (sap_leg.core.watchdog) puts the node in its
+safe state while an input is older than its timeout.
 """
 
 from __future__ import annotations
@@ -16,29 +19,36 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 
+from sap_leg.core.block_runner import BlockRunner, Due
 from sap_leg.core.config import ConfigError, GraphParams, SafetyParams, ScheduleParams
-from sap_leg.core.schedule import Schedule, TickInbox, WallSchedule
+from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.stats import LoopStats
 from sap_leg.core.watchdog import Watchdog
-from sap_leg.nodes.conversions import message_problem, tick_of_stamp
+from sap_leg.nodes import wire
+from sap_leg.nodes.conversions import flat_values, message_problem, values_check
 from sap_leg.nodes.params import declare_blocks, params_source
 from sap_leg.nodes.topics import qos_for
+from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
 
-__all__ = ["WAKES_PER_PERIOD", "LegNode", "resting_sample", "run_node"]
+__all__ = ["IDLE_WAIT_S", "LegNode", "SampleDrivenNode", "raw_sender", "resting_sample", "run_node", "run_nodes"]
 
-WAKES_PER_PERIOD = 4
-"""Realtime: timer wakes per loop period (see LegNode.start_realtime_loop)."""
+IDLE_WAIT_S = 0.1
+"""Longest wait of the data thread for a message (s): how soon it notices a stop with nothing arriving."""
+SWITCH_INTERVAL_S = 5.0e-4
+"""The interpreter's thread switch interval here (s, Python's default 5 ms): a /diagnostics callback
+holding the GIL cannot keep the data thread from a message for longer."""
 
 
 class LegNode(Node):
@@ -47,194 +57,151 @@ class LegNode(Node):
     Args:
         name: node name (the namespace comes from ``--ros-args -r __ns:=...``).
         block_classes: the node's own parameter dataclasses (schedule, graph and safety are added).
-        loop_every: "tick" (1 kHz blocks) or "control" (every h = control_period_ticks ticks).
+        period_ticks: ticks between two runs of the node's block (1, or h in ticks).
+        inputs: the node's data topics (relative name -> message class), taken by the data thread.
         watched: realtime inputs -> name of their timeout in the safety block (the watchdog's inputs).
+        cli_args: the node's own ROS arguments (``--ros-args --params-file F``) when several nodes share a
+            process (sap_leg.nodes.composed); None: the process's.
     """
 
-    def __init__(self, name: str, block_classes: list[type[Any]], loop_every: str, watched: dict[str, str]) -> None:
-        super().__init__(name)
+    def __init__(self, name: str, block_classes: list[type[Any]], period_ticks: int | None, inputs: dict[str, Any],
+                 watched: dict[str, str], cli_args: list[str] | None = None) -> None:
+        super().__init__(name, cli_args=cli_args)
         self._created = time.monotonic()
         self.clock_s: Callable[[], float] = time.monotonic
-        """Wall clock (s) of arrivals and watchdogs (a test may replace it)."""
-        blocks = declare_blocks(self, [*block_classes, ScheduleParams, GraphParams, SafetyParams])
+        """Monotonic clock (s) of the watchdogs and statistics (a test may replace it)."""
+        blocks = declare_blocks(self, [*block_classes, ScheduleParams, GraphParams, SafetyParams], cli_args)
         self.blocks = blocks[:-3]
         schedule_params, self.graph, self.safety = blocks[-3], blocks[-2], blocks[-1]
-        self.watchdog = Watchdog({topic: getattr(self.safety, key) for topic, key in watched.items()})
-        self.rejected_by_topic: dict[str, int] = {}
-        self.last_rejection = ""
-        self.output_faults = 0
         self.schedule = Schedule.from_params(schedule_params)
         self.tick_ns = int(round(self.schedule.tick_s * 1e9))
         self.lockstep = self.graph.mode == "lockstep"
         self.qos = qos_for(self.graph.mode, self.graph.qos_depth)
-        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.loop_period_ticks = 1 if loop_every == "tick" else self.schedule.control_period_ticks
-        self.stats = LoopStats(period_s=self.loop_period_ticks * self.schedule.tick_s)
-        self.inbox = TickInbox()
-        self.latest: dict[str, Any] = {}
-        self.arrival: dict[tuple[str, int], float] = {}
-        self.next_tick = 0
+        self.watchdog_timeouts = {topic: getattr(self.safety, key) for topic, key in watched.items()}
+        self.rejected_by_topic: dict[str, int] = {}
+        self.last_rejection = ""
+        self.output_faults = 0
+        self.stats = LoopStats(period_s=(period_ticks or 1) * self.schedule.tick_s)
+        self.graph_tick = 0
+        """The newest tick the node has handled (its diagnostics are stamped with its graph time)."""
         self.exit_code: int | None = None
         self.exit_message = ""
-        self.done = rclpy.task.Future()
         self.fault = ""
         """A fault that ends the run (reported as ERROR until the node exits)."""
         self.status_message = "starting"
+        self._in_safe_state = False
+        self._shut_down = False
+        self.defer_tool_outputs = False
+        """Hold the outputs only tools read until :meth:`flush_tool_outputs` (sap_leg.nodes.composed sends
+        them after the whole control chain of a tick); False: they go out at once."""
+        self._tool_outputs: list[tuple[Any, bytes]] = []
+        self.context.on_shutdown(self._on_shutdown)
+        self._layouts = {topic: wire.LAYOUTS[_type_name(cls)] for topic, cls in inputs.items()}
+        self._checks = {topic: values_check(topic) for topic in inputs}
+        self._classes = dict(inputs)
+        self.io = TakeSubscriptions(self, inputs, qos_for(self.graph.mode, self.graph.qos_depth, reader=True))
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._last_diag = (time.monotonic(), 0, 0)
         self.create_timer(self.graph.diagnostics_period_s, self._publish_diagnostics, clock=self.steady)
+        _warm_up_statistics()
+        # rclpy's logger finds its caller with inspect, which reads the source files of the stack the first
+        # time: 43 ms here, holding the GIL. Log once now, not first in a safe-state transition at 1 kHz.
+        self.get_logger().info(f"parameters loaded; {self.graph.mode} mode")
 
-    # --- lockstep -----------------------------------------------------------------------------
-    def inputs(self, tick: int) -> list[tuple[str, int]]:
-        """The (topic, tick) pairs this node consumes at ``tick`` (lockstep)."""
-        raise NotImplementedError
-
-    def process(self, tick: int, values: dict[str, Any]) -> None:
-        """Compute and publish the outputs of ``tick`` from the received ``values`` (messages)."""
-        raise NotImplementedError
-
-    def lockstep_receiver(self, topic: str) -> Callable[[Any], None]:
-        """Subscription callback: store the message under its tick, then run every tick now complete."""
-
-        def receive(msg: Any) -> None:
-            if not self.accept(topic, msg):
-                return
-            tick = tick_of_stamp(msg.header.stamp, self.tick_ns)
-            if tick < self.schedule.oldest_tick_needed(topic, self.next_tick):
-                return  # already consumed (a transient-local history replayed to a late reader)
-            self.arrival[(topic, tick)] = self.clock_s()
-            self.inbox.put(topic, tick, msg)
-            self.run_ready_ticks()
-
-        return receive
-
-    def latest_receiver(self, topic: str) -> Callable[[Any], None]:
-        """Subscription callback of realtime mode: keep the newest message of ``topic``."""
-
-        def keep(msg: Any) -> None:
-            if not self.accept(topic, msg):
-                return
-            self.latest[topic] = msg
-            self.arrival[(topic, -1)] = self.clock_s()
-
-        return keep
-
-    def accept(self, topic: str, msg: Any) -> bool:
-        """Check a received message (sap_leg.core.validation); count and remember a rejected one."""
-        problem = message_problem(topic, msg, self.safety)
+    # --- inputs --------------------------------------------------------------------------------
+    def accept(self, topic: str, data: bytes) -> tuple[Any, ...] | None:
+        """Decode and check a received message; its values, or None (counted and remembered) when it
+        must not be used. A message of a layout other than the graph's own is deserialized by rclpy."""
+        values = self._layouts[topic].decode(data)
+        if values is not None:
+            problem = self._checks[topic](values, self.safety)
+        else:
+            try:
+                msg = deserialize_message(data, self._classes[topic])
+            except Exception as exc:  # noqa: BLE001 - whatever rclpy raises for bytes it cannot read
+                problem = f"cannot be deserialized: {exc}"
+            else:
+                problem = message_problem(topic, msg, self.safety)
+                if problem is None:
+                    values = flat_values(topic, msg)
         if problem is None:
-            return True
+            return values
         self.stats.rejected_messages += 1
         self.rejected_by_topic[topic] = self.rejected_by_topic.get(topic, 0) + 1
         self.last_rejection = f"{topic}: {problem}"
-        return False
+        return None
 
-    def finite_or_zero(self, values: np.ndarray) -> np.ndarray:
+    def tick_of(self, values: tuple[Any, ...]) -> int:
+        """The tick of decoded values (their stamp, nearest tick)."""
+        return (values[0] * 1_000_000_000 + values[1] + self.tick_ns // 2) // self.tick_ns
+
+    def publish_for_tools(self, send: Callable[[bytes], None], data: bytes) -> None:
+        """Send (``send``: a :func:`raw_sender`) an output no block of the graph consumes (estimates,
+        ground truth): at once, or after the tick's control chain when :attr:`defer_tool_outputs`."""
+        if self.defer_tool_outputs:
+            self._tool_outputs.append((send, data))
+        else:
+            send(data)
+
+    def flush_tool_outputs(self) -> None:
+        """Send the held outputs for the tools."""
+        held, self._tool_outputs = self._tool_outputs, []
+        for send, data in held:
+            send(data)
+
+    def finite_or_zero(self, values: list[float]) -> list[float]:
         """An output about to be published: itself if finite, else zeros (counted as an output fault)."""
-        values = np.asarray(values, dtype=np.float64)
-        if all(math.isfinite(v) for v in values.tolist()):  # plain floats: cheaper than numpy on 2 values
+        if all(math.isfinite(v) for v in values):
             return values
         self.output_faults += 1
-        return np.zeros_like(values)
+        return [0.0] * len(values)
 
-    def start_realtime_loop(self, period_s: float, step: Callable[[], None]) -> None:
-        """Run ``step`` once per ``period_s`` of wall time, on the node's own fixed schedule.
-
-        The timer wakes ``WAKES_PER_PERIOD`` times per period and runs ``step`` at the first wake of each
-        new period of a :class:`WallSchedule`, so a late callback does not shift the schedule; a period
-        with no wake at all counts as an overrun.
-        """
-        grid = WallSchedule(period_s, time.monotonic())
-
-        def wake() -> None:
-            first = grid.done < 0
-            begun = grid.advance(time.monotonic())
-            if begun == 0:
-                return
-            if not first:
-                self.stats.overruns += begun - 1
-            step()
-
-        self.create_timer(period_s / WAKES_PER_PERIOD, wake, clock=self.steady)
-
-    def realtime_step(self, required: tuple[str, ...], optional: tuple[str, ...] = ()) -> None:
-        """One wall-clock timer period: ``process`` the freshest inputs, stamped with the sample's tick.
-
-        Before every required input has arrived nothing runs. Then the watchdog judges every watched
-        input by its age: while one is stale the node publishes ``safe_output`` instead (and does not
-        run its core on old data); it resumes as soon as all are fresh.
-        """
-        values = {t: self.latest.get(t) for t in required}
-        if any(v is None for v in values.values()):
-            return
-        values.update({t: self.latest[t] for t in optional if t in self.latest})
-        tick = tick_of_stamp(values[required[0]].header.stamp, self.tick_ns)
-        now = self.clock_s()
-        if self.watchdog.armed_s is None:
-            print(f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s); running", flush=True)
-        stale = self.stale_inputs(now)
-        self.stats.loop(now)
-        if stale:
-            self.safe_output(tick, values)
-            return
-        self.process(tick, values)
-
-    def stale_inputs(self, now_s: float) -> dict[str, float]:
-        """The watched inputs stale at ``now_s`` (name -> age, s); counts a stale period and logs the
-        moves into and out of the safe state (realtime)."""
-        was_stale = bool(self.watchdog.stale)
-        stale = self.watchdog.check(now_s, {t: self.arrival.get((t, -1)) for t in self.watchdog.timeouts_s})
+    # --- the safe state ------------------------------------------------------------------------
+    def note_stale(self, stale: dict[str, float]) -> bool:
+        """Count a period with a stale input and log the moves into and out of the safe state;
+        True when the node has just entered it."""
+        entered = False
         if stale:
             self.stats.stale_inputs += 1
-            if not was_stale:
-                self.get_logger().error(f"stale input: {self.watchdog.describe()}; safe state: {self.safe_state()}")
-        elif was_stale:
+            if not self._in_safe_state:
+                self.get_logger().error(f"stale input: {self.watchdog_state()[1]}; safe state: {self.safe_state()}")
+                entered = True
+        elif self._in_safe_state:
             self.get_logger().info("inputs fresh again: resuming")
-        return stale
+        self._in_safe_state = bool(stale)
+        return entered
 
     def safe_state(self) -> str:
         """What the node does while an input is stale (for logs and /diagnostics)."""
         raise NotImplementedError
 
-    def safe_output(self, tick: int, values: dict[str, Any]) -> None:
-        """Publish the safe state's output for ``tick`` (realtime, an input stale)."""
+    def watchdog_state(self) -> tuple[dict[str, float], str]:
+        """The stale inputs of the last check and their description."""
         raise NotImplementedError
 
-    def receiver(self, topic: str) -> Callable[[Any], None]:
-        """The subscription callback of ``topic`` for this node's mode."""
-        return self.lockstep_receiver(topic) if self.lockstep else self.latest_receiver(topic)
+    # --- the data thread -----------------------------------------------------------------------
+    def run_loop(self) -> None:
+        """The data thread: runs until the node finishes or rclpy shuts down."""
+        raise NotImplementedError
 
-    def run_ready_ticks(self) -> None:
-        """Process every tick whose inputs have all arrived, in order."""
-        while True:
-            needed = self.inputs(self.next_tick)
-            if self.inbox.missing(needed):
-                return
-            values = self.inbox.take(needed)
-            self.stats.loop(time.monotonic())
-            self.process(self.next_tick, values)
-            self.next_tick += self.loop_period_ticks
-            self.prune(self.next_tick)
+    def running(self) -> bool:
+        """Should the data thread go on? (Not after the node finished or rclpy shut down.)"""
+        return self.exit_code is None and not self._shut_down
 
-    def prune(self, next_tick: int) -> None:
-        """Forget inputs older than any future tick can need."""
-        for topic in {t for t, _ in self.inbox.values}:
-            self.inbox.prune(topic, self.schedule.oldest_tick_needed(topic, next_tick))
-        for key in [k for k in self.arrival if 0 <= k[1] < next_tick - 1]:
-            del self.arrival[key]
+    def request_stop(self) -> None:
+        """Make the data thread stop (SIGINT/SIGTERM, rclpy shut down); it notices within its wait."""
+        self._shut_down = True
 
-    def arrived_at(self, topic: str, tick: int) -> float | None:
-        """Wall time (monotonic s) at which ``topic`` of ``tick`` arrived (realtime: its latest message)."""
-        return self.arrival.get((topic, tick if self.lockstep else -1))
+    def _on_shutdown(self) -> None:
+        self.request_stop()
 
-    # --- lifecycle ----------------------------------------------------------------------------
+    # --- lifecycle -----------------------------------------------------------------------------
     def finish(self, code: int, message: str = "") -> None:
-        """Stop spinning and exit with ``code`` after flushing publishers."""
+        """Stop the data thread; the process exits with ``code`` after flushing publishers."""
         if self.exit_code is None:
             self.exit_code = code
             self.exit_message = message
-            if not self.done.done():
-                self.done.set_result(code)
 
     def flush(self, timeout_s: float = 2.0) -> None:
         """Wait (bounded) until every reliable subscriber acknowledged what we published."""
@@ -251,7 +218,6 @@ class LegNode(Node):
         """One line for launch_graph's summary: JSON of the node's loop statistics."""
         s = self.stats.summary()
         s["cpu_s"] = time.process_time()
-        s["watchdog_trips"] = self.watchdog.trips
         s["output_faults"] = self.output_faults
         s["alive_s"] = time.monotonic() - self._created
         s.update(self.extra_summary())
@@ -261,13 +227,19 @@ class LegNode(Node):
         """Node-specific additions to the summary."""
         return {}
 
+    def destroy_node(self) -> None:
+        self.io.destroy()
+        super().destroy_node()
+
+    # --- /diagnostics ----------------------------------------------------------------------------
     def diagnostic_state(self, rejected_since: int) -> tuple[bytes, str]:
         """Level and message: ERROR on a fault or a stale input (safe state), WARN when messages were
         rejected since the last report, OK otherwise."""
         if self.fault:
             return DiagnosticStatus.ERROR, self.fault
-        if self.watchdog.stale:
-            return DiagnosticStatus.ERROR, f"stale input: {self.watchdog.describe()}; safe state: {self.safe_state()}"
+        stale, describe = self.watchdog_state()
+        if stale:
+            return DiagnosticStatus.ERROR, f"stale input: {describe}; safe state: {self.safe_state()}"
         if rejected_since:
             return DiagnosticStatus.WARN, f"rejected {rejected_since} messages; last: {self.last_rejection}"
         return DiagnosticStatus.OK, self.status_message
@@ -286,7 +258,6 @@ class LegNode(Node):
             "loops": str(self.stats.loops),
             "overruns": str(self.stats.overruns),
             "stale_inputs": str(self.stats.stale_inputs),
-            "watchdog_trips": str(self.watchdog.trips),
             "rejected_messages": str(self.stats.rejected_messages),
             "output_faults": str(self.output_faults),
             "mode": self.graph.mode,
@@ -304,7 +275,8 @@ class LegNode(Node):
             values=[KeyValue(key=k, value=v) for k, v in values.items()],
         )
         array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
+        sec, nanosec = wire.stamp_of(self.graph_tick, self.tick_ns)
+        array.header.stamp.sec, array.header.stamp.nanosec = sec, nanosec
         self._diag_pub.publish(array)
 
     def extra_diagnostics(self) -> dict[str, str]:
@@ -312,8 +284,129 @@ class LegNode(Node):
         return {}
 
 
-def resting_sample(q_rad: np.ndarray, tick: int = 0) -> SensorSample:
+class SampleDrivenNode(LegNode):
+    """A node whose block runs on the plant's samples: coordinator, controller, valve loop.
+
+    Subclasses set ``block`` (a block of sap_leg.core.schedule) and implement ``process(tick, values)``
+    (compute and publish the outputs of ``tick``; ``values``: topic -> decoded values, sap_leg.nodes.wire)
+    and ``safe_output(tick)`` (what to publish while an input is stale).
+    """
+
+    block = ""
+    optional: tuple[str, ...] = ()
+
+    def __init__(self, name: str, block_classes: list[type[Any]], inputs: dict[str, Any], watched: dict[str, str],
+                 cli_args: list[str] | None = None) -> None:
+        period = 1 if self.block == "valve_loop" else None
+        super().__init__(name, block_classes, period, inputs, watched, cli_args)
+        if period is None:
+            self.stats.period_s = self.schedule.control_period_s
+        self.runner = BlockRunner(self.schedule, self.block, realtime=not self.lockstep, watchdog=Watchdog(self.watchdog_timeouts),
+                                  optional=self.optional)
+        self.arrival: dict[int, float] = {}
+        """tick -> arrival (monotonic s) of the joint_states of pending ticks (latency statistics)."""
+
+    def process(self, tick: int, values: dict[str, Any]) -> None:
+        """Compute and publish the outputs of ``tick`` from the decoded ``values``."""
+        raise NotImplementedError
+
+    def safe_output(self, tick: int) -> None:
+        """Publish the safe state's output for ``tick`` (realtime, an input stale)."""
+        raise NotImplementedError
+
+    def watchdog_state(self) -> tuple[dict[str, float], str]:
+        return self.runner.watchdog.stale, self.runner.watchdog.describe()
+
+    def receive(self, topic: str, data: bytes, arrival_s: float) -> None:
+        """One message of ``topic`` (CDR bytes) that arrived at ``arrival_s`` (monotonic s). A message
+        no tick of the block will consume (a sample between control ticks, an old one) is not decoded."""
+        little_endian = data[1] == 1
+        if little_endian and not self.runner.wants(topic, wire.tick_of_bytes(data, self.tick_ns)):
+            return
+        values = self.accept(topic, data)
+        if values is None:
+            return
+        tick = self.tick_of(values)
+        if not little_endian and not self.runner.wants(topic, tick):
+            return
+        if topic == "joint_states":
+            self.arrival[tick] = arrival_s
+        self.runner.put(topic, tick, values, arrival_s)
+
+    def step(self, now_s: float | None = None) -> None:
+        """Run every tick that is due; in realtime, enter the safe state when an input stopped."""
+        now = self.clock_s() if now_s is None else now_s
+        ran = False
+        for due in self.runner.due(now):
+            ran = True
+            self._run(due, now)
+        if not ran and not self.lockstep:
+            stale = self.runner.check(now)
+            if self.note_stale(stale):
+                self.safe_output(self.runner.newest_sample_tick or 0)
+
+    def _run(self, due: Due, now: float) -> None:
+        if self.stats.loops == 0:
+            print(f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s); running", flush=True)
+        self.stats.loop(now)
+        self.graph_tick = due.tick
+        self.note_stale(due.stale)
+        if due.stale:
+            self.safe_output(due.tick)
+        else:
+            self.process(due.tick, due.values)
+        arrived = self.arrival.pop(due.tick, None)
+        if arrived is not None:
+            self.stats.latency(self.clock_s() - arrived)  # sample in -> outputs out, in this node
+        if len(self.arrival) > 16:  # samples of ticks run with a substitute, or skipped
+            for tick in [t for t in self.arrival if t < due.tick]:
+                del self.arrival[tick]
+
+    def pump(self) -> None:
+        """Take what has arrived and run what is due, without waiting (sap_leg.nodes.composed)."""
+        for topic, data, arrival in self.io.drain():
+            self.receive(topic, data, arrival)
+        self.step()
+
+    def run_loop(self) -> None:
+        runner, io = self.runner, self.io
+        while self.running():
+            now = self.clock_s()
+            io.wait(runner.wait_topics(), runner.next_check_s(now, IDLE_WAIT_S))
+            for topic, data, arrival in io.drain():
+                self.receive(topic, data, arrival)
+            self.step()
+
+    def extra_summary(self) -> dict[str, Any]:
+        return {"watchdog_trips": self.runner.watchdog.trips, "substituted_ticks": self.runner.substituted,
+                "skipped_ticks": self.runner.skipped}
+
+    def extra_diagnostics(self) -> dict[str, str]:
+        return {"watchdog_trips": str(self.runner.watchdog.trips), "substituted_ticks": str(self.runner.substituted),
+                "skipped_ticks": str(self.runner.skipped)}
+
+
+def _warm_up_statistics() -> None:
+    """Compute a summary once before the graph starts: numpy loads its percentile machinery on first use
+    (17 ms here), in the /diagnostics callback, holding the GIL: the data thread stalled that long at
+    the start of every run."""
+    probe = LoopStats(period_s=1.0)
+    for t in (0.0, 1.0, 2.0):
+        probe.loop(t)
+        probe.latency(t)
+    probe.summary(recent=2)
+
+
+def _type_name(msg_class: Any) -> str:
+    """``pkg/msg/Name`` of a generated message class."""
+    module = msg_class.__module__.split(".")
+    return f"{module[0]}/msg/{msg_class.__name__}"
+
+
+def resting_sample(q_rad: Any, tick: int = 0) -> SensorSample:
     """A still, airborne sample at ``q_rad``: the input that warms a block's kernels up at start."""
+    import numpy as np
+
     return SensorSample(
         tick=tick, q_rad=np.asarray(q_rad, dtype=np.float64), qd_rad_s=np.zeros(2), tau_n_m=np.zeros(2),
         pressure_pa=np.zeros(2), wrench_raw_n=np.zeros(2), in_contact=False, slipping=False, belt_position_m=0.0,
@@ -322,7 +415,8 @@ def resting_sample(q_rad: np.ndarray, tick: int = 0) -> SensorSample:
 
 def _quiet_garbage_collector() -> None:
     """Move everything built at start-up out of the collector's view and collect young objects
-    less often: a full collection pass stalls a 1 kHz loop for milliseconds."""
+    less often: a full collection pass stalls a 1 kHz loop for milliseconds. ``SAPLEG_GC=default``
+    keeps Python's defaults (to measure the difference)."""
     import gc
 
     if os.environ.get("SAPLEG_GC") == "default":
@@ -353,10 +447,38 @@ def params_file_problem(argv: list[str]) -> str | None:
     return None
 
 
+def _spin_services(executor: Any, nodes: list[LegNode]) -> None:
+    """The second thread: parameter services and /diagnostics timers, until the data thread ends.
+
+    The EventsExecutor catches SIGINT and SIGTERM itself (they surface here, not in the main thread):
+    they stop the nodes' data thread."""
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        while nodes[0].running():
+            executor.spin_once(timeout_sec=0.2)
+    except (ExternalShutdownException, KeyboardInterrupt):
+        for node in nodes:
+            node.request_stop()
+    except Exception:
+        for node in nodes:
+            node.request_stop()
+        if rclpy.ok():
+            raise
+
+
 def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> int:
-    """Init rclpy, build the node (a bad parameter exits 2 with one line), spin with the
-    EventsExecutor until the node finishes or SIGINT/SIGTERM arrives, flush, and return the exit code."""
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    """Init rclpy, build the node (a bad parameter exits 2 with one line), run its data thread until
+    the node finishes or SIGINT/SIGTERM arrives (services on an EventsExecutor in a second thread),
+    flush, and return the exit code."""
+    return run_nodes(lambda: [factory()], argv)
+
+
+def run_nodes(build: Callable[[], list[LegNode]], argv: list[str] | None = None) -> int:
+    """:func:`run_node` for the nodes ``build`` makes in one process; the first one's data thread drives
+    the process (sap_leg.nodes.composed: the plant, which runs the other blocks after each sample). The
+    exit code is the first non-zero one of the nodes."""
+    from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
     args = argv if argv is not None else sys.argv
@@ -370,38 +492,50 @@ def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> i
     except RuntimeError as exc:  # rcl's own parse of the ROS arguments, e.g. a params file it cannot read
         print(f"{prog}: error: {params_source(args)}: {str(exc).splitlines()[0].split(', at /')[0]}", file=sys.stderr, flush=True)
         return 2
-    node = None
+    nodes: list[LegNode] = []
     try:
         try:
-            node = factory()
+            nodes = build()
         except ConfigError as exc:
             print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
             return 2
-        print(f"[{node.get_name()}] endpoints up at {time.time():.6f} (unix time, s)", flush=True)
-        executor = EventsExecutor() if os.environ.get("SAPLEG_EXECUTOR", "events") == "events" else SingleThreadedExecutor()
-        executor.add_node(node)
+        driver = nodes[0]
+        for node in nodes:
+            print(f"[{node.get_name()}] endpoints up at {time.time():.6f} (unix time, s)", flush=True)
+        # rclpy 7.1.6's EventsExecutor runs callbacks only in bounded spins (spin() and
+        # spin_until_future_complete without a timeout never run one, measured here)
+        executor = EventsExecutor()
+        for node in nodes:
+            executor.add_node(node)
+        services = threading.Thread(target=_spin_services, args=(executor, nodes), name="services", daemon=True)
+        sys.setswitchinterval(SWITCH_INTERVAL_S)
         _quiet_garbage_collector()
+        services.start()
         try:
-            # bounded slices: in rclpy 7.1.6 EventsExecutor.spin_until_future_complete without a
-            # timeout never runs a callback (measured here); with one it behaves
-            while not node.done.done() and rclpy.ok():
-                executor.spin_until_future_complete(node.done, timeout_sec=0.5)
+            driver.run_loop()
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         except Exception:
-            # SIGINT/SIGTERM invalidates the context while a callback may still publish: that is a
+            # SIGINT/SIGTERM invalidates the context while the data thread may still publish: that is a
             # normal stop; anything raised while the context is alive is a real error
             if rclpy.ok():
                 raise
-        if rclpy.ok():
-            node.flush()
-        code = node.exit_code if node.exit_code is not None else 0
-        if node.exit_message:
-            print(f"[{node.get_name()}] {node.exit_message}", file=sys.stderr if code else sys.stdout, flush=True)
-        print(node.summary_line(), flush=True)
-        return code
+        for node in nodes:
+            if node.exit_code is None:
+                node.finish(0)
+        services.join(timeout=2.0)
+        codes = []
+        for node in nodes:
+            if rclpy.ok():
+                node.flush()
+            code = node.exit_code or 0
+            codes.append(code)
+            if node.exit_message:
+                print(f"[{node.get_name()}] {node.exit_message}", file=sys.stderr if code else sys.stdout, flush=True)
+            print(node.summary_line(), flush=True)
+        return next((c for c in codes if c), 0)
     finally:
-        if node is not None:
+        for node in nodes:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

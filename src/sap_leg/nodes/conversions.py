@@ -1,9 +1,13 @@
 """Messages <-> core signals (sap_leg.core.signals). Stamps carry graph time: tick * tick_s.
 
-Float64 fields travel exactly, so a lockstep graph computes the same numbers as the reference run.
+Float64 fields travel exactly, so a lockstep graph computes the same numbers as the reference run. The
+nodes' 1 kHz path sends and takes bytes (sap_leg.nodes.wire); the message objects here serve the
+tools, the tests, and a node's rare message of a foreign layout (:func:`flat_values`).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -21,6 +25,7 @@ from sensor_msgs.msg import JointState
 
 from sap_leg.core.config import SafetyParams
 from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Reference, SensorSample, TorqueCommand, ValveCommand
+from sap_leg.nodes import wire
 from sap_leg.core.validation import (
     check_actuator_state,
     check_currents,
@@ -33,6 +38,7 @@ from sap_leg.core.validation import (
 __all__ = [
     "JOINT_NAMES",
     "PLATFORM_FRAME",
+    "flat_values",
     "ground_estimate_from_msg",
     "ground_estimate_to_msg",
     "message_problem",
@@ -48,10 +54,12 @@ __all__ = [
     "torque_command_to_msg",
     "valve_command_from_msg",
     "valve_command_to_msg",
+    "values_check",
+    "values_problem",
 ]
 
-JOINT_NAMES = ["hip", "knee"]
-PLATFORM_FRAME = "sap_leg_platform"
+JOINT_NAMES = list(wire.JOINT_NAMES)
+PLATFORM_FRAME = wire.PLATFORM_FRAME
 _NS = 1_000_000_000
 
 
@@ -220,3 +228,48 @@ def message_problem(topic: str, msg: object, limits: SafetyParams) -> str | None
     if topic == "valve_currents":
         return check_currents(msg.current, limits)
     raise ValueError(f"no validity check for topic '{topic}'")
+
+
+def values_problem(topic: str, values: tuple, limits: SafetyParams) -> str | None:
+    """Why the decoded values (sap_leg.nodes.wire layouts) of ``topic`` must not be used, or None."""
+    return values_check(topic)(values, limits)
+
+
+def values_check(topic: str) -> Callable[[tuple, SafetyParams], str | None]:
+    """The check of ``topic``'s decoded values: (values, limits) -> reason or None (a node looks it up
+    once per topic, not per message)."""
+    try:
+        return _VALUES_CHECKS[topic]
+    except KeyError:
+        raise ValueError(f"no validity check for topic '{topic}'") from None
+
+
+_VALUES_CHECKS: dict[str, Callable[[tuple, SafetyParams], str | None]] = {
+    "joint_states": lambda v, limits: check_joint_state(v[2:4], v[4:6], v[6:8], limits),
+    "foot_wrench": lambda v, limits: check_wrench(v[2:5], v[5:8], limits),
+    "actuator_state": lambda v, limits: check_actuator_state(v[2:4], v[4:6], limits),
+    "torque_command": lambda v, limits: check_torque_command(v[2:4], limits),
+    "reference": lambda v, limits: check_reference(v[2:4], v[4:6], v[6:8], v[8:10], limits),
+    "valve_currents": lambda v, limits: check_currents(v[2:4], limits),
+}
+
+
+def flat_values(topic: str, msg: object) -> tuple:
+    """The values of a (checked) message as sap_leg.nodes.wire decodes them, for a message that did not
+    come in the graph's own layout (a foreign publisher's)."""
+    stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    if topic == "joint_states":
+        return (*stamp, *map(float, msg.position), *map(float, msg.velocity), *map(float, msg.effort))
+    if topic == "foot_wrench":
+        f, t = msg.wrench.force, msg.wrench.torque
+        return (*stamp, f.x, f.y, f.z, t.x, t.y, t.z)
+    if topic == "actuator_state":
+        return (*stamp, *map(float, msg.pressure), *map(float, msg.torque))
+    if topic == "torque_command":
+        return (*stamp, *map(float, msg.torque))
+    if topic == "reference":
+        return (*stamp, *map(float, msg.position), *map(float, msg.velocity), *map(float, msg.acceleration), *map(float, msg.force),
+                int(msg.phase), int(msg.step_index), float(msg.phase_start))
+    if topic == "valve_currents":
+        return (*stamp, *map(float, msg.current), *map(bool, msg.saturated))
+    raise ValueError(f"no flat values for topic '{topic}'")

@@ -82,8 +82,9 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
     return out
 
 
-def declare_blocks(node: Node, classes: list[type[Any]]) -> list[Any]:
-    """Declare every field of ``classes`` as a parameter and build the validated dataclasses.
+def declare_blocks(node: Node, classes: list[type[Any]], argv: list[str] | None = None) -> list[Any]:
+    """Declare every field of ``classes`` as a parameter and build the validated dataclasses
+    (``argv``: the node's own arguments when it has them, for error messages; else the process's).
 
     Setting a parameter at run time is refused: with the validator's reason when the value is bad,
     and otherwise because the node reads its parameters once at start.
@@ -91,7 +92,7 @@ def declare_blocks(node: Node, classes: list[type[Any]]) -> list[Any]:
     Raises:
         ConfigError: a missing, unknown-typed or out-of-range value (one line: file, key, value, allowed).
     """
-    where = params_source()
+    where = params_source(argv)
     mappings = _override_values(node, classes, where)
     blocks = [block_from_mapping(cls, values, where) for cls, values in zip(classes, mappings)]
     for cls in classes:

@@ -1,12 +1,16 @@
 """The plant node: leg + actuators + sensor pad + belt (sap_leg.core.plant), the only holder of the
-true parameters. Publishes joint_states, foot_wrench, actuator_state, contact (1 kHz) and /clock;
-consumes valve_currents.
+true parameters. Publishes joint_states, foot_wrench, actuator_state, contact (1 kHz) and, in lockstep,
+/clock; consumes valve_currents.
 
-lockstep: waits until the whole graph is connected, then owns the clock: publishes tick k, waits for
-valve_currents of tick k, integrates one tick, publishes k + 1. A missing input stops the advance and,
-after ``lockstep_timeout_s`` of wall time, the node exits with status 3 naming it.
-realtime: a 1 kHz wall-clock timer integrates the ticks that are due with the latest currents, or with
-zero current (valves closed) once the latest valve_currents is older than current_timeout_s.
+Its data thread waits until the whole graph is connected, then paces the run:
+lockstep: owns the clock: publishes tick k, waits for the valve_currents of tick k, integrates one tick,
+publishes k + 1. A missing input stops the advance and, after ``lockstep_timeout_s`` of wall time, the
+node exits with status 3 naming it.
+realtime: the hardware: its own schedule of absolute 1 kHz deadlines on the monotonic clock (a late
+wake-up never shifts it). At each deadline it takes the valve_currents that arrived, integrates the tick
+with the freshest currents it holds (zero current, valves closed, once they are older than
+current_timeout_s) and publishes the next sample; if it woke more than a tick late it integrates and
+publishes every tick that is due, taking what has arrived before each, so no sample is lost.
 """
 
 from __future__ import annotations
@@ -14,6 +18,7 @@ from __future__ import annotations
 import copy
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -25,21 +30,28 @@ from sensor_msgs.msg import JointState
 from sap_leg.core.config import PlantParams
 from sap_leg.core.plant import Plant
 from sap_leg.core.schedule import WallSchedule
-from sap_leg.nodes.base import LegNode, run_node
-from sap_leg.nodes.conversions import sample_to_msgs, stamp_of_tick, tick_of_stamp
+from sap_leg.core.signals import SensorSample
+from sap_leg.core.watchdog import Watchdog
+from sap_leg.nodes import wire
+from sap_leg.nodes.base import IDLE_WAIT_S, LegNode, raw_sender, run_node
 from sap_leg.nodes.topics import TOPICS
 
 __all__ = ["PlantNode", "main"]
 
-READINESS_PERIOD_S = 0.05
+READINESS_PERIOD_S = 0.02
+"""How often the plant looks whether the graph is connected before the first tick (s)."""
+CONNECT_TIMEOUT_S = 30.0
+"""Wall time after which a graph that does not connect ends the plant with status 3 (s)."""
 
 
 class PlantNode(LegNode):
     """The simulated leg on the graph."""
 
-    def __init__(self) -> None:
-        super().__init__("plant", [PlantParams], loop_every="tick", watched={"valve_currents": "current_timeout_s"})
+    def __init__(self, cli_args: list[str] | None = None) -> None:
+        super().__init__("plant", [PlantParams], period_ticks=1, inputs={"valve_currents": ValveCurrents},
+                         watched={"valve_currents": "current_timeout_s"}, cli_args=cli_args)
         (self.params,) = self.blocks
+        self.watchdog = Watchdog(self.watchdog_timeouts)
         self.plant = Plant(self.params, self.schedule.tick_s)
         copy.deepcopy(self.plant).step(np.zeros(2))  # loads the numba kernels before the graph starts
         self.total_ticks = self.schedule.ticks_for(self.graph.duration_s) if self.graph.duration_s > 0 else None
@@ -47,132 +59,184 @@ class PlantNode(LegNode):
         self.pub_fw = self.create_publisher(WrenchStamped, "foot_wrench", self.qos)
         self.pub_act = self.create_publisher(ActuatorState, "actuator_state", self.qos)
         self.pub_contact = self.create_publisher(Contact, "contact", self.qos)
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", self.qos)  # as deep as the data: a recorder behind loses none
-        self.create_subscription(ValveCurrents, "valve_currents", self._on_currents, self.qos)
+        # graph time for the tools in lockstep, as deep as the data (a recorder behind loses none); in
+        # realtime the wall clock is the clock and the stamps count ticks
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", self.qos) if self.lockstep else None
+        self.send_js, self.send_fw, self.send_act, self.send_contact = (
+            raw_sender(p) for p in (self.pub_js, self.pub_fw, self.pub_act, self.pub_contact))
+        self.send_clock = raw_sender(self.pub_clock) if self.pub_clock is not None else None
         self.published_at: dict[int, float] = {}
-        self.latest_current = np.zeros(2)
+        self.latest_current = (0.0, 0.0)
         self.latest_current_tick = -1
+        self.current_arrival_s: float | None = None
+        self.currents_used = {"own": 0, "older": 0, "zero": 0}
+        """Ticks integrated with the currents answering that tick's sample, with older ones (held), with
+        zero current (stale: the safe state)."""
+        self.after_publish: Callable[[], None] | None = None
+        """Runs after each sample is published (sap_leg.nodes.composed runs the other blocks there)."""
         self.started = False
+        self.run_started = 0.0
         self.wait_started = time.monotonic()
-        self.last_progress = time.monotonic()
         self.status_message = "waiting for the graph to connect"
-        self._readiness = self.create_timer(READINESS_PERIOD_S, self._check_ready, clock=self.steady)
-        if self.lockstep:
-            self.create_timer(0.1, self._watchdog, clock=self.steady)
 
     # --- readiness ------------------------------------------------------------------------------
     def missing_endpoints(self) -> list[str]:
         """Topics whose publisher or subscribers (per sap_leg.nodes.topics, plus recorders) are not there yet."""
         missing = []
         for spec in TOPICS:
+            if spec.lockstep_only and not self.lockstep:
+                continue
             full = self.resolve_topic_name(spec.name)  # the namespace and remaps (/clock of a namespaced graph) applied
             wanted = len(spec.subscribers) + self.graph.expected_recorders
-            if spec.name == "/clock" and self.lockstep:
-                wanted += 3  # coordinator, controller, valve_loop run on /clock (use_sim_time)
             pubs, subs = self.count_publishers(full), self.count_subscribers(full)
             if pubs < 1 or subs < wanted:
                 missing.append(f"{full} ({pubs} publishers, {subs}/{wanted} subscribers)")
         return missing
 
-    def _check_ready(self) -> None:
-        if self.started:
+    def wait_for_graph(self) -> bool:
+        """Wait until every endpoint of the graph is matched (False: stopped or timed out first)."""
+        while self.running():
+            missing = self.missing_endpoints()
+            if not missing:
+                return True
+            if time.monotonic() - self.wait_started > CONNECT_TIMEOUT_S:
+                self.finish(3, f"graph did not connect within {CONNECT_TIMEOUT_S:g} s; missing: " + "; ".join(missing))
+                return False
+            time.sleep(READINESS_PERIOD_S)
+        return False
+
+    # --- the data thread ------------------------------------------------------------------------
+    def run_loop(self) -> None:
+        if not self.wait_for_graph():
             return
-        missing = self.missing_endpoints()
-        if missing:
-            waited = time.monotonic() - self.wait_started
-            if waited > 30.0:
-                self.finish(3, "graph did not connect within 30 s; missing: " + "; ".join(missing))
-            return
-        self._readiness.cancel()
         self.started = True
         self.status_message = "running"
         print(f"[plant] graph connected after {time.monotonic() - self.wait_started:.2f} s ({self.graph.mode})", flush=True)
-        self.last_progress = time.monotonic()
         self.run_started = time.monotonic()
-        self.grid = WallSchedule(self.schedule.tick_s, self.run_started, done=0)  # tick 0 is published now
         self._publish_sample()
-        if not self.lockstep:
-            self.create_timer(self.schedule.tick_s, self._realtime_tick, clock=self.steady)
+        if self.lockstep:
+            self._lockstep_loop()
+        else:
+            self._realtime_loop()
 
-    # --- publishing -----------------------------------------------------------------------------
-    def _publish_sample(self) -> None:
-        sample = self.plant.sample()
-        js, fw, act, contact = sample_to_msgs(sample, self.tick_ns)
-        now = time.monotonic()
-        self.stats.loop(now)
-        self.published_at[sample.tick] = now
-        self.pub_clock.publish(ClockMsg(clock=stamp_of_tick(sample.tick, self.tick_ns)))
-        self.pub_js.publish(js)
-        self.pub_fw.publish(fw)
-        self.pub_act.publish(act)
-        self.pub_contact.publish(contact)
+    def _lockstep_loop(self) -> None:
+        last_progress = time.monotonic()
+        while self.running():
+            left = self.graph.lockstep_timeout_s - (time.monotonic() - last_progress)
+            if left <= 0:
+                self._lockstep_stopped()
+                return
+            self.io.wait(("valve_currents",), min(IDLE_WAIT_S, left))
+            self._take_currents()
+            if self.latest_current_tick == self.plant.tick:
+                last_progress = time.monotonic()
+                self.currents_used["own"] += 1
+                self._advance(self.latest_current)
 
-    def _advance(self, current: np.ndarray) -> None:
-        self.plant.step(current)
-        self.published_at.pop(self.plant.tick - 3, None)
-        if self.total_ticks is not None and self.plant.tick >= self.total_ticks:
-            self.finish(0, f"done: {self.plant.tick} ticks ({self.plant.tick * self.schedule.tick_s:g} s of graph time)")
-            return
-        self._publish_sample()
+    def _lockstep_stopped(self) -> None:
+        # a killed process's publishers leave the graph only when DDS's lease expires (~20 s)
+        gone = [m for m in self.missing_endpoints() if "(0 publishers" in m]
+        hint = f"; no publisher on: {', '.join(gone)}" if gone else ""
+        self.fault = (
+            f"lockstep stopped: no valve_currents for tick {self.plant.tick} "
+            f"(t = {self.plant.tick * self.schedule.tick_s:.3f} s) within {self.graph.lockstep_timeout_s:g} s{hint}"
+        )
+        self.finish(3, self.fault)
+
+    def _realtime_loop(self) -> None:
+        grid = WallSchedule(self.schedule.tick_s, self.run_started, done=0)  # tick 0 is published
+        while self.running():
+            delay = grid.origin_s + (grid.done + 1) * grid.period_s - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            due = grid.advance(time.monotonic())
+            if due == 0:
+                continue
+            if due > 1:
+                self.stats.overruns += 1  # a catch-up: every due tick is still integrated and published
+            for _ in range(due):
+                # before each tick: in a catch-up the currents answering the tick just published may be in
+                # (in one process they are: sap_leg.nodes.composed runs the blocks after each sample)
+                self._take_currents()
+                current = self.current_to_apply(self.clock_s())
+                self._count_current(current)
+                self._advance(current)
+                if not self.running():
+                    return
+
+    def _count_current(self, current: tuple[float, float]) -> None:
+        if self.watchdog.stale:
+            self.currents_used["zero"] += 1
+        elif self.latest_current_tick == self.plant.tick:
+            self.currents_used["own"] += 1
+        else:
+            self.currents_used["older"] += 1
 
     # --- inputs ---------------------------------------------------------------------------------
-    def _on_currents(self, msg: ValveCurrents) -> None:
-        tick = tick_of_stamp(msg.header.stamp, self.tick_ns)
-        sent = self.published_at.get(tick)
+    def _take_currents(self) -> None:
+        for topic, data, arrival in self.io.drain():
+            self.receive(topic, data, arrival)
+
+    def receive(self, topic: str, data: bytes, arrival_s: float) -> None:
+        """A valve_currents message (CDR bytes) that arrived at ``arrival_s`` (monotonic s)."""
+        values = self.accept(topic, data)
+        if values is None:
+            return
+        tick = self.tick_of(values)
+        sent = self.published_at.pop(tick, None)
         if sent is not None:
-            self.stats.latency(time.monotonic() - sent)
-        if not self.accept("valve_currents", msg):
-            return
-        current = np.array(msg.current, dtype=np.float64)
-        self.arrival[("valve_currents", -1)] = self.clock_s()
+            self.stats.latency(arrival_s - sent)  # sample published -> its currents back
+        self.current_arrival_s = arrival_s
         if tick > self.latest_current_tick:
-            self.latest_current, self.latest_current_tick = current, tick
-        if self.lockstep and self.started and self.exit_code is None and tick == self.plant.tick:
-            self.last_progress = time.monotonic()
-            self._advance(current)
+            self.latest_current, self.latest_current_tick = (values[2], values[3]), tick
 
-    def _watchdog(self) -> None:
-        if not self.started or self.exit_code is not None:
-            return
-        waited = time.monotonic() - self.last_progress
-        if waited > self.graph.lockstep_timeout_s:
-            # a killed process's publishers leave the graph only when DDS's lease expires (~20 s)
-            gone = [m for m in self.missing_endpoints() if "(0 publishers" in m]
-            hint = f"; no publisher on: {', '.join(gone)}" if gone else ""
-            self.fault = (
-                f"lockstep stopped: no valve_currents for tick {self.plant.tick} "
-                f"(t = {self.plant.tick * self.schedule.tick_s:.3f} s) within {self.graph.lockstep_timeout_s:g} s{hint}"
-            )
-            self.finish(3, self.fault)
-
-    def _realtime_tick(self) -> None:
-        if self.exit_code is not None:
-            return
-        behind = self.grid.advance(time.monotonic())
-        if behind == 0:
-            return
-        if behind > 1:
-            self.stats.overruns += 1
-        current = self.current_to_apply()
-        for _ in range(behind):
-            self._advance(current)
-            if self.exit_code is not None:
-                return
-
-    def current_to_apply(self) -> np.ndarray:
+    def current_to_apply(self, now_s: float) -> tuple[float, float]:
         """Realtime: the latest valve currents, or zero once they are older than current_timeout_s."""
-        return np.zeros(2) if self.stale_inputs(self.clock_s()) else self.latest_current
+        stale = self.watchdog.check(now_s, {"valve_currents": self.current_arrival_s})
+        self.note_stale(stale)
+        return (0.0, 0.0) if stale else self.latest_current
+
+    def watchdog_state(self) -> tuple[dict[str, float], str]:
+        return self.watchdog.stale, self.watchdog.describe()
 
     def safe_state(self) -> str:
         return "zero valve current applied (valves closed)"
 
+    # --- publishing -----------------------------------------------------------------------------
+    def _publish_sample(self, sample: SensorSample | None = None) -> None:
+        """Publish the sample of the plant's tick (``sample``: already taken, else taken now)."""
+        sample = self.plant.sample() if sample is None else sample
+        js, fw, act, contact = wire.encode_sample(sample, self.tick_ns)
+        if self.send_clock is not None:
+            self.send_clock(wire.encode_clock(sample.tick, self.tick_ns))
+        now = time.monotonic()
+        self.send_js(js)
+        self.send_fw(fw)
+        self.send_act(act)
+        self.publish_for_tools(self.send_contact, contact)
+        self.stats.loop(now)
+        self.published_at[sample.tick] = now
+        self.published_at.pop(sample.tick - 50, None)  # never answered (realtime): forget it
+        self.graph_tick = sample.tick
+        if self.after_publish is not None:
+            self.after_publish()
+
+    def _advance(self, current: tuple[float, float]) -> None:
+        sample = self.plant.step(np.array(current))
+        if self.total_ticks is not None and self.plant.tick >= self.total_ticks:
+            self.finish(0, f"done: {self.plant.tick} ticks ({self.plant.tick * self.schedule.tick_s:g} s of graph time)")
+            return
+        self._publish_sample(sample)
+
     def extra_summary(self) -> dict[str, Any]:
         run_wall = time.monotonic() - self.run_started if self.started else None
         return {"ticks": self.plant.tick, "graph_time_s": self.plant.tick * self.schedule.tick_s, "run_wall_s": run_wall,
-                "startup_s": self.run_started - self._created if self.started else None}
+                "startup_s": self.run_started - self._created if self.started else None, "watchdog_trips": self.watchdog.trips,
+                **{f"ticks_with_{k}_currents": v for k, v in self.currents_used.items()}}
 
     def extra_diagnostics(self) -> dict[str, str]:
-        return {"tick": str(self.plant.tick), "graph_time_s": f"{self.plant.tick * self.schedule.tick_s:.3f}"}
+        return {"tick": str(self.plant.tick), "graph_time_s": f"{self.plant.tick * self.schedule.tick_s:.3f}",
+                "watchdog_trips": str(self.watchdog.trips), **{f"ticks_with_{k}_currents": str(v) for k, v in self.currents_used.items()}}
 
 
 def main(argv: list[str] | None = None) -> int:

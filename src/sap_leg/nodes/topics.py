@@ -10,13 +10,15 @@ __all__ = ["TOPICS", "TopicSpec", "qos_for"]
 
 @dataclass(frozen=True)
 class TopicSpec:
-    """One topic: relative name (absolute when it starts with /), ROS type, publisher, subscribers."""
+    """One topic: relative name (absolute when it starts with /), ROS type, publisher, subscribers, and
+    whether it exists in lockstep mode only."""
 
     name: str
     type_name: str
     publisher: str
     subscribers: tuple[str, ...]
     rate: str
+    lockstep_only: bool = False
 
 
 TOPICS: tuple[TopicSpec, ...] = (
@@ -29,18 +31,27 @@ TOPICS: tuple[TopicSpec, ...] = (
     TopicSpec("reference", "sap_leg_interfaces/msg/Reference", "coordinator", ("controller",), "333 Hz"),
     TopicSpec("ground_estimate", "sap_leg_interfaces/msg/GroundEstimate", "coordinator", (), "333 Hz"),
     TopicSpec("parameter_estimate", "sap_leg_interfaces/msg/ParameterEstimate", "controller", (), "333 Hz"),
-    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "plant", (), "per tick"),
+    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "plant", (), "per tick", lockstep_only=True),
 )
 
 
-def qos_for(mode: str, depth: int):  # noqa: ANN201 - rclpy type, imported lazily
-    """Reliable QoS of every data topic; transient-local in lockstep so a reader matched late still
-    receives the first ticks (the plant waits for it, so nothing is published past the depth)."""
+def qos_for(mode: str, depth: int, *, reader: bool = False):  # noqa: ANN201 - rclpy type, imported lazily
+    """QoS of the graph's data topics.
+
+    Writers are reliable (a tool that asks for it, like the recorder, gets every message), transient-local
+    in lockstep so a reader matched late still receives the first ticks (the plant waits for it, so
+    nothing is published past the depth). The nodes' own readers are reliable in lockstep (every message
+    is needed) and best effort in realtime: a sample re-sent late is of no use there, and Fast DDS makes
+    a reliable writer whose history is full wait (up to 100 ms a sample, then drop it) for the
+    acknowledgement of every reliable reader, also of one whose process died, until that participant's
+    lease expires (~20 s): with best-effort readers a killed node cannot stall the others' writers.
+    """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+    lockstep = mode == "lockstep"
     return QoSProfile(
         history=HistoryPolicy.KEEP_LAST,
         depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if mode == "lockstep" else DurabilityPolicy.VOLATILE,
+        reliability=ReliabilityPolicy.RELIABLE if lockstep or not reader else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if lockstep else DurabilityPolicy.VOLATILE,
     )

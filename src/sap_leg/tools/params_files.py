@@ -1,8 +1,9 @@
 """ROS 2 params files for the nodes, written from a validated scenario (one file per node).
 
 Each file is ``/**: ros__parameters: {...}`` so it applies whatever the namespace; it holds the node's
-own block, the schedule, graph and safety blocks, and ``use_sim_time`` (true for every node but the plant in
-lockstep mode, where the plant publishes /clock).
+own block, the schedule, graph and safety blocks, and ``use_sim_time`` (false: every node computes from the
+stamps of its inputs, which carry graph time, and stamps its /diagnostics with the graph time of the tick
+it handled last; /clock, published by the plant in lockstep, is for the tools).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def node_parameters(scenario: Scenario, node: str, graph_overrides: dict[str, An
     params: dict[str, Any] = {}
     for block in (scenario.block(NODE_BLOCKS[node]), scenario.schedule, graph, scenario.safety):
         params.update({k: _plain(v) for k, v in dataclasses.asdict(block).items()})
-    params["use_sim_time"] = graph.mode == "lockstep" and node != "plant"
+    params["use_sim_time"] = False
     return params
 
 
