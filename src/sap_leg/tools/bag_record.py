@@ -1,7 +1,8 @@
 """``sapleg bag record``: record topics of a live ROS 2 graph into a rosbag2 directory (MCAP by default,
 split into several storage files with ``-d``).
 
-Messages are taken as serialized bytes (raw subscriptions) and written straight into a rosbags Writer;
+Messages are taken as serialized bytes (raw subscriptions, drained every DRAIN_PERIOD_S without an
+executor) and written straight into a rosbags Writer with the middleware's receive time as log time;
 each topic is subscribed with the reliability and durability its publishers offer, and topics that
 appear while recording are picked up. SIGINT or SIGTERM closes the bag (metadata.yaml written) and
 prints per-topic counts. Data reach the files every FLUSH_PERIOD_S, so a recorder killed outright
@@ -10,6 +11,7 @@ leaves all but its last fraction of a second readable (sap_leg.tools.bag_repair,
 
 from __future__ import annotations
 
+import bisect
 import re
 import signal
 import struct
@@ -22,6 +24,13 @@ from typing import Any
 __all__ = ["RecordOptions", "SplitWriter", "record", "stamp_gaps"]
 
 DISCOVERY_PERIOD_S = 0.05
+"""How often the recorder looks for new topics (s)."""
+DRAIN_PERIOD_S = 0.01
+"""How often the recorder takes what its subscriptions hold (s): ~10 messages of a 1 kHz topic, far
+below the 1000-deep histories."""
+ORDER_MARGIN_S = 0.002
+"""A message received less than this before a drain (s) is written at the next one, so that the bag's
+log times never go back (a message is takeable a few microseconds after its receive time)."""
 DRAIN_QUIET_S = 0.2
 """On stop, keep writing until no message has arrived for this long (s)..."""
 DRAIN_MAX_S = 3.0
@@ -162,10 +171,13 @@ class SplitWriter:
 
 
 def record(options: RecordOptions) -> int:
-    """Record until SIGINT/SIGTERM or ``duration_s``; returns the exit status."""
+    """Record until SIGINT/SIGTERM or ``duration_s``; returns the exit status.
+
+    No executor and no callback per message: every DRAIN_PERIOD_S the recorder takes what each
+    subscription holds (raw, with its message info) and writes it with the middleware's receive time
+    (``received_timestamp``) as the bag's log time, in log-time order (a message received within
+    ORDER_MARGIN_S of a drain waits for the next one, so a later drain never writes an earlier time)."""
     import rclpy
-    from rclpy.clock import Clock, ClockType
-    from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
     from rosbags.rosbag2 import StoragePlugin
 
@@ -179,11 +191,13 @@ def record(options: RecordOptions) -> int:
     plugin = StoragePlugin.MCAP if options.storage == "mcap" else StoragePlugin.SQLITE3
     writer = SplitWriter(options.output, plugin, options.split_s, options.custom_data)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node(f"sapleg_recorder_{__import__('os').getpid()}")
-    connections: dict[str, Any] = {}
+    node = rclpy.create_node(f"sapleg_recorder_{__import__('os').getpid()}", start_parameter_services=False)
+    subscriptions: dict[str, Any] = {}
     counts: dict[str, int] = {}
     stamps: dict[str, list[int]] = {}
+    stamped: dict[str, bool] = {}
     skipped: set[str] = set()
+    held: list[tuple[int, str, bytes]] = []
     stop = {"flag": False}
 
     def on_signal(signum: int, _frame: Any) -> None:
@@ -194,7 +208,7 @@ def record(options: RecordOptions) -> int:
 
     def subscribe_new() -> None:
         for topic, types in node.get_topic_names_and_types():
-            if topic in connections or topic in skipped or not options.wants(topic):
+            if topic in subscriptions or topic in skipped or not options.wants(topic):
                 continue
             msgtype = types[0]
             if msgtype not in store.fielddefs:
@@ -204,43 +218,50 @@ def record(options: RecordOptions) -> int:
             if not node.get_publishers_info_by_topic(topic):
                 continue
             writer.add_topic(topic, msgtype, store)
-            connections[topic] = msgtype
-            counts[topic] = 0
-            msg_class = message_class(msgtype)
+            counts[topic], stamps[topic] = 0, []
+            stamped[topic] = _starts_with_stamp(store, msgtype)
+            subscriptions[topic] = node.create_subscription(message_class(msgtype), topic, _ignore, matched_qos(node, topic, 1000), raw=True)
 
-            stamped = _starts_with_stamp(store, msgtype)
-            stamps[topic] = []
+    def drain(cutoff_ns: int | None) -> int:
+        """Take everything pending; write what was received up to ``cutoff_ns`` (all: None), in order."""
+        for topic, sub in subscriptions.items():
+            handle, msg_type = sub.handle, sub.msg_type
+            while (taken := handle.take_message(msg_type, True)) is not None:
+                held.append((taken[1]["received_timestamp"], topic, taken[0]))
+        held.sort(key=lambda item: item[0])
+        n = len(held) if cutoff_ns is None else bisect.bisect_right(held, cutoff_ns, key=lambda item: item[0])
+        for received_ns, topic, data in held[:n]:
+            writer.write(topic, received_ns, data)
+            counts[topic] += 1
+            if stamped[topic] and len(data) >= 12:
+                sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
+                stamps[topic].append(sec * 1_000_000_000 + nanosec)
+        del held[:n]
+        return n
 
-            def on_message(data: bytes, topic: str = topic, stamped: bool = stamped) -> None:
-                writer.write(topic, time.time_ns(), data)
-                counts[topic] += 1
-                if stamped and len(data) >= 12:
-                    sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
-                    stamps[topic].append(sec * 1_000_000_000 + nanosec)
-
-            node.create_subscription(msg_class, topic, on_message, matched_qos(node, topic, 1000), raw=True)
-
-    steady = Clock(clock_type=ClockType.STEADY_TIME)
-    node.create_timer(DISCOVERY_PERIOD_S, subscribe_new, clock=steady)
-    executor = EventsExecutor()
-    executor.add_node(node)
     started = time.monotonic()
+    next_discovery = started
     print(f"[record] recording into {options.output} ({options.storage})", flush=True)
     try:
         while not stop["flag"]:
-            executor.spin_once(timeout_sec=0.1)
+            now = time.monotonic()
+            if now >= next_discovery:
+                subscribe_new()
+                next_discovery = now + DISCOVERY_PERIOD_S
+            drain(time.time_ns() - int(ORDER_MARGIN_S * 1e9))
             if time.monotonic() - writer.flushed >= writer.flush_period_s:
                 writer.flush()
             if options.duration_s is not None and time.monotonic() - started >= options.duration_s:
                 break
+            time.sleep(DRAIN_PERIOD_S)
         # drain: write what DDS has already delivered before closing (bounded)
         deadline = time.monotonic() + DRAIN_MAX_S
-        quiet_since, last_total = time.monotonic(), sum(counts.values())
+        quiet_since = time.monotonic()
         while time.monotonic() < deadline and time.monotonic() - quiet_since < DRAIN_QUIET_S:
-            executor.spin_once(timeout_sec=0.02)
-            total = sum(counts.values())
-            if total != last_total:
-                quiet_since, last_total = time.monotonic(), total
+            if drain(time.time_ns() - int(ORDER_MARGIN_S * 1e9)):
+                quiet_since = time.monotonic()
+            time.sleep(DRAIN_PERIOD_S)
+        drain(None)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -252,6 +273,10 @@ def record(options: RecordOptions) -> int:
         note = f" ({gaps} missing by their stamps: lost, or never published)" if gaps else ""
         print(f"[record]   {topic}: {counts[topic]}{note}", flush=True)
     return 0
+
+
+def _ignore(_: Any) -> None:
+    """The callback of a subscription no executor runs (the recorder takes its messages itself)."""
 
 
 def _starts_with_stamp(store: Any, msgtype: str) -> bool:
