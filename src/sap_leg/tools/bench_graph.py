@@ -1,29 +1,46 @@
 """Benchmark of the node graph: ``python -m sap_leg.tools.bench_graph`` (scripts/bench_graph.sh).
 
-Prints, from one run each: lockstep real-time factor (8 s of graph time / wall of the run, start-up
-excluded) and the start-up time; realtime achieved rate per topic (messages computed from samples
-stamped in the run, per second), p50/p99 period error and share of late periods (> 2x nominal) per
-node, p50/p99 sensor-to-current latency (plant: publish of a sample -> arrival of the currents
-computed from it), CPU per node; both at normal priority and at SCHED_FIFO 20; and the floor measured
-the same way: a bare rclpy 1 kHz ping-pong between two processes with the EventsExecutor.
+One run measures every variant the same way, one after the other on this machine (compare them within
+the run: the machine's speed drifts by 10% and more between runs):
+
+- realtime stage12, ``--duration`` s, recorded by launch_graph.sh, at normal priority and at SCHED_FIFO 20
+  (``--priorities``): rates by receive time, samples answered once, sample -> current latency, all-zero
+  (safe-state) currents (sap_leg.tools.bag_timing); CPU of every process launch_graph started, sampled
+  from /proc between 2 s and 10 s after the graph connected (as shared/checks/cpu_of.py); the bag
+  analysed (``sapleg analyze``): pos_rms_free and force_err_last against the reference run's.
+- lockstep stage12 8 s, recorded: launch_graph.sh wall (start-up included), the run's wall, the largest
+  difference of the recorded joint_states from the reference run's q.
+- variants: ``--before REV`` (the graph of a git revision in a temporary worktree, this venv: the
+  design before the change), one process per node (the default), the four nodes in one process
+  (``--composed``).
+- floors, measured the same way: a bare rclpy 1 kHz ping-pong between two processes (round trip), and
+  the messaging floor of one process per node (sap_leg.tools.bench_floor: the graph's messages and
+  wake-ups with no work in them).
+- tools beside a normal-priority realtime graph: ``topic hz``, ``topic echo --once``, a second
+  ``bag record`` (messages missing by their stamps).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 __all__ = ["graph_env", "main"]
 
 ROOT = Path(__file__).resolve().parents[3]
-NS = "/sap/leg"
+TCK = os.sysconf("SC_CLK_TCK")
 PING_PONG = r'''
 import sys, time, rclpy
 from rclpy.experimental import EventsExecutor
@@ -59,43 +76,109 @@ else:
 '''
 
 
-def graph_env(domain: int) -> dict[str, str]:
+def graph_env(domain: int, extra: dict[str, str] | None = None) -> dict[str, str]:
     """The environment of a benchmark graph: its own domain, discovery kept on this machine."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.update(extra or {})
     return env
 
 
-def _launch(work: Path, mode: str, duration: float, domain: int, rt_priority: int) -> tuple[dict, Path, float]:
-    from sap_leg.tools.graph_summary import read_summaries
+@dataclass
+class Variant:
+    """A way to bring the graph up: ``root``'s launch_graph.sh with ``args``, Python code from ``pythonpath``."""
 
-    run_dir, bag = work / f"{mode}-{rt_priority}", work / f"{mode}-{rt_priority}-bag"
+    name: str
+    root: Path
+    args: list[str] = field(default_factory=list)
+    pythonpath: str | None = None
+
+
+def _cpu_s(pid: int) -> float | None:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / TCK
+
+
+def _launch(variant: Variant, mode: str, duration: float, rt: int, work: Path, domain: int, *, cpu_window: bool) -> dict[str, Any]:
+    """Run launch_graph.sh once, recorded; its wall time, the processes' steady CPU (cores), the bag."""
+    from sap_leg.tools.launch_output import read_until_connected
+
+    tag = f"{variant.name}-{mode}-{rt}"
+    run_dir, bag = work / f"{tag}-run", work / f"{tag}-bag"
+    env = graph_env(domain, {"PYTHONPATH": variant.pythonpath} if variant.pythonpath else None)
+    cmd = ["bash", str(variant.root / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", mode, "--duration", str(duration),
+           "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", str(rt), *variant.args]
     start = time.monotonic()
-    subprocess.run(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", mode,
-                    "--duration", str(duration), "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", str(rt_priority)],
-                   env=graph_env(domain), check=True, stdout=subprocess.DEVNULL)
-    return read_summaries(run_dir / "logs"), bag, time.monotonic() - start
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    pids = read_until_connected(proc.stdout)
+    connected = time.monotonic()
+    rest: list[str] = []
+    reader = threading.Thread(target=lambda: rest.extend(proc.stdout), daemon=True)
+    reader.start()
+    cores: dict[str, float] = {}
+    if cpu_window:
+        time.sleep(max(0.0, connected + 2.0 - time.monotonic()))
+        first, t0 = {n: _cpu_s(p) for n, p in pids.items()}, time.monotonic()
+        time.sleep(min(8.0, max(1.0, duration - 4.0)))
+        last, t1 = {n: _cpu_s(p) for n, p in pids.items()}, time.monotonic()
+        cores = {n: (last[n] - first[n]) / (t1 - t0) for n in pids if first[n] is not None and last[n] is not None}
+    _, err = proc.communicate(timeout=duration * 4 + 120)
+    reader.join(timeout=10)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{tag}: launch_graph exit {proc.returncode}: {err.strip().splitlines()[-3:]}")
+    return {"wall_s": time.monotonic() - start, "cores": cores, "bag": bag, "run_dir": run_dir}
 
 
-def _topic_rates(bag: Path, duration: float) -> dict[str, float]:
+def _analysis(bag: Path, work: Path) -> dict[str, float]:
+    out = work / (bag.name + "-analysis")
+    subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(bag), "--out", str(out)], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    metrics = json.loads((out / "metrics.json").read_text())
+    nan = float("nan")  # a metric the run gives no window for is null in metrics.json
+    pos, force = metrics.get("pos_rms_free_m"), metrics.get("force_err_last_N")
+    return {"pos_rms_free_mm": nan if pos is None else 1e3 * pos, "force_err_last_n": nan if force is None else force}
+
+
+def _reference_metrics(duration_s: float) -> dict[str, float]:
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.metrics import scenario_metrics
+    from sap_leg.core.reference_run import simulate
+
+    scenario = load_scenario("stage12")
+    result = simulate(scenario=scenario, duration_s=duration_s)
+    m = scenario_metrics(result.trace, scenario, duration_s=duration_s, wall_s=result.wall_s)
+    return {"pos_rms_free_mm": 1e3 * m["pos_rms_free_m"], "force_err_last_n": m["force_err_last_N"], "q": result.trace["q"]}
+
+
+def _realtime_row(variant: Variant, rt: int, args: argparse.Namespace, work: Path) -> dict[str, Any]:
+    from sap_leg.tools.bag_timing import realtime_figures
+
+    run = _launch(variant, "realtime", args.duration, rt, work, args.domain, cpu_window=True)
+    figures = realtime_figures(run["bag"], args.duration)
+    return {"run": run, "figures": figures, "analysis": _analysis(run["bag"], work)}
+
+
+def _lockstep_row(variant: Variant, work: Path, args: argparse.Namespace, q_ref: np.ndarray) -> dict[str, Any]:
     from rosbags.rosbag2 import Reader
 
-    from sap_leg.tools.schemas import typestore
+    from sap_leg.nodes import wire
+    from sap_leg.tools.graph_summary import read_summaries
 
-    store = typestore()
-    horizon = int((duration - 0.1) * 1e9)
-    rates = {}
-    with Reader(bag) as reader:
-        for conn in reader.connections:
-            if not conn.topic.startswith(NS):
-                continue
-            stamps = [
-                (m := store.deserialize_cdr(raw, conn.msgtype)).header.stamp.sec * 10**9 + m.header.stamp.nanosec
-                for _, _, raw in reader.messages(connections=[conn])
-            ]
-            rates[conn.topic[len(NS) + 1:]] = float(np.count_nonzero(np.array(stamps) < horizon)) / (horizon / 1e9)
-    return rates
+    run = _launch(variant, "lockstep", 8.0, 0, work, args.domain, cpu_window=False)
+    q: dict[int, tuple[float, float]] = {}
+    with Reader(run["bag"]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/sap/leg/joint_states"]
+        for _, _, raw in reader.messages(connections=conns):
+            values = wire.JOINT_STATE.decode(raw)
+            q[wire.tick_of_bytes(raw, 1_000_000)] = values[2:4]
+    recorded = np.array([q[k] for k in sorted(q)])
+    diff = float(np.max(np.abs(recorded - q_ref))) if recorded.shape == q_ref.shape else float("inf")
+    plant = read_summaries(run["run_dir"] / "logs").get("plant", {})
+    return {"wall_s": run["wall_s"], "run_wall_s": plant.get("run_wall_s"), "max_dq": diff, "ticks": len(q)}
 
 
 def _ping_pong(domain: int, n: int = 5000) -> tuple[float, float]:
@@ -110,39 +193,134 @@ def _ping_pong(domain: int, n: int = 5000) -> tuple[float, float]:
     return float(p50), float(p99)
 
 
+def _floor(domain: int, seconds: float = 10.0) -> dict[str, float]:
+    """Steady CPU (cores) of the messaging floor's five processes (sap_leg.tools.bench_floor)."""
+    from sap_leg.tools.bench_floor import ROLES
+
+    env = graph_env(domain, {"FASTRTPS_DEFAULT_PROFILES_FILE": str(ROOT / "config" / "fastdds.xml")})
+    procs = {role: subprocess.Popen([sys.executable, "-m", "sap_leg.tools.bench_floor", role, str(seconds)], env=env,
+                                    stdout=subprocess.PIPE, text=True) for role in ROLES}
+    try:
+        for proc in procs.values():
+            proc.stdout.readline()  # "[role] matched"
+        time.sleep(2.5)
+        first, t0 = {r: _cpu_s(p.pid) for r, p in procs.items()}, time.monotonic()
+        time.sleep(seconds - 4.0)
+        last, t1 = {r: _cpu_s(p.pid) for r, p in procs.items()}, time.monotonic()
+    finally:
+        for proc in procs.values():
+            proc.wait(timeout=seconds + 30)
+    return {r: (last[r] - first[r]) / (t1 - t0) for r in ROLES if first[r] is not None and last[r] is not None}
+
+
+def _tools_beside(args: argparse.Namespace, work: Path) -> dict[str, Any]:
+    """topic hz, topic echo --once and a second recorder beside a normal-priority realtime graph."""
+    from sap_leg.tools.launch_output import read_until_connected
+
+    env = graph_env(args.domain)
+    duration = 20.0
+    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration",
+                             str(duration), "--record", str(work / "beside-bag"), "--run-dir", str(work / "beside-run")],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    read_until_connected(proc.stdout)
+    sapleg = [sys.executable, "-m", "sap_leg.tools.cli"]
+    recorder = subprocess.Popen([*sapleg, "bag", "record", "-o", str(work / "second-bag"), "-e", "^/sap/leg/"], env=env,
+                                stdout=subprocess.PIPE, text=True)
+    hz = subprocess.run([*sapleg, "topic", "hz", "/sap/leg/joint_states", "--duration", "6", "--window", "3000"], env=env,
+                        capture_output=True, text=True, timeout=60)
+    started = time.monotonic()
+    echo = subprocess.run([*sapleg, "topic", "echo", "/sap/leg/reference", "--once"], env=env, capture_output=True, text=True, timeout=60)
+    echo_s = time.monotonic() - started
+    proc.wait(timeout=duration + 60)
+    recorder.send_signal(2)
+    log, _ = recorder.communicate(timeout=60)
+    rates = [float(line.split(":")[1]) for line in hz.stdout.splitlines() if line.startswith("average rate:")]
+    # the plant publishes its four topics at every tick: a gap in their stamps is a message lost (the
+    # others have gaps of their own, e.g. no parameter_estimate while the controller is in its safe state)
+    plant_topics = [f"/sap/leg/{t}:" for t in ("joint_states", "foot_wrench", "actuator_state", "contact")]
+    missing = sum(int(line.split("(")[1].split()[0]) for line in log.splitlines()
+                  if "missing by their stamps" in line and any(t in line for t in plant_topics))
+    total = sum(int(line.split(": ")[1].split()[0]) for line in log.splitlines() if line.startswith("[record]   "))
+    return {"hz": rates[-1] if rates else float("nan"), "echo_ok": echo.returncode == 0 and "phase:" in echo.stdout, "echo_s": echo_s,
+            "recorded": total, "missing": missing}
+
+
+def _before_variant(rev: str, work: Path) -> Variant:
+    """The graph of git revision ``rev``, in a worktree that uses this venv (its own Python code first)."""
+    tree = work / "before"
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev], check=True, capture_output=True)
+    (tree / ".venv").symlink_to(ROOT / ".venv")
+    env = graph_env(0, {"PYTHONPATH": str(tree / "src")})
+    subprocess.run([sys.executable, "-c", "from sap_leg.core.config import load_scenario; from sap_leg.core.reference_run import warm_up; "
+                    "warm_up(load_scenario('stage12'))"], env=env, check=True)  # its numba kernels compiled before it is timed
+    return Variant(f"before ({rev})", tree, pythonpath=str(tree / "src"))
+
+
+def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict[str, float]) -> None:
+    print(f"\nrealtime stage12, recorded; targets: rates within 1% of nominal, >= 99.5% answered, <= 0.5% twice, latency p99 <= 1.0 ms "
+          f"(p50 <= 0.5), no all-zero currents, graph + recorder <= 0.8 core; reference run pos_rms_free "
+          f"{reference['pos_rms_free_mm']:.2f} mm, force_err_last {reference['force_err_last_n']:.2f} N")
+    head = (f"  {'variant':<24}{'priority':>9}{'js Hz':>8}{'vc Hz':>8}{'tc Hz':>7}{'ref Hz':>7}{'answered':>9}{'twice':>7}"
+            f"{'lat p50':>8}{'p99 ms':>7}{'zeros':>6}{'cores':>6}{'pos mm':>7}{'F_err N':>8}  CPU per process")
+    print(head)
+    for name, rt, row in rows:
+        f, a, cores = row["figures"], row["analysis"], row["run"]["cores"]
+        r = f.rates_hz
+        print(f"  {name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}{r.get('joint_states', 0):>8.1f}{r.get('valve_currents', 0):>8.1f}"
+              f"{r.get('torque_command', 0):>7.1f}{r.get('reference', 0):>7.1f}{100 * f.answered:>8.2f}%{100 * f.answered_twice:>6.2f}%"
+              f"{f.latency_ms[0]:>8.2f}{f.latency_ms[1]:>7.2f}{f.zero_currents:>6}{sum(cores.values()):>6.2f}{a['pos_rms_free_mm']:>7.2f}"
+              f"{a['force_err_last_n']:>8.2f}  " + ", ".join(f"{n} {c:.2f}" for n, c in cores.items()))
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and print its figures."""
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--lockstep-duration", type=float, default=8.0)
-    parser.add_argument("--realtime-duration", type=float, default=10.0)
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--duration", type=float, default=14.0, help="realtime run length (s of graph time)")
+    parser.add_argument("--before", metavar="REV", help="also measure the graph of this git revision (e.g. the commit before the change)")
+    parser.add_argument("--priorities", default="0,20", help="realtime priorities to run: 0 (normal) and/or SCHED_FIFO levels")
+    parser.add_argument("--runs", type=int, default=1, help="realtime runs of each variant and priority")
+    parser.add_argument("--no-tools", action="store_true", help="skip the tools-beside-the-graph measurement")
     parser.add_argument("--domain", type=int, default=77)
     args = parser.parse_args(argv)
-    nominal = {"joint_states": 1000.0, "foot_wrench": 1000.0, "actuator_state": 1000.0, "contact": 1000.0, "valve_currents": 1000.0,
-               "torque_command": 1000.0 / 3, "reference": 1000.0 / 3, "ground_estimate": 1000.0 / 3, "parameter_estimate": 1000.0 / 3}
+    priorities = [int(p) for p in args.priorities.split(",")]
     print(f"graph benchmark on {os.cpu_count()} cores, scenario stage12")
+    reference = _reference_metrics(args.duration)
+    q_ref = _reference_metrics(8.0)["q"]
     with tempfile.TemporaryDirectory(prefix="sapleg-bench-") as tmp:
         work = Path(tmp)
-        s, _, total = _launch(work, "lockstep", args.lockstep_duration, args.domain, 0)
-        plant = s["plant"]
-        print(f"\nlockstep, {args.lockstep_duration:g} s of graph time, recorded:")
-        print(f"  run wall {plant['run_wall_s']:.2f} s -> real-time factor {args.lockstep_duration / plant['run_wall_s']:.2f}x "
-              f"(start-up excluded); plant start-up to first tick {plant['startup_s']:.2f} s; whole launch_graph.sh {total:.1f} s")
-        print(f"  sensor-to-current round trip per tick: p50 {1e3 * plant['latency_p50_s']:.3f} ms, p99 {1e3 * plant['latency_p99_s']:.3f} ms")
-        for prio in (0, 20):
-            s, bag, _ = _launch(work, "realtime", args.realtime_duration, args.domain, prio)
-            rates = _topic_rates(bag, args.realtime_duration)
-            label = "normal priority" if prio == 0 else f"SCHED_FIFO {prio}"
-            print(f"\nrealtime, {args.realtime_duration:g} s, recorded, nodes at {label}:")
-            print("  topic rates (Hz, error vs nominal): " + ", ".join(
-                f"{t} {rates[t]:.1f} ({100 * (rates[t] / nominal[t] - 1):+.1f}%)" for t in nominal if t in rates))
-            print(f"  {'node':<12}{'rate Hz':>9}{'per.err p50 ms':>15}{'p99 ms':>8}{'late %':>8}{'overruns':>9}{'CPU %':>7}")
-            for node in ("plant", "valve_loop", "controller", "coordinator"):
-                n = s[node]
-                print(f"  {node:<12}{n['rate_hz']:>9.1f}{1e3 * n['period_err_p50_s']:>15.3f}{1e3 * n['period_err_p99_s']:>8.3f}"
-                      f"{100 * n['late_fraction']:>8.2f}{n['overruns']:>9}{100 * n['cpu_s'] / n['alive_s']:>7.1f}")
-            print(f"  sensor-to-current latency (plant): p50 {1e3 * s['plant']['latency_p50_s']:.3f} ms, p99 {1e3 * s['plant']['latency_p99_s']:.3f} ms")
-    p50, p99 = _ping_pong(args.domain)
-    print(f"\nfloor: bare rclpy 1 kHz ping-pong between two processes (EventsExecutor): round trip p50 {p50:.3f} ms, p99 {p99:.3f} ms")
+        variants = [Variant("one process per node", ROOT), Variant("composed (--composed)", ROOT, ["--composed"])]
+        if args.before:
+            variants.insert(0, _before_variant(args.before, work))
+        try:
+            rows = [(v.name, rt, _realtime_row(v, rt, args, work)) for _ in range(args.runs) for v in variants for rt in priorities]
+            _print_realtime(rows, reference)
+            if args.runs > 1:
+                print("  medians:")
+                for v in variants:
+                    for rt in priorities:
+                        mine = [row for name, p, row in rows if name == v.name and p == rt]
+                        cores = statistics.median(sum(r["run"]["cores"].values()) for r in mine)
+                        p99 = statistics.median(r["figures"].latency_ms[1] for r in mine)
+                        zeros = statistics.median(r["figures"].zero_currents for r in mine)
+                        print(f"  {v.name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}  cores {cores:.2f}, latency p99 {p99:.2f} ms, zeros {zeros:g}")
+            print("\nlockstep stage12 8 s, recorded; target: launch_graph.sh <= 10 s with start-up, equal to the reference run")
+            for v in variants:
+                row = _lockstep_row(v, work, args, q_ref)
+                print(f"  {v.name:<24} launch_graph.sh {row['wall_s']:.1f} s, run {row['run_wall_s']:.2f} s, {row['ticks']} ticks, "
+                      f"max |q - q_ref| {row['max_dq']:.3g} rad")
+        finally:
+            if args.before:
+                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(work / "before")], check=False, capture_output=True)
+        p50, p99 = _ping_pong(args.domain)
+        floor = _floor(args.domain)
+        print(f"\nfloor: bare rclpy 1 kHz ping-pong between two processes (EventsExecutor): round trip p50 {p50:.3f} ms, p99 {p99:.3f} ms")
+        print(f"floor: the graph's messages and wake-ups with no work, one process per node (sap_leg.tools.bench_floor): "
+              f"{sum(floor.values()):.2f} cores (" + ", ".join(f"{n} {c:.2f}" for n, c in floor.items()) + ")")
+        if not args.no_tools:
+            t = _tools_beside(args, work)
+            print(f"\ntools beside a normal-priority realtime graph (one process per node): topic hz {t['hz']:.1f} Hz "
+                  f"({100 * (t['hz'] / 1000.0 - 1):+.2f}%, target within 2%); topic echo --once {'answered' if t['echo_ok'] else 'FAILED'} "
+                  f"in {t['echo_s']:.1f} s; a second bag record: {t['recorded']} messages, {t['missing']} of the plant's missing by their stamps")
     return 0
 
 
