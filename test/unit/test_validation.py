@@ -83,3 +83,45 @@ def test_watchdog_counts_from_arming_then_from_each_arrival() -> None:
     assert dog.check(100.0201, {"joint_states": 100.020, "torque_command": 100.0102}) == {}
     assert list(dog.check(100.0203, {"joint_states": 100.020, "torque_command": 100.0102})) == ["torque_command"]
     assert dog.trips == 2 and dog.stale_checks == 2
+
+
+def test_the_nodes_fast_checks_agree_with_the_detailed_ones_on_every_topic() -> None:
+    """The nodes judge each decoded message by chained comparisons first (sap_leg.nodes.conversions):
+    for values at, inside and beyond every limit, NaN and infinities included, they accept exactly what
+    sap_leg.core.validation accepts, and give its reason for what it rejects."""
+    import math
+
+    import numpy as np
+
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.validation import check_actuator_state, check_currents, check_joint_state, check_reference, check_torque_command, check_wrench
+    from sap_leg.nodes.conversions import values_checks
+
+    limits = load_scenario("stage12").safety
+    detailed = {
+        "joint_states": lambda x: check_joint_state(x[2:4], x[4:6], x[6:8], limits),
+        "foot_wrench": lambda x: check_wrench(x[2:5], x[5:8], limits),
+        "actuator_state": lambda x: check_actuator_state(x[2:4], x[4:6], limits),
+        "torque_command": lambda x: check_torque_command(x[2:4], limits),
+        "reference": lambda x: check_reference(x[2:4], x[4:6], x[6:8], x[8:10], limits),
+        "valve_currents": lambda x: check_currents(x[2:4], limits),
+    }
+    scale = {"joint_states": [3.2, 3.2, 100, 100, 50, 50], "foot_wrench": [2000, 2000, 2000, 1, 1, 1], "actuator_state": [1e6, 1e6, 50, 50],
+             "torque_command": [100, 100], "reference": [1, 1, 10, 10, 1000, 1000, 2000, 2000], "valve_currents": [0.04, 0.04]}
+    fast = values_checks(limits)
+    rng = np.random.default_rng(3)
+    specials = [math.nan, math.inf, -math.inf, 0.0, -0.0]
+    for topic, sizes in scale.items():
+        judged = {True: 0, False: 0}
+        for _ in range(3000):
+            values = [float(rng.uniform(-1.05, 1.05) * s) for s in sizes]
+            if rng.random() < 0.3:
+                values[int(rng.integers(len(values)))] = specials[int(rng.integers(len(specials)))]
+            if rng.random() < 0.2:
+                j = int(rng.integers(len(values)))
+                values[j] = math.copysign(float(sizes[j]), values[j])  # exactly at the limit
+            x = (0, 0, *values, 0, 0, 0.0) if topic == "reference" else (0, 0, *values)
+            want = detailed[topic](x)
+            assert fast[topic](x) == want, (topic, x)
+            judged[want is None] += 1
+        assert judged[True] > 100 and judged[False] > 100, (topic, judged)  # both outcomes were exercised

@@ -37,7 +37,7 @@ from sap_leg.core.signals import SensorSample
 from sap_leg.core.stats import LoopStats
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
-from sap_leg.nodes.conversions import flat_values, message_problem, values_check
+from sap_leg.nodes.conversions import flat_values, message_problem, values_checks
 from sap_leg.nodes.params import declare_blocks, params_source
 from sap_leg.nodes.topics import qos_for
 from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
@@ -97,7 +97,8 @@ class LegNode(Node):
         self._tool_outputs: list[tuple[Any, bytes]] = []
         self.context.on_shutdown(self._on_shutdown)
         self._layouts = {topic: wire.LAYOUTS[_type_name(cls)] for topic, cls in inputs.items()}
-        self._checks = {topic: values_check(topic) for topic in inputs}
+        checks = values_checks(self.safety)
+        self._checks = {topic: checks[topic] for topic in inputs}
         self._classes = dict(inputs)
         self.io = TakeSubscriptions(self, inputs, qos_for(self.graph.mode, self.graph.qos_depth, reader=True))
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -115,7 +116,7 @@ class LegNode(Node):
         must not be used. A message of a layout other than the graph's own is deserialized by rclpy."""
         values = self._layouts[topic].decode(data)
         if values is not None:
-            problem = self._checks[topic](values, self.safety)
+            problem = self._checks[topic](values)
         else:
             try:
                 msg = deserialize_message(data, self._classes[topic])

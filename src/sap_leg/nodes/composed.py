@@ -42,9 +42,12 @@ def build(params_dir: Path) -> list[LegNode]:
     for node in nodes:
         node.defer_tool_outputs = True  # estimates and ground truth go out after the valve currents
 
-    def run_blocks() -> None:
+    schedule = plant.schedule
+
+    def run_blocks(tick: int) -> None:
         for node in consumers:
-            node.pump()
+            if schedule.runs_at(node.block, tick):  # between control ticks their samples wait in the reader
+                node.pump()
         for node in nodes:
             node.flush_tool_outputs()
 

@@ -72,8 +72,8 @@ class PlantNode(LegNode):
         self.currents_used = {"own": 0, "older": 0, "zero": 0}
         """Ticks integrated with the currents answering that tick's sample, with older ones (held), with
         zero current (stale: the safe state)."""
-        self.after_publish: Callable[[], None] | None = None
-        """Runs after each sample is published (sap_leg.nodes.composed runs the other blocks there)."""
+        self.after_publish: Callable[[int], None] | None = None
+        """Runs after each sample is published, with its tick (sap_leg.nodes.composed runs the other blocks there)."""
         self.started = False
         self.run_started = 0.0
         self.wait_started = time.monotonic()
@@ -219,7 +219,7 @@ class PlantNode(LegNode):
         self.published_at.pop(sample.tick - 50, None)  # never answered (realtime): forget it
         self.graph_tick = sample.tick
         if self.after_publish is not None:
-            self.after_publish()
+            self.after_publish(sample.tick)
 
     def _advance(self, current: tuple[float, float]) -> None:
         sample = self.plant.step(np.array(current))
