@@ -145,7 +145,7 @@ def test_valve_loop_goes_limp_without_fresh_sensor_samples(nodes, monkeypatch) -
     clock.t = start + SCENARIO.safety.sensor_timeout_s + 1e-4
     node.receive("torque_command", _torque_command(9, [-3.0, -6.0]), clock.t)  # commands fresh, the plant silent
     node.step()  # no sample to answer: the watchdog's own look
-    assert len(sent) == 2 and _tick(sent[-1]) == 0  # the safe output, once, for the last sample it had
+    assert len(sent) == 2 and _tick(sent[-1]) == 1  # the safe output, once, for the tick it would answer next
     np.testing.assert_array_equal(np.array(sent[-1][2:4]), [0.0, 0.0])
     assert set(node.runner.watchdog.stale) == {"joint_states", "actuator_state"}
     node.step()
@@ -167,6 +167,7 @@ def test_controller_commands_zero_torque_and_stops_adapting_on_a_stale_input(nod
     _feed(node, _inputs(3), {"joint_states", "foot_wrench", "reference"} - {silent}, clock.t)
     node.step()
     np.testing.assert_array_equal(np.array(sent[-1][2:4]), [0.0, 0.0])
+    assert _tick(sent[-1]) == 3  # a control tick: the one it would run next
     np.testing.assert_array_equal(node.core.theta_hat, theta)
     assert list(node.runner.watchdog.stale) == [silent]
 

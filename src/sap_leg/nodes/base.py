@@ -343,8 +343,8 @@ class SampleDrivenNode(LegNode):
             self._run(due, now)
         if not ran and not self.lockstep:
             stale = self.runner.check(now)
-            if self.note_stale(stale):
-                self.safe_output(self.runner.newest_sample_tick or 0)
+            if self.note_stale(stale) and self.runner.pending is not None:
+                self.safe_output(self.runner.pending)  # the safe answer of the tick it would run next
 
     def _run(self, due: Due, now: float) -> None:
         if self.stats.loops == 0:
