@@ -331,3 +331,13 @@ def test_a_message_of_a_foreign_layout_is_read_through_rclpy_and_judged_alike(no
     foreign.header.stamp.nanosec = TICK_NS  # tick 1, the one the node waits for
     node.receive("joint_states", serialize_message(foreign), clock.t)
     assert node.last_rejection == "joint_states: position has 3 values, expected 2"
+
+
+def test_bytes_that_are_no_message_are_rejected_and_counted(nodes, monkeypatch) -> None:
+    clock = FakeClock()
+    node = nodes("valve_loop", "ValveLoopNode", clock)
+    sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
+    node.receive("torque_command", b"\x00\x01\x00\x00\x07", clock.t)  # a CDR header, then five bytes of nothing
+    node.step()
+    assert not sent and node.stats.rejected_messages == 1
+    assert node.last_rejection.startswith("torque_command: cannot be deserialized")

@@ -321,14 +321,14 @@ class SampleDrivenNode(LegNode):
     def receive(self, topic: str, data: bytes, arrival_s: float) -> None:
         """One message of ``topic`` (CDR bytes) that arrived at ``arrival_s`` (monotonic s). A message
         no tick of the block will consume (a sample between control ticks, an old one) is not decoded."""
-        little_endian = data[1] == 1
-        if little_endian and not self.runner.wants(topic, wire.tick_of_bytes(data, self.tick_ns)):
+        stamp_readable = len(data) >= 12 and data[1] == 1  # little-endian CDR with a stamp at bytes 4..12
+        if stamp_readable and not self.runner.wants(topic, wire.tick_of_bytes(data, self.tick_ns)):
             return
         values = self.accept(topic, data)
         if values is None:
             return
         tick = self.tick_of(values)
-        if not little_endian and not self.runner.wants(topic, tick):
+        if not stamp_readable and not self.runner.wants(topic, tick):
             return
         if topic == "joint_states":
             self.arrival[tick] = arrival_s
