@@ -89,8 +89,7 @@ class BlockRunner:
             self.pending = 0  # lockstep: the plant starts at tick 0 and waits for this block
         self._every_tick = self.block == "valve_loop"
         self._step = 1 if self._every_tick else self.schedule.control_period_ticks
-        self._inputs = {"coordinator": self.schedule.coordinator_inputs, "controller": self.schedule.controller_inputs,
-                        "valve_loop": self.schedule.valve_loop_inputs}[self.block]
+        self._inputs = self.schedule.inputs_of(self.block)
 
     # --- input ---------------------------------------------------------------------------------
     def wants(self, topic: str, tick: int) -> bool:

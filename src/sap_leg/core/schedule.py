@@ -20,6 +20,7 @@ exactly these, in both modes (sap_leg.core.block_runner; :class:`TickInbox` join
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -82,12 +83,16 @@ class Schedule:
 
     def inputs(self, block: str, tick: int) -> list[tuple[str, int]]:
         """What ``block`` (one of :data:`BLOCKS`) consumes at ``tick``, in the order the graph produces it."""
+        return self.inputs_of(block)(tick)
+
+    def inputs_of(self, block: str) -> Callable[[int], list[tuple[str, int]]]:
+        """tick -> what ``block`` consumes at it (:meth:`inputs` without choosing the block each call)."""
         if block == "coordinator":
-            return self.coordinator_inputs(tick)
+            return self.coordinator_inputs
         if block == "controller":
-            return self.controller_inputs(tick)
+            return self.controller_inputs
         if block == "valve_loop":
-            return self.valve_loop_inputs(tick)
+            return self.valve_loop_inputs
         raise ValueError(f"unknown block '{block}'; expected one of {', '.join(BLOCKS)}")
 
     def coordinator_inputs(self, tick: int) -> list[tuple[str, int]]:
@@ -125,10 +130,6 @@ class TickInbox:
     def put(self, topic: str, tick: int, value: Any) -> None:
         """Store ``value`` of ``topic`` for ``tick`` (a repeat replaces the earlier one)."""
         self.values.setdefault(topic, {})[tick] = value
-
-    def has(self, topic: str, tick: int) -> bool:
-        """Has ``topic`` of ``tick`` arrived?"""
-        return tick in self.values.get(topic, ())
 
     def missing(self, inputs: list[tuple[str, int]]) -> list[tuple[str, int]]:
         """The inputs not received yet."""

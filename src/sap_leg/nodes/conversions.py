@@ -56,7 +56,6 @@ __all__ = [
     "valve_command_from_msg",
     "valve_command_to_msg",
     "values_checks",
-    "values_problem",
 ]
 
 JOINT_NAMES = list(wire.JOINT_NAMES)
@@ -229,11 +228,6 @@ def message_problem(topic: str, msg: object, limits: SafetyParams) -> str | None
     if topic == "valve_currents":
         return check_currents(msg.current, limits)
     raise ValueError(f"no validity check for topic '{topic}'")
-
-
-def values_problem(topic: str, values: tuple, limits: SafetyParams) -> str | None:
-    """Why the decoded values (sap_leg.nodes.wire layouts) of ``topic`` must not be used, or None."""
-    return values_checks(limits)[topic](values)
 
 
 def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple], str | None]]:

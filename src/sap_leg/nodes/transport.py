@@ -71,10 +71,6 @@ class TakeSubscriptions:
         self.taken += len(out)
         return out
 
-    def publisher_count(self, topic: str) -> int:
-        """Publishers matched with the subscription of ``topic``."""
-        return int(self.handles[topic].get_publisher_count())
-
     def destroy(self) -> None:
         """Release the subscriptions and the wait set (before the node is destroyed)."""
         for handle in self.handles.values():
