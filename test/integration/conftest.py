@@ -21,6 +21,13 @@ def fresh_domain() -> int:
     return 101 + (os.getpid() % 8) * 15 + next(_domains) % 15
 
 
+def default_sigint() -> None:
+    """``preexec_fn`` of every launch: SIGINT back to its default in the child. A suite started in the
+    background (``cmd &`` in a script) inherits SIGINT ignored, and a non-interactive bash cannot trap a
+    signal ignored on entry: launch_graph would never see the tests' Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def graph_env(domain: int) -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain)
@@ -51,7 +58,8 @@ def launch(tmp_path: Path, *args: str, record: bool = True, domain: int | None =
     if bag is not None:
         cmd += ["--record", str(bag)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=graph_env(fresh_domain() if domain is None else domain), start_new_session=True)
+                            env=graph_env(fresh_domain() if domain is None else domain), start_new_session=True,
+                            preexec_fn=default_sigint)
     try:
         stdout, stderr = proc.communicate(timeout=timeout)
     finally:

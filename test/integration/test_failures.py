@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bagread import stamps_ns, topic_messages
-from conftest import ROOT, fresh_domain, graph_env, launch, orphans
+from conftest import ROOT, default_sigint, fresh_domain, graph_env, launch, orphans
 
 from sap_leg.tools.launch_output import read_until_connected
 
@@ -36,6 +36,7 @@ class Launch:
         self.proc = subprocess.Popen(
             ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(run_dir)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=self.env, start_new_session=True,
+            preexec_fn=default_sigint,
         )
         self.stdout: list[str] = []
         self.stderr: list[tuple[float, str]] = []
@@ -215,7 +216,7 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
         log = tmp_path / "controller2.log"
         with log.open("w") as out:
             restarted = subprocess.Popen(["bash", str(ROOT / command[0]), *command[1:]], stdout=out, stderr=subprocess.STDOUT,
-                                         env=run.env, start_new_session=True)
+                                         env=run.env, start_new_session=True, preexec_fn=default_sigint)
         run.proc.wait(timeout=120)  # the plant runs its 20 s to the end; launch_graph stops what it started
     finally:
         if restarted is not None and restarted.poll() is None:
@@ -286,7 +287,8 @@ def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, refere
     for key, (scenario, namespace, dom, duration) in jobs.items():
         cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", scenario, "--mode", "lockstep", "--duration", str(duration),
                "--namespace", namespace, "--run-dir", str(tmp_path / key / "run"), "--record", str(tmp_path / key / "bag")]
-        procs[key] = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(dom), start_new_session=True)
+        procs[key] = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(dom), start_new_session=True,
+                                      preexec_fn=default_sigint)
     try:
         for key, proc in procs.items():
             _, err = proc.communicate(timeout=240)

@@ -128,13 +128,19 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
     js, answered, zero = _answers(run.bag)
     np.testing.assert_array_equal(np.sort(js), np.arange(5000))  # every tick published, none twice
     ticks, counts = np.unique(answered, return_counts=True)
-    assert set(range(4990)) <= set(ticks.tolist())  # every sample answered (the last few may be cut by the stop)
+    # from its first answer on (a reader Fast DDS matches a few ms after the plant's first samples misses
+    # those: realtime does not replay), every sample answered, up to the last few the stop may cut off
+    assert ticks[0] < 100 and set(range(int(ticks[0]), 4990)) <= set(ticks.tolist())
     repeated = ticks[counts > 1]
     assert all(zero[answered == t].any() for t in repeated), repeated[:10]  # a repeat is only the safe state's
-    for topic in ("torque_command", "reference"):
-        control = stamps_ns(topic_messages(run.bag, f"{NS}/{topic}")) // 1_000_000
-        assert np.all(control % 3 == 0) and set(range(0, 4980, 3)) <= set(control.tolist()), topic
-        assert len(control) == len(set(control.tolist())), topic  # once each
+    for topic, field in (("torque_command", "torque"), ("reference", None)):
+        messages = topic_messages(run.bag, f"{NS}/{topic}")
+        control = stamps_ns(messages) // 1_000_000
+        assert np.all(control % 3 == 0) and control.min() < 100, topic
+        assert set(range(int(control.min()), 4980, 3)) <= set(control.tolist()), topic
+        ticks, counts = np.unique(control, return_counts=True)
+        for tick in ticks[counts > 1]:  # once each, but for a safe-state repeat (the coordinator has none)
+            assert field is not None and any(not np.any(getattr(m, field)) for (_, m), t in zip(messages, control) if t == tick), (topic, tick)
 
 
 def test_composed_lockstep_run_equals_the_reference_run_at_every_tick(tmp_path: Path, reference_stage12) -> None:
@@ -191,12 +197,13 @@ def test_bad_scenario_stops_launch_before_anything_starts(tmp_path: Path) -> Non
 
 def _start_launch(run_dir: Path, *extra: str) -> tuple[subprocess.Popen, dict[str, int]]:
     """Start launch_graph.sh and read its output until the graph is connected."""
-    from conftest import fresh_domain, graph_env
+    from conftest import default_sigint, fresh_domain, graph_env
 
     proc = subprocess.Popen(
         ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "lockstep", "--duration", "60",
          "--run-dir", str(run_dir), *extra],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(fresh_domain()), start_new_session=True,
+        preexec_fn=default_sigint,
     )
     return proc, read_until_connected(proc.stdout)
 

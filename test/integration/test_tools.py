@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bagread import raw_by_stamp, topic_messages
-from conftest import ROOT, fresh_domain, graph_env, orphans
+from conftest import ROOT, default_sigint, fresh_domain, graph_env, orphans
 from test_graph import DESIGN_TOPICS, NS
 
 from sap_leg.tools.launch_output import read_until_connected
@@ -37,7 +37,7 @@ def live_graph(tmp_path_factory: pytest.TempPathFactory):
     proc = subprocess.Popen(
         ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration", "60",
          "--record", str(bag), "--run-dir", str(run_dir)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True, preexec_fn=default_sigint,
     )
     read_until_connected(proc.stdout)
     yield {"env": env, "bag": bag, "proc": proc}

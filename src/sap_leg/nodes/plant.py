@@ -81,7 +81,12 @@ class PlantNode(LegNode):
 
     # --- readiness ------------------------------------------------------------------------------
     def missing_endpoints(self) -> list[str]:
-        """Topics whose publisher or subscribers (per sap_leg.nodes.topics, plus recorders) are not there yet."""
+        """Topics whose publisher or subscribers (per sap_leg.nodes.topics, plus recorders) are not there yet.
+
+        On the plant's own topics it counts what its writers (and its reader) have matched, not only what
+        the graph lists: in realtime a sample sent before a reader is matched is not sent again."""
+        own_writers = {"joint_states": self.pub_js, "foot_wrench": self.pub_fw, "actuator_state": self.pub_act,
+                       "contact": self.pub_contact, "/clock": self.pub_clock}
         missing = []
         for spec in TOPICS:
             if spec.lockstep_only and not self.lockstep:
@@ -89,6 +94,11 @@ class PlantNode(LegNode):
             full = self.resolve_topic_name(spec.name)  # the namespace and remaps (/clock of a namespaced graph) applied
             wanted = len(spec.subscribers) + self.graph.expected_recorders
             pubs, subs = self.count_publishers(full), self.count_subscribers(full)
+            writer = own_writers.get(spec.name)
+            if writer is not None:
+                subs = min(subs, writer.get_subscription_count())
+            elif spec.name in self.io.handles:
+                pubs = min(pubs, self.io.handles[spec.name].get_publisher_count())
             if pubs < 1 or subs < wanted:
                 missing.append(f"{full} ({pubs} publishers, {subs}/{wanted} subscribers)")
         return missing
