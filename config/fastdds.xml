@@ -14,8 +14,27 @@
   re-armed at most every 50 ms. The cost: a reader's NACK within 50 ms of the sample is ignored, so a
   sample really lost (on this machine's shared-memory transport: only a reader's full port queue) is
   re-sent up to 50 ms later, at the next heartbeat exchange. Delivery stays reliable.
+
+  leaseDuration 5 s, leaseAnnouncement 1 s (Fast DDS: 20 s / 3 s): how long the others keep a
+  participant whose process died. Until they drop it, Fast DDS's shared-memory transport, finding the dead
+  reader's port unhealthy, re-opens it inside a send with a health check of 1 s, twice: every writer of the
+  sending process stalls 2.0 s (seen after kill -9 at FIFO 20: in 1 of 4 runs with 20 s, stalled for 8 s
+  from 10 s after the kill; with 5 s, in 1-2 of 6 runs, one stall 2-4 s after the kill). rmw_fastrtps
+  installs its own SHM transport under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so its timeout cannot be
+  set here. 5 s is five missed announcements: a live participant is not dropped for a busy second.
+  Participants that do not read this file (a ros2 CLI of yours) keep 20 s.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <participant profile_name="sap_leg_participant" is_default_profile="true">
+    <rtps>
+      <builtin>
+        <discovery_config>
+          <leaseDuration><sec>5</sec></leaseDuration>
+          <leaseAnnouncement><sec>1</sec></leaseAnnouncement>
+        </discovery_config>
+      </builtin>
+    </rtps>
+  </participant>
   <data_writer profile_name="sap_leg_writer" is_default_profile="true">
     <times>
       <nackSupressionDuration><sec>0</sec><nanosec>50000000</nanosec></nackSupressionDuration>

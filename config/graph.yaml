@@ -3,5 +3,5 @@ mode: lockstep              # -, lockstep: the plant owns /clock and waits for e
 duration_s: 0.0             # s, graph time after which the plant stops (0: until stopped)
 lockstep_timeout_s: 2.0     # s, wall time the plant waits for a tick's input before exiting with an error naming it
 expected_recorders: 0       # -, recorders the plant waits for on every topic before the first tick (launch_graph --record: 1)
-qos_depth: 1000             # messages, reliable history depth; transient-local in lockstep so a late reader still gets tick 0
+qos_depth: 5000             # messages, reliable history depth (5 s at 1 kHz: a reader behind by a 2 s writer stall still gets every sample re-sent); transient-local in lockstep so a late reader still gets tick 0
 diagnostics_period_s: 1.0   # s, /diagnostics period (wall clock)

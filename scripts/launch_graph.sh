@@ -95,7 +95,7 @@ if [ -n "$record" ]; then
   mkdir -p "$(dirname "$record")"
   recorder_prefix=()
   # with --rt-priority the recorder runs at the nodes' priority: one step below, it was starved on two
-  # cores, fell behind the writers' 1000-deep histories and lost messages
+  # cores, fell behind the writers' histories (1000 deep then) and lost messages
   if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
   topics="^(${namespace}/|/clock\$|/diagnostics\$)"
   [ "$namespace" != /sap/leg ] && topics="^${namespace}/"  # its clock and diagnostics are in the namespace (start_node.sh)

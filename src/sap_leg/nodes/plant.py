@@ -144,7 +144,7 @@ class PlantNode(LegNode):
                 self._advance(self.latest_current)
 
     def _lockstep_stopped(self) -> None:
-        # a killed process's publishers leave the graph only when DDS's lease expires (~20 s)
+        # a killed process's publishers leave the graph only when DDS's lease expires (5 s, config/fastdds.xml)
         gone = [m for m in self.missing_endpoints() if "(0 publishers" in m]
         hint = f"; no publisher on: {', '.join(gone)}" if gone else ""
         self.fault = (

@@ -44,7 +44,8 @@ def qos_for(mode: str, depth: int, *, reader: bool = False):  # noqa: ANN201 - r
     is needed) and best effort in realtime: a sample re-sent late is of no use there, and Fast DDS makes
     a reliable writer whose history is full wait (up to 100 ms a sample, then drop it) for the
     acknowledgement of every reliable reader, also of one whose process died, until that participant's
-    lease expires (~20 s): with best-effort readers a killed node cannot stall the others' writers.
+    lease expires (5 s, config/fastdds.xml): with best-effort readers a killed node cannot stall the
+    others' writers that way.
     """
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 

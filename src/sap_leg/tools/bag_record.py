@@ -27,7 +27,11 @@ DISCOVERY_PERIOD_S = 0.05
 """How often the recorder looks for new topics (s)."""
 DRAIN_PERIOD_S = 0.01
 """How often the recorder takes what its subscriptions hold (s): ~10 messages of a 1 kHz topic, far
-below the 1000-deep histories."""
+below the readers' depth."""
+READER_DEPTH = 5000
+"""History depth of the recorder's readers (messages), that of the graph's writers (config/graph.yaml
+qos_depth): 5 s of a 1 kHz topic, so that the burst of a writer catching up after a stall (Fast DDS stalls
+a process's sends 2 s after a kill -9 of a reader, see config/fastdds.xml) is kept and repaired."""
 ORDER_MARGIN_S = 0.002
 """A message received less than this before a drain (s) is written at the next one, so that the bag's
 log times never go back (a message is takeable a few microseconds after its receive time)."""
@@ -220,7 +224,7 @@ def record(options: RecordOptions) -> int:
             writer.add_topic(topic, msgtype, store)
             counts[topic], stamps[topic] = 0, []
             stamped[topic] = _starts_with_stamp(store, msgtype)
-            subscriptions[topic] = node.create_subscription(message_class(msgtype), topic, _ignore, matched_qos(node, topic, 1000), raw=True)
+            subscriptions[topic] = node.create_subscription(message_class(msgtype), topic, _ignore, matched_qos(node, topic, READER_DEPTH), raw=True)
 
     def drain(cutoff_ns: int | None) -> int:
         """Take everything pending; write what was received up to ``cutoff_ns`` (all: None), in order."""

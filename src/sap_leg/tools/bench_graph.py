@@ -117,8 +117,11 @@ def _launch(variant: Variant, mode: str, duration: float, rt: int, work: Path, d
     pids = read_until_connected(proc.stdout)
     connected = time.monotonic()
     rest: list[str] = []
-    reader = threading.Thread(target=lambda: rest.extend(proc.stdout), daemon=True)
-    reader.start()
+    errs: list[str] = []
+    readers = [threading.Thread(target=lambda: rest.extend(proc.stdout), daemon=True),  # one reader per pipe,
+               threading.Thread(target=lambda: errs.extend(proc.stderr), daemon=True)]  # neither fills up
+    for reader in readers:
+        reader.start()
     cores: dict[str, float] = {}
     if cpu_window:
         time.sleep(max(0.0, connected + 2.0 - time.monotonic()))
@@ -126,8 +129,10 @@ def _launch(variant: Variant, mode: str, duration: float, rt: int, work: Path, d
         time.sleep(min(8.0, max(1.0, duration - 4.0)))
         last, t1 = {n: _cpu_s(p) for n, p in pids.items()}, time.monotonic()
         cores = {n: (last[n] - first[n]) / (t1 - t0) for n in pids if first[n] is not None and last[n] is not None}
-    _, err = proc.communicate(timeout=duration * 4 + 120)
-    reader.join(timeout=10)
+    proc.wait(timeout=duration * 4 + 120)
+    for reader in readers:
+        reader.join(timeout=10)
+    err = "".join(errs)
     if proc.returncode != 0:
         raise RuntimeError(f"{tag}: launch_graph exit {proc.returncode}: {err.strip().splitlines()[-3:]}")
     return {"wall_s": time.monotonic() - start, "cores": cores, "bag": bag, "run_dir": run_dir}
