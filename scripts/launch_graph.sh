@@ -2,7 +2,7 @@
 # Bring up the whole graph: coordinator, controller, valve_loop, plant (and a recorder with --record).
 #   scripts/launch_graph.sh --scenario NAME --mode lockstep|realtime --duration S [--record DIR]
 #                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
-#                           [--wait-for-recorders N] [--composed]
+#                           [--wait-for-recorders N] [--composed] [--network]
 # Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
 # prints a summary. A node that dies is reported at once (exit status or signal); the rest are stopped
@@ -11,10 +11,13 @@
 # Logs: RUN_DIR/logs/.
 # --wait-for-recorders N: the plant also waits for N recorders started by you (on every topic and /clock).
 # --composed: the four nodes in one process ("graph", sap_leg.nodes.composed) instead of one each.
+# --network: discoverable from the network (SUBNET); default: this machine only (LOCALHOST), or the
+# ROS_AUTOMATIC_DISCOVERY_RANGE you set.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
-scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0
+usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+. "$root/scripts/discovery.sh"
+scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
@@ -27,6 +30,7 @@ while [ $# -gt 0 ]; do
     --wait-for-recorders) external_recorders=${2:-}; shift 2 || usage;;
     --keep-going) keep_going=1; shift;;
     --composed) composed=1; shift;;
+    --network) network=1; shift;;
     -h|--help) usage;;
     *) echo "launch_graph.sh: unknown argument '$1'" >&2; usage;;
   esac
@@ -47,6 +51,7 @@ if [ -n "$record" ] && [ -e "$record" ]; then
   echo "launch_graph.sh: --record $record exists already; choose a new directory" >&2; exit 2
 fi
 
+sapleg_discovery launch_graph.sh "$network"
 [ -x "$root/.venv/bin/sapleg" ] || "$root/scripts/setup.sh" >&2 || exit 1
 py="$root/.venv/bin/python"
 [ -n "$run_dir" ] || run_dir="$root/out/graph/$(date +%Y%m%d-%H%M%S)-$scenario-$mode-$$"
@@ -146,6 +151,7 @@ while true; do
   tail -n 2 "$run_dir/logs/$name.log" | sed 's/^/    /' >&2
   if [ "$keep_going" = 1 ]; then
     rt_hint=""; [ "$rt_priority" -gt 0 ] && rt_hint=" --rt-priority $rt_priority"
+    [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = SUBNET ] && rt_hint+=" --network"
     echo "launch_graph.sh: --keep-going: the others stay up; restart it with scripts/start_node.sh $name --namespace $namespace --params-dir $run_dir/params$rt_hint" >&2
     died_during_run=1
     [ "$name" = plant ] && echo "launch_graph.sh: --keep-going: without the plant the others stay in their safe states until Ctrl-C" >&2

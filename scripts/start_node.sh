@@ -1,20 +1,22 @@
 #!/usr/bin/env bash
 # Start one node of the graph in the foreground with a scenario's parameters.
 #   scripts/start_node.sh NODE [--scenario NAME] [--mode lockstep|realtime] [--namespace NS]
-#                         [--duration S] [--params-dir DIR] [--rt-priority N] [-- extra ros args]
+#                         [--duration S] [--params-dir DIR] [--rt-priority N] [--network] [-- extra ros args]
 # NODE: plant | controller | coordinator | valve_loop, or graph: the four nodes in one process
 # (sap_leg.nodes.composed). Defaults: stage12, lockstep, /sap/leg.
 # Outside /sap/leg the graph's /clock and /diagnostics are NS/clock and NS/diagnostics.
 # The process started is the node itself (exec): its PID is the one a kill reaches.
 # --rt-priority N (1-99) runs it under SCHED_FIFO priority N (chrt; root or CAP_SYS_NICE), as the
 # hardware's control processes would run; without permission it warns and runs at normal priority.
+# Discovery: this machine only (LOCALHOST) unless --network (SUBNET) or your ROS_AUTOMATIC_DISCOVERY_RANGE.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+. "$root/scripts/discovery.sh"
 [ $# -ge 1 ] || usage
 node=$1; shift
 case "$node" in plant|controller|coordinator|valve_loop|graph) ;; *) echo "start_node.sh: unknown node '$node'; expected plant, controller, coordinator, valve_loop or graph" >&2; exit 2;; esac
-scenario=stage12 mode=lockstep namespace=/sap/leg duration="" params_dir="" rt_priority=${SAPLEG_RT_PRIORITY:-} extra=()
+scenario=stage12 mode=lockstep namespace=/sap/leg duration="" params_dir="" rt_priority=${SAPLEG_RT_PRIORITY:-} network=0 extra=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:?}; shift 2;;
@@ -23,6 +25,7 @@ while [ $# -gt 0 ]; do
     --duration) duration=${2:?}; shift 2;;
     --params-dir) params_dir=${2:?}; shift 2;;
     --rt-priority) rt_priority=${2:?}; shift 2;;
+    --network) network=1; shift;;
     --) shift; extra=("$@"); break;;
     *) echo "start_node.sh: unknown argument '$1'" >&2; usage;;
   esac
@@ -45,6 +48,7 @@ if [ -n "$rt_priority" ] && [ "$rt_priority" != 0 ]; then
     echo "start_node.sh: warning: no permission for SCHED_FIFO priority $rt_priority; running at normal priority" >&2
   fi
 fi
+sapleg_discovery "start_node.sh $node" "$network"
 # the graph's Fast DDS profile (config/fastdds.xml: why each setting), unless the user brings one
 export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$root/config/fastdds.xml}
 # a graph outside the default namespace is self-contained: its clock and diagnostics live in it too,

@@ -28,10 +28,13 @@ def default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def graph_env(domain: int) -> dict[str, str]:
+def graph_env(domain: int, discovery: str | None = "LOCALHOST") -> dict[str, str]:
+    """The environment of a test's graph: its own domain; ``discovery`` (None: the variable unset)."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+    if discovery is not None:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
     return env
 
 

@@ -29,10 +29,10 @@ SAPLEG = [sys.executable, "-m", "sap_leg.tools.cli"]
 class Launch:
     """scripts/launch_graph.sh running in its own process group; stderr lines kept with arrival times."""
 
-    def __init__(self, run_dir: Path, *args: str, domain: int | None = None) -> None:
+    def __init__(self, run_dir: Path, *args: str, domain: int | None = None, discovery: str | None = "LOCALHOST") -> None:
         self.run_dir = run_dir
         self.domain = fresh_domain() if domain is None else domain
-        self.env = graph_env(self.domain)
+        self.env = graph_env(self.domain, discovery)
         self.proc = subprocess.Popen(
             ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(run_dir)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=self.env, start_new_session=True,

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -30,6 +31,26 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+DISCOVERY_RANGES = ("OFF", "LOCALHOST", "SUBNET", "SYSTEM_DEFAULT")
+"""The values rcl reads from ROS_AUTOMATIC_DISCOVERY_RANGE."""
+
+
+def discovery(prog: str, network: bool) -> str | None:
+    """Set the ROS 2 discovery of a tool that joins the graph: this machine only (LOCALHOST) unless
+    ``network`` (SUBNET) or the user's own ROS_AUTOMATIC_DISCOVERY_RANGE; say which, and the domain, on
+    stderr. Returns why it cannot (a value rcl does not know), or None."""
+    variable = "ROS_AUTOMATIC_DISCOVERY_RANGE"
+    if network:
+        os.environ[variable] = "SUBNET"
+    elif not os.environ.get(variable):
+        os.environ[variable] = "LOCALHOST"
+    value = os.environ[variable]
+    if value not in DISCOVERY_RANGES:
+        return f"{variable}={value} is not one of {', '.join(DISCOVERY_RANGES)}"
+    print(f"{prog}: discovery {value}, ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID') or 0}", file=sys.stderr, flush=True)
+    return None
 
 
 def _duration(text: str) -> float:
@@ -256,6 +277,9 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     parser = _Parser(prog="sapleg", description="SAP pneumatic leg: adaptive impedance control stack")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    ros = _Parser(add_help=False)  # the commands that join the graph
+    ros.add_argument("--network", action="store_true",
+                     help="discover the graph on the network (SUBNET); default: this machine only (LOCALHOST), or ROS_AUTOMATIC_DISCOVERY_RANGE")
     sim = sub.add_parser("simulate", help="run a scenario in process (the reference run)")
     sim.add_argument("--scenario", required=True, help="a name in config/scenarios/ or a path to a scenario YAML")
     sim.add_argument("--duration", type=_duration, default=8.0, help="simulated time in s (default 8)")
@@ -269,7 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     par.add_argument("--expected-recorders", type=int, help="recorders the plant waits for before the first tick")
     par.set_defaults(func=_cmd_params)
     bag = sub.add_parser("bag", help="rosbag2 recordings").add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
-    rec = bag.add_parser("record", help="record topics into a rosbag2 directory")
+    rec = bag.add_parser("record", help="record topics into a rosbag2 directory", parents=[ros])
     rec.add_argument("topics", nargs="*", help="topic names to record")
     rec.add_argument("-o", "--output", required=True, help="bag directory to create")
     rec.add_argument("-a", "--all", action="store_true", help="record every topic")
@@ -293,11 +317,11 @@ def build_parser() -> argparse.ArgumentParser:
     ana.add_argument("--namespace", help="the graph's namespace (default: the one the recorder stored, or /sap/leg)")
     ana.set_defaults(func=_cmd_analyze)
     top = sub.add_parser("topic", help="ros2 topic commands").add_subparsers(dest="topic_command", required=True, parser_class=_Parser)
-    tl = top.add_parser("list", help="topics of the graph")
+    tl = top.add_parser("list", help="topics of the graph", parents=[ros])
     tl.add_argument("-t", "--show-types", action="store_true", help="print each topic's type in brackets")
-    ti = top.add_parser("info", help="type and publisher/subscription counts of a topic")
+    ti = top.add_parser("info", help="type and publisher/subscription counts of a topic", parents=[ros])
     ti.add_argument("topic")
-    te = top.add_parser("echo", help="print a topic's messages")
+    te = top.add_parser("echo", help="print a topic's messages", parents=[ros])
     te.add_argument("topic")
     te.add_argument("--once", action="store_true", help="print one message and exit")
     te.add_argument("--field", help="print only this field (dotted path), one value per line")
@@ -305,17 +329,17 @@ def build_parser() -> argparse.ArgumentParser:
     te.add_argument("--timeout", type=_duration, help="exit with status 1 when nothing arrives within S seconds")
     te.add_argument("--qos-reliability", choices=("reliable", "best_effort"), help="default: what the publishers offer")
     te.add_argument("--count", type=int, help="exit after this many messages")
-    th = top.add_parser("hz", help="receive rate of a topic")
+    th = top.add_parser("hz", help="receive rate of a topic", parents=[ros])
     th.add_argument("topic")
     th.add_argument("--window", "-w", type=int, default=10000, help="messages in the rate window (default 10000)")
     th.add_argument("--duration", type=_duration, help="stop after S seconds")
     for p in (tl, ti, te, th):
         p.set_defaults(func=_cmd_topic)
     prm = sub.add_parser("param", help="ros2 param commands").add_subparsers(dest="param_command", required=True, parser_class=_Parser)
-    pg = prm.add_parser("get", help="a parameter's value")
+    pg = prm.add_parser("get", help="a parameter's value", parents=[ros])
     pg.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
     pg.add_argument("name")
-    ps = prm.add_parser("set", help="set a parameter (the leg's nodes refuse: they read their parameters once)")
+    ps = prm.add_parser("set", help="set a parameter (the leg's nodes refuse: they read their parameters once)", parents=[ros])
     ps.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
     ps.add_argument("name")
     ps.add_argument("value", help="YAML text, as ros2 param set reads it")
@@ -331,6 +355,12 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``sapleg`` console script."""
     args = build_parser().parse_args(argv)
+    if hasattr(args, "network"):
+        command = " ".join(str(getattr(args, key)) for key in ("command", "topic_command", "param_command", "bag_command") if getattr(args, key, None))
+        problem = discovery(f"sapleg {command}", args.network)
+        if problem:
+            print(f"sapleg {command}: error: {problem}", file=sys.stderr)
+            return 2
     return int(args.func(args))
 
 

@@ -1,0 +1,55 @@
+"""Who can talk to the graph: discovery on this machine unless asked (issue 13's first part; the
+publisher filter and stamp checks are not on main yet, see the README)."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+from conftest import ROOT, graph_env, launch
+from test_failures import NS, SAPLEG, Launch
+
+NODES = ("plant", "valve_loop", "controller", "coordinator")
+
+
+def _environ(pid: int) -> dict[str, str]:
+    """The environment a running process was started with (what its rmw read)."""
+    raw = Path(f"/proc/{pid}/environ").read_bytes()
+    return dict(item.split("=", 1) for item in raw.decode(errors="replace").split("\0") if "=" in item)
+
+
+def test_a_graph_started_without_a_discovery_variable_stays_on_this_machine_and_the_tools_see_it(tmp_path: Path) -> None:
+    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "6", discovery=None)
+    try:
+        run.controlling()
+        ranges = {name: _environ(run.pids[name]).get("ROS_AUTOMATIC_DISCOVERY_RANGE") for name in NODES}
+        listing = subprocess.run([*SAPLEG, "topic", "list"], capture_output=True, text=True, check=False, timeout=60,
+                                 env=graph_env(run.domain, None))
+        code = run.finish(interrupt=True)
+    except BaseException:
+        run.finish(interrupt=True)
+        raise
+    assert ranges == dict.fromkeys(NODES, "LOCALHOST")
+    assert f"launch_graph.sh: discovery LOCALHOST, ROS_DOMAIN_ID {run.domain}\n" in run.stdout
+    assert f"start_node.sh plant: discovery LOCALHOST, ROS_DOMAIN_ID {run.domain}" in run.log("plant")
+    assert listing.returncode == 0 and f"{NS}/joint_states" in listing.stdout.split()
+    assert f"sapleg topic list: discovery LOCALHOST, ROS_DOMAIN_ID {run.domain}" in listing.stderr
+    assert code == 130
+
+
+def test_network_makes_the_graph_discoverable_on_the_subnet(tmp_path: Path) -> None:
+    run = launch(tmp_path, "--scenario", "stage12", "--mode", "lockstep", "--duration", "1", "--network", record=False)
+    assert run.returncode == 0, run.stderr
+    assert "launch_graph.sh: discovery SUBNET" in run.stdout
+    for name in NODES:
+        assert "discovery SUBNET" in (run.run_dir / "logs" / f"{name}.log").read_text(), name
+
+
+def test_a_discovery_range_rcl_does_not_know_is_refused_before_anything_starts(tmp_path: Path) -> None:
+    env = graph_env(0, "EVERYWHERE")
+    out = subprocess.run(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "lockstep",
+                          "--duration", "1", "--run-dir", str(tmp_path / "run")], capture_output=True, text=True, env=env, timeout=60)
+    assert out.returncode == 2 and not (tmp_path / "run").exists()
+    assert "ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE is not one of OFF, LOCALHOST, SUBNET, SYSTEM_DEFAULT" in out.stderr
+    tool = subprocess.run([*SAPLEG, "topic", "list"], capture_output=True, text=True, env=env, timeout=60)
+    assert tool.returncode == 2 and "sapleg topic list: error: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE" in tool.stderr
