@@ -30,6 +30,7 @@ while [ $# -gt 0 ]; do
     *) echo "start_node.sh: unknown argument '$1'" >&2; usage;;
   esac
 done
+sapleg_discovery "start_node.sh $node" "$network"
 [ -x "$root/.venv/bin/sapleg" ] || "$root/scripts/setup.sh" >&2
 if [ -z "$params_dir" ]; then
   params_dir=$(mktemp -d "${TMPDIR:-/tmp}/sapleg-params.XXXXXX")
@@ -48,7 +49,6 @@ if [ -n "$rt_priority" ] && [ "$rt_priority" != 0 ]; then
     echo "start_node.sh: warning: no permission for SCHED_FIFO priority $rt_priority; running at normal priority" >&2
   fi
 fi
-sapleg_discovery "start_node.sh $node" "$network"
 # the graph's Fast DDS profile (config/fastdds.xml: why each setting), unless the user brings one
 export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$root/config/fastdds.xml}
 # a graph outside the default namespace is self-contained: its clock and diagnostics live in it too,

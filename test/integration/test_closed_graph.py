@@ -51,5 +51,7 @@ def test_a_discovery_range_rcl_does_not_know_is_refused_before_anything_starts(t
                           "--duration", "1", "--run-dir", str(tmp_path / "run")], capture_output=True, text=True, env=env, timeout=60)
     assert out.returncode == 2 and not (tmp_path / "run").exists()
     assert "ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE is not one of OFF, LOCALHOST, SUBNET, SYSTEM_DEFAULT" in out.stderr
+    node = subprocess.run(["bash", str(ROOT / "scripts" / "start_node.sh"), "plant"], capture_output=True, text=True, env=env, timeout=60)
+    assert node.returncode == 2 and node.stderr.startswith("start_node.sh plant: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE is not one of")
     tool = subprocess.run([*SAPLEG, "topic", "list"], capture_output=True, text=True, env=env, timeout=60)
     assert tool.returncode == 2 and "sapleg topic list: error: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE" in tool.stderr
