@@ -15,6 +15,14 @@
   sample really lost (on this machine's shared-memory transport: only a reader's full port queue) is
   re-sent up to 50 ms later, at the next heartbeat exchange. Delivery stays reliable.
 
+  heartbeatPeriod, s: 0.1 instead of Fast DDS's 3. A sample a reliable reader missed (its shared-memory
+  port full: a recorder on a loaded machine) is re-sent only after the reader answers a heartbeat. With 3 s
+  the last samples of a run were lost for good: the plant's exit waits 2 s for the acknowledgements, then
+  leaves (a fresh-clone suite: the recorder of one of three lockstep graphs run at once missed the last
+  135 ticks of joint_states, foot_wrench and actuator_state). With 0.1 s: a repair within 0.1-0.2 s, at
+  the cost of one heartbeat per writer and reader every 0.1 s (~100 messages/s for the graph, against its
+  ~7000).
+
   leaseDuration 5 s, leaseAnnouncement 1 s (Fast DDS: 20 s / 3 s): how long the others keep a
   participant whose process died. Until they drop it, Fast DDS's shared-memory transport, finding the dead
   reader's port unhealthy, re-opens it inside a send with a health check of 1 s, twice: every writer of the
@@ -38,6 +46,7 @@
   <data_writer profile_name="sap_leg_writer" is_default_profile="true">
     <times>
       <nackSupressionDuration><sec>0</sec><nanosec>50000000</nanosec></nackSupressionDuration>
+      <heartbeatPeriod><sec>0</sec><nanosec>100000000</nanosec></heartbeatPeriod>
     </times>
   </data_writer>
 </profiles>
