@@ -94,8 +94,8 @@ def test_the_nodes_fast_checks_agree_with_the_detailed_ones_on_every_topic() -> 
     import numpy as np
 
     from sap_leg.core.config import load_scenario
-    from sap_leg.core.validation import check_actuator_state, check_currents, check_joint_state, check_reference, check_torque_command, check_wrench
-    from sap_leg.nodes.conversions import values_checks
+    from sap_leg.core.validation import (check_actuator_state, check_currents, check_joint_state, check_reference, check_torque_command,
+                                         check_wrench, values_checks)
 
     limits = load_scenario("stage12").safety
     detailed = {

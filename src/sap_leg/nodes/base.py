@@ -35,9 +35,10 @@ from sap_leg.core.config import ConfigError, GraphParams, SafetyParams, Schedule
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.stats import LoopStats
+from sap_leg.core.validation import values_checks
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
-from sap_leg.nodes.conversions import flat_values, message_problem, values_checks
+from sap_leg.nodes.conversions import flat_values, message_problem
 from sap_leg.nodes.params import declare_blocks, params_source
 from sap_leg.nodes.topics import qos_for
 from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
@@ -135,7 +136,7 @@ class LegNode(Node):
 
     def tick_of(self, values: tuple[Any, ...]) -> int:
         """The tick of decoded values (their stamp, nearest tick)."""
-        return (values[0] * 1_000_000_000 + values[1] + self.tick_ns // 2) // self.tick_ns
+        return wire.tick_of_ns(values[0] * 1_000_000_000 + values[1], self.tick_ns)
 
     def publish_for_tools(self, send: Callable[[bytes], None], data: bytes) -> None:
         """Send (``send``: a :func:`raw_sender`) an output no block of the graph consumes (estimates,

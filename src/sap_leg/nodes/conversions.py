@@ -7,9 +7,6 @@ tools, the tests, and a node's rare message of a foreign layout (:func:`flat_val
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
-
 import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
@@ -55,7 +52,6 @@ __all__ = [
     "torque_command_to_msg",
     "valve_command_from_msg",
     "valve_command_to_msg",
-    "values_checks",
 ]
 
 JOINT_NAMES = list(wire.JOINT_NAMES)
@@ -71,7 +67,7 @@ def stamp_of_tick(tick: int, tick_ns: int) -> Time:
 
 def tick_of_stamp(stamp: Time, tick_ns: int) -> int:
     """The tick a stamp belongs to (nearest)."""
-    return (stamp.sec * _NS + stamp.nanosec + tick_ns // 2) // tick_ns
+    return wire.tick_of_ns(stamp.sec * _NS + stamp.nanosec, tick_ns)
 
 
 def sample_to_msgs(sample: SensorSample, tick_ns: int) -> tuple[JointState, WrenchStamped, ActuatorState, Contact]:
@@ -228,55 +224,6 @@ def message_problem(topic: str, msg: object, limits: SafetyParams) -> str | None
     if topic == "valve_currents":
         return check_currents(msg.current, limits)
     raise ValueError(f"no validity check for topic '{topic}'")
-
-
-def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple], str | None]]:
-    """Per topic, the check of its decoded values with ``limits`` bound: values -> reason or None.
-
-    Each first tries chained comparisons of the plain floats against the limits (a NaN fails every
-    comparison, an infinity every bound), and only for a message that fails works the reason out with
-    sap_leg.core.validation: the good message, every one of them at 1 kHz, costs a fraction of a
-    microsecond."""
-    (qlo0, qlo1), (qhi0, qhi1) = limits.joint_position_min_rad, limits.joint_position_max_rad
-    v, t, p, f2 = limits.joint_speed_max_rad_s, limits.joint_torque_max_n_m, limits.pressure_max_pa, limits.force_max_n**2
-    tc, i = limits.torque_command_max_n_m, limits.current_max_a
-    rp, rv, ra, rf = (limits.reference_position_max_m, limits.reference_speed_max_m_s, limits.reference_acceleration_max_m_s2,
-                      limits.force_max_n)
-    inf = math.inf
-
-    def joint_states(x: tuple) -> str | None:
-        if qlo0 <= x[2] <= qhi0 and qlo1 <= x[3] <= qhi1 and -v <= x[4] <= v and -v <= x[5] <= v and -t <= x[6] <= t and -t <= x[7] <= t:
-            return None
-        return check_joint_state(x[2:4], x[4:6], x[6:8], limits)
-
-    def foot_wrench(x: tuple) -> str | None:
-        if x[2] * x[2] + x[3] * x[3] + x[4] * x[4] <= f2 and -inf < x[5] < inf and -inf < x[6] < inf and -inf < x[7] < inf:
-            return None
-        return check_wrench(x[2:5], x[5:8], limits)
-
-    def actuator_state(x: tuple) -> str | None:
-        if -p <= x[2] <= p and -p <= x[3] <= p and -t <= x[4] <= t and -t <= x[5] <= t:
-            return None
-        return check_actuator_state(x[2:4], x[4:6], limits)
-
-    def torque_command(x: tuple) -> str | None:
-        if -tc <= x[2] <= tc and -tc <= x[3] <= tc:
-            return None
-        return check_torque_command(x[2:4], limits)
-
-    def reference(x: tuple) -> str | None:
-        if (-rp <= x[2] <= rp and -rp <= x[3] <= rp and -rv <= x[4] <= rv and -rv <= x[5] <= rv and -ra <= x[6] <= ra
-                and -ra <= x[7] <= ra and -rf <= x[8] <= rf and -rf <= x[9] <= rf):
-            return None
-        return check_reference(x[2:4], x[4:6], x[6:8], x[8:10], limits)
-
-    def valve_currents(x: tuple) -> str | None:
-        if -i <= x[2] <= i and -i <= x[3] <= i:
-            return None
-        return check_currents(x[2:4], limits)
-
-    return {"joint_states": joint_states, "foot_wrench": foot_wrench, "actuator_state": actuator_state,
-            "torque_command": torque_command, "reference": reference, "valve_currents": valve_currents}
 
 
 def flat_values(topic: str, msg: object) -> tuple:

@@ -170,9 +170,14 @@ def stamp_ns(data: bytes) -> int:
     return sec * _NS + nanosec
 
 
+def tick_of_ns(ns: int, tick_ns: int) -> int:
+    """The tick a stamp of ``ns`` nanoseconds belongs to (the nearest)."""
+    return (ns + tick_ns // 2) // tick_ns
+
+
 def tick_of_bytes(data: bytes, tick_ns: int) -> int:
     """The tick of a serialized stamped message (nearest tick of its stamp)."""
-    return (stamp_ns(data) + tick_ns // 2) // tick_ns
+    return tick_of_ns(stamp_ns(data), tick_ns)
 
 
 _HEADER = ("sec", "nanosec")
