@@ -116,6 +116,15 @@ def _answers(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return js, answered, zero
 
 
+def _stale_periods(run_dir: Path, node: str) -> int:
+    """``stale_inputs`` of ``node``'s summary line (its own log, or the composed graph's)."""
+    for log in (run_dir / "logs").glob("*.log"):
+        for line in log.read_text().splitlines():
+            if line.startswith(f"summary {node} "):
+                return json.loads(line.split(" ", 2)[2])["stale_inputs"]
+    raise AssertionError(f"no summary of {node} in {run_dir}/logs")
+
+
 @pytest.mark.parametrize("composed", [False, True], ids=["one_process_per_node", "composed"])
 def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, composed: bool) -> None:
     """5 s realtime at normal priority: the plant publishes every tick on its own deadlines; the valve loop
@@ -137,7 +146,10 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
         messages = topic_messages(run.bag, f"{NS}/{topic}")
         control = stamps_ns(messages) // 1_000_000
         assert np.all(control % 3 == 0) and control.min() < 100, topic
-        assert set(range(int(control.min()), 4980, 3)) <= set(control.tolist()), topic
+        unanswered = set(range(int(control.min()), 4980, 3)) - set(control.tolist())
+        # the coordinator's safe state is to publish nothing: a control tick may lack its reference only
+        # while its samples were stale, as many as its summary counts (the controller answers with zero torque)
+        assert len(unanswered) <= (_stale_periods(run.run_dir, "coordinator") if topic == "reference" else 0), (topic, sorted(unanswered)[:10])
         ticks, counts = np.unique(control, return_counts=True)
         for tick in ticks[counts > 1]:  # once each, but for a safe-state repeat (the coordinator has none)
             assert field is not None and any(not np.any(getattr(m, field)) for (_, m), t in zip(messages, control) if t == tick), (topic, tick)
