@@ -197,11 +197,31 @@ def test_launch_graph_stops_the_rest_when_a_realtime_node_dies(tmp_path: Path) -
     assert info.returncode == 0 and "Closed:" not in info.stdout and "/sap/leg/joint_states" in info.stdout
 
 
+# Fast DDS 2.14's shared-memory transport: a process's first send to a port whose listener its watchdog
+# has just verified idle fails the port's health check and sleeps port_wait_timeout (healthy_check_timeout
+# / 3 = 333 ms; rmw_fastrtps's LOCALHOST transport keeps the 1000 ms default) before it succeeds. A joiner's
+# first messages can reach a reader that late (seen once in a fresh-clone suite: 328 ms); 100 ms of our own
+# above that single wait.
+FIRST_CONTACT_S = 0.100 + 1.0 / 3.0
+
+
+def _logged_time_and_tick(text: str, prefix: str) -> tuple[float, int]:
+    """The unix time (s) and tick of a node's "first inputs at T (unix time, s) for tick K" line."""
+    rest = text.split(prefix, 1)[1]
+    return float(rest.split()[0]), int(rest.split(" for tick ", 1)[1].split(";")[0].split()[0])
+
+
+def _ticks(messages: list) -> np.ndarray:
+    """The 1 ms plant tick of each stamped message (nearest)."""
+    return (stamps_ns(messages) + 500_000) // 1_000_000
+
+
 def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: Path) -> None:
     """--keep-going, kill -9 of the controller, scripts/start_node.sh controller again: the valve loop
     resumes; the new controller's first estimate is theta_hat_0 after one adaptation step, and its first
     command follows its first complete inputs within 100 ms (discovery of the running graph before that
-    is Fast DDS's and is reported, not asserted)."""
+    is Fast DDS's and is reported, not asserted). The bag holds that first command and estimate (by their
+    tick); the recorder receives them within FIRST_CONTACT_S of the inputs."""
     bag = tmp_path / "bag"
     run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "20", "--keep-going",
                  "--rt-priority", "20", "--record", str(bag))
@@ -225,16 +245,22 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
         code = run.finish(interrupt=run.proc.poll() is None)
     assert code == 1  # a node died during the run
     text = log.read_text()
-    first_inputs = float(text.split("first inputs at ")[1].split()[0])
+    first_inputs, first_tick = _logged_time_and_tick(text, "first inputs at ")
+    first_outputs, outputs_tick = _logged_time_and_tick(text, "first outputs at ")
+    assert outputs_tick == first_tick and first_outputs - first_inputs < 0.100, (first_inputs, first_outputs)
     msgs = topic_messages(bag, f"{NS}/torque_command")
     received = np.array([t for t, _ in msgs]) / 1e9
     gap = int(np.argmax(np.diff(received)))
     assert received[gap + 1] - received[gap] > 0.5  # the controller's absence
-    assert received[gap + 1] - first_inputs < 0.100, received[gap + 1] - first_inputs
+    ticks = _ticks(msgs)
+    assert ticks[gap + 1:].min() == first_tick  # its first command reached the bag, and nothing older
+    first = received[gap + 1:][ticks[gap + 1:] == first_tick][0]
+    assert first - first_inputs < FIRST_CONTACT_S, first - first_inputs
     theta0 = np.array([0.0, 0.5, 0.0, 0.5])
     estimates = topic_messages(bag, f"{NS}/parameter_estimate")
-    after = [m.theta_hat for t, m in estimates if t / 1e9 >= received[gap + 1] - 1e-6]
-    assert np.max(np.abs(np.array(after[0]) - theta0)) < 1e-3  # one step from the configured estimate
+    at_first = [m.theta_hat for m, tick in zip((m for _, m in estimates), _ticks(estimates)) if tick == first_tick]
+    assert len(at_first) == 1  # the new controller's; the killed one died seconds before that tick
+    assert np.max(np.abs(np.array(at_first[-1]) - theta0)) < 1e-3  # one step from the configured estimate
     t_i, current = _sorted(bag, f"{NS}/valve_currents", "current")
     resumed = t_i > stamps_ns(msgs[gap + 1:gap + 2])[0] / 1e9 + 0.01
     assert np.any(current[resumed] != 0.0)  # the valve loop left its safe state

@@ -349,7 +349,8 @@ class SampleDrivenNode(LegNode):
 
     def _run(self, due: Due, now: float) -> None:
         if self.stats.loops == 0:
-            print(f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s); running", flush=True)
+            print(f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s) for tick {due.tick}; running",
+                  flush=True)
         self.stats.loop(now)
         self.graph_tick = due.tick
         self.note_stale(due.stale)
@@ -357,6 +358,8 @@ class SampleDrivenNode(LegNode):
             self.safe_output(due.tick)
         else:
             self.process(due.tick, due.values)
+        if self.stats.loops == 1:
+            print(f"[{self.get_name()}] first outputs at {time.time():.6f} (unix time, s) for tick {due.tick}", flush=True)
         arrived = self.arrival.pop(due.tick, None)
         if arrived is not None:
             self.stats.latency(self.clock_s() - arrived)  # sample in -> outputs out, in this node
