@@ -49,8 +49,6 @@ if [ -n "$rt_priority" ] && [ "$rt_priority" != 0 ]; then
     echo "start_node.sh: warning: no permission for SCHED_FIFO priority $rt_priority; running at normal priority" >&2
   fi
 fi
-# the graph's Fast DDS profile (config/fastdds.xml: why each setting), unless the user brings one
-export FASTRTPS_DEFAULT_PROFILES_FILE=${FASTRTPS_DEFAULT_PROFILES_FILE:-$root/config/fastdds.xml}
 # a graph outside the default namespace is self-contained: its clock and diagnostics live in it too,
 # so two graphs can share one ROS domain without a message crossing
 own=()

@@ -16,6 +16,8 @@ the run: the machine's speed drifts by 10% and more between runs):
 - floors, measured the same way: a bare rclpy 1 kHz ping-pong between two processes (round trip), and
   the messaging floor of one process per node (sap_leg.tools.bench_floor: the graph's messages and
   wake-ups with no work in them).
+- a tool joining a normal-priority realtime graph five times (``topic echo``, per variant but the
+  composed one): the largest gap in the recorded joint_states near each join.
 - tools beside a normal-priority realtime graph: ``topic hz``, ``topic echo --once``, a second
   ``bag record`` (messages missing by their stamps).
 """
@@ -202,7 +204,9 @@ def _floor(domain: int, seconds: float = 10.0) -> dict[str, float]:
     """Steady CPU (cores) of the messaging floor's five processes (sap_leg.tools.bench_floor)."""
     from sap_leg.tools.bench_floor import ROLES
 
-    env = graph_env(domain, {"FASTRTPS_DEFAULT_PROFILES_FILE": str(ROOT / "config" / "fastdds.xml")})
+    # the graph's transport (scripts/discovery.sh for LOCALHOST): UDP on 127.0.0.1, no shared memory
+    env = graph_env(domain, {"FASTRTPS_DEFAULT_PROFILES_FILE": str(ROOT / "config" / "fastdds_loopback.xml"),
+                             "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"})
     procs = {role: subprocess.Popen([sys.executable, "-m", "sap_leg.tools.bench_floor", role, str(seconds)], env=env,
                                     stdout=subprocess.PIPE, text=True) for role in ROLES}
     try:
@@ -248,6 +252,56 @@ def _tools_beside(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     total = sum(int(line.split(": ")[1].split()[0]) for line in log.splitlines() if line.startswith("[record]   "))
     return {"hz": rates[-1] if rates else float("nan"), "echo_ok": echo.returncode == 0 and "phase:" in echo.stdout, "echo_s": echo_s,
             "recorded": total, "missing": missing}
+
+
+def _joins(variant: Variant, args: argparse.Namespace, work: Path, joins: int = 5) -> dict[str, Any]:
+    """``joins`` times, a ``sapleg topic echo`` of valve_currents joins a normal-priority realtime graph
+    for 2 s (then leaves; 1 s between): the largest gap in the recorded joint_states within 3 s of each
+    join (the plant's samples stop when its process stalls), the largest elsewhere, and the safe-state
+    periods the valve loop counted."""
+    from rosbags.rosbag2 import Reader
+
+    from sap_leg.tools.graph_summary import read_summaries
+    from sap_leg.tools.launch_output import read_until_connected
+
+    tag = f"{variant.name}-joins"
+    bag, run_dir = work / f"{tag}-bag", work / f"{tag}-run"
+    env = graph_env(args.domain, {"PYTHONPATH": variant.pythonpath} if variant.pythonpath else None)
+    duration = 3.0 + 3.5 * joins + 2.0
+    proc = subprocess.Popen(["bash", str(variant.root / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime",
+                             "--duration", str(duration), "--record", str(bag), "--run-dir", str(run_dir), *variant.args],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    read_until_connected(proc.stdout)
+    drain = threading.Thread(target=lambda: proc.stdout.read(), daemon=True)
+    drain.start()
+    tool_env = graph_env(args.domain)  # a tool as a user starts it: sapleg's own default discovery
+    tool_env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE")
+    time.sleep(3.0)  # a benchmark: let the graph run before the first join
+    starts = []
+    for _ in range(joins):
+        starts.append(time.time())
+        echo = subprocess.Popen([sys.executable, "-m", "sap_leg.tools.cli", "topic", "echo", "/sap/leg/valve_currents"], env=tool_env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(2.0)
+        echo.send_signal(2)
+        echo.wait(timeout=30)
+        time.sleep(1.5)
+    proc.wait(timeout=duration * 4 + 120)
+    drain.join(timeout=10)
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic == "/sap/leg/joint_states"]
+        received = np.array([t for _, t, _ in reader.messages(connections=conns)], dtype=np.float64) * 1e-9
+    gaps, at = np.diff(received), received[:-1]
+    near = np.zeros(len(gaps), dtype=bool)
+    per_join = []
+    for start in starts:
+        inside = (at >= start) & (at < start + 3.0)
+        near |= inside
+        per_join.append(float(gaps[inside].max()) if inside.any() else float("nan"))
+    settled = at > received[0] + 2.0
+    summaries = read_summaries(run_dir / "logs")
+    return {"per_join_ms": [1e3 * g for g in per_join], "elsewhere_ms": 1e3 * float(gaps[settled & ~near].max()),
+            "valve_stale": summaries.get("valve_loop", {}).get("stale_inputs"), "valve_rejected": summaries.get("valve_loop", {}).get("rejected_messages")}
 
 
 def _before_variant(rev: str, work: Path) -> Variant:
@@ -313,6 +367,8 @@ def main(argv: list[str] | None = None) -> int:
                 row = _lockstep_row(v, work, args, q_ref)
                 print(f"  {v.name:<24} launch_graph.sh {row['wall_s']:.1f} s, run {row['run_wall_s']:.2f} s, {row['ticks']} ticks, "
                       f"max |q - q_ref| {row['max_dq']:.3g} rad")
+            # the composed graph is one process on the same transport: not measured again
+            joined = [] if args.no_tools else [(v, _joins(v, args, work)) for v in variants if not v.args]
         finally:
             if args.before:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(work / "before")], check=False, capture_output=True)
@@ -322,6 +378,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"floor: the graph's messages and wake-ups with no work, one process per node (sap_leg.tools.bench_floor): "
               f"{sum(floor.values()):.2f} cores (" + ", ".join(f"{n} {c:.2f}" for n, c in floor.items()) + ")")
         if not args.no_tools:
+            print("\na tool joins a normal-priority realtime graph 5 times (sapleg topic echo, 2 s each): largest gap in the "
+                  "recorded joint_states within 3 s of each join")
+            for v, j in joined:
+                print(f"  {v.name:<24} joins: " + ", ".join(f"{g:.1f}" for g in j["per_join_ms"]) + f" ms; elsewhere at most "
+                      f"{j['elsewhere_ms']:.1f} ms; valve loop safe-state periods {j['valve_stale']}, rejected {j['valve_rejected']}")
             t = _tools_beside(args, work)
             print(f"\ntools beside a normal-priority realtime graph (one process per node): topic hz {t['hz']:.1f} Hz "
                   f"({100 * (t['hz'] / 1000.0 - 1):+.2f}%, target within 2%); topic echo --once {'answered' if t['echo_ok'] else 'FAILED'} "

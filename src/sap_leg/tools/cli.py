@@ -36,6 +36,9 @@ class _Parser(argparse.ArgumentParser):
 DISCOVERY_RANGES = ("OFF", "LOCALHOST", "SUBNET", "SYSTEM_DEFAULT")
 """The values rcl reads from ROS_AUTOMATIC_DISCOVERY_RANGE."""
 
+LOOPBACK_PROFILE = "fastdds_loopback.xml"
+"""The graph's profile for LOCALHOST (scripts/discovery.sh), run with ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT."""
+
 
 def discovery(prog: str, network: bool) -> str | None:
     """Set the ROS 2 discovery of a tool that joins the graph: this machine only (LOCALHOST) unless
@@ -49,7 +52,10 @@ def discovery(prog: str, network: bool) -> str | None:
     value = os.environ[variable]
     if value not in DISCOVERY_RANGES:
         return f"{variable}={value} is not one of {', '.join(DISCOVERY_RANGES)}"
-    print(f"{prog}: discovery {value}, ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID') or 0}", file=sys.stderr, flush=True)
+    shown = value
+    if value == "SYSTEM_DEFAULT" and Path(os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")).name == LOOPBACK_PROFILE:
+        shown = f"LOCALHOST (UDP on 127.0.0.1 only, config/{LOOPBACK_PROFILE})"  # a tool that launch_graph.sh started
+    print(f"{prog}: discovery {shown}, ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID') or 0}", file=sys.stderr, flush=True)
     return None
 
 
