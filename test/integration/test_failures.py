@@ -7,6 +7,7 @@ launch_graph warns and runs at normal priority, where a busy 2-core machine trip
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -197,17 +198,16 @@ def test_launch_graph_stops_the_rest_when_a_realtime_node_dies(tmp_path: Path) -
     assert info.returncode == 0 and "Closed:" not in info.stdout and "/sap/leg/joint_states" in info.stdout
 
 
-# Fast DDS 2.14's shared-memory transport: a process's first send to a port whose listener its watchdog
-# has just verified idle fails the port's health check and sleeps port_wait_timeout (healthy_check_timeout
-# / 3 = 333 ms; rmw_fastrtps's LOCALHOST transport keeps the 1000 ms default) before it succeeds. A joiner's
-# first messages can reach a reader that late (seen once in a fresh-clone suite: 328 ms); 100 ms of our own
-# above that single wait.
-FIRST_CONTACT_S = 0.100 + 1.0 / 3.0
+# How soon the recorder hears a joining writer: each writer-reader pair is matched by Fast DDS's discovery
+# on its own (a fresh-clone run recorded the restarted controller's first command but lost its first
+# estimate, of the same tick, that way), and before 587b42e the graph's shared-memory transport could add
+# a 333 ms first-contact wait (seen once: 328 ms). Bounded, not the claim: that is the controller's own.
+FIRST_CONTACT_S = 0.5
 
 
 def _logged_time_and_tick(text: str, prefix: str) -> tuple[float, int]:
     """The unix time (s) and tick of a node's "first inputs at T (unix time, s) for tick K" line."""
-    rest = text.split(prefix, 1)[1]
+    rest = text.split(prefix, 1)[1].splitlines()[0]
     return float(rest.split()[0]), int(rest.split(" for tick ", 1)[1].split(";")[0].split()[0])
 
 
@@ -253,14 +253,16 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     gap = int(np.argmax(np.diff(received)))
     assert received[gap + 1] - received[gap] > 0.5  # the controller's absence
     ticks = _ticks(msgs)
-    assert ticks[gap + 1:].min() == first_tick  # its first command reached the bag, and nothing older
-    first = received[gap + 1:][ticks[gap + 1:] == first_tick][0]
-    assert first - first_inputs < FIRST_CONTACT_S, first - first_inputs
+    assert ticks[gap + 1:].min() >= first_tick  # it answered no sample older than its first inputs
+    assert received[gap + 1] - first_inputs < FIRST_CONTACT_S, received[gap + 1] - first_inputs
     theta0 = np.array([0.0, 0.5, 0.0, 0.5])
+    first_estimate = np.array(json.loads(text.split("first outputs at ", 1)[1].splitlines()[0].split("; theta_hat ", 1)[1]))
+    assert np.max(np.abs(first_estimate - theta0)) < 1e-3  # one step from the configured estimate
     estimates = topic_messages(bag, f"{NS}/parameter_estimate")
     at_first = [m.theta_hat for m, tick in zip((m for _, m in estimates), _ticks(estimates)) if tick == first_tick]
-    assert len(at_first) == 1  # the new controller's; the killed one died seconds before that tick
-    assert np.max(np.abs(np.array(at_first[-1]) - theta0)) < 1e-3  # one step from the configured estimate
+    assert len(at_first) <= 1  # the new controller's, when the recorder heard it; the killed one died seconds before
+    for recorded in at_first:
+        np.testing.assert_array_equal(np.array(recorded), first_estimate)  # the log says what the topic carried
     t_i, current = _sorted(bag, f"{NS}/valve_currents", "current")
     resumed = t_i > stamps_ns(msgs[gap + 1:gap + 2])[0] / 1e9 + 0.01
     assert np.any(current[resumed] != 0.0)  # the valve loop left its safe state

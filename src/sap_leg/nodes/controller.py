@@ -11,6 +11,7 @@ fresh inputs come back. Started again mid-run, it begins from the configured the
 from __future__ import annotations
 
 import copy
+import json
 import sys
 from typing import Any
 
@@ -47,6 +48,8 @@ class ControllerNode(SampleDrivenNode):
         self.pub_tau = self.create_publisher(TorqueCommand, "torque_command", self.qos)
         self.pub_theta = self.create_publisher(ParameterEstimate, "parameter_estimate", self.qos)
         self.send_tau, self.send_theta = raw_sender(self.pub_tau), raw_sender(self.pub_theta)
+        self.published_theta: np.ndarray | None = None
+        """theta_hat of the last parameter_estimate published (kg m^2, kg)."""
         self.status_message = "running"
 
     def _warm_up(self) -> None:
@@ -60,7 +63,14 @@ class ControllerNode(SampleDrivenNode):
         sample = wire.sample_of(tick, values["joint_states"], fw=values["foot_wrench"])
         command, estimate = self.core.step(sample, wire.reference_of(tick, values["reference"]))
         self.send_tau(wire.encode_torque_command(tick, self.finite_or_zero(command.tau_d_n_m.tolist()), self.tick_ns))
+        self.published_theta = estimate.theta_hat
         self.publish_for_tools(self.send_theta, wire.encode_parameter_estimate(estimate, self.tick_ns))
+
+    def first_outputs_note(self) -> str:
+        """A restarted controller's log shows where its estimates started: the first one it published
+        (none when its first tick was a safe-state one)."""
+        theta = self.published_theta
+        return "" if theta is None else "; theta_hat " + json.dumps([float(v) for v in theta])
 
     def safe_state(self) -> str:
         return "zero torque command, no adaptation"
