@@ -256,10 +256,13 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     assert ticks[gap + 1:].min() >= first_tick  # it answered no sample older than its first inputs
     assert received[gap + 1] - first_inputs < FIRST_CONTACT_S, received[gap + 1] - first_inputs
     theta0 = np.array([0.0, 0.5, 0.0, 0.5])
-    first_estimate = np.array(json.loads(text.split("first outputs at ", 1)[1].splitlines()[0].split("; theta_hat ", 1)[1]))
+    # its first estimate (of its first tick with fresh inputs: the first may be a safe-state one)
+    line = text.split("first estimate for tick ", 1)[1].splitlines()[0]
+    estimate_tick, first_estimate = int(line.split(":")[0]), np.array(json.loads(line.split("theta_hat ", 1)[1]))
+    assert estimate_tick >= first_tick
     assert np.max(np.abs(first_estimate - theta0)) < 1e-3  # one step from the configured estimate
     estimates = topic_messages(bag, f"{NS}/parameter_estimate")
-    at_first = [m.theta_hat for m, tick in zip((m for _, m in estimates), _ticks(estimates)) if tick == first_tick]
+    at_first = [m.theta_hat for m, tick in zip((m for _, m in estimates), _ticks(estimates)) if tick == estimate_tick]
     assert len(at_first) <= 1  # the new controller's, when the recorder heard it; the killed one died seconds before
     for recorded in at_first:
         np.testing.assert_array_equal(np.array(recorded), first_estimate)  # the log says what the topic carried

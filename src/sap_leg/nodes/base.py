@@ -225,10 +225,6 @@ class LegNode(Node):
         s.update(self.extra_summary())
         return f"summary {self.get_name()} " + json.dumps({k: (None if isinstance(v, float) and v != v else v) for k, v in s.items()})
 
-    def first_outputs_note(self) -> str:
-        """What the node's log says about its first outputs beyond their time and tick ("; ..." or "")."""
-        return ""
-
     def extra_summary(self) -> dict[str, Any]:
         """Node-specific additions to the summary."""
         return {}
@@ -363,8 +359,7 @@ class SampleDrivenNode(LegNode):
         else:
             self.process(due.tick, due.values)
         if self.stats.loops == 1:
-            print(f"[{self.get_name()}] first outputs at {time.time():.6f} (unix time, s) for tick {due.tick}{self.first_outputs_note()}",
-                  flush=True)
+            print(f"[{self.get_name()}] first outputs at {time.time():.6f} (unix time, s) for tick {due.tick}", flush=True)
         arrived = self.arrival.pop(due.tick, None)
         if arrived is not None:
             self.stats.latency(self.clock_s() - arrived)  # sample in -> outputs out, in this node

@@ -63,14 +63,10 @@ class ControllerNode(SampleDrivenNode):
         sample = wire.sample_of(tick, values["joint_states"], fw=values["foot_wrench"])
         command, estimate = self.core.step(sample, wire.reference_of(tick, values["reference"]))
         self.send_tau(wire.encode_torque_command(tick, self.finite_or_zero(command.tau_d_n_m.tolist()), self.tick_ns))
+        if self.published_theta is None:  # a restarted controller's log shows where its estimates started
+            print(f"[{self.get_name()}] first estimate for tick {tick}: theta_hat {json.dumps(estimate.theta_hat.tolist())}", flush=True)
         self.published_theta = estimate.theta_hat
         self.publish_for_tools(self.send_theta, wire.encode_parameter_estimate(estimate, self.tick_ns))
-
-    def first_outputs_note(self) -> str:
-        """A restarted controller's log shows where its estimates started: the first one it published
-        (none when its first tick was a safe-state one)."""
-        theta = self.published_theta
-        return "" if theta is None else "; theta_hat " + json.dumps([float(v) for v in theta])
 
     def safe_state(self) -> str:
         return "zero torque command, no adaptation"
