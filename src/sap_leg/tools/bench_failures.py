@@ -2,7 +2,7 @@
 ``python -m sap_leg.tools.bench_failures [--runs N] [--domain D]``.
 
 Per run: kill -9 of the controller (--keep-going), measured from the recorded bag and the logs: how
-long after the controller's last command the valve currents are zero (graph time), how long
+long after the controller's last command the valve currents are zero (receive times), how long
 launch_graph takes to report the death, then the controller restarted with the line launch_graph
 prints: its endpoints up -> first complete inputs (DDS discovery of the running graph), first inputs
 -> first command (recorder's receive times). Then a recorder killed with kill -9: how much before the
@@ -79,11 +79,13 @@ def _controller_run(work: Path, env: dict[str, str]) -> dict[str, float]:
     first_inputs = float(text.split("first inputs at ")[1].split()[0])
     received, stamps, _ = _messages(bag, "/sap/leg/torque_command")
     gap = int(np.argmax(np.diff(received)))
-    _, i_stamps, currents = _messages(bag, "/sap/leg/valve_currents")
+    i_received, i_stamps, currents = _messages(bag, "/sap/leg/valve_currents")
     current = np.array([m.current for m in currents])
     zero = (i_stamps > stamps[gap]) & np.all(current == 0.0, axis=1)
     return {
-        "last command -> zero currents (ms)": 1e3 * (i_stamps[zero].min() - stamps[gap]),
+        # by the recorder's receive times: the valve loop answers the tick after the last command's three
+        # with its safe output only when its 10 ms watchdog expires (by stamps that reads 3 ms)
+        "last command -> zero currents (ms, received)": 1e3 * (i_received[zero].min() - received[gap]),
         "launch_graph notice (ms)": 1e3 * noticed,
         "restart: endpoints up -> first inputs (s)": first_inputs - up,
         "restart: first inputs -> first command (ms)": 1e3 * (received[gap + 1] - first_inputs),
