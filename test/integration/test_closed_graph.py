@@ -1,15 +1,20 @@
-"""Who can talk to the graph: discovery on this machine unless asked (issue 13's first part; the
-publisher filter and stamp checks are not on main yet, see the README)."""
+"""Who can talk to the graph: discovery on this machine unless asked; only the graph's own publishers
+drive the leg (issue 13)."""
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import socket
 import subprocess
+import sys
 from pathlib import Path
 
-from conftest import ROOT, graph_env, launch
+import numpy as np
+import pytest
+from bagread import topic_messages
+from conftest import ROOT, default_sigint, graph_env, launch
 from test_failures import NS, SAPLEG, Launch
 
 NODES = ("plant", "valve_loop", "controller", "coordinator")
@@ -96,3 +101,44 @@ def test_a_discovery_range_rcl_does_not_know_is_refused_before_anything_starts(t
     assert node.returncode == 2 and node.stderr.startswith("start_node.sh plant: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE is not one of")
     tool = subprocess.run([*SAPLEG, "topic", "list"], capture_output=True, text=True, env=env, timeout=60)
     assert tool.returncode == 2 and "sapleg topic list: error: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE" in tool.stderr
+
+
+def _summary(log: str) -> dict:
+    line = next(line for line in log.splitlines() if line.startswith("summary "))
+    return json.loads(line.split(" ", 2)[2])
+
+
+@pytest.mark.parametrize(("topic", "victim"), [("torque_command", "valve_loop"), ("reference", "controller"), ("valve_currents", "plant")])
+def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as_without_it(tmp_path: Path, topic: str, victim: str) -> None:
+    """A foreign node publishes plausible messages (stamped with the graph's newest sample) on one input
+    at 333 Hz for 2 s into a realtime stage12 run: the victim drops every one, counts them, reports the
+    intruder at ERROR on /diagnostics while it publishes, and the leg runs as in a run without it."""
+    bag = tmp_path / "bag"
+    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "9", "--rt-priority", "20",
+                 "--record", str(bag))
+    try:
+        run.controlling()
+        intruder = subprocess.run([sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS],
+                                  capture_output=True, text=True, env=run.env, timeout=60, preexec_fn=default_sigint)
+        code = run.finish()
+    except BaseException:
+        run.finish(interrupt=True)
+        raise
+    assert intruder.returncode == 0, intruder.stderr
+    sent = int(intruder.stdout.split("done ")[1])
+    assert code == 0, run.err()
+    summary = _summary(run.log(victim))
+    (intrusion,) = summary["intruders"]
+    assert intrusion["topic"] == topic and intrusion["publisher"] == "/intruder"
+    assert summary["intruder_messages"] == intrusion["dropped"] and sent - 5 <= intrusion["dropped"] <= sent
+    reports = [s for _, m in topic_messages(bag, "/diagnostics") for s in m.status if s.name == f"{NS}/{victim}"]
+    flagged = [s for s in reports if s.level == 2 and f"intruder: /intruder publishes on {topic}" in s.message]
+    assert 1 <= len(flagged) <= 4, [s.message for s in reports]  # reported while it publishes (1 Hz diagnostics, 2 s)
+    current = np.array([m.current for _, m in topic_messages(bag, f"{NS}/valve_currents")])
+    ours = current[~np.all(current == 0.018, axis=1)]  # the bag holds the intruder's too (the recorder hears every publisher)
+    assert len(ours) > 8000 and np.max(np.abs(ours)) < 0.015
+    out = tmp_path / "analysis"
+    analysis = subprocess.run([*SAPLEG, "analyze", str(bag), "--out", str(out)], capture_output=True, text=True, timeout=300,
+                              env=dict(os.environ))
+    assert analysis.returncode == 0, analysis.stderr
+    assert json.loads((out / "metrics.json").read_text())["force_err_last_N"] < 0.5

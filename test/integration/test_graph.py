@@ -125,13 +125,27 @@ def _stale_periods(run_dir: Path, node: str) -> int:
     raise AssertionError(f"no summary of {node} in {run_dir}/logs")
 
 
+def _rejected(run_dir: Path) -> dict[str, int]:
+    """Messages each node rejected in the run (its summary line; in a nominal run only those stamped
+    older than their input's watchdog timeout when they arrived: a process descheduled that long)."""
+    out = {}
+    for log in (run_dir / "logs").glob("*.log"):
+        for line in log.read_text().splitlines():
+            if line.startswith("summary "):
+                _, node, data = line.split(" ", 2)
+                out[node] = json.loads(data)["rejected_messages"]
+    return out
+
+
 @pytest.mark.parametrize("composed", [False, True], ids=["one_process_per_node", "composed"])
 def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, composed: bool) -> None:
     """5 s realtime at normal priority: the plant publishes every tick on its own deadlines; the valve loop
     answers every sample once, with valve_currents stamped with the sample's tick (data-triggered: this
     holds whatever the machine's load; a tick answered twice may only be a safe-state repeat). Each control
-    tick gets one torque command and one reference. Rates and latency are the benchmark's (they depend on
-    the machine), not asserted here."""
+    tick gets one torque command and one reference. A sample is left unanswered only when an input of its
+    tick came later than its watchdog timeout and was rejected (each rejection costs at most the 3 ticks a
+    torque command serves). Rates and latency are the benchmark's (they depend on the machine), not
+    asserted here."""
     run = launch(tmp_path, "--scenario", "stage12", "--mode", "realtime", "--duration", "5", *(["--composed"] if composed else []))
     assert run.returncode == 0, run.stderr
     js, answered, zero = _answers(run.bag)
@@ -139,7 +153,9 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
     ticks, counts = np.unique(answered, return_counts=True)
     # from its first answer on (a reader Fast DDS matches a few ms after the plant's first samples misses
     # those: realtime does not replay), every sample answered, up to the last few the stop may cut off
-    assert ticks[0] < 100 and set(range(int(ticks[0]), 4990)) <= set(ticks.tolist())
+    rejected = _rejected(run.run_dir)
+    assert set(rejected) == {"plant", "valve_loop", "controller", "coordinator"}
+    assert ticks[0] < 100 and len(set(range(int(ticks[0]), 4990)) - set(ticks.tolist())) <= 3 * rejected["valve_loop"]
     repeated = ticks[counts > 1]
     assert all(zero[answered == t].any() for t in repeated), repeated[:10]  # a repeat is only the safe state's
     for topic, field in (("torque_command", "torque"), ("reference", None)):
@@ -147,9 +163,12 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
         control = stamps_ns(messages) // 1_000_000
         assert np.all(control % 3 == 0) and control.min() < 100, topic
         unanswered = set(range(int(control.min()), 4980, 3)) - set(control.tolist())
-        # the coordinator's safe state is to publish nothing: a control tick may lack its reference only
-        # while its samples were stale, as many as its summary counts (the controller answers with zero torque)
-        assert len(unanswered) <= (_stale_periods(run.run_dir, "coordinator") if topic == "reference" else 0), (topic, sorted(unanswered)[:10])
+        # a control tick lacks its output only when an input of it was rejected (stamped older than its
+        # watchdog timeout), or for the reference while the coordinator was in its safe state, which
+        # publishes nothing (the controller answers with zero torque): as many as its summary counts
+        node = "controller" if topic == "torque_command" else "coordinator"
+        allowed = rejected[node] + (_stale_periods(run.run_dir, "coordinator") if topic == "reference" else 0)
+        assert len(unanswered) <= allowed, (topic, sorted(unanswered)[:10])
         ticks, counts = np.unique(control, return_counts=True)
         for tick in ticks[counts > 1]:  # once each, but for a safe-state repeat (the coordinator has none)
             assert field is not None and any(not np.any(getattr(m, field)) for (_, m), t in zip(messages, control) if t == tick), (topic, tick)

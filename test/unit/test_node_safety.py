@@ -264,9 +264,9 @@ def test_a_bad_message_is_rejected_counted_and_never_reaches_an_output(
         n.step()
         if who == "node":
             held = n.runner.latest[topic]
-            n.receive(topic, _bad(topic, 3), clock.t)
+            n.receive(topic, _bad(topic, 3), clock.t + 3e-3)
             assert n.runner.latest[topic] is held  # the last good message is kept
-        _feed(n, _inputs(3), n.io.handles, clock.t)
+        _feed(n, _inputs(3), n.io.handles, clock.t + 3e-3)  # tick 3, 3 ms later (its stamp is checked too)
         n.step()
         assert [_tick(v) for v in sent] == [0, 3]
         outputs[who] = np.array(sent[-1][2:], dtype=float)
@@ -341,3 +341,59 @@ def test_bytes_that_are_no_message_are_rejected_and_counted(nodes, monkeypatch) 
     node.step()
     assert not sent and node.stats.rejected_messages == 1
     assert node.last_rejection.startswith("torque_command: cannot be deserialized")
+
+
+def test_realtime_a_future_stamped_command_is_rejected_and_counted(nodes, monkeypatch) -> None:
+    """A torque command stamped 1 s ahead of the graph's time (as the samples tell it) is not used: the
+    valve loop answers the sample with the command it holds."""
+    clock = FakeClock()
+    node = nodes("valve_loop", "ValveLoopNode", clock)
+    sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
+    _feed(node, _inputs(0), ("joint_states", "actuator_state", "torque_command"), clock.t)
+    node.step()
+    clock.t += 1e-3
+    node.receive("torque_command", _torque_command(1000, [30.0, 30.0]), clock.t)
+    assert node.stats.rejected_messages == 1 and node.rejected_by_topic == {"torque_command": 1}
+    assert node.last_rejection == "torque_command: stamped 999.0 ticks ahead of the graph's time"
+    _feed(node, _sensors(1), ("joint_states", "actuator_state"), clock.t)
+    node.step()
+    loop = ValveLoop(SCENARIO.valve_loop)
+    loop.step(np.array([-3.0, -6.0]), _sample(0))
+    expected = loop.step(np.array([-3.0, -6.0]), _sample(1)).current_a  # tick 1: still tick 0's command
+    np.testing.assert_allclose(np.array(sent[-1][2:4]), expected, rtol=1e-12)
+
+
+def test_realtime_a_replayed_old_command_is_rejected_and_counted(nodes, monkeypatch) -> None:
+    """The command of tick 0 sent again 20 ms later (older than its 10 ms timeout) is not used."""
+    clock = FakeClock()
+    node = nodes("controller", "ControllerNode", clock)
+    _feed(node, _inputs(0), ("joint_states", "foot_wrench", "reference"), clock.t)
+    node.step()
+    clock.t += 0.020
+    node.receive("joint_states", _sensors(20)["joint_states"], clock.t)
+    node.receive("reference", _reference(0), clock.t)
+    assert node.rejected_by_topic == {"reference": 1}
+    assert node.last_rejection == "reference: stamped 20.0 ms before the graph's time (its timeout: 10 ms)"
+
+
+def test_lockstep_a_replayed_or_repeated_message_is_rejected_and_counted(nodes, monkeypatch) -> None:
+    clock = FakeClock()
+    node = nodes("valve_loop", "ValveLoopNode", clock, lockstep=True)
+    sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
+    _feed(node, _inputs(0), ("joint_states", "actuator_state", "torque_command"), clock.t)
+    node.step()
+    assert [_tick(v) for v in sent] == [0]
+    node.receive("joint_states", _sensors(0)["joint_states"], clock.t)  # tick 0 again: already answered
+    assert node.last_rejection == "joint_states: for tick 0, already processed (the block is at tick 1)"
+    node.receive("joint_states", _sensors(1)["joint_states"], clock.t)
+    node.receive("joint_states", _sensors(1)["joint_states"], clock.t)  # a second one for tick 1
+    assert node.last_rejection == "joint_states: a second message for tick 1"
+    assert node.rejected_by_topic == {"joint_states": 2}
+
+
+def test_plant_rejects_valve_currents_stamped_ahead_of_its_tick(nodes, monkeypatch) -> None:
+    clock = FakeClock()
+    node = nodes("plant", "PlantNode", clock)
+    node.receive("valve_currents", wire.encode_valve_currents(5, [-0.004, -0.009], [False, False], TICK_NS), clock.t)
+    assert node.latest_current_tick == -1 and node.rejected_by_topic == {"valve_currents": 1}
+    assert node.last_rejection == "valve_currents: stamped 5.0 ticks ahead of the graph's time"

@@ -106,6 +106,16 @@ class BlockRunner:
             return False
         return self.pending is None or tick >= self.pending
 
+    def lockstep_stamp_problem(self, topic: str, tick: int) -> str | None:
+        """Lockstep: why a message of ``topic`` stamped ``tick`` must not be used (a tick the block has
+        already processed, or a second message for a tick it holds one for), or None."""
+        if topic in self.inbox.values and tick in self.inbox.values[topic]:
+            return f"a second message for tick {tick}"
+        consumed = topic == "torque_command" or self._every_tick or tick % self._step == 0
+        if consumed and self.pending is not None and tick < self.schedule.oldest_tick_needed(topic, self.pending):
+            return f"for tick {tick}, already processed (the block is at tick {self.pending})"
+        return None
+
     def put(self, topic: str, tick: int, value: Any, arrival_s: float) -> None:
         """An accepted message of ``topic`` for ``tick``, which :meth:`wants`, arrived at ``arrival_s``."""
         held = self.latest.get(topic)

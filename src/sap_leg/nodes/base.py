@@ -8,8 +8,9 @@ parameter services and its 1 Hz /diagnostics timer. The same data path runs in b
 paces it (lockstep: on the valve currents; realtime: on its wall-clock deadlines) and the other nodes run
 on their inputs (:class:`SampleDrivenNode`, sap_leg.core.block_runner).
 
-Every message received is checked first: a rejected one is counted in /diagnostics and never stored,
-so it cannot reach an output. In realtime mode a watchdog (sap_leg.core.watchdog) puts the node in its
+Every message received is judged by its sender first: only the graph's own publisher of each input is
+heard (sap_leg.core.sources; others are dropped, counted and reported at ERROR while they publish). Then
+it is checked: a rejected one is counted in /diagnostics and never stored, so it cannot reach an output. In realtime mode a watchdog (sap_leg.core.watchdog) puts the node in its
 safe state while an input is older than its timeout.
 """
 
@@ -34,19 +35,23 @@ from sap_leg.core.block_runner import BlockRunner, Due
 from sap_leg.core.config import ConfigError, GraphParams, SafetyParams, ScheduleParams
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import SensorSample
+from sap_leg.core.sources import SourceFilter
+from sap_leg.core.stamps import SampleClock
 from sap_leg.core.stats import LoopStats
 from sap_leg.core.validation import values_checks
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
 from sap_leg.nodes.conversions import flat_values, message_problem
 from sap_leg.nodes.params import declare_blocks, params_source
-from sap_leg.nodes.topics import qos_for
+from sap_leg.nodes.topics import TOPICS, qos_for
 from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
 
-__all__ = ["IDLE_WAIT_S", "LegNode", "SampleDrivenNode", "raw_sender", "resting_sample", "run_node", "run_nodes"]
+__all__ = ["IDLE_WAIT_S", "UNKNOWN_NODE", "LegNode", "SampleDrivenNode", "raw_sender", "resting_sample", "run_node", "run_nodes"]
 
 IDLE_WAIT_S = 0.1
 """Longest wait of the data thread for a message (s): how soon it notices a stop with nothing arriving."""
+PRIME_PERIOD_S = 0.02
+"""How often a node looks for its inputs' publishers in the graph until it knows each one (s)."""
 SWITCH_INTERVAL_S = 5.0e-4
 """The interpreter's thread switch interval here (s, Python's default 5 ms): a /diagnostics callback
 holding the GIL cannot keep the data thread from a message for longer."""
@@ -102,6 +107,10 @@ class LegNode(Node):
         self._checks = {topic: checks[topic] for topic in inputs}
         self._classes = dict(inputs)
         self.io = TakeSubscriptions(self, inputs, qos_for(self.graph.mode, self.graph.qos_depth, reader=True))
+        self._resolved = {topic: self.resolve_topic_name(topic) for topic in inputs}
+        publisher = {spec.name: spec.publisher for spec in TOPICS}
+        self.sources = SourceFilter({topic: _full_name(self.get_namespace(), publisher[topic]) for topic in inputs}, self._writers,
+                                    hold=self.lockstep)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._last_diag = (time.monotonic(), 0, 0)
@@ -112,6 +121,15 @@ class LegNode(Node):
         self.get_logger().info(f"parameters loaded; {self.graph.mode} mode")
 
     # --- inputs --------------------------------------------------------------------------------
+    def take_inputs(self) -> list[tuple[str, bytes, float, bytes]]:
+        """Every pending message of the graph's own publishers (topic, bytes, arrival s, gid), in order."""
+        return self.sources.sort(self.io.drain(), self.clock_s())
+
+    def _writers(self, topic: str) -> list[tuple[bytes, str | None]]:
+        """The writers the graph lists on ``topic``: (gid, node's full name; None while unknown)."""
+        return [(bytes(info.endpoint_gid), None if info.node_name == UNKNOWN_NODE else _full_name(info.node_namespace, info.node_name))
+                for info in self.get_publishers_info_by_topic(self._resolved[topic])]
+
     def accept(self, topic: str, data: bytes) -> tuple[Any, ...] | None:
         """Decode and check a received message; its values, or None (counted and remembered) when it
         must not be used. A message of a layout other than the graph's own is deserialized by rclpy."""
@@ -129,10 +147,14 @@ class LegNode(Node):
                     values = flat_values(topic, msg)
         if problem is None:
             return values
+        self.reject(topic, problem)
+        return None
+
+    def reject(self, topic: str, problem: str) -> None:
+        """Count a message of ``topic`` that must not be used, and remember why."""
         self.stats.rejected_messages += 1
         self.rejected_by_topic[topic] = self.rejected_by_topic.get(topic, 0) + 1
         self.last_rejection = f"{topic}: {problem}"
-        return None
 
     def tick_of(self, values: tuple[Any, ...]) -> int:
         """The tick of decoded values (their stamp, nearest tick)."""
@@ -222,6 +244,10 @@ class LegNode(Node):
         s["cpu_s"] = time.process_time()
         s["output_faults"] = self.output_faults
         s["alive_s"] = time.monotonic() - self._created
+        s["intruder_messages"] = self.sources.dropped
+        s["unnamed_messages"] = self.sources.unnamed
+        s["provisional_messages"] = self.sources.provisional
+        s["intruders"] = [{"topic": i.topic, "publisher": i.name, "dropped": i.count} for i in self.sources.intrusions.values()]
         s.update(self.extra_summary())
         return f"summary {self.get_name()} " + json.dumps({k: (None if isinstance(v, float) and v != v else v) for k, v in s.items()})
 
@@ -242,6 +268,10 @@ class LegNode(Node):
         stale, describe = self.watchdog_state()
         if stale:
             return DiagnosticStatus.ERROR, f"stale input: {describe}; safe state: {self.safe_state()}"
+        intruders = self.sources.intruders(self.clock_s(), self.graph.diagnostics_period_s)
+        if intruders:
+            return DiagnosticStatus.ERROR, "intruder: " + "; ".join(
+                f"{i.name} publishes on {i.topic} ({i.count} messages dropped)" for i in intruders)
         if rejected_since:
             return DiagnosticStatus.WARN, f"rejected {rejected_since} messages; last: {self.last_rejection}"
         return DiagnosticStatus.OK, self.status_message
@@ -265,6 +295,8 @@ class LegNode(Node):
             "mode": self.graph.mode,
         }
         values.update({f"rejected_{topic}": str(n) for topic, n in sorted(self.rejected_by_topic.items())})
+        values["intruder_messages"] = str(self.sources.dropped)
+        values.update({f"intruder_{topic}": str(n) for topic, n in sorted(self.sources.dropped_by_topic().items())})
         if self.last_rejection:
             values["last_rejection"] = self.last_rejection
         if s["latency_p50_s"] == s["latency_p50_s"]:
@@ -307,6 +339,9 @@ class SampleDrivenNode(LegNode):
                                   optional=self.optional)
         self.arrival: dict[int, float] = {}
         """tick -> arrival (monotonic s) of the joint_states of pending ticks (latency statistics)."""
+        self._primed = False
+        self.sample_clock = SampleClock(self.schedule.tick_s)
+        """Realtime: the graph's time as the samples tell it (stamp checks, sap_leg.core.stamps)."""
 
     def process(self, tick: int, values: dict[str, Any]) -> None:
         """Compute and publish the outputs of ``tick`` from the decoded ``values``."""
@@ -320,20 +355,36 @@ class SampleDrivenNode(LegNode):
         return self.runner.watchdog.stale, self.runner.watchdog.describe()
 
     def receive(self, topic: str, data: bytes, arrival_s: float) -> None:
-        """One message of ``topic`` (CDR bytes) that arrived at ``arrival_s`` (monotonic s). A message
-        no tick of the block will consume (a sample between control ticks, an old one) is not decoded."""
+        """One message of ``topic`` (CDR bytes) that arrived at ``arrival_s`` (monotonic s). Its stamp is
+        checked first (sap_leg.core.stamps); a message no tick of the block will consume (a sample
+        between control ticks, an old one) is not decoded."""
         stamp_readable = len(data) >= 12 and data[1] == 1  # little-endian CDR with a stamp at bytes 4..12
-        if stamp_readable and not self.runner.wants(topic, wire.tick_of_bytes(data, self.tick_ns)):
-            return
+        if stamp_readable:
+            tick = wire.tick_of_bytes(data, self.tick_ns)
+            if not self._stamp_ok(topic, tick, arrival_s) or not self.runner.wants(topic, tick):
+                return
         values = self.accept(topic, data)
         if values is None:
             return
         tick = self.tick_of(values)
-        if not stamp_readable and not self.runner.wants(topic, tick):
+        if not stamp_readable and (not self._stamp_ok(topic, tick, arrival_s) or not self.runner.wants(topic, tick)):
             return
         if topic == "joint_states":
             self.arrival[tick] = arrival_s
         self.runner.put(topic, tick, values, arrival_s)
+
+    def _stamp_ok(self, topic: str, tick: int, arrival_s: float) -> bool:
+        """May a message of ``topic`` stamped ``tick`` be used? (Rejected and counted if not.)"""
+        if self.lockstep:
+            problem = self.runner.lockstep_stamp_problem(topic, tick)
+        else:
+            if topic == "joint_states":
+                self.sample_clock.note(tick, arrival_s)  # every sample of the plant (sap_leg.core.stamps)
+            problem = self.sample_clock.problem(tick, arrival_s, self.watchdog_timeouts.get(topic))
+        if problem is None:
+            return True
+        self.reject(topic, problem)
+        return False
 
     def step(self, now_s: float | None = None) -> None:
         """Run every tick that is due; in realtime, enter the safe state when an input stopped."""
@@ -369,16 +420,22 @@ class SampleDrivenNode(LegNode):
 
     def pump(self) -> None:
         """Take what has arrived and run what is due, without waiting (sap_leg.nodes.composed)."""
-        for topic, data, arrival in self.io.drain():
+        if not self._primed:
+            self._primed = self.sources.prime(self.clock_s())
+        for topic, data, arrival, _ in self.take_inputs():
             self.receive(topic, data, arrival)
         self.step()
 
     def run_loop(self) -> None:
-        runner, io = self.runner, self.io
+        runner, io, sources = self.runner, self.io, self.sources
         while self.running():
             now = self.clock_s()
-            io.wait(runner.wait_topics(), runner.next_check_s(now, IDLE_WAIT_S))
-            for topic, data, arrival in io.drain():
+            timeout = runner.next_check_s(now, IDLE_WAIT_S)
+            if not self._primed:  # learn the inputs' publishers before their data comes (names lag endpoints)
+                self._primed = sources.prime(now)
+                timeout = min(timeout, PRIME_PERIOD_S)
+            io.wait(runner.wait_topics(), min(timeout, sources.refresh_s) if sources.held() else timeout)
+            for topic, data, arrival, _ in self.take_inputs():
                 self.receive(topic, data, arrival)
             self.step()
 
@@ -400,6 +457,15 @@ def _warm_up_statistics() -> None:
         probe.loop(t)
         probe.latency(t)
     probe.summary(recent=2)
+
+
+UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
+"""rmw's node name of a writer whose participant has not told its nodes yet."""
+
+
+def _full_name(namespace: str, name: str) -> str:
+    """``/ns/name`` of a node."""
+    return f"{namespace.rstrip('/')}/{name}"
 
 
 def _type_name(msg_class: Any) -> str:

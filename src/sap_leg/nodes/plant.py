@@ -30,10 +30,11 @@ from sensor_msgs.msg import JointState
 from sap_leg.core.config import PlantParams
 from sap_leg.core.plant import Plant
 from sap_leg.core.schedule import WallSchedule
+from sap_leg.core.stamps import realtime_stamp_problem
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import IDLE_WAIT_S, LegNode, raw_sender, run_node
+from sap_leg.nodes.base import IDLE_WAIT_S, UNKNOWN_NODE, LegNode, raw_sender, run_node
 from sap_leg.nodes.topics import TOPICS
 
 __all__ = ["PlantNode", "main"]
@@ -81,7 +82,8 @@ class PlantNode(LegNode):
 
     # --- readiness ------------------------------------------------------------------------------
     def missing_endpoints(self) -> list[str]:
-        """Topics whose publisher or subscribers (per sap_leg.nodes.topics, plus recorders) are not there yet.
+        """Topics whose publisher or subscribers (per sap_leg.nodes.topics, plus recorders) are not there yet
+        (matched and named), and the valve loop as the owner of valve_currents.
 
         On the plant's own topics it counts what its writers (and its reader) have matched, not only what
         the graph lists: in realtime a sample sent before a reader is matched is not sent again."""
@@ -93,7 +95,10 @@ class PlantNode(LegNode):
                 continue
             full = self.resolve_topic_name(spec.name)  # the namespace and remaps (/clock of a namespaced graph) applied
             wanted = len(spec.subscribers) + self.graph.expected_recorders
-            pubs, subs = self.count_publishers(full), self.count_subscribers(full)
+            # endpoints count once the graph names their node: the other nodes learn names as late as this
+            # one, and a node drops the messages of a writer it cannot name yet (sap_leg.core.sources)
+            pubs = sum(info.node_name != UNKNOWN_NODE for info in self.get_publishers_info_by_topic(full))
+            subs = sum(info.node_name != UNKNOWN_NODE for info in self.get_subscriptions_info_by_topic(full))
             writer = own_writers.get(spec.name)
             if writer is not None:
                 subs = min(subs, writer.get_subscription_count())
@@ -101,6 +106,8 @@ class PlantNode(LegNode):
                 pubs = min(pubs, self.io.handles[spec.name].get_publisher_count())
             if pubs < 1 or subs < wanted:
                 missing.append(f"{full} ({pubs} publishers, {subs}/{wanted} subscribers)")
+        if not missing and not self.sources.prime(time.monotonic()):
+            missing.append("valve_currents (its publisher, the valve loop, not known yet)")
         return missing
 
     def wait_for_graph(self) -> bool:
@@ -136,7 +143,7 @@ class PlantNode(LegNode):
             if left <= 0:
                 self._lockstep_stopped()
                 return
-            self.io.wait(("valve_currents",), min(IDLE_WAIT_S, left))
+            self.io.wait(("valve_currents",), min(IDLE_WAIT_S, left, self.sources.refresh_s if self.sources.held() else IDLE_WAIT_S))
             self._take_currents()
             if self.latest_current_tick == self.plant.tick:
                 last_progress = time.monotonic()
@@ -184,7 +191,7 @@ class PlantNode(LegNode):
 
     # --- inputs ---------------------------------------------------------------------------------
     def _take_currents(self) -> None:
-        for topic, data, arrival in self.io.drain():
+        for topic, data, arrival, _ in self.take_inputs():
             self.receive(topic, data, arrival)
 
     def receive(self, topic: str, data: bytes, arrival_s: float) -> None:
@@ -193,12 +200,28 @@ class PlantNode(LegNode):
         if values is None:
             return
         tick = self.tick_of(values)
+        problem = self._stamp_problem(tick)
+        if problem is not None:
+            self.reject(topic, problem)
+            return
         sent = self.published_at.pop(tick, None)
         if sent is not None:
             self.stats.latency(arrival_s - sent)  # sample published -> its currents back
         self.current_arrival_s = arrival_s
         if tick > self.latest_current_tick:
             self.latest_current, self.latest_current_tick = (values[2], values[3]), tick
+
+    def _stamp_problem(self, tick: int) -> str | None:
+        """Why valve_currents stamped ``tick`` must not be used (sap_leg.core.stamps): lockstep, for a tick
+        already integrated or a second one for the tick; realtime, ahead of the plant's tick or older
+        than current_timeout_s. None when they may."""
+        if self.lockstep:
+            if tick < self.plant.tick:
+                return f"for tick {tick}, already processed (the plant is at tick {self.plant.tick})"
+            if tick == self.latest_current_tick:
+                return f"a second message for tick {tick}"
+            return None
+        return realtime_stamp_problem(tick, self.plant.tick, self.plant.tick, self.schedule.tick_s, self.safety.current_timeout_s)
 
     def current_to_apply(self, now_s: float) -> tuple[float, float]:
         """Realtime: the latest valve currents, or zero once they are older than current_timeout_s."""

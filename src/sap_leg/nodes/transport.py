@@ -5,13 +5,16 @@ controller runs on every third sample, the valve loop needs two messages of each
 node's data subscriptions are rcl subscriptions of the node that no executor sees (they are made with
 ``_rclpy.Subscription``, as ``rclpy.wait_for_message`` does, and never enter ``Node.subscriptions``):
 the node's thread waits on the ones that can complete its next tick (an rcl wait set, which releases the
-GIL) and takes every pending message of every subscription in one go (``take_message`` raw: the CDR
-bytes and the message info). The node's parameter services and /diagnostics timer stay on an executor
-in a second thread.
+GIL) and takes every pending message of every subscription in one go: the CDR bytes, the receive time
+and the gid of the writer that sent it. rclpy 7.1.6's ``take_message`` gives no publisher gid, so the
+take is rcl's own ``rcl_take_serialized_message`` through ctypes (the rcl, rmw and rcutils structures
+of Jazzy, below; a take costs ~6 us here against rclpy's ~3 us). The node's parameter services and
+/diagnostics timer stay on an executor in a second thread.
 """
 
 from __future__ import annotations
 
+import ctypes
 import time
 from collections.abc import Iterable
 from typing import Any
@@ -23,6 +26,67 @@ from rclpy.signals import SignalHandlerGuardCondition
 from rclpy.type_support import check_is_valid_msg_type
 
 __all__ = ["TakeSubscriptions", "raw_sender"]
+
+RCL_RET_OK = 0
+RCL_RET_SUBSCRIPTION_TAKE_FAILED = 401
+"""rcl/types.h: nothing to take."""
+GID_SIZE = 16
+"""RMW_GID_STORAGE_SIZE of Jazzy's rmw/types.h (bytes)."""
+
+
+class _Allocator(ctypes.Structure):  # rcutils/allocator.h rcutils_allocator_t
+    _fields_ = [("allocate", ctypes.c_void_p), ("deallocate", ctypes.c_void_p), ("reallocate", ctypes.c_void_p),
+                ("zero_allocate", ctypes.c_void_p), ("state", ctypes.c_void_p)]
+
+
+class _Uint8Array(ctypes.Structure):  # rcutils/types/uint8_array.h = rcl_serialized_message_t
+    _fields_ = [("buffer", ctypes.c_void_p), ("buffer_length", ctypes.c_size_t), ("buffer_capacity", ctypes.c_size_t),
+                ("allocator", _Allocator)]
+
+
+class _Gid(ctypes.Structure):  # rmw/types.h rmw_gid_t
+    _fields_ = [("implementation_identifier", ctypes.c_char_p), ("data", ctypes.c_uint8 * GID_SIZE)]
+
+
+class _MessageInfo(ctypes.Structure):  # rmw/types.h rmw_message_info_t
+    _fields_ = [("source_timestamp", ctypes.c_int64), ("received_timestamp", ctypes.c_int64),
+                ("publication_sequence_number", ctypes.c_uint64), ("reception_sequence_number", ctypes.c_uint64),
+                ("publisher_gid", _Gid), ("from_intra_process", ctypes.c_bool)]
+
+
+class _RclTake:
+    """``rcl_take_serialized_message`` into one growing buffer (rclpy has loaded librcl already). Called
+    holding the GIL (PyDLL): a take is a few microseconds, and releasing the GIL for each would let the
+    services thread in mid-drain."""
+
+    def __init__(self) -> None:
+        rcl, rcutils = ctypes.PyDLL("librcl.so"), ctypes.CDLL("librcutils.so")
+        rcutils.rcutils_get_default_allocator.restype = _Allocator
+        rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_Uint8Array), ctypes.c_size_t, ctypes.POINTER(_Allocator)]
+        rcutils.rcutils_uint8_array_fini.argtypes = [ctypes.POINTER(_Uint8Array)]
+        self._fini = rcutils.rcutils_uint8_array_fini
+        self._take = rcl.rcl_take_serialized_message
+        self._take.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Uint8Array), ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
+        self._allocator = rcutils.rcutils_get_default_allocator()
+        self._array = _Uint8Array()
+        if rcutils.rcutils_uint8_array_init(ctypes.byref(self._array), 1024, ctypes.byref(self._allocator)) != RCL_RET_OK:
+            raise MemoryError("rcutils_uint8_array_init failed")
+        self._info = _MessageInfo()
+        self._array_ref, self._info_ref = ctypes.byref(self._array), ctypes.byref(self._info)
+
+    def take(self, subscription: int) -> tuple[bytes, int, bytes] | None:
+        """(CDR bytes, received_timestamp ns on the system clock, publisher gid) of the next message of
+        the rcl subscription at address ``subscription``, or None."""
+        ret = self._take(subscription, self._array_ref, self._info_ref, None)
+        if ret != RCL_RET_OK:
+            if ret == RCL_RET_SUBSCRIPTION_TAKE_FAILED:
+                return None
+            raise RuntimeError(f"rcl_take_serialized_message returned {ret}")
+        info = self._info
+        return ctypes.string_at(self._array.buffer, self._array.buffer_length), info.received_timestamp, bytes(info.publisher_gid.data)
+
+    def destroy(self) -> None:
+        self._fini(self._array_ref)
 
 
 class TakeSubscriptions:
@@ -40,6 +104,7 @@ class TakeSubscriptions:
             check_is_valid_msg_type(msg_type)  # imports the type support
             with node.handle:
                 self.handles[topic] = _rclpy.Subscription(node.handle, msg_type, topic, qos.get_c_qos_profile())
+        self._take = _RclTake()
         self._signals = SignalHandlerGuardCondition(context=node.context)
         self._wait_set = _rclpy.WaitSet(len(self.handles), 1, 0, 0, 0, 0, node.context.handle)
         self.taken = 0
@@ -53,22 +118,21 @@ class TakeSubscriptions:
         ws.add_guard_condition(self._signals.handle)
         ws.wait(max(0, int(timeout_s * 1e9)))
 
-    def drain(self) -> list[tuple[str, bytes, float]]:
-        """Every pending message: (topic, CDR bytes, arrival time on this process's monotonic clock, s).
+    def drain(self) -> list[tuple[str, bytes, float, bytes]]:
+        """Every pending message: (topic, CDR bytes, arrival time on this process's monotonic clock (s),
+        gid of the writer that sent it).
 
         The arrival time is the middleware's receive time (``received_timestamp``, system clock), so a
         message taken late still counts from when it came."""
         out = []
         offset_ns = time.time_ns() - time.monotonic_ns()
+        take = self._take.take
         for topic, handle in self.handles.items():
-            msg_type = self.types[topic]
-            while True:
-                taken = handle.take_message(msg_type, True)
-                if taken is None:
-                    break
-                data, info = taken
-                out.append((topic, data, (info["received_timestamp"] - offset_ns) * 1e-9))
+            address = handle.pointer
+            while (taken := take(address)) is not None:
+                out.append((topic, taken[0], (taken[1] - offset_ns) * 1e-9, taken[2]))
         self.taken += len(out)
+        out.sort(key=_arrival)  # in the order they came: a burst of ticks is run in order
         return out
 
     def destroy(self) -> None:
@@ -78,6 +142,11 @@ class TakeSubscriptions:
         self.handles.clear()
         self._wait_set.destroy_when_not_in_use()
         self._signals.destroy()
+        self._take.destroy()
+
+
+def _arrival(message: tuple[str, bytes, float, bytes]) -> float:
+    return message[2]
 
 
 def raw_sender(publisher: Any) -> Any:
