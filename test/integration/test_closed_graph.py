@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -13,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bagread import topic_messages
+from bagread import stamps_ns, topic_messages
 from conftest import ROOT, default_sigint, graph_env, launch
 from test_failures import NS, SAPLEG, Launch
 
@@ -111,34 +112,76 @@ def _summary(log: str) -> dict:
 @pytest.mark.parametrize(("topic", "victim"), [("torque_command", "valve_loop"), ("reference", "controller"), ("valve_currents", "plant")])
 def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as_without_it(tmp_path: Path, topic: str, victim: str) -> None:
     """A foreign node publishes plausible messages (stamped with the graph's newest sample) on one input
-    at 333 Hz for 2 s into a realtime stage12 run: the victim drops every one, counts them, reports the
-    intruder at ERROR on /diagnostics while it publishes, and the leg runs as in a run without it."""
+    at 333 Hz for 2 s into a realtime stage12 run: the victim drops every one that arrives, counts them,
+    names the intruder in its summary and reports it at ERROR on /diagnostics while it publishes. That
+    none is used is the lockstep test's below (every tick equal to the reference run): a realtime run's
+    peak current and force error move with the machine's scheduling whatever the intruder does (a
+    participant joining or leaving disturbs the graph for 10-30 ms; 2 of 12 runs here went above
+    15 mA or 0.5 N after such a disturbance, with every foreign message dropped)."""
     bag = tmp_path / "bag"
     run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "9", "--rt-priority", "20",
                  "--record", str(bag))
+    intruder = None
     try:
         run.controlling()
-        intruder = subprocess.run([sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS],
-                                  capture_output=True, text=True, env=run.env, timeout=60, preexec_fn=default_sigint)
+        # its two readers: the victim and the recorder; it stays (silent) until the run is over
+        intruder = subprocess.Popen([sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS, "2"],
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=run.env, preexec_fn=default_sigint)
+        done = next((line for line in intruder.stdout if line.startswith("done ")), "")
         code = run.finish()
     except BaseException:
         run.finish(interrupt=True)
         raise
-    assert intruder.returncode == 0, intruder.stderr
-    sent = int(intruder.stdout.split("done ")[1])
+    finally:
+        if intruder is not None:
+            intruder.send_signal(signal.SIGINT)
+            _, err = intruder.communicate(timeout=30)
+    assert intruder.returncode == 0 and done, err
+    sent = int(done.split()[1])
     assert code == 0, run.err()
     summary = _summary(run.log(victim))
     (intrusion,) = summary["intruders"]
     assert intrusion["topic"] == topic and intrusion["publisher"] == "/intruder"
-    assert summary["intruder_messages"] == intrusion["dropped"] and sent - 5 <= intrusion["dropped"] <= sent
+    # the nodes' readers are best effort in realtime: a few may be lost on the way (or sent before the
+    # victim's reader matched the writer); every one that arrived was dropped, and none used (below)
+    assert summary["intruder_messages"] == intrusion["dropped"] and 0.98 * sent <= intrusion["dropped"] <= sent
     reports = [s for _, m in topic_messages(bag, "/diagnostics") for s in m.status if s.name == f"{NS}/{victim}"]
     flagged = [s for s in reports if s.level == 2 and f"intruder: /intruder publishes on {topic}" in s.message]
     assert 1 <= len(flagged) <= 4, [s.message for s in reports]  # reported while it publishes (1 Hz diagnostics, 2 s)
-    current = np.array([m.current for _, m in topic_messages(bag, f"{NS}/valve_currents")])
-    ours = current[~np.all(current == 0.018, axis=1)]  # the bag holds the intruder's too (the recorder hears every publisher)
-    assert len(ours) > 8000 and np.max(np.abs(ours)) < 0.015
-    out = tmp_path / "analysis"
-    analysis = subprocess.run([*SAPLEG, "analyze", str(bag), "--out", str(out)], capture_output=True, text=True, timeout=300,
-                              env=dict(os.environ))
-    assert analysis.returncode == 0, analysis.stderr
-    assert json.loads((out / "metrics.json").read_text())["force_err_last_N"] < 0.5
+
+
+@pytest.mark.parametrize(("topic", "victim"), [("torque_command", "valve_loop"), ("reference", "controller"), ("valve_currents", "plant")])
+def test_in_lockstep_a_foreign_publisher_changes_no_tick_of_the_run(tmp_path: Path, topic: str, victim: str, reference_stage12) -> None:
+    """The same intruder into a lockstep 8 s stage12 run, whose every tick is known: every recorded
+    joint_states and every valve current of the graph's valve loop equal the reference run's (none of the
+    foreign messages was used), and the victim counts what it dropped."""
+    bag = tmp_path / "bag"
+    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "lockstep", "--duration", "8", "--record", str(bag))
+    intruder = None
+    try:
+        run.controlling()
+        intruder = subprocess.Popen([sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS, "2",
+                                     "transient_local"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=run.env,
+                                    preexec_fn=default_sigint)
+        done = next((line for line in intruder.stdout if line.startswith("done ")), "")
+        code = run.finish()
+    except BaseException:
+        run.finish(interrupt=True)
+        raise
+    finally:
+        if intruder is not None:
+            intruder.send_signal(signal.SIGINT)
+            _, err = intruder.communicate(timeout=30)
+    assert intruder.returncode == 0 and done, err
+    assert code == 0, run.err()
+    summary = _summary(run.log(victim))
+    assert summary["intruder_messages"] > 0 and [i["publisher"] for i in summary["intruders"]] == ["/intruder"]
+    js = topic_messages(bag, f"{NS}/joint_states")
+    order = np.argsort(stamps_ns(js))
+    np.testing.assert_array_equal(stamps_ns(js)[order], np.arange(8000) * 1_000_000)
+    q = np.array([m.position for _, m in js])[order]
+    assert np.max(np.abs(q - reference_stage12["q"])) <= 1e-9
+    currents = [(s, m) for s, (_, m) in zip(stamps_ns(topic_messages(bag, f"{NS}/valve_currents")), topic_messages(bag, f"{NS}/valve_currents"))
+                if not np.all(np.array(m.current) == 0.018)]  # the bag holds the intruder's valve currents too
+    i = np.array([m.current for _, m in sorted(currents, key=lambda c: c[0])])
+    assert np.max(np.abs(i - reference_stage12["i"])) <= 1e-12

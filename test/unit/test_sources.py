@@ -3,7 +3,7 @@ of writers is a dictionary the test edits)."""
 
 from __future__ import annotations
 
-from sap_leg.core.sources import GRAPH, SourceFilter
+from sap_leg.core.sources import SourceFilter
 
 OWNER, THIEF, FOREIGN, RESTARTED = b"o" * 16, b"t" * 16, b"f" * 16, b"r" * 16
 PLANT = "/sap/leg/plant"

@@ -31,7 +31,7 @@ def main(argv: list[str] | None = None) -> int:
     from sensor_msgs.msg import JointState
 
     from sap_leg.core.sources import SourceFilter
-    from sap_leg.core.stamps import GraphClock, realtime_stamp_problem
+    from sap_leg.core.stamps import SampleClock
     from sap_leg.nodes import wire
     from sap_leg.nodes.transport import _RclTake
 
@@ -89,13 +89,12 @@ def main(argv: list[str] | None = None) -> int:
             t0 = time.perf_counter()
             sources.sort(batch, 0.0)
             results[label].append((time.perf_counter() - t0) / n * 1e6)
-        clock = GraphClock(0.001)
+        clock = SampleClock(0.001)
         t0 = time.perf_counter()
-        for k in range(n):
+        for k in range(n):  # as a consumer does for each joint_states: note it, then judge it
             arrival = 1.0 + k * 0.001
-            problem = realtime_stamp_problem(k, clock.tick_at(arrival), 0.001, 0.010)
-            if problem is None:
-                clock.note(k, arrival)
+            clock.note(k, arrival)
+            clock.problem(k, arrival, 0.010)
         results["stamp check"].append((time.perf_counter() - t0) / n * 1e6)
     rcl_take.destroy()
     node.destroy_node()
