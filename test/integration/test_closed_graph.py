@@ -116,7 +116,7 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
     names the intruder in its summary and reports it at ERROR on /diagnostics while it publishes. That
     none is used is the lockstep test's below (every tick equal to the reference run): a realtime run's
     peak current and force error move with the machine's scheduling whatever the intruder does (a
-    participant joining or leaving disturbs the graph for 10-30 ms; 2 of 12 runs here went above
+    participant joining or leaving disturbs the graph for 10-30 ms; 2 of about 20 runs here went above
     15 mA or 0.5 N after such a disturbance, with every foreign message dropped)."""
     bag = tmp_path / "bag"
     run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "9", "--rt-priority", "20",
