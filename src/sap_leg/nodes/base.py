@@ -50,6 +50,13 @@ __all__ = ["IDLE_WAIT_S", "UNKNOWN_NODE", "LegNode", "SampleDrivenNode", "raw_se
 
 IDLE_WAIT_S = 0.1
 """Longest wait of the data thread for a message (s): how soon it notices a stop with nothing arriving."""
+OWNER_SILENT_REALTIME_S = 0.1
+"""Realtime: an input's publisher not heard from for this long (s; ten times the inputs' 10 ms watchdog
+timeout) may be replaced by a new writer of its node name. A restarted node sends its first message
+0.5 s or more after the old one died, and now joins the graph 40-70 ms after its endpoints exist: with
+1 s the valve loop ignored a restarted controller for up to a second while its law wound up beyond the
+100 N m bound (a fresh-clone suite: the leg limp for the rest of the run). A name thief beside a live
+owner (which publishes every 1-3 ms) would need it silent for 0.1 s."""
 PRIME_PERIOD_S = 0.02
 """How often a node looks for its inputs' publishers in the graph until it knows each one (s)."""
 SWITCH_INTERVAL_S = 5.0e-4
@@ -110,7 +117,7 @@ class LegNode(Node):
         self._resolved = {topic: self.resolve_topic_name(topic) for topic in inputs}
         publisher = {spec.name: spec.publisher for spec in TOPICS}
         self.sources = SourceFilter({topic: _full_name(self.get_namespace(), publisher[topic]) for topic in inputs}, self._writers,
-                                    hold=self.lockstep)
+                                    hold=self.lockstep, owner_silent_s=1.0 if self.lockstep else OWNER_SILENT_REALTIME_S)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._last_diag = (time.monotonic(), 0, 0)
