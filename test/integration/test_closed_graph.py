@@ -4,7 +4,6 @@ drive the leg (issue 13)."""
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import signal
 import socket
@@ -17,6 +16,8 @@ import pytest
 from bagread import stamps_ns, topic_messages
 from conftest import ROOT, default_sigint, graph_env, launch
 from test_failures import NS, SAPLEG, Launch
+
+from sap_leg.tools.graph_summary import read_summaries
 
 NODES = ("plant", "valve_loop", "controller", "coordinator")
 
@@ -104,9 +105,27 @@ def test_a_discovery_range_rcl_does_not_know_is_refused_before_anything_starts(t
     assert tool.returncode == 2 and "sapleg topic list: error: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE" in tool.stderr
 
 
-def _summary(log: str) -> dict:
-    line = next(line for line in log.splitlines() if line.startswith("summary "))
-    return json.loads(line.split(" ", 2)[2])
+def _intrude(run: Launch, topic: str, durability: str) -> int:
+    """Once the graph controls, intruder.py publishes on ``topic`` at 333 Hz for 2 s (its two readers:
+    the victim and the recorder) and stays, silent, until the run is over; the run must end well.
+    Returns the count it published."""
+    intruder = None
+    try:
+        run.controlling()
+        intruder = subprocess.Popen([sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS, "2", durability],
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=run.env, preexec_fn=default_sigint)
+        done = next((line for line in intruder.stdout if line.startswith("done ")), "")
+        code = run.finish()
+    except BaseException:
+        run.finish(interrupt=True)
+        raise
+    finally:
+        if intruder is not None:
+            intruder.send_signal(signal.SIGINT)
+            _, err = intruder.communicate(timeout=30)
+    assert intruder.returncode == 0 and done, err
+    assert code == 0, run.err()
+    return int(done.split()[1])
 
 
 @pytest.mark.parametrize(("topic", "victim"), [("torque_command", "valve_loop"), ("reference", "controller"), ("valve_currents", "plant")])
@@ -121,25 +140,8 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
     bag = tmp_path / "bag"
     run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "9", "--rt-priority", "20",
                  "--record", str(bag))
-    intruder = None
-    try:
-        run.controlling()
-        # its two readers: the victim and the recorder; it stays (silent) until the run is over
-        intruder = subprocess.Popen([sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS, "2"],
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=run.env, preexec_fn=default_sigint)
-        done = next((line for line in intruder.stdout if line.startswith("done ")), "")
-        code = run.finish()
-    except BaseException:
-        run.finish(interrupt=True)
-        raise
-    finally:
-        if intruder is not None:
-            intruder.send_signal(signal.SIGINT)
-            _, err = intruder.communicate(timeout=30)
-    assert intruder.returncode == 0 and done, err
-    sent = int(done.split()[1])
-    assert code == 0, run.err()
-    summary = _summary(run.log(victim))
+    sent = _intrude(run, topic, "volatile")
+    summary = read_summaries(run.run_dir / "logs")[victim]
     (intrusion,) = summary["intruders"]
     assert intrusion["topic"] == topic and intrusion["publisher"] == "/intruder"
     # the nodes' readers are best effort in realtime: a few may be lost on the way (or sent before the
@@ -157,24 +159,8 @@ def test_in_lockstep_a_foreign_publisher_changes_no_tick_of_the_run(tmp_path: Pa
     foreign messages was used), and the victim counts what it dropped."""
     bag = tmp_path / "bag"
     run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "lockstep", "--duration", "8", "--record", str(bag))
-    intruder = None
-    try:
-        run.controlling()
-        intruder = subprocess.Popen([sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS, "2",
-                                     "transient_local"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=run.env,
-                                    preexec_fn=default_sigint)
-        done = next((line for line in intruder.stdout if line.startswith("done ")), "")
-        code = run.finish()
-    except BaseException:
-        run.finish(interrupt=True)
-        raise
-    finally:
-        if intruder is not None:
-            intruder.send_signal(signal.SIGINT)
-            _, err = intruder.communicate(timeout=30)
-    assert intruder.returncode == 0 and done, err
-    assert code == 0, run.err()
-    summary = _summary(run.log(victim))
+    _intrude(run, topic, "transient_local")
+    summary = read_summaries(run.run_dir / "logs")[victim]
     assert summary["intruder_messages"] > 0 and [i["publisher"] for i in summary["intruders"]] == ["/intruder"]
     js = topic_messages(bag, f"{NS}/joint_states")
     order = np.argsort(stamps_ns(js))

@@ -21,6 +21,7 @@ import pytest
 from bagread import stamps_ns, topic_messages
 from conftest import ROOT, default_sigint, fresh_domain, graph_env, launch, orphans
 
+from sap_leg.nodes import wire
 from sap_leg.tools.launch_output import read_until_connected
 
 NS = "/sap/leg"
@@ -213,7 +214,7 @@ def _logged_time_and_tick(text: str, prefix: str) -> tuple[float, int]:
 
 def _ticks(messages: list) -> np.ndarray:
     """The 1 ms plant tick of each stamped message (nearest)."""
-    return (stamps_ns(messages) + 500_000) // 1_000_000
+    return wire.tick_of_ns(stamps_ns(messages), 1_000_000)
 
 
 def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: Path) -> None:

@@ -13,6 +13,7 @@ import pytest
 from bagread import raw_by_stamp, stamps_ns, topic_messages, topic_types
 from conftest import ROOT, launch
 
+from sap_leg.tools.graph_summary import read_summaries
 from sap_leg.tools.launch_output import read_until_connected
 
 NS = "/sap/leg"
@@ -116,27 +117,6 @@ def _answers(bag: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return js, answered, zero
 
 
-def _stale_periods(run_dir: Path, node: str) -> int:
-    """``stale_inputs`` of ``node``'s summary line (its own log, or the composed graph's)."""
-    for log in (run_dir / "logs").glob("*.log"):
-        for line in log.read_text().splitlines():
-            if line.startswith(f"summary {node} "):
-                return json.loads(line.split(" ", 2)[2])["stale_inputs"]
-    raise AssertionError(f"no summary of {node} in {run_dir}/logs")
-
-
-def _rejected(run_dir: Path) -> dict[str, int]:
-    """Messages each node rejected in the run (its summary line; in a nominal run only those stamped
-    older than their input's watchdog timeout when they arrived: a process descheduled that long)."""
-    out = {}
-    for log in (run_dir / "logs").glob("*.log"):
-        for line in log.read_text().splitlines():
-            if line.startswith("summary "):
-                _, node, data = line.split(" ", 2)
-                out[node] = json.loads(data)["rejected_messages"]
-    return out
-
-
 @pytest.mark.parametrize("composed", [False, True], ids=["one_process_per_node", "composed"])
 def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, composed: bool) -> None:
     """5 s realtime at normal priority: the plant publishes every tick on its own deadlines; the valve loop
@@ -153,7 +133,9 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
     ticks, counts = np.unique(answered, return_counts=True)
     # from its first answer on (a reader Fast DDS matches a few ms after the plant's first samples misses
     # those: realtime does not replay), every sample answered, up to the last few the stop may cut off
-    rejected = _rejected(run.run_dir)
+    summaries = read_summaries(run.run_dir / "logs")
+    # a nominal run rejects only messages stamped older than their watchdog timeout (a process descheduled that long)
+    rejected = {node: summary["rejected_messages"] for node, summary in summaries.items()}
     assert set(rejected) == {"plant", "valve_loop", "controller", "coordinator"}
     assert ticks[0] < 100 and len(set(range(int(ticks[0]), 4990)) - set(ticks.tolist())) <= 3 * rejected["valve_loop"]
     repeated = ticks[counts > 1]
@@ -167,7 +149,7 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
         # watchdog timeout), or for the reference while the coordinator was in its safe state, which
         # publishes nothing (the controller answers with zero torque): as many as its summary counts
         node = "controller" if topic == "torque_command" else "coordinator"
-        allowed = rejected[node] + (_stale_periods(run.run_dir, "coordinator") if topic == "reference" else 0)
+        allowed = rejected[node] + (summaries["coordinator"]["stale_inputs"] if topic == "reference" else 0)
         assert len(unanswered) <= allowed, (topic, sorted(unanswered)[:10])
         ticks, counts = np.unique(control, return_counts=True)
         for tick in ticks[counts > 1]:  # once each, but for a safe-state repeat (the coordinator has none)
