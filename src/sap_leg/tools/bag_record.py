@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["RecordOptions", "SplitWriter", "record", "stamp_gaps"]
+__all__ = ["RecordOptions", "SplitWriter", "bag_qos", "record", "stamp_gaps"]
 
 DISCOVERY_PERIOD_S = 0.05
 """How often the recorder looks for new topics (s)."""
@@ -94,7 +94,7 @@ class SplitWriter:
                                encoding="utf-8")
         self.parts_dir = output / ".parts"
         self.parts: list[Path] = []
-        self.topics: list[tuple[str, str, Any]] = []
+        self.topics: list[tuple[str, str, Any, tuple[Any, ...]]] = []
         self.connections: dict[str, Any] = {}
         self._open()
 
@@ -107,8 +107,8 @@ class SplitWriter:
         self.writer.open()
         for key, value in self.custom_data.items():
             self.writer.set_custom_data(key, value)
-        for topic, msgtype, store in self.topics:
-            self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
+        for topic, msgtype, store, qos in self.topics:
+            self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store, offered_qos_profiles=qos)
         self.part_started = time.monotonic()
         self.flushed = time.monotonic()
 
@@ -123,10 +123,11 @@ class SplitWriter:
             storage.conn.commit()
         self.flushed = time.monotonic()
 
-    def add_topic(self, topic: str, msgtype: str, store: Any) -> None:
-        """Start recording ``topic`` (in this part and the following ones)."""
-        self.topics.append((topic, msgtype, store))
-        self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store)
+    def add_topic(self, topic: str, msgtype: str, store: Any, offered_qos: tuple[Any, ...] = ()) -> None:
+        """Start recording ``topic`` (in this part and the following ones); ``offered_qos``: its
+        publishers' QoS (rosbags Qos), stored as metadata offered_qos_profiles (what bag play offers)."""
+        self.topics.append((topic, msgtype, store, offered_qos))
+        self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store, offered_qos_profiles=offered_qos)
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         """Write one serialized message, opening the next part when the split time has passed."""
@@ -219,9 +220,10 @@ def record(options: RecordOptions) -> int:
                 skipped.add(topic)
                 print(f"[record] skipping {topic}: type {msgtype} unknown to the typestore", flush=True)
                 continue
-            if not node.get_publishers_info_by_topic(topic):
+            publishers = node.get_publishers_info_by_topic(topic)
+            if not publishers:
                 continue
-            writer.add_topic(topic, msgtype, store)
+            writer.add_topic(topic, msgtype, store, tuple(bag_qos(info.qos_profile) for info in publishers))
             counts[topic], stamps[topic] = 0, []
             stamped[topic] = _starts_with_stamp(store, msgtype)
             subscriptions[topic] = node.create_subscription(message_class(msgtype), topic, _ignore, matched_qos(node, topic, READER_DEPTH), raw=True)
@@ -277,6 +279,21 @@ def record(options: RecordOptions) -> int:
         note = f" ({gaps} missing by their stamps: lost, or never published)" if gaps else ""
         print(f"[record]   {topic}: {counts[topic]}{note}", flush=True)
     return 0
+
+
+def bag_qos(profile: Any) -> Any:
+    """A publisher's rclpy QoSProfile as the rosbags Qos of metadata.yaml's offered_qos_profiles."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    def time_of(duration: Any) -> QosTime:
+        return QosTime(*divmod(int(duration.nanoseconds), 1_000_000_000))
+
+    return Qos(
+        history=QosHistory(int(profile.history)), depth=int(profile.depth), reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)), deadline=time_of(profile.deadline), lifespan=time_of(profile.lifespan),
+        liveliness=QosLiveliness(int(profile.liveliness)), liveliness_lease_duration=time_of(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
+    )
 
 
 def _ignore(_: Any) -> None:

@@ -3,8 +3,8 @@
 Sub-commands:
     simulate  the in-process reference run of a scenario: metrics.json, trace.npz, figures.
     params    ROS 2 params files of the four nodes for a scenario.
-    bag       record a live graph into a rosbag2 directory (bag record); summarise one (bag info);
-              repair one whose recorder was killed (bag reindex).
+    bag       record a live graph into a rosbag2 directory (bag record); play one back (bag play);
+              summarise one (bag info); repair one whose recorder was killed (bag reindex).
     analyze   a recorded bag into the same metrics.json, trace.npz and figures as simulate.
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
     param     get, set: the ros2 param commands (a node refuses a set, with its reason).
@@ -170,6 +170,49 @@ def _readable(bag: Path, who: str) -> Iterator[Path]:
         yield Path(tmp) / bag.name
 
 
+def _positive(what: str, allow_zero: bool = False):  # noqa: ANN202 - an argparse type
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} {text!r} is not a number") from None
+        if not (value >= 0.0 if allow_zero else value > 0.0) or value != value or value == float("inf"):
+            raise argparse.ArgumentTypeError(f"{what} {text} is not allowed; expected a finite number {'>= 0' if allow_zero else '> 0'}")
+        return value
+    return parse
+
+
+def _cmd_bag_play(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from sap_leg.tools.bag_play import PlayError, PlayOptions, play, remaps
+    from sap_leg.tools.bag_repair import BagRepairError
+
+    who = "sapleg bag play"
+    bag = _bag_dir(args.bag, who)
+    if bag is None:
+        return 2
+    try:
+        with _readable(bag, who) as readable:
+            result = play(PlayOptions(
+                bag=readable, topics=args.topics or [], exclude_regex=args.exclude, rate=args.rate, clock_hz=args.clock,
+                loop=args.loop, start_offset_s=args.start_offset, duration_s=args.playback_duration,
+                remap=remaps(args.remap), qos_overrides_path=Path(args.qos_profile_overrides_path) if args.qos_profile_overrides_path else None,
+                wait_for_subscribers=args.wait_for_subscribers, delay_s=args.delay, start_paused=args.start_paused,
+            ))
+    except (PlayError, BagRepairError) as exc:
+        print(f"{who}: error: {exc}", file=sys.stderr)
+        return 2
+    late = np.asarray(result.lateness_s) * 1e3
+    timing = f"; sent late by p50 {np.median(late):.3f} ms, p99 {np.percentile(late, 99):.3f} ms, max {late.max():.3f} ms" if late.size else ""
+    total = sum(result.counts.values())
+    print(f"{'interrupted: ' if result.interrupted else ''}played {total} messages on {len(result.counts)} topics "
+          f"({result.bag_span_s:.3f} s of the bag) in {result.wall_s:.3f} s wall at rate {args.rate:g}{timing}")
+    for topic, count in sorted(result.counts.items()):
+        print(f"  {topic}: {count}")
+    return 130 if result.interrupted else 0
+
+
 def _cmd_bag_reindex(args: argparse.Namespace) -> int:
     from sap_leg.tools.bag_repair import BagRepairError, reindex
 
@@ -310,6 +353,24 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("-d", "--max-bag-duration", dest="split", type=_duration, help="start a new storage file every SPLIT_S seconds")
     rec.add_argument("--custom", action="append", default=[], type=_key_value, metavar="KEY=VALUE", help="custom_data entry of metadata.yaml")
     rec.set_defaults(func=_cmd_bag_record)
+    ply = bag.add_parser("play", help="play a rosbag2 recording back (ros2 bag play's options)", parents=[ros])
+    ply.add_argument("bag")
+    ply.add_argument("--topics", nargs="+", metavar="TOPIC", help="play only these topics")
+    ply.add_argument("-x", "--exclude", metavar="REGEX", help="leave out topics matching this regular expression")
+    ply.add_argument("-r", "--rate", type=_positive("rate"), default=1.0, help="playback rate (default 1: as recorded)")
+    ply.add_argument("--clock", type=_positive("clock rate"), nargs="?", const=40.0, metavar="HZ",
+                     help="publish /clock with the bag's time at HZ (default 40); a bag holding /clock plays its own")
+    ply.add_argument("-l", "--loop", action="store_true", help="play again from the start at the end, until Ctrl-C")
+    ply.add_argument("--start-offset", type=_positive("start offset", allow_zero=True), default=0.0, metavar="S",
+                     help="start S seconds after the bag's first message")
+    ply.add_argument("--playback-duration", type=_positive("playback duration"), metavar="S", help="play S seconds of the bag")
+    ply.add_argument("--remap", nargs="+", default=[], metavar="OLD:=NEW", help="publish topic OLD under the name NEW")
+    ply.add_argument("--qos-profile-overrides-path", metavar="FILE", help="YAML: TOPIC: {history, depth, reliability, durability}")
+    ply.add_argument("--wait-for-subscribers", action="store_true", help="start once every topic played has a subscriber")
+    ply.add_argument("--delay", type=_positive("delay", allow_zero=True), default=0.0, metavar="S", help="wait S seconds before playing")
+    ply.add_argument("-p", "--start-paused", action="store_true",
+                     help="start paused (space: pause/resume, s: one message; services /sapleg_player/{pause,resume,toggle_paused,play_next})")
+    ply.set_defaults(func=_cmd_bag_play)
     inf = bag.add_parser("info", help="summary of a rosbag2 directory")
     inf.add_argument("bag")
     inf.set_defaults(func=_cmd_bag_info)
