@@ -39,8 +39,9 @@ def test_lockstep_valve_loop_runs_each_tick_once_when_sample_and_command_are_in(
 
 def test_a_controller_consumes_control_ticks_only_and_waits_on_its_reference() -> None:
     runner = BlockRunner(SCHEDULE, "controller", realtime=False)
-    assert runner.wait_topics() == ("reference",)  # the last input the graph produces for a control tick
+    assert runner.wait_topics() == ("joint_states",)  # before the first sample: the sample (it sets the first tick)
     assert _offer(runner, "joint_states", 0) and _offer(runner, "foot_wrench", 0)
+    assert runner.wait_topics() == ("reference",)  # the last input the graph produces for a control tick
     assert not _offer(runner, "joint_states", 1) and not _offer(runner, "foot_wrench", 2)  # never decoded
     assert runner.due(0.0) == []
     _offer(runner, "reference", 0)
@@ -50,7 +51,9 @@ def test_a_controller_consumes_control_ticks_only_and_waits_on_its_reference() -
 
 def test_the_coordinator_waits_on_foot_wrench_which_the_plant_publishes_after_joint_states() -> None:
     runner = BlockRunner(SCHEDULE, "coordinator", realtime=False)
+    _offer(runner, "joint_states", 0)
     assert runner.wait_topics() == ("foot_wrench",)
+    runner = BlockRunner(SCHEDULE, "coordinator", realtime=False)
     _offer(runner, "foot_wrench", 0)
     assert runner.wait_topics() == ("joint_states",)  # the last one still missing
 
@@ -109,6 +112,18 @@ def test_an_optional_input_never_received_runs_as_none() -> None:
         _offer(runner, "actuator_state", tick)
     (run,) = runner.due(0.0)
     assert run.tick == 0 and run.values["torque_command"] is None
+
+
+def test_lockstep_starts_at_the_first_sample_and_waits_for_every_input_from_there() -> None:
+    """A replay starts a controller at tick 3, the first its realtime recording answered."""
+    runner = BlockRunner(SCHEDULE, "controller", realtime=False)
+    assert not _offer(runner, "joint_states", 4)  # sets the first tick to 6; 4 is no control tick
+    assert runner.pending == 6
+    _offer(runner, "joint_states", 6)
+    _offer(runner, "foot_wrench", 6)
+    assert not _offer(runner, "reference", 3)  # before the first tick
+    _offer(runner, "reference", 6)
+    assert [r.tick for r in runner.due(0.0)] == [6] and runner.pending == 9
 
 
 def test_lockstep_never_substitutes() -> None:

@@ -53,6 +53,7 @@ def test_lockstep_a_processed_tick_or_a_second_message_for_a_held_tick_is_reject
     schedule = Schedule(tick_s=TICK_S, control_period_ticks=3, torque_command_lag_ticks=0)
     runner = BlockRunner(schedule, "controller", realtime=False)
     assert runner.lockstep_stamp_problem("joint_states", 0) is None
+    assert runner.wants("joint_states", 0)  # as the node asks: the first sample sets the first tick
     runner.put("joint_states", 0, "q0", 0.0)
     assert runner.lockstep_stamp_problem("joint_states", 0) == "a second message for tick 0"
     for topic in ("foot_wrench", "reference"):

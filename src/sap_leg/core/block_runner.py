@@ -85,8 +85,9 @@ class BlockRunner:
     skipped: int = 0
 
     def __post_init__(self) -> None:
-        if not self.realtime:
-            self.pending = 0  # lockstep: the plant starts at tick 0 and waits for this block
+        # both modes start at the first sample seen: in a lockstep graph that is tick 0 (the plant
+        # publishes nothing before every node is matched, and waits for each tick's answers); a replay
+        # (sap_leg.tools.replay) starts a node at the first tick its recording answered
         self._every_tick = self.block == "valve_loop"
         self._step = 1 if self._every_tick else self.schedule.control_period_ticks
         self._inputs = self.schedule.inputs_of(self.block)
@@ -94,7 +95,7 @@ class BlockRunner:
     # --- input ---------------------------------------------------------------------------------
     def wants(self, topic: str, tick: int) -> bool:
         """Can a run at or after the pending tick consume ``topic`` of ``tick``? (Notes a sample's tick;
-        in realtime the first sample seen sets the first tick to run.)"""
+        the first sample seen sets the first tick to run.)"""
         if topic == SAMPLE_TOPIC and (self.newest_sample_tick is None or tick > self.newest_sample_tick):
             self.newest_sample_tick = tick
             if self.pending is None:

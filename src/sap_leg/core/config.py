@@ -35,6 +35,7 @@ __all__ = [
     "kind_word",
     "load_scenario",
     "resolve_scenario_path",
+    "with_settings",
 ]
 
 
@@ -478,3 +479,31 @@ def load_scenario(name_or_path: str, *, base: Path | None = None) -> Scenario:
             where = f"{path} ({block})"
         blocks[block] = block_from_mapping(cls, values, where)
     return Scenario(name=path.stem, description=description, source=str(path), **blocks)
+
+
+def with_settings(scenario: Scenario, settings: list[str], where: str = "--set") -> Scenario:
+    """``scenario`` with ``block.key=VALUE`` settings applied (VALUE read as YAML), each validated as a
+    scenario file's override is.
+
+    Raises:
+        ConfigError: a malformed setting, an unknown block or key, or a value the block refuses.
+    """
+    blocks: dict[str, dict[str, Any]] = {}
+    for item in settings:
+        key, sep, text = item.partition("=")
+        block, dot, name = key.partition(".")
+        if not sep or not dot or not block or not name:
+            raise ConfigError(f"{where} {item!r}: expected block.key=VALUE, e.g. controller.gamma_mass=4.0")
+        if block not in BLOCKS:
+            raise ConfigError(f"{where} {item!r}: unknown block '{block}'; expected one of {', '.join(BLOCKS)}")
+        fields = {f.name for f in dataclasses.fields(BLOCKS[block])}
+        if name not in fields:
+            raise ConfigError(f"{where} {item!r}: unknown key '{block}.{name}'; allowed keys: {', '.join(sorted(fields))}")
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = text
+        blocks.setdefault(block, dataclasses.asdict(scenario.block(block)))[name] = value
+    changed = {block: block_from_mapping(BLOCKS[block], values, f"{where} ({block})") for block, values in blocks.items()}
+    return dataclasses.replace(scenario, **changed)
+

@@ -6,6 +6,7 @@ Sub-commands:
     bag       record a live graph into a rosbag2 directory (bag record); play one back (bag play);
               summarise one (bag info); repair one whose recorder was killed (bag reindex).
     analyze   a recorded bag into the same metrics.json, trace.npz and figures as simulate.
+    replay    one node alone, fed a bag's recorded inputs tick by tick; its outputs compared with the bag's.
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
     param     get, set: the ros2 param commands (a node refuses a set, with its reason).
     report    several runs side by side in one HTML page.
@@ -263,6 +264,58 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from sap_leg.core.config import ConfigError, load_scenario, with_settings
+    from sap_leg.tools.bag_repair import BagRepairError
+    from sap_leg.tools.bag_trace import bag_custom_data
+    from sap_leg.tools.replay import NodeFailure, ReplayError, replay
+
+    who = "sapleg replay"
+    bag = _bag_dir(args.bag, who)
+    if bag is None:
+        return 2
+    if not (bag / "metadata.yaml").is_file() and not (bag / ".parts").is_dir():
+        print(f"{who}: error: {bag}: not a rosbag2 directory (no metadata.yaml)", file=sys.stderr)
+        return 2
+    custom = bag_custom_data(bag)
+    name = args.scenario or custom.get("scenario")
+    if not name:
+        print(f"{who}: error: {bag}: the bag does not name its scenario; give --scenario", file=sys.stderr)
+        return 2
+    if not (args.tolerance >= 0.0):
+        print(f"{who}: error: --tolerance {args.tolerance} is not allowed; expected a number >= 0", file=sys.stderr)
+        return 2
+    try:
+        scenario = with_settings(load_scenario(name), args.set)
+    except ConfigError as exc:
+        print(f"{who}: error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else Path("out") / "replay" / f"{bag.name}-{args.node}"
+    try:
+        with _readable(bag, who) as readable:
+            result = replay(readable, args.node, scenario, out, namespace=custom.get("namespace", "/sap/leg"), tolerance=args.tolerance,
+                            settings=args.set, recorded_mode=custom.get("mode", ""))
+    except BagRepairError as exc:
+        print(f"{who}: error: {exc}", file=sys.stderr)
+        return 2
+    except ReplayError as exc:
+        print(f"{who}: error: {exc}", file=sys.stderr)
+        return 1 if isinstance(exc, NodeFailure) else 2
+    report = result.report
+    for topic, entry in report["topics"].items():
+        worst = max(((f, v["max_abs_diff"]) for f, v in entry["fields"].items() if v["max_abs_diff"] is not None), key=lambda fv: fv[1], default=("-", None))
+        first = [v["first_differing_tick"] for v in entry["fields"].values() if v["first_differing_tick"] is not None]
+        print(f"{topic}: {entry['matched']}/{entry['expected']} matched ({entry['replayed']} replayed); "
+              f"max |difference| {worst[1] if worst[1] is not None else float('nan'):.3g} ({worst[0] if worst[1] else 'every field'})"
+              + (f", first beyond {args.tolerance:g} at tick {min(first)}" if first else ""))
+    if report["substituted_inputs"]:
+        print("inputs missing from the bag, replaced by the freshest earlier one restamped: "
+              + ", ".join(f"{t} {n}" for t, n in sorted(report["substituted_inputs"].items())))
+    print(f"{'agree' if result.agree else 'DIFFER'}: {args.node} replayed over ticks {report['ticks']['first']}..{report['ticks']['last']} "
+          f"({report['ticks']['runs']} runs) in {report['wall_s']:.2f} s; wrote {out}/replay.json, {out}/replay.png")
+    return 0 if result.agree else 1
+
+
 def _cmd_topic(args: argparse.Namespace) -> int:
     from sap_leg.tools import topic
 
@@ -383,6 +436,15 @@ def build_parser() -> argparse.ArgumentParser:
     ana.add_argument("--scenario", help="scenario of the run (default: the one the recorder stored)")
     ana.add_argument("--namespace", help="the graph's namespace (default: the one the recorder stored, or /sap/leg)")
     ana.set_defaults(func=_cmd_analyze)
+    rpl = sub.add_parser("replay", help="one node alone, fed a recording's inputs tick by tick; its outputs against the recorded ones",
+                         parents=[ros])
+    rpl.add_argument("bag", help="rosbag2 directory (the graph's recording)")
+    rpl.add_argument("--node", required=True, choices=("controller", "valve_loop", "coordinator"))
+    rpl.add_argument("--out", help="output directory (default out/replay/BAG-NODE/)")
+    rpl.add_argument("--scenario", help="scenario of the node's parameters (default: the one the recorder stored)")
+    rpl.add_argument("--set", action="append", default=[], metavar="BLOCK.KEY=VALUE", help="change a parameter (VALUE as YAML), e.g. controller.gamma_mass=4.0")
+    rpl.add_argument("--tolerance", type=float, default=0.0, help="largest |difference| that agrees (default 0: exactly)")
+    rpl.set_defaults(func=_cmd_replay)
     top = sub.add_parser("topic", help="ros2 topic commands").add_subparsers(dest="topic_command", required=True, parser_class=_Parser)
     tl = top.add_parser("list", help="topics of the graph", parents=[ros])
     tl.add_argument("-t", "--show-types", action="store_true", help="print each topic's type in brackets")
