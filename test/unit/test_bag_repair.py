@@ -163,3 +163,19 @@ def test_recovered_messages_are_the_ones_written(tmp_path: Path) -> None:
     assert sorted((topic, t) for topic, t, _ in read) == written
     q = np.array([m.position for topic, _, m in sorted(read, key=lambda r: r[1]) if topic == "/sap/leg/joint_states"])
     np.testing.assert_array_equal(q, trace["q"][:100])
+
+
+def test_a_directory_with_bags_below_it_is_not_itself_a_bag(tmp_path: Path) -> None:
+    """Only the directory's own storage files and the recorder's open parts (.parts/NAME_I/) count: a
+    directory that holds bags deeper down (``/``, ``out/``) is not taken for an unclosed bag."""
+    from sap_leg.tools.bag_repair import is_unclosed, storage_files
+
+    (tmp_path / "runs" / "a").mkdir(parents=True)
+    (tmp_path / "runs" / "a" / "a_0.mcap").write_bytes(b"\x89MCAP0\r\n")
+    assert storage_files(tmp_path) == [] and not is_unclosed(tmp_path)
+    (tmp_path / ".parts" / "x_0").mkdir(parents=True)
+    (tmp_path / ".parts" / "x_0" / "x_0.mcap").write_bytes(b"\x89MCAP0\r\n")
+    assert storage_files(tmp_path) == [tmp_path / ".parts" / "x_0" / "x_0.mcap"] and is_unclosed(tmp_path)
+    result = subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "bag", "info", str(tmp_path / "runs")], capture_output=True,
+                            text=True, timeout=60, check=False)
+    assert result.returncode == 2 and "not a rosbag2 directory (no metadata.yaml)" in result.stderr

@@ -46,7 +46,9 @@ class Recovered:
 
 def storage_files(bag: Path) -> list[Path]:
     """The bag's MCAP/sqlite3 files, in recording order (split parts included)."""
-    files = [p for p in bag.rglob("*") if p.suffix in (".mcap", ".db3") and p.is_file()]
+    # the bag's own files, and the recorder's open parts (.parts/NAME_I/): never a search of the whole
+    # tree under a directory that is not a bag (``sapleg bag info /`` walked the file system)
+    files = [p for p in (*bag.glob("*"), *bag.glob(".parts/*/*")) if p.suffix in (".mcap", ".db3") and p.is_file()]
 
     def part_index(p: Path) -> tuple[int, str]:
         tail = p.stem.rsplit("_", 1)[-1]

@@ -7,6 +7,7 @@ Sub-commands:
               summarise one (bag info); repair one whose recorder was killed (bag reindex).
     analyze   a recorded bag into the same metrics.json, trace.npz and figures as simulate.
     replay    one node alone, fed a bag's recorded inputs tick by tick; its outputs compared with the bag's.
+    foxglove  the live graph, or a bag as it plays, on the Foxglove WebSocket protocol.
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
     param     get, set: the ros2 param commands (a node refuses a set, with its reason).
     report    several runs side by side in one HTML page.
@@ -316,6 +317,39 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0 if result.agree else 1
 
 
+def _cmd_foxglove(args: argparse.Namespace) -> int:
+    from sap_leg.tools.foxglove_view import FoxgloveError, serve_bag, serve_live
+
+    who = "sapleg foxglove"
+    if args.namespace is not None and not args.namespace.startswith("/"):
+        print(f"{who}: error: --namespace must start with /, got {args.namespace!r}", file=sys.stderr)
+        return 2
+    if args.bag is None and (args.rate != 1.0 or args.loop):
+        print(f"{who}: error: --rate and --loop go with --bag", file=sys.stderr)
+        return 2
+    try:
+        if args.bag is None:
+            return serve_live(args.host, args.port, args.namespace)
+        bag = _bag_dir(args.bag, who)
+        if bag is None:
+            return 2
+        with _readable(bag, who) as readable:
+            return serve_bag(readable, args.host, args.port, args.rate, args.loop)
+    except FoxgloveError as exc:
+        print(f"{who}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"port {text!r} is not an integer") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"port {value} is not in 0..65535 (0: any free port)")
+    return value
+
+
 def _cmd_topic(args: argparse.Namespace) -> int:
     from sap_leg.tools import topic
 
@@ -445,6 +479,15 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("--set", action="append", default=[], metavar="BLOCK.KEY=VALUE", help="change a parameter (VALUE as YAML), e.g. controller.gamma_mass=4.0")
     rpl.add_argument("--tolerance", type=float, default=0.0, help="largest |difference| that agrees (default 0: exactly)")
     rpl.set_defaults(func=_cmd_replay)
+    fox = sub.add_parser("foxglove", help="the live graph (or a bag) on the Foxglove WebSocket protocol, for Foxglove or Lichtblick",
+                         parents=[ros])
+    fox.add_argument("--port", type=_port, default=8765, help="TCP port (default 8765; 0: any free port)")
+    fox.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    fox.add_argument("--namespace", help="only the topics of this graph namespace (with its /clock and /diagnostics)")
+    fox.add_argument("--bag", help="serve this rosbag2 recording as it plays instead of the live graph")
+    fox.add_argument("--rate", type=_positive("rate"), default=1.0, help="with --bag: playback rate (default 1)")
+    fox.add_argument("--loop", action="store_true", help="with --bag: play again from the start at the end")
+    fox.set_defaults(func=_cmd_foxglove)
     top = sub.add_parser("topic", help="ros2 topic commands").add_subparsers(dest="topic_command", required=True, parser_class=_Parser)
     tl = top.add_parser("list", help="topics of the graph", parents=[ros])
     tl.add_argument("-t", "--show-types", action="store_true", help="print each topic's type in brackets")

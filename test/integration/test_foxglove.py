@@ -1,0 +1,144 @@
+"""``sapleg foxglove``: the live realtime graph and a bag on the Foxglove WebSocket protocol, read by a
+client of our own (foxglove_ws: websockets + mcap_ros2), not foxglove-sdk's."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, default_sigint, fresh_domain, graph_env
+from foxglove_ws import collect
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "unit"))
+from bagfactory import write_reference_bag  # noqa: E402 - the unit tests' bag writer
+
+from sap_leg.nodes.topics import TOPICS
+
+SAPLEG = str(ROOT / ".venv" / "bin" / "sapleg")
+SERVING = re.compile(r"serving (?:\S+ on )?ws://127\.0\.0\.1:(\d+)")
+
+
+def _start(args: list[str], env: dict[str, str]) -> tuple[subprocess.Popen[str], int]:
+    """Start ``sapleg foxglove`` on a free port; its port, once it says it serves."""
+    proc = subprocess.Popen([SAPLEG, "foxglove", "--port", "0", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env, start_new_session=True)
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        match = SERVING.search(line)
+        if match:
+            return proc, int(match.group(1))
+    raise AssertionError(f"sapleg foxglove did not serve: {proc.wait()} {proc.stderr.read() if proc.stderr else ''}")
+
+
+def _stop(proc: subprocess.Popen[str]) -> tuple[int, str]:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    return proc.returncode, out
+
+
+def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(tmp_path: Path) -> None:
+    env = graph_env(fresh_domain())
+    graph = subprocess.Popen(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime",
+                              "--duration", "30", "--run-dir", str(tmp_path / "run")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True, env=env, start_new_session=True, preexec_fn=default_sigint)
+    bridge = None
+    try:
+        assert graph.stdout is not None
+        for line in graph.stdout:
+            if "graph connected" in line:
+                break
+        else:
+            raise AssertionError(f"the graph did not connect: {graph.wait()}")
+        bridge, port = _start([], env)
+        graph_topics = {f"/sap/leg/{s.name}" for s in TOPICS if not s.lockstep_only} | {"/diagnostics"}
+        session = collect(f"ws://127.0.0.1:{port}", ["/sap/leg/joint_states"], 5.0, advertised=graph_topics)
+        assert session.server_info is not None and "time" in session.server_info["capabilities"]
+        for channel in session.channels.values():  # every schema parses with an independent ROS 2 decoder
+            assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg", channel["topic"]
+            assert session.decoder(channel["topic"]) is not None, channel["topic"]
+        frames = session.frames["/sap/leg/joint_states"]
+        assert len(frames) >= 4750, len(frames)  # 95% of 5 s at 1 kHz
+        decode = session.decoder("/sap/leg/joint_states")
+        stamps = []
+        for _, payload in frames:
+            msg = decode(payload)
+            assert list(msg.name) == ["hip", "knee"] and len(msg.position) == 2
+            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        steps = np.diff(np.array(stamps))
+        assert np.all(steps > 0) and np.median(steps) == 1_000_000  # in order, one tick (1 ms) apart
+        assert len(session.times) > 0  # server time (the wall clock: a realtime graph has no /clock)
+        code, out = _stop(bridge)
+        assert code == 0 and "[foxglove] stopped" in out
+    finally:
+        if bridge is not None and bridge.poll() is None:
+            os.killpg(bridge.pid, signal.SIGKILL)
+        graph.send_signal(signal.SIGINT)
+        try:
+            graph.communicate(timeout=60)
+        finally:
+            if graph.poll() is None:
+                os.killpg(graph.pid, signal.SIGKILL)
+                graph.wait()
+
+
+def test_a_bag_is_served_as_recorded_bytes_with_the_bags_time(tmp_path: Path) -> None:
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "bag"
+    write_reference_bag(bag, seconds=0.2)
+    with Reader(bag) as reader:
+        recorded = [(ts, raw) for c, ts, raw in reader.messages() if c.topic == "/sap/leg/valve_currents"]
+        start, end = reader.start_time, reader.end_time
+    bridge, port = _start(["--bag", str(bag)], graph_env(fresh_domain()))
+    try:
+        session = collect(f"ws://127.0.0.1:{port}", ["/sap/leg/valve_currents"], 3.0)
+    finally:
+        code, out = _stop(bridge)
+    assert code == 0, out
+    assert session.frames["/sap/leg/valve_currents"] == recorded  # every message, its bytes, its recorded time
+    assert session.times and all(start <= t <= end for t in session.times)
+    assert "served" in out
+
+
+def test_a_port_in_use_exits_2_with_one_line() -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        result = subprocess.run([SAPLEG, "foxglove", "--port", str(port)], capture_output=True, text=True, timeout=60,
+                                env=graph_env(fresh_domain()), check=False)
+    assert result.returncode == 2
+    lines = [line for line in result.stderr.splitlines() if "discovery" not in line]
+    assert len(lines) == 1 and f"cannot serve on 127.0.0.1:{port}" in lines[0]
+
+
+@pytest.mark.parametrize(("args", "expected"), [
+    (["--rate", "2"], "--rate and --loop go with --bag"),
+    (["--namespace", "sap"], "--namespace must start with /"),
+    (["--port", "70000"], "port 70000 is not in 0..65535"),
+    (["--bag", "/nonexistent/bag"], "no such bag directory"),
+    (["--bag", "/"], "not a rosbag2 directory"),
+])
+def test_bad_input_exits_2_with_one_line(args: list[str], expected: str) -> None:
+    result = subprocess.run([SAPLEG, "foxglove", *args], capture_output=True, text=True, timeout=60, env=graph_env(fresh_domain()),
+                            check=False)
+    assert result.returncode == 2, result.stdout + result.stderr
+    lines = [line for line in result.stderr.splitlines() if "discovery" not in line]
+    assert len(lines) == 1 and expected in lines[0], result.stderr
+
+
+if __name__ == "__main__":
+    sys.exit(pytest.main([__file__, "-q"]))
