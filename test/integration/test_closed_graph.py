@@ -81,7 +81,7 @@ def test_a_graph_started_without_a_discovery_variable_stays_on_this_machine_and_
     assert f"launch_graph.sh: {shown}\n" in run.stdout
     assert f"start_node.sh plant: {shown}" in run.log("plant")
     assert listing.returncode == 0 and f"{NS}/joint_states" in listing.stdout.split()
-    assert f"sapleg topic list: discovery LOCALHOST, ROS_DOMAIN_ID {run.domain}" in listing.stderr
+    assert f"sapleg topic list: {shown}" in listing.stderr  # the tools run on the graph's profile too
     assert code == 130
 
 

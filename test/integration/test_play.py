@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, fresh_domain, graph_env, launch
+from conftest import ROOT, GraphRun, fresh_domain, graph_env, launch
 
 SAPLEG = str(ROOT / ".venv" / "bin" / "sapleg")
 PY = str(ROOT / ".venv" / "bin" / "python")
@@ -117,6 +117,17 @@ def test_play_with_clock_gives_a_sim_time_node_the_bags_time(realtime_bag: Path)
     assert player.returncode == 130, player.stderr
     now = int(re.search(r"now (\d+)", measured).group(1))  # type: ignore[union-attr]
     assert start <= now <= end, (start, now, end)
+
+
+def test_a_bag_that_holds_clock_plays_its_recorded_clock_not_one_of_its_own(lockstep_run: GraphRun) -> None:
+    """A lockstep recording holds the plant's /clock (graph time, 0..8 s); with --clock that one plays,
+    and no /clock of the bag's receive times (~1.8e18 ns) is made beside it."""
+    assert lockstep_run.bag is not None
+    measured, player = _play_while(lockstep_run.bag, fresh_domain(), ["--clock", "100"], [PY, "-c", SIM_TIME])
+    assert player.returncode == 130, player.stderr
+    assert "the bag holds /clock: playing its recorded clock" in player.stderr
+    now = int(re.search(r"now (\d+)", measured).group(1))  # type: ignore[union-attr]
+    assert 0 < now <= 8_000_000_000 and now % 1_000_000 == 0, now  # a tick of graph time
 
 
 def test_a_bag_of_a_plain_rclpy_talker_plays_every_message_to_a_plain_listener(tmp_path: Path) -> None:

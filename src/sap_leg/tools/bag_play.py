@@ -233,10 +233,6 @@ def _selected(reader: Any, options: PlayOptions) -> list[Any]:
 
 def play(options: PlayOptions, out: Any = sys.stderr) -> PlayResult:
     """Play the bag; raises PlayError for bad input (before anything is published)."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
-    from rclpy.signals import SignalHandlerOptions
     from rosbags.rosbag2 import Reader
 
     from sap_leg.tools.topic import message_class
@@ -266,16 +262,20 @@ def play(options: PlayOptions, out: Any = sys.stderr) -> PlayResult:
             raise PlayError(f"--start-offset {options.start_offset_s:g} s is past the bag's end ({(reader.end_time - reader.start_time) / 1e9:.3f} s)")
         stop_ns = None if options.duration_s is None else start_ns + int(round(options.duration_s * 1e9))
         bag_has_clock = any(c.topic == "/clock" for c in connections)
-        return _play(options, reader, connections, classes, overrides, start_ns, stop_ns, bag_has_clock, out,
-                     rclpy, EventsExecutor, SignalHandlerOptions, ExternalShutdownException)
+        return _play(options, reader, connections, classes, overrides, start_ns, stop_ns, bag_has_clock, out)
     finally:
         reader.close()
 
 
 def _play(options: PlayOptions, reader: Any, connections: list[Any], classes: dict[str, Any], overrides: dict[str, Any],
-          start_ns: int, stop_ns: int | None, bag_has_clock: bool, out: Any, rclpy: Any, EventsExecutor: Any,  # noqa: N803
-          SignalHandlerOptions: Any, ExternalShutdownException: Any) -> PlayResult:  # noqa: N803
+          start_ns: int, stop_ns: int | None, bag_has_clock: bool, out: Any) -> PlayResult:
+    """Publish the selected messages (see :func:`play`)."""
+    import rclpy
+    from rclpy.duration import Duration
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
     from std_srvs.srv import Trigger
 
@@ -363,8 +363,6 @@ def _play(options: PlayOptions, reader: Any, connections: list[Any], classes: di
         controls.stop = True
         spinner.join(timeout=1.0)
         for pub in publishers.values():
-            from rclpy.duration import Duration
-
             if rclpy.ok():
                 pub.wait_for_all_acked(Duration(seconds=1))
         node.destroy_node()

@@ -45,15 +45,27 @@ LOOPBACK_PROFILE = "fastdds_loopback.xml"
 def discovery(prog: str, network: bool) -> str | None:
     """Set the ROS 2 discovery of a tool that joins the graph: this machine only (LOCALHOST) unless
     ``network`` (SUBNET) or the user's own ROS_AUTOMATIC_DISCOVERY_RANGE; say which, and the domain, on
-    stderr. Returns why it cannot (a value rcl does not know), or None."""
+    stderr. Returns why it cannot (a value rcl does not know), or None.
+
+    LOCALHOST runs on the graph's own profile (config/fastdds_loopback.xml: UDP on 127.0.0.1, no shared
+    memory), as scripts/discovery.sh does for the nodes, unless the user brings a Fast DDS profile: rmw's
+    LOCALHOST adds shared memory, whose first send to an idle peer stalls every writer of the process
+    333 ms (measured: bag play at 2x sent messages up to 334 ms late while a topic hz listened)."""
+    from sap_leg.core.config import config_dir
+
     variable = "ROS_AUTOMATIC_DISCOVERY_RANGE"
     if network:
         os.environ[variable] = "SUBNET"
+        if Path(os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")).name == LOOPBACK_PROFILE:
+            del os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"]
     elif not os.environ.get(variable):
         os.environ[variable] = "LOCALHOST"
     value = os.environ[variable]
     if value not in DISCOVERY_RANGES:
         return f"{variable}={value} is not one of {', '.join(DISCOVERY_RANGES)}"
+    if value == "LOCALHOST" and not os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
+        os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_dir() / LOOPBACK_PROFILE)
+        os.environ[variable] = value = "SYSTEM_DEFAULT"
     shown = value
     if value == "SYSTEM_DEFAULT" and Path(os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")).name == LOOPBACK_PROFILE:
         shown = f"LOCALHOST (UDP on 127.0.0.1 only, config/{LOOPBACK_PROFILE})"  # a tool that launch_graph.sh started
