@@ -15,3 +15,6 @@ gamma_inertia: 0.001                  # kg m^2 s^2, P: gamma_1 = gamma_3 = gamma
 gamma_mass: 2.0                       # kg s^2/m^2, P: gamma_2 = gamma_4 = gamma_m, read as a continuous-time rate
 sliding_gain_per_s: [15.0, 15.0]      # 1/s, P: A = diag(15, 15)
 s_integration: euler                  # -, P: Appendix A eq (A2); "trapezoid" selects (A3)
+projection_enabled: false             # -, D: off, the paper's law (30); on: theta_hat kept in the box below (the standard fix of a gradient law's drift)
+theta_min: [0.0, 0.1, 0.0, 0.1]       # [kg m^2, kg, kg m^2, kg], D: no negative inertia; a 0.3 m link carrying a cylinder weighs at least 0.1 kg
+theta_max: [0.03, 3.0, 0.03, 3.0]     # [kg m^2, kg, kg m^2, kg], D: at most 3 kg a link, and m l^2/12 of that about its COM (0.0225) with margin

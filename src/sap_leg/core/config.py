@@ -238,6 +238,17 @@ class ControllerParams(_Block):
     gamma_mass: float = _spec(unit="kg s^2/m^2", doc="gamma_m: entries 2 and 4 of Gamma^-1", low=0.0, high=1.0e3)
     sliding_gain_per_s: tuple[float, float] = _spec(unit="1/s", doc="A = diag(a1, a2) of eq (24)", low=0.0, low_open=True, high=1.0e4, length=2)
     s_integration: str = _spec(unit="-", doc="Appendix A rule for s: A2 (rectangle) or A3 (trapezoid)", choices=("euler", "trapezoid"))
+    projection_enabled: bool = _spec(unit="-", doc="keep theta_hat inside [theta_min, theta_max] (projection of law (30)); off: the paper's law")
+    theta_min: tuple[float, float, float, float] = _spec(unit="kg m^2, kg, kg m^2, kg", doc="lower bounds of [I1, m1, I2, m2] for the projection", low=0.0, high=100.0, length=4)
+    theta_max: tuple[float, float, float, float] = _spec(unit="kg m^2, kg, kg m^2, kg", doc="upper bounds of [I1, m1, I2, m2] for the projection", low=0.0, high=100.0, length=4)
+
+    def check(self) -> tuple[str, Any, str] | None:
+        for i in range(4):
+            if self.theta_min[i] >= self.theta_max[i]:
+                return ("theta_max", list(self.theta_max), f"each entry above theta_min {list(self.theta_min)}")
+        if self.projection_enabled and any(not lo <= v <= hi for v, lo, hi in zip(self.theta_hat_0, self.theta_min, self.theta_max)):
+            return ("theta_hat_0", list(self.theta_hat_0), f"inside [theta_min, theta_max] = [{list(self.theta_min)}, {list(self.theta_max)}] with projection_enabled")
+        return None
 
 
 @dataclass(frozen=True)

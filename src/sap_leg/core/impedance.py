@@ -6,7 +6,8 @@ tau_d = J^T [Phi*(q, q', u) theta_hat - F_e]  (tau_c = 0: the leg model has no c
 The impedance error s follows Appendix A (A1 with A2, or with the trapezoidal A3), and stage I updates
 theta_hat = [I1, m1, I2, m2] by eq (30) with the sign of (28) corrected and the gains read as
 continuous-time rates: theta_hat += h Gamma^-1 Phi*^T s (DESIGN.md section 5). With stage I off the
-same law is the fixed law (14), (16) with theta_hat held.
+same law is the fixed law (14), (16) with theta_hat held. Optionally (``projection_enabled``, off by
+default) the update is projected onto configured physical bounds.
 
 Force conventions: F_e is the force of the ground (through the sensor) on the foot, N. The raw sensor
 reading (pad weight included) enters the feedback term of (18); the tared one enters e_F = F_d - F_e.
@@ -54,8 +55,17 @@ def impedance_step(
     adapt: bool,
     trapezoid: bool,
     geom: np.ndarray,
+    project: bool,
+    theta_lo: np.ndarray,
+    theta_hi: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One control period of the impedance law and stage I.
+
+    With ``project``, the update of (30) is projected onto the box [theta_lo, theta_hi]: Gamma is
+    diagonal, so the projection in the Gamma^-1-weighted norm of the Lyapunov function V = ... +
+    theta_tilde^T Gamma^-1 theta_tilde is the entry-wise clip; with the true theta inside the box it never
+    moves theta_hat farther from it (|theta_proj - theta| <= |theta_next - theta| entry by entry), so the
+    argument for (30) holds and theta_hat cannot drift out (e.g. to a negative mass).
 
     Returns:
         (tau_d (N m), s(k) (m/s), integr(k+1) (m/s), theta_hat(k+1), e_d(k) (m), e_F(k) (N)).
@@ -84,6 +94,8 @@ def impedance_step(
         theta_next = np.empty(4)
         for c in range(4):
             theta_next[c] = theta_hat[c] + h * gamma[c] * (phi[0, c] * s[0] + phi[1, c] * s[1])  # (30), sign of (28) corrected
+            if project:
+                theta_next[c] = min(max(theta_next[c], theta_lo[c]), theta_hi[c])
     else:
         theta_next = theta_hat.copy()
     return tau_d, s, integr_next, theta_next, e_d, e_f
@@ -101,6 +113,8 @@ class ImpedanceController:
         self._k_r = np.asarray(params.target_stiffness_n_per_m)
         self._a = np.asarray(params.sliding_gain_per_s)
         self._gamma = np.array([params.gamma_inertia, params.gamma_mass, params.gamma_inertia, params.gamma_mass])
+        self._theta_lo = np.asarray(params.theta_min, dtype=np.float64)
+        self._theta_hi = np.asarray(params.theta_max, dtype=np.float64)
         self.reset()
 
     def reset(self, theta_hat: np.ndarray | None = None) -> None:
@@ -122,7 +136,7 @@ class ImpedanceController:
             ref.x_d_m, ref.xd_d_m_s, ref.xdd_d_m_s2, ref.f_d_n,
             theta_used, self._integr, self._prev_s, self._prev_e_d, self._prev_e_f, self._has_prev,
             self._m_r, self._b_r, self._k_r, self._a, self._gamma, self.h,
-            p.stage1_enabled, p.s_integration == "trapezoid", self.geom,
+            p.stage1_enabled, p.s_integration == "trapezoid", self.geom, p.projection_enabled, self._theta_lo, self._theta_hi,
         )
         self._integr = integr
         self._prev_s, self._prev_e_d, self._prev_e_f = s, e_d, e_f
