@@ -8,6 +8,7 @@ Sub-commands:
     analyze   a recorded bag into the same metrics.json, trace.npz and figures as simulate.
     replay    one node alone, fed a bag's recorded inputs tick by tick; its outputs compared with the bag's.
     foxglove  the live graph, or a bag as it plays, on the Foxglove WebSocket protocol.
+    sweep     many reference runs over grids / random draws of scenario keys and seeds, on Dask; sweep-report: maps.
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
     param     get, set: the ros2 param commands (a node refuses a set, with its reason).
     report    several runs side by side in one HTML page.
@@ -362,6 +363,40 @@ def _port(text: str) -> int:
     return value
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from sap_leg.tools.sweep import SpecError, load_spec, sweep
+    from sap_leg.tools.sweep_report import write_sweep_report
+
+    who = "sapleg sweep"
+    if args.workers is not None and args.workers < 1:
+        print(f"{who}: error: --workers {args.workers} is not allowed; expected an integer >= 1", file=sys.stderr)
+        return 2
+    try:
+        spec = load_spec(Path(args.spec))
+        summary = sweep(spec, Path(args.out), workers=args.workers, scheduler=args.scheduler, resume=args.resume)
+    except SpecError as exc:
+        print(f"{who}: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"{'interrupted: ' if summary['interrupted'] else ''}{summary['ran']} runs in {summary['wall_s']:.1f} s "
+          f"({summary['ran'] / summary['wall_s']:.2f} runs/s), {summary['failed']} failed, {summary['done_before']} done before; "
+          f"wrote {summary['results']}")
+    if summary["interrupted"]:
+        return 130
+    print(f"wrote {write_sweep_report(Path(args.out))}")
+    return 0
+
+
+def _cmd_sweep_report(args: argparse.Namespace) -> int:
+    from sap_leg.tools.sweep_report import write_sweep_report
+
+    out = Path(args.dir)
+    if not any((out / "results.parquet").glob("part-*.parquet")):
+        print(f"sapleg sweep-report: error: {out}: no results.parquet with results (run sapleg sweep SPEC --out {out})", file=sys.stderr)
+        return 2
+    print(f"wrote {write_sweep_report(out)}")
+    return 0
+
+
 def _cmd_topic(args: argparse.Namespace) -> int:
     from sap_leg.tools import topic
 
@@ -491,6 +526,17 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("--set", action="append", default=[], metavar="BLOCK.KEY=VALUE", help="change a parameter (VALUE as YAML), e.g. controller.gamma_mass=4.0")
     rpl.add_argument("--tolerance", type=float, default=0.0, help="largest |difference| that agrees (default 0: exactly)")
     rpl.set_defaults(func=_cmd_replay)
+    swp = sub.add_parser("sweep", help="many reference runs over a grid / random draws of scenario keys and seeds, on Dask")
+    swp.add_argument("spec", help="sweep spec YAML (config/sweeps/*.yaml)")
+    swp.add_argument("--out", required=True, help="output directory (results.parquet, maps, report.html)")
+    where = swp.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, help="worker processes of a LocalCluster (default: the cores)")
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask cluster (dask scheduler / dask worker)")
+    swp.add_argument("--resume", action="store_true", help="run only the runs not yet in DIR/results.parquet")
+    swp.set_defaults(func=_cmd_sweep)
+    swr = sub.add_parser("sweep-report", help="maps of a sweep's results.parquet (PNG and report.html)")
+    swr.add_argument("dir", help="the sweep's --out directory")
+    swr.set_defaults(func=_cmd_sweep_report)
     fox = sub.add_parser("foxglove", help="the live graph (or a bag) on the Foxglove WebSocket protocol, for Foxglove or Lichtblick",
                          parents=[ros])
     fox.add_argument("--port", type=_port, default=8765, help="TCP port (default 8765; 0: any free port)")
