@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Bring up the whole graph: coordinator, controller, valve_loop, plant (and a recorder with --record).
-#   scripts/launch_graph.sh --scenario NAME --mode lockstep|realtime --duration S [--record DIR]
+#   scripts/launch_graph.sh --scenario NAME [--mode lockstep|realtime] --duration S [--record DIR]
 #                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
 #                           [--wait-for-recorders N] [--composed] [--network]
-# Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
+# --mode: lockstep (the default) or realtime. Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
 # prints a summary. A node that dies is reported at once (exit status or signal); the rest are stopped
 # and the exit status is 1, unless --keep-going keeps the others up (restart the node by hand with
@@ -17,7 +17,7 @@ set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
-scenario="" mode="" duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0
+scenario="" mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;

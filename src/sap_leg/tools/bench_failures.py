@@ -60,13 +60,18 @@ def _controller_run(work: Path, env: dict[str, str]) -> dict[str, float]:
     time.sleep(3.0)  # a benchmark: let it control for a while
     killed = time.monotonic()
     os.kill(pids["controller"], signal.SIGKILL)
-    hint = ""
+    noticed: float | None = None
+    hint: list[str] = []
     for line in proc.stderr:
         if "died:" in line and "controller" in line:
             noticed = time.monotonic() - killed
         if "restart it with " in line:
             hint = line.split("restart it with ", 1)[1].split()
             break
+    if noticed is None or not hint:
+        proc.kill()
+        raise RuntimeError(f"launch_graph.sh did not {'name the killed controller' if noticed is None else 'print the restart line'}; "
+                           f"see {run_dir / 'logs'}")
     time.sleep(0.5)
     log = work / "controller2.log"
     with log.open("w") as out:

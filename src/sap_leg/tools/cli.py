@@ -164,6 +164,16 @@ def _bag_dir(text: str, who: str) -> Path | None:
     return None
 
 
+def _not_a_bag(bag: Path, who: str) -> bool:
+    """True, after one line, when ``bag`` is neither a bag nor one its recorder left open."""
+    from sap_leg.tools.bag_repair import is_unclosed
+
+    if (bag / "metadata.yaml").is_file() or is_unclosed(bag):
+        return False
+    print(f"{who}: error: {bag}: not a rosbag2 directory (no metadata.yaml)", file=sys.stderr)
+    return True
+
+
 @contextlib.contextmanager
 def _readable(bag: Path, who: str) -> Iterator[Path]:
     """``bag`` itself, or for a bag its recorder did not close, a closed copy of what it holds (in a
@@ -253,6 +263,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     bag = _bag_dir(args.bag, "sapleg analyze")
     if bag is None:
         return 2
+    if _not_a_bag(bag, "sapleg analyze"):
+        return 2
     custom = bag_custom_data(bag)
     name = args.scenario or custom.get("scenario")
     if not name:
@@ -288,8 +300,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     bag = _bag_dir(args.bag, who)
     if bag is None:
         return 2
-    if not (bag / "metadata.yaml").is_file() and not (bag / ".parts").is_dir():
-        print(f"{who}: error: {bag}: not a rosbag2 directory (no metadata.yaml)", file=sys.stderr)
+    if _not_a_bag(bag, who):
         return 2
     custom = bag_custom_data(bag)
     name = args.scenario or custom.get("scenario")

@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     metrics = []
     for d in dirs:
         m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
-        m["label"] = d.name if d.name != m.get("scenario") else m.get("scenario")
+        m["label"] = d.name
         metrics.append(m)
     print(format_summary(metrics))
     return 0

@@ -9,6 +9,7 @@ from collections import deque
 from typing import Any
 
 import numpy as np
+from rclpy.executors import ExternalShutdownException
 
 __all__ = ["echo", "hz", "info", "list_topics", "matched_qos", "message_class"]
 
@@ -82,13 +83,18 @@ class _Session:
                 break
         return [(n, list(t)) for n, t, _, _ in (seen or [])]
 
-    def wait_for_publisher(self, topic: str, timeout_s: float) -> str | None:
-        """The topic's type once it has a publisher, or None after ``timeout_s``."""
+    def wait_for_publisher(self, topic: str, timeout_s: float, who: str = "sapleg topic") -> str | None:
+        """The topic's type once it has a publisher, or None after ``timeout_s``; says on stderr that it
+        waits when the first look finds none (as ros2's "does not appear to be published yet")."""
         end = time.monotonic() + timeout_s
+        said = False
         while time.monotonic() < end:
             for name, types in self.node.get_topic_names_and_types():
                 if name == topic and self.node.count_publishers(topic) > 0:
                     return types[0]
+            if not said:
+                print(f"{who}: waiting for a publisher of {topic}", file=sys.stderr, flush=True)
+                said = True
             self.spin_for(0.05)
         return None
 
@@ -135,7 +141,7 @@ def echo(topic: str, *, once: bool, field: str | None, csv: bool, timeout_s: flo
 
     session = _Session()
     try:
-        msgtype = session.wait_for_publisher(topic, timeout_s if timeout_s is not None else 3600.0)
+        msgtype = session.wait_for_publisher(topic, timeout_s if timeout_s is not None else 3600.0, "sapleg topic echo")
         if msgtype is None:
             print(f"sapleg topic echo: no publisher on {topic} within {timeout_s:g} s", file=sys.stderr)
             return 1
@@ -170,7 +176,7 @@ def echo(topic: str, *, once: bool, field: str | None, csv: bool, timeout_s: flo
             if timeout_s is not None and received["n"] == 0 and time.monotonic() - start > timeout_s:
                 print(f"sapleg topic echo: no message on {topic} within {timeout_s:g} s", file=sys.stderr)
                 return 1
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or SIGTERM (rclpy shuts the context down)
         return 0
     finally:
         session.close()
@@ -181,7 +187,7 @@ def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 
     """``topic hz TOPIC``: receive rate over the last ``window`` messages, printed every second."""
     session = _Session()
     try:
-        msgtype = session.wait_for_publisher(topic, timeout_s)
+        msgtype = session.wait_for_publisher(topic, timeout_s, "sapleg topic hz")
         if msgtype is None:
             print(f"sapleg topic hz: no publisher on {topic} within {timeout_s:g} s", file=sys.stderr)
             return 1
@@ -201,7 +207,7 @@ def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 
                 print("no new messages", flush=True)
             if duration_s is not None and time.monotonic() - start >= duration_s:
                 break
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or SIGTERM
         pass
     finally:
         session.close()
