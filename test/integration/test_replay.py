@@ -35,6 +35,13 @@ def test_each_node_reproduces_its_lockstep_outputs_exactly(lockstep_run: GraphRu
         assert entry["expected"] == entry["replayed"] == entry["matched"] == RUNS[node], topic
         assert all(field["max_abs_diff"] == 0.0 for field in entry["fields"].values()), (topic, entry["fields"])
     assert (tmp_path / "replay.png").stat().st_size > 20_000
+    from rosbags.rosbag2 import Reader
+
+    with Reader(tmp_path / "replayed_bag") as replayed, Reader(lockstep_run.bag) as recorded:  # what it published, byte for byte
+        names = {f"/sap/leg/{t}" for t in OUTPUTS[node]}
+        ours = sorted((c.topic, raw) for c, _, raw in replayed.messages() if c.topic in names)
+        theirs = sorted((c.topic, raw) for c, _, raw in recorded.messages() if c.topic in names)
+    assert ours == theirs and len(ours) == RUNS[node] * len(OUTPUTS[node])
 
 
 def test_a_changed_mass_gain_moves_the_mass_estimates_and_torques_only(lockstep_run: GraphRun, tmp_path: Path) -> None:

@@ -19,7 +19,8 @@ freshest value held; those are counted per topic in ``replay.json``.
 Writes ``DIR/replay.json`` (per output topic: messages expected (recorded in the replayed ticks),
 replayed, matched (every field within the tolerance); per field: max |difference| and the first tick
 where it exceeds the tolerance) and ``DIR/replay.png`` (recorded vs replayed outputs and their
-difference). ``agree`` is true when every recorded output of the replayed ticks is matched.
+difference), and what the node published as ``DIR/replayed_bag`` (rosbag2 MCAP, the recording's topic
+names). ``agree`` is true when every recorded output of the replayed ticks is matched.
 """
 
 from __future__ import annotations
@@ -146,6 +147,7 @@ def replay(bag: Path, node: str, scenario: Any, out_dir: Path, *, namespace: str
         "tolerance": tolerance, "agree": agree, "ticks": {"first": run_ticks[0], "last": run_ticks[-1], "runs": len(run_ticks)},
         "substituted_inputs": substituted, "wall_s": round(wall_s, 3), "node_log": str(log), **report,
     }
+    report["replayed_bag"] = str(_write_outputs(out_dir / "replayed_bag", namespace, outputs, specs, replayed, scenario.name, node))
     (out_dir / "replay.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     _figure(out_dir / "replay.png", node, outputs, specs, rec_values, rep_values, schedule.tick_s, tolerance)
     return ReplayResult(report=report, agree=agree, out_dir=out_dir, recorded=rec_values, replayed=rep_values)
@@ -240,6 +242,34 @@ def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, schedule: Any, ti
                 n.destroy_node()
             rclpy.try_shutdown()
     return got, substituted, wall_s, log
+
+
+def _write_outputs(bag: Path, namespace: str, outputs: list[str], specs: dict[str, Any], replayed: dict[str, dict[int, bytes]],
+                   scenario: str, node: str) -> Path:
+    """What the node published, as a rosbag2 MCAP bag under the recording's topic names (log time: the
+    message's graph time), replacing an earlier one."""
+    import shutil
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from sap_leg.nodes import wire
+    from sap_leg.tools.schemas import typestore
+
+    if bag.exists():
+        shutil.rmtree(bag)
+    store = typestore()
+    writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    try:
+        for key, value in (("scenario", scenario), ("mode", "replay"), ("namespace", namespace), ("node", node)):
+            writer.set_custom_data(key, value)
+        connections = {t: writer.add_connection(f"{namespace.rstrip('/')}/{t}", specs[t].type_name, typestore=store) for t in outputs}
+        messages = sorted((wire.stamp_ns(data), t, data) for t in outputs for data in replayed[t].values())
+        for stamp, topic, data in messages:
+            writer.write(connections[topic], stamp, data)
+    finally:
+        writer.close()
+    return bag
 
 
 def _first(messages: dict[int, bytes]) -> bytes | None:
