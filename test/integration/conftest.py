@@ -3,10 +3,12 @@ process group, and is torn down (whole group killed) whatever happens; no orphan
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import signal
 import subprocess
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +38,21 @@ def graph_env(domain: int, discovery: str | None = "LOCALHOST") -> dict[str, str
     if discovery is not None:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
     return env
+
+
+@contextlib.contextmanager
+def background(cmd: list[str], env: dict[str, str] | None = None, **popen: object) -> Iterator[subprocess.Popen[str]]:
+    """``cmd`` running in its own process group (stdout and stderr as text pipes unless given) for the
+    ``with`` block; whatever ends the block, a group still running is killed."""
+    popen.setdefault("stdout", subprocess.PIPE)
+    popen.setdefault("stderr", subprocess.PIPE)
+    proc = subprocess.Popen(cmd, text=True, env=env, start_new_session=True, **popen)  # type: ignore[call-overload]
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
 
 
 @dataclass

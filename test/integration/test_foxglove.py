@@ -3,17 +3,17 @@ client of our own (foxglove_ws: websockets + mcap_ros2), not foxglove-sdk's."""
 
 from __future__ import annotations
 
-import os
 import re
 import signal
 import socket
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
-from conftest import ROOT, default_sigint, fresh_domain, graph_env
+from conftest import ROOT, background, default_sigint, fresh_domain, graph_env
 from foxglove_ws import collect
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "unit"))
@@ -25,73 +25,62 @@ SAPLEG = str(ROOT / ".venv" / "bin" / "sapleg")
 SERVING = re.compile(r"serving (?:\S+ on )?ws://127\.0\.0\.1:(\d+)")
 
 
-def _start(args: list[str], env: dict[str, str]) -> tuple[subprocess.Popen[str], int]:
-    """Start ``sapleg foxglove`` on a free port; its port, once it says it serves."""
-    proc = subprocess.Popen([SAPLEG, "foxglove", "--port", "0", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, start_new_session=True)
+def _bridge(args: list[str], env: dict[str, str]) -> Any:
+    """``sapleg foxglove`` on a free port, for a ``with`` block (sap_leg's conftest.background)."""
+    return background([SAPLEG, "foxglove", "--port", "0", *args], env)
+
+
+def _port(proc: subprocess.Popen[str]) -> int:
+    """The port it serves on, once it says so."""
     assert proc.stdout is not None
     for line in proc.stdout:
         match = SERVING.search(line)
         if match:
-            return proc, int(match.group(1))
+            return int(match.group(1))
     raise AssertionError(f"sapleg foxglove did not serve: {proc.wait()} {proc.stderr.read() if proc.stderr else ''}")
 
 
 def _stop(proc: subprocess.Popen[str]) -> tuple[int, str]:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        out, _ = proc.communicate(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
+    """Ctrl-C; its exit status and the rest of its stdout."""
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
     return proc.returncode, out
 
 
 def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(tmp_path: Path) -> None:
     env = graph_env(fresh_domain())
-    graph = subprocess.Popen(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime",
-                              "--duration", "30", "--run-dir", str(tmp_path / "run")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True, env=env, start_new_session=True, preexec_fn=default_sigint)
-    bridge = None
-    try:
+    launch_cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration", "30",
+                  "--run-dir", str(tmp_path / "run")]
+    with background(launch_cmd, env, preexec_fn=default_sigint) as graph:
         assert graph.stdout is not None
         for line in graph.stdout:
             if "graph connected" in line:
                 break
         else:
             raise AssertionError(f"the graph did not connect: {graph.wait()}")
-        bridge, port = _start([], env)
-        graph_topics = {f"/sap/leg/{s.name}" for s in TOPICS if not s.lockstep_only} | {"/diagnostics"}
-        session = collect(f"ws://127.0.0.1:{port}", ["/sap/leg/joint_states"], 5.0, advertised=graph_topics)
-        assert session.server_info is not None and "time" in session.server_info["capabilities"]
-        for channel in session.channels.values():  # every schema parses with an independent ROS 2 decoder
-            assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg", channel["topic"]
-            assert session.decoder(channel["topic"]) is not None, channel["topic"]
-        frames = session.frames["/sap/leg/joint_states"]
-        assert len(frames) >= 4750, len(frames)  # 95% of 5 s at 1 kHz
-        decode = session.decoder("/sap/leg/joint_states")
-        stamps = []
-        for _, payload in frames:
-            msg = decode(payload)
-            assert list(msg.name) == ["hip", "knee"] and len(msg.position) == 2
-            stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
-        steps = np.diff(np.array(stamps))
-        assert np.all(steps > 0) and np.median(steps) == 1_000_000  # in order, one tick (1 ms) apart
-        assert len(session.times) > 0  # server time (the wall clock: a realtime graph has no /clock)
-        code, out = _stop(bridge)
-        assert code == 0 and "[foxglove] stopped" in out
-    finally:
-        if bridge is not None and bridge.poll() is None:
-            os.killpg(bridge.pid, signal.SIGKILL)
+        with _bridge([], env) as bridge:
+            port = _port(bridge)
+            graph_topics = {f"/sap/leg/{s.name}" for s in TOPICS if not s.lockstep_only} | {"/diagnostics"}
+            session = collect(f"ws://127.0.0.1:{port}", ["/sap/leg/joint_states"], 5.0, advertised=graph_topics)
+            code, out = _stop(bridge)
         graph.send_signal(signal.SIGINT)
-        try:
-            graph.communicate(timeout=60)
-        finally:
-            if graph.poll() is None:
-                os.killpg(graph.pid, signal.SIGKILL)
-                graph.wait()
+        graph.communicate(timeout=60)
+    assert session.server_info is not None and "time" in session.server_info["capabilities"]
+    for channel in session.channels.values():  # every schema parses with an independent ROS 2 decoder
+        assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg", channel["topic"]
+        assert session.decoder(channel["topic"]) is not None, channel["topic"]
+    frames = session.frames["/sap/leg/joint_states"]
+    assert len(frames) >= 4750, len(frames)  # 95% of 5 s at 1 kHz
+    decode = session.decoder("/sap/leg/joint_states")
+    stamps = []
+    for _, payload in frames:
+        msg = decode(payload)
+        assert list(msg.name) == ["hip", "knee"] and len(msg.position) == 2
+        stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+    steps = np.diff(np.array(stamps))
+    assert np.all(steps > 0) and np.median(steps) == 1_000_000  # in order, one tick (1 ms) apart
+    assert len(session.times) > 0  # server time (the wall clock: a realtime graph has no /clock)
+    assert code == 0 and "[foxglove] stopped" in out
 
 
 def test_a_bag_is_served_as_recorded_bytes_with_the_bags_time(tmp_path: Path) -> None:
@@ -102,10 +91,8 @@ def test_a_bag_is_served_as_recorded_bytes_with_the_bags_time(tmp_path: Path) ->
     with Reader(bag) as reader:
         recorded = [(ts, raw) for c, ts, raw in reader.messages() if c.topic == "/sap/leg/valve_currents"]
         start, end = reader.start_time, reader.end_time
-    bridge, port = _start(["--bag", str(bag)], graph_env(fresh_domain()))
-    try:
-        session = collect(f"ws://127.0.0.1:{port}", ["/sap/leg/valve_currents"], 3.0)
-    finally:
+    with _bridge(["--bag", str(bag)], graph_env(fresh_domain())) as bridge:
+        session = collect(f"ws://127.0.0.1:{_port(bridge)}", ["/sap/leg/valve_currents"], 3.0)
         code, out = _stop(bridge)
     assert code == 0, out
     assert session.frames["/sap/leg/valve_currents"] == recorded  # every message, its bytes, its recorded time

@@ -5,7 +5,6 @@ wait is on an output line or a process's end."""
 
 from __future__ import annotations
 
-import os
 import re
 import signal
 import subprocess
@@ -14,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import ROOT, GraphRun, fresh_domain, graph_env, launch
+from conftest import ROOT, GraphRun, background, fresh_domain, graph_env, launch
 
 SAPLEG = str(ROOT / ".venv" / "bin" / "sapleg")
 PY = str(ROOT / ".venv" / "bin" / "python")
@@ -78,16 +77,10 @@ def _play_while(bag: Path, domain: int, play_args: list[str], measure: list[str]
     """Run ``bag play --loop`` in the background while ``measure`` runs to its end; then Ctrl-C the
     player (it must stop cleanly, 130). Returns the measurement's output and the player's result."""
     env = _env(domain)
-    player = subprocess.Popen([SAPLEG, "bag", "play", str(bag), "--loop", *play_args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                              text=True, env=env, start_new_session=True)
-    try:
+    with background([SAPLEG, "bag", "play", str(bag), "--loop", *play_args], env) as player:
         measured = subprocess.run(measure, capture_output=True, text=True, env=env, timeout=120, check=False)
         player.send_signal(signal.SIGINT)
         out, err = player.communicate(timeout=30)
-    finally:
-        if player.poll() is None:
-            os.killpg(player.pid, signal.SIGKILL)
-            player.wait()
     return measured.stdout + measured.stderr, subprocess.CompletedProcess(player.args, player.returncode, out, err)
 
 
@@ -136,31 +129,19 @@ def test_a_bag_of_a_plain_rclpy_talker_plays_every_message_to_a_plain_listener(t
     n = 300
     env = _env(fresh_domain())
     bag = tmp_path / "chatter"
-    recorder = subprocess.Popen([SAPLEG, "bag", "record", "/chatter", "-o", str(bag), "-s", "sqlite3"], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
-    try:
+    with background([SAPLEG, "bag", "record", "/chatter", "-o", str(bag), "-s", "sqlite3"], env) as recorder:
         talker = subprocess.run([PY, "-c", TALKER, str(n)], capture_output=True, text=True, env=env, timeout=120, check=False)
         assert talker.returncode == 0, talker.stderr
         recorder.send_signal(signal.SIGINT)
         rec_out, rec_err = recorder.communicate(timeout=30)
-    finally:
-        if recorder.poll() is None:
-            os.killpg(recorder.pid, signal.SIGKILL)
-            recorder.wait()
     assert recorder.returncode == 0, rec_err
     assert f"/chatter: {n}" in rec_out
-    listener = subprocess.Popen([PY, "-c", LISTENER, str(n)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                                start_new_session=True)
-    try:
+    with background([PY, "-c", LISTENER, str(n)], env) as listener:
         assert listener.stdout is not None
         assert listener.stdout.readline().strip() == "listening"
         played = subprocess.run([SAPLEG, "bag", "play", str(bag), "--wait-for-subscribers"], capture_output=True, text=True, env=env,
                                 timeout=120, check=False)
         out, _ = listener.communicate(timeout=60)
-    finally:
-        if listener.poll() is None:
-            os.killpg(listener.pid, signal.SIGKILL)
-            listener.wait()
     assert played.returncode == 0, played.stderr
     assert f"played {n} messages on 1 topics" in played.stdout
     assert out.split("\n")[:n] == [f"hello {i}" for i in range(n)]

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from conftest import ROOT
+from conftest import ROOT, background
 
 SAPLEG = str(ROOT / ".venv" / "bin" / "sapleg")
 DASK = str(ROOT / ".venv" / "bin" / "dask")
@@ -62,10 +62,8 @@ def test_the_nominal_row_is_simulates_metrics_and_the_maps_are_written(tmp_path:
 
 def test_a_worker_killed_mid_sweep_loses_no_run_and_writes_none_twice(tmp_path: Path) -> None:
     spec = _spec(tmp_path, "scenario: stage12\nduration_s: 3\nseeds: 8\ngrid:\n  plant.force_noise_n: [0.0, 0.3, 0.6]\n")
-    proc = subprocess.Popen([SAPLEG, "sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "2"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     killed = None
-    try:
+    with background([SAPLEG, "sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "2"]) as proc:
         assert proc.stderr is not None
         for line in proc.stderr:
             match = re.search(r"worker pids (\d+) (\d+)", line)
@@ -75,10 +73,6 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_writes_none_twice(tmp_path: 
                 os.kill(killed, signal.SIGKILL)
                 break
         out, err = proc.communicate(timeout=600)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
     assert killed is not None
     assert proc.returncode == 0, err
     rows = _rows(tmp_path / "out")

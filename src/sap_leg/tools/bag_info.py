@@ -31,6 +31,8 @@ def bag_info(bag: Path, shown_as: Path | None = None) -> int:
     """
     from rosbags.rosbag2 import Reader
 
+    from sap_leg.tools.bag_trace import read_error
+
     if not (bag / "metadata.yaml").is_file():
         print(f"sapleg bag info: error: {shown_as or bag}: not a rosbag2 directory (no metadata.yaml)", file=sys.stderr)
         return 2
@@ -52,6 +54,6 @@ def bag_info(bag: Path, shown_as: Path | None = None) -> int:
                 lines.append(f"Topic: {topic} | Type: {meta.msgtype} | Count: {meta.msgcount} | Rate: {rate:.1f} Hz | Serialization Format: cdr")
             print("Topic information: " + ("\n                   ".join(lines) if lines else "(none)"))
     except Exception as exc:  # rosbags raises several reader errors for damaged files
-        print(f"sapleg bag info: error: {shown_as or bag}: cannot read the bag: {exc}", file=sys.stderr)
+        print(f"sapleg bag info: error: {read_error(shown_as or bag, exc)}", file=sys.stderr)
         return 2
     return 0

@@ -233,20 +233,13 @@ def _selected(reader: Any, options: PlayOptions) -> list[Any]:
 
 def play(options: PlayOptions, out: Any = sys.stderr) -> PlayResult:
     """Play the bag; raises PlayError for bad input (before anything is published)."""
-    from rosbags.rosbag2 import Reader
-
+    from sap_leg.tools.bag_trace import open_bag
     from sap_leg.tools.topic import message_class
 
     bag = options.bag
-    if not (bag / "metadata.yaml").is_file():
-        raise PlayError(f"{bag}: not a rosbag2 directory (no metadata.yaml)")
-    overrides = qos_overrides(options.qos_overrides_path) if options.qos_overrides_path else {}
+    reader = open_bag(bag, PlayError)
     try:
-        reader = Reader(bag)
-        reader.open()
-    except Exception as exc:  # rosbags raises several reader errors for damaged files
-        raise PlayError(f"{bag}: cannot read the bag: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
-    try:
+        overrides = qos_overrides(options.qos_overrides_path) if options.qos_overrides_path else {}
         connections = _selected(reader, options)
         classes: dict[str, Any] = {}
         for connection in connections:

@@ -17,7 +17,7 @@ import numpy as np
 from sap_leg.core.config import Scenario
 from sap_leg.core.trace import TraceRecorder
 
-__all__ = ["BagError", "BagTrace", "bag_custom_data", "trace_from_bag"]
+__all__ = ["BagError", "BagTrace", "bag_custom_data", "open_bag", "read_error", "trace_from_bag"]
 
 SENSOR_TOPICS = ("joint_states", "foot_wrench", "actuator_state", "contact")
 HELD_TOPICS = ("reference", "ground_estimate", "torque_command", "parameter_estimate", "valve_currents")
@@ -25,6 +25,28 @@ HELD_TOPICS = ("reference", "ground_estimate", "torque_command", "parameter_esti
 
 class BagError(Exception):
     """A bag that cannot be analysed; the message is one line for the user."""
+
+
+def read_error(bag: Path, exc: Exception, error: type[Exception] = BagError) -> Exception:
+    """``error`` saying in one line why rosbags could not read ``bag`` (its errors for damaged files
+    span several lines: a YAML parser's context, say)."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return error(f"{bag}: cannot read the bag: {text}")
+
+
+def open_bag(bag: Path, error: type[Exception] = BagError) -> Any:
+    """An opened rosbags Reader of ``bag`` (close it), or ``error`` with one line: not a rosbag2
+    directory, or one rosbags cannot read."""
+    from rosbags.rosbag2 import Reader
+
+    if not (bag / "metadata.yaml").is_file():
+        raise error(f"{bag}: not a rosbag2 directory (no metadata.yaml)")
+    try:
+        reader = Reader(bag)
+        reader.open()
+    except Exception as exc:  # rosbags raises several reader errors for damaged files
+        raise read_error(bag, exc, error) from None
+    return reader
 
 
 @dataclass(frozen=True)
@@ -121,7 +143,7 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
     except BagError:
         raise
     except Exception as exc:  # rosbags raises several reader errors for damaged files
-        raise BagError(f"{bag}: cannot read the bag: {exc}") from None
+        raise read_error(bag, exc) from None
     ticks = np.array(sorted(set(msgs["joint_states"]) & set(msgs["foot_wrench"]) & set(msgs["actuator_state"]) & set(msgs["contact"])), dtype=np.int64)
     if ticks.size == 0:
         raise BagError(f"{bag}: no tick has all of {', '.join(SENSOR_TOPICS)}")

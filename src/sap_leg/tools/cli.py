@@ -164,6 +164,22 @@ def _bag_dir(text: str, who: str) -> Path | None:
     return None
 
 
+def _graph_bag(text: str, scenario: str | None, who: str) -> tuple[Path, dict[str, str], str] | None:
+    """A graph's recording named on the command line: (its directory, its custom data, its scenario:
+    ``scenario`` or the one the recorder stored), or None after one line saying why not."""
+    from sap_leg.tools.bag_trace import bag_custom_data
+
+    bag = _bag_dir(text, who)
+    if bag is None or _not_a_bag(bag, who):
+        return None
+    custom = bag_custom_data(bag)
+    name = scenario or custom.get("scenario")
+    if not name:
+        print(f"{who}: error: {bag}: the bag does not name its scenario; give --scenario", file=sys.stderr)
+        return None
+    return bag, custom, name
+
+
 def _not_a_bag(bag: Path, who: str) -> bool:
     """True, after one line, when ``bag`` is neither a bag nor one its recorder left open."""
     from sap_leg.tools.bag_repair import is_unclosed
@@ -257,19 +273,13 @@ def _cmd_bag_reindex(args: argparse.Namespace) -> int:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario
     from sap_leg.tools.bag_repair import BagRepairError
-    from sap_leg.tools.bag_trace import BagError, bag_custom_data, trace_from_bag
+    from sap_leg.tools.bag_trace import BagError, trace_from_bag
     from sap_leg.tools.outputs import write_run_outputs
 
-    bag = _bag_dir(args.bag, "sapleg analyze")
-    if bag is None:
+    found = _graph_bag(args.bag, args.scenario, "sapleg analyze")
+    if found is None:
         return 2
-    if _not_a_bag(bag, "sapleg analyze"):
-        return 2
-    custom = bag_custom_data(bag)
-    name = args.scenario or custom.get("scenario")
-    if not name:
-        print(f"sapleg analyze: error: {bag}: the bag does not name its scenario; give --scenario", file=sys.stderr)
-        return 2
+    bag, custom, name = found
     try:
         scenario = load_scenario(name)
         with _readable(bag, "sapleg analyze") as readable:
@@ -293,20 +303,13 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 def _cmd_replay(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario, with_settings
     from sap_leg.tools.bag_repair import BagRepairError
-    from sap_leg.tools.bag_trace import bag_custom_data
     from sap_leg.tools.replay import NodeFailure, ReplayError, replay
 
     who = "sapleg replay"
-    bag = _bag_dir(args.bag, who)
-    if bag is None:
+    found = _graph_bag(args.bag, args.scenario, who)
+    if found is None:
         return 2
-    if _not_a_bag(bag, who):
-        return 2
-    custom = bag_custom_data(bag)
-    name = args.scenario or custom.get("scenario")
-    if not name:
-        print(f"{who}: error: {bag}: the bag does not name its scenario; give --scenario", file=sys.stderr)
-        return 2
+    bag, custom, name = found
     if not (args.tolerance >= 0.0):
         print(f"{who}: error: --tolerance {args.tolerance} is not allowed; expected a number >= 0", file=sys.stderr)
         return 2
@@ -469,6 +472,8 @@ def _cmd_bag_info(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
+    from sap_leg.core.schedule import BLOCKS
+
     parser = _Parser(prog="sapleg", description="SAP pneumatic leg: adaptive impedance control stack")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     ros = _Parser(add_help=False)  # the commands that join the graph
@@ -531,7 +536,7 @@ def build_parser() -> argparse.ArgumentParser:
     rpl = sub.add_parser("replay", help="one node alone, fed a recording's inputs tick by tick; its outputs against the recorded ones",
                          parents=[ros])
     rpl.add_argument("bag", help="rosbag2 directory (the graph's recording)")
-    rpl.add_argument("--node", required=True, choices=("controller", "valve_loop", "coordinator"))
+    rpl.add_argument("--node", required=True, choices=BLOCKS)
     rpl.add_argument("--out", help="output directory (default out/replay/BAG-NODE/)")
     rpl.add_argument("--scenario", help="scenario of the node's parameters (default: the one the recorder stored)")
     rpl.add_argument("--set", action="append", default=[], metavar="BLOCK.KEY=VALUE", help="change a parameter (VALUE as YAML), e.g. controller.gamma_mass=4.0")
@@ -602,7 +607,11 @@ def main(argv: list[str] | None = None) -> int:
         if problem:
             print(f"sapleg {command}: error: {problem}", file=sys.stderr)
             return 2
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:  # Ctrl-C (or SIGTERM in a topic command) where the command has no stop of its own
+        print(f"sapleg {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -166,20 +166,13 @@ def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdou
 def serve_bag(bag: Path, host: str, port: int, rate: float, loop: bool, out: Any = sys.stdout) -> int:
     """Serve ``bag`` as it plays (from the first client's subscription on; with ``loop`` again and
     again), until SIGINT/SIGTERM; returns the exit status."""
-    from rosbags.rosbag2 import Reader
-
-    from sap_leg.tools.schemas import typestore
-
     import foxglove
 
-    if not (bag / "metadata.yaml").is_file():
-        raise FoxgloveError(f"{bag}: not a rosbag2 directory (no metadata.yaml)")
+    from sap_leg.tools.bag_trace import open_bag
+    from sap_leg.tools.schemas import typestore
+
     store = typestore()
-    try:
-        reader = Reader(bag)
-        reader.open()
-    except Exception as exc:  # rosbags raises several reader errors for damaged files
-        raise FoxgloveError(f"{bag}: cannot read the bag: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    reader = open_bag(bag, FoxgloveError)
     try:
         channels: dict[int, Any] = {}
         for connection in reader.connections:

@@ -1,7 +1,7 @@
 """``sapleg replay``: one node of the graph alone, fed the inputs a recording holds, tick by tick, its
 outputs compared with the recorded ones field by field.
 
-The node (controller, valve_loop or coordinator) runs as its own process in lockstep mode with the
+The node (controller, valve_loop or coordinator) runs as its own process (scripts/start_node.sh) in lockstep mode with the
 scenario's parameters (the bag's, unless given; ``--set block.key=VALUE`` changes them), in a namespace
 of its own (``/sapleg_replay_<pid>``, with its /clock and /diagnostics inside) so that a graph running on
 the same domain neither hears it nor is heard. The replay process plays the node's upstream publishers
@@ -25,6 +25,7 @@ names). ``agree`` is true when every recorded output of the replayed ticks is ma
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
@@ -39,9 +40,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["REPLAYABLE", "NodeFailure", "ReplayError", "ReplayResult", "replay"]
+from sap_leg.core.schedule import BLOCKS
 
-REPLAYABLE = ("controller", "valve_loop", "coordinator")
+__all__ = ["REPLAYABLE", "NodeFailure", "ReplayError", "ReplayResult", "feed_plan", "replay"]
+
+ROOT = Path(__file__).resolve().parents[3]
+
+REPLAYABLE = BLOCKS
+"""The nodes a replay can run: the schedule's blocks (the plant runs on their outputs, not replayed)."""
 START_TIMEOUT_S = 60.0
 """Wall time (s) the node may take to start and match the replay's endpoints."""
 ANSWER_TIMEOUT_S = 30.0
@@ -71,14 +77,13 @@ class ReplayResult:
 
 def _read_bag(bag: Path, namespace: str, topics: list[str], tick_ns: int) -> dict[str, dict[int, bytes]]:
     """topic (relative) -> tick -> the first recorded message of that tick (bytes)."""
-    from rosbags.rosbag2 import Reader
-
     from sap_leg.nodes import wire
+    from sap_leg.tools.bag_trace import open_bag, read_error
 
     names = {f"{namespace.rstrip('/')}/{t}": t for t in topics}
     out: dict[str, dict[int, bytes]] = {t: {} for t in topics}
     try:
-        with Reader(bag) as reader:
+        with contextlib.closing(open_bag(bag, ReplayError)) as reader:  # opened already
             present = {c.topic for c in reader.connections}
             missing = [name for name in names if name not in present]
             if missing:
@@ -91,7 +96,7 @@ def _read_bag(bag: Path, namespace: str, topics: list[str], tick_ns: int) -> dic
     except ReplayError:
         raise
     except Exception as exc:  # rosbags raises several reader errors for damaged files
-        raise ReplayError(f"{bag}: cannot read the bag: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+        raise read_error(bag, exc, ReplayError) from None
     return out
 
 
@@ -101,6 +106,41 @@ def _restamped(data: bytes, tick: int, tick_ns: int) -> bytes:
 
     sec, nanosec = wire.stamp_of(tick, tick_ns)
     return data[:4] + struct.pack("<iI", sec, nanosec) + data[12:]
+
+
+def feed_plan(schedule: Any, node: str, run_ticks: list[int], recorded: dict[str, dict[int, bytes]],
+              tick_ns: int) -> tuple[list[tuple[int, list[tuple[str, bytes]]]], dict[str, int]]:
+    """What to send the node before each of its run ticks: [(tick, [(topic, bytes), ...])], every input
+    the schedule names for the tick (sap_leg.core.schedule), in its order, each (topic, tick) once (the
+    ticks of a topic's needs only grow: a valve loop needs one torque command for several ticks); and
+    the number of inputs the recording lacked per topic, sent as the freshest earlier message of their
+    topic restamped (the first one, before any).
+
+    Raises:
+        ReplayError: a topic the node needs with no message at all in the recording.
+    """
+    last: dict[str, int] = {}
+    held: dict[str, bytes] = {}
+    substituted: dict[str, int] = {}
+    plan = []
+    for tick in run_ticks:
+        messages = []
+        for topic, needed in schedule.inputs(node, tick):
+            if needed <= last.get(topic, -1):
+                continue
+            data = recorded[topic].get(needed)
+            if data is None:
+                base = held.get(topic) or _first(recorded[topic])
+                if base is None:
+                    raise ReplayError(f"the bag has no {topic} message at all: the {node} cannot run")
+                data = _restamped(base, needed, tick_ns)
+                substituted[topic] = substituted.get(topic, 0) + 1
+            else:
+                held[topic] = data
+            messages.append((topic, data))
+            last[topic] = needed
+        plan.append((tick, messages))
+    return plan, substituted
 
 
 def _decoded(type_name: str, data: bytes) -> tuple[Any, ...]:
@@ -137,10 +177,10 @@ def replay(bag: Path, node: str, scenario: Any, out_dir: Path, *, namespace: str
     if not answered:
         raise ReplayError(f"{bag}: the bag has no output of the {node} ({', '.join(outputs)}): nothing to compare with")
     run_ticks = [k for k in range(min(answered), samples[-1] + 1) if schedule.runs_at(node, k)]  # from its first answer on
+    plan, substituted = feed_plan(schedule, node, run_ticks, recorded, tick_ns)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="sapleg-replay-") as tmp:
-        replayed, substituted, wall_s, log = _drive(node, scenario, Path(tmp), out_dir, schedule, tick_ns, inputs, outputs, specs,
-                                                    recorded, run_ticks, progress)
+        replayed, wall_s, log = _drive(node, scenario, Path(tmp), out_dir, tick_ns, inputs, outputs, specs, plan, progress)
     report, agree, rec_values, rep_values = _compare(outputs, specs, recorded, replayed, run_ticks, tolerance)
     report = {
         "bag": str(bag), "node": node, "scenario": scenario.name, "recorded_mode": recorded_mode, "settings": list(settings or []),
@@ -153,11 +193,11 @@ def replay(bag: Path, node: str, scenario: Any, out_dir: Path, *, namespace: str
     return ReplayResult(report=report, agree=agree, out_dir=out_dir, recorded=rec_values, replayed=rep_values)
 
 
-def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, schedule: Any, tick_ns: int, inputs: list[str], outputs: list[str],
-           specs: dict[str, Any], recorded: dict[str, dict[int, bytes]], run_ticks: list[int],
-           progress: bool) -> tuple[dict[str, dict[int, bytes]], dict[str, int], float, Path]:
-    """Start the node, feed it tick by tick, collect its outputs; returns (outputs by topic and tick,
-    substituted inputs per topic, wall time of the feeding, the node's log)."""
+def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, tick_ns: int, inputs: list[str], outputs: list[str],
+           specs: dict[str, Any], plan: list[tuple[int, list[tuple[str, bytes]]]],
+           progress: bool) -> tuple[dict[str, dict[int, bytes]], float, Path]:
+    """Start the node (scripts/start_node.sh), send it each tick's inputs of ``plan`` and wait for that
+    tick's outputs; returns (outputs by topic and tick, wall time of the feeding, the node's log)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -167,14 +207,12 @@ def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, schedule: Any, ti
     from sap_leg.tools.params_files import write_params_files
     from sap_leg.tools.topic import message_class
 
-    namespace = f"/sapleg_replay_{os.getpid()}"
-    params = write_params_files(scenario, tmp / "params", {"mode": "lockstep", "duration_s": 0.0, "expected_recorders": 0})[node]
+    namespace = f"/sapleg_replay_{os.getpid()}"  # outside /sap/leg: its /clock and /diagnostics are in it too
+    write_params_files(scenario, tmp / "params", {"mode": "lockstep", "duration_s": 0.0, "expected_recorders": 0})
     log = out_dir / f"{node}.log"
-    cmd = [sys.executable, "-m", f"sap_leg.nodes.{node}", "--ros-args", "-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock",
-           "-r", f"/diagnostics:={namespace}/diagnostics", "--params-file", str(params)]
+    cmd = ["bash", str(ROOT / "scripts" / "start_node.sh"), node, "--namespace", namespace, "--params-dir", str(tmp / "params")]
     depth = scenario.graph.qos_depth
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    substituted: dict[str, int] = {}
     got: dict[str, dict[int, bytes]] = {t: {} for t in outputs}
     with log.open("w", encoding="utf-8") as log_file:
         proc = subprocess.Popen(cmd, stdout=log_file, stderr=subprocess.STDOUT, start_new_session=True)
@@ -201,32 +239,16 @@ def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, schedule: Any, ti
                     raise NodeFailure(f"the {node} node did not match the replay's endpoints within {START_TIMEOUT_S:g} s; log: {log}")
                 io.wait(outputs, 0.05)
             send = {t: raw_sender(p) for t, p in publishers.items()}
-            sent: dict[str, set[int]] = {t: set() for t in inputs}
-            held: dict[str, bytes] = {}
             started = time.monotonic()
             shown = started
-            for i, tick in enumerate(run_ticks):
-                for topic, needed in schedule.inputs(node, tick):
-                    if needed in sent[topic]:
-                        continue
-                    data = recorded[topic].get(needed)
-                    if data is None:
-                        base = held.get(topic) or _first(recorded[topic])
-                        if base is None:
-                            raise ReplayError(f"the bag has no {topic} message at all: the {node} cannot run")
-                        data = _restamped(base, needed, tick_ns)
-                        substituted[topic] = substituted.get(topic, 0) + 1
-                    else:
-                        held[topic] = data
+            for i, (tick, messages) in enumerate(plan):
+                for topic, data in messages:
                     send[topic](data)
-                    sent[topic].add(needed)
                 _await(io, got, outputs, tick, tick_ns, proc, log, node)
-                for topic in inputs:  # the node never needs these again
-                    sent[topic] = {t for t in sent[topic] if t >= tick - 2 * schedule.control_period_ticks - schedule.torque_command_lag_ticks}
                 now = time.monotonic()
                 if progress and now - shown >= 1.0:
                     shown = now
-                    print(f"[replay] tick {tick} ({i + 1}/{len(run_ticks)} runs)", file=sys.stderr, flush=True)
+                    print(f"[replay] tick {tick} ({i + 1}/{len(plan)} runs)", file=sys.stderr, flush=True)
             wall_s = time.monotonic() - started
         finally:
             if proc.poll() is None:
@@ -241,7 +263,7 @@ def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, schedule: Any, ti
             for n in nodes:
                 n.destroy_node()
             rclpy.try_shutdown()
-    return got, substituted, wall_s, log
+    return got, wall_s, log
 
 
 def _write_outputs(bag: Path, namespace: str, outputs: list[str], specs: dict[str, Any], replayed: dict[str, dict[int, bytes]],

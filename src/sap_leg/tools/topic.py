@@ -3,13 +3,13 @@ the domain (ROS_DOMAIN_ID), not only ours. Output as ros2 prints it; QoS adapts 
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from collections import deque
 from typing import Any
 
 import numpy as np
-from rclpy.executors import ExternalShutdownException
 
 __all__ = ["echo", "hz", "info", "list_topics", "matched_qos", "message_class"]
 
@@ -56,22 +56,38 @@ class _Session:
 
         import rclpy
         from rclpy.experimental import EventsExecutor
+        from rclpy.signals import SignalHandlerOptions
 
-        rclpy.init()
+        # no rclpy signal handlers: on SIGTERM they shut the context down under a call in flight (an
+        # RCLError for the invalid context, a traceback). Nor a KeyboardInterrupt raised from our own: one
+        # that surfaced inside the EventsExecutor's spin left it to abort the process when destroyed (seen
+        # here under load, "Fatal Python error: Aborted"). Ctrl-C and SIGTERM set ``stopped``; the
+        # command's loops end on it and close node and context in order (as sapleg bag record does).
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        self.stopped = False
+        signal.signal(signal.SIGINT, self._stop)
+        signal.signal(signal.SIGTERM, self._stop)
         self.rclpy = rclpy
         self.node = rclpy.create_node(f"sapleg_cli_{os.getpid()}")
         self.executor = EventsExecutor()
         self.executor.add_node(self.node)
 
+    def _stop(self, _signum: int, _frame: Any) -> None:
+        self.stopped = True
+
+    def running(self) -> bool:
+        """Should the command go on? (Not after Ctrl-C or SIGTERM.)"""
+        return not self.stopped and self.rclpy.ok()
+
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
-        while self.rclpy.ok() and (left := end - time.monotonic()) > 0:
+        while self.running() and (left := end - time.monotonic()) > 0:
             self.executor.spin_once(timeout_sec=min(0.05, left))
 
     def settle(self) -> list[tuple[str, list[str]]]:
         """Topics once discovery has stopped finding new topics or endpoints (or after DISCOVERY_MAX_S)."""
         start, last, seen = time.monotonic(), time.monotonic(), None
-        while time.monotonic() - start < DISCOVERY_MAX_S:
+        while time.monotonic() - start < DISCOVERY_MAX_S and self.running():
             self.spin_for(0.05)
             now = sorted(
                 (n, tuple(t), self.node.count_publishers(n), self.node.count_subscribers(n))
@@ -84,11 +100,11 @@ class _Session:
         return [(n, list(t)) for n, t, _, _ in (seen or [])]
 
     def wait_for_publisher(self, topic: str, timeout_s: float, who: str = "sapleg topic") -> str | None:
-        """The topic's type once it has a publisher, or None after ``timeout_s``; says on stderr that it
-        waits when the first look finds none (as ros2's "does not appear to be published yet")."""
+        """The topic's type once it has a publisher, or None after ``timeout_s`` (or a stop); says on
+        stderr that it waits when the first look finds none (as ros2's "does not appear to be published yet")."""
         end = time.monotonic() + timeout_s
         said = False
-        while time.monotonic() < end:
+        while time.monotonic() < end and self.running():
             for name, types in self.node.get_topic_names_and_types():
                 if name == topic and self.node.count_publishers(topic) > 0:
                     return types[0]
@@ -142,6 +158,8 @@ def echo(topic: str, *, once: bool, field: str | None, csv: bool, timeout_s: flo
     session = _Session()
     try:
         msgtype = session.wait_for_publisher(topic, timeout_s if timeout_s is not None else 3600.0, "sapleg topic echo")
+        if session.stopped:
+            return 0
         if msgtype is None:
             print(f"sapleg topic echo: no publisher on {topic} within {timeout_s:g} s", file=sys.stderr)
             return 1
@@ -166,7 +184,7 @@ def echo(topic: str, *, once: bool, field: str | None, csv: bool, timeout_s: flo
 
         session.node.create_subscription(message_class(msgtype), topic, on_message, matched_qos(session.node, topic, 10, reliability))
         start = time.monotonic()
-        while session.rclpy.ok():
+        while session.running():
             session.spin_for(0.05)
             if received["error"] is not None:
                 print(f"sapleg topic echo: error: {received['error']}", file=sys.stderr)
@@ -176,8 +194,6 @@ def echo(topic: str, *, once: bool, field: str | None, csv: bool, timeout_s: flo
             if timeout_s is not None and received["n"] == 0 and time.monotonic() - start > timeout_s:
                 print(f"sapleg topic echo: no message on {topic} within {timeout_s:g} s", file=sys.stderr)
                 return 1
-    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or SIGTERM (rclpy shuts the context down)
-        return 0
     finally:
         session.close()
     return 0
@@ -188,6 +204,8 @@ def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 
     session = _Session()
     try:
         msgtype = session.wait_for_publisher(topic, timeout_s, "sapleg topic hz")
+        if session.stopped:
+            return 0
         if msgtype is None:
             print(f"sapleg topic hz: no publisher on {topic} within {timeout_s:g} s", file=sys.stderr)
             return 1
@@ -196,7 +214,7 @@ def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 
                                          matched_qos(session.node, topic, 1000), raw=True)
         start = time.monotonic()
         next_print = start + 1.0
-        while session.rclpy.ok():
+        while session.running():
             session.spin_for(max(0.0, next_print - time.monotonic()))
             next_print += 1.0
             if len(times) >= 2:
@@ -207,8 +225,6 @@ def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 
                 print("no new messages", flush=True)
             if duration_s is not None and time.monotonic() - start >= duration_s:
                 break
-    except (KeyboardInterrupt, ExternalShutdownException):  # Ctrl-C, or SIGTERM
-        pass
     finally:
         session.close()
     return 0
