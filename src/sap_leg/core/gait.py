@@ -16,11 +16,15 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from sap_leg.core.config import CoordinatorParams
 from sap_leg.core.signals import Phase
 
-__all__ = ["GaitPhase", "contact_force_reference", "cycloid", "phase_at", "quintic"]
+__all__ = ["GaitPhase", "contact_force_reference", "cycloid", "cycloid_kernel", "force_kernel", "phase_at", "phase_kernel", "quintic"]
+
+
+_INITIAL, _SWING, _CONTACT = Phase.INITIAL, Phase.SWING, Phase.CONTACT  # ints numba can freeze
 
 
 @dataclass(frozen=True)
@@ -32,23 +36,29 @@ class GaitPhase:
     start_s: float
 
 
-def phase_at(params: CoordinatorParams, t_s: float) -> GaitPhase:
-    """The planned gait phase at graph time ``t_s`` (s)."""
-    t0 = params.initial_phase_s
-    if t_s < t0:
-        return GaitPhase(Phase.INITIAL, 0, 0.0)
-    cycle = params.swing_s + params.contact_s
-    step = int((t_s - t0) // cycle)
-    start = t0 + step * cycle
+@njit(cache=True)
+def phase_kernel(t_s: float, initial_phase_s: float, swing_s: float, contact_s: float) -> tuple[int, int, float]:
+    """(phase code, step index, start of the phase (s)) at graph time ``t_s``: the kernel of :func:`phase_at`."""
+    if t_s < initial_phase_s:
+        return _INITIAL, 0, 0.0
+    cycle = swing_s + contact_s
+    step = int((t_s - initial_phase_s) // cycle)
+    start = initial_phase_s + step * cycle
     # guard against the floor landing one cycle late through rounding of t_s - t0
     if t_s < start:
         step -= 1
         start -= cycle
-    if t_s - start < params.swing_s:
-        return GaitPhase(Phase.SWING, step, start)
-    return GaitPhase(Phase.CONTACT, step, start + params.swing_s)
+    if t_s - start < swing_s:
+        return _SWING, step, start
+    return _CONTACT, step, start + swing_s
 
 
+def phase_at(params: CoordinatorParams, t_s: float) -> GaitPhase:
+    """The planned gait phase at graph time ``t_s`` (s)."""
+    return GaitPhase(*phase_kernel(t_s, params.initial_phase_s, params.swing_s, params.contact_s))
+
+
+@njit(cache=True)
 def quintic(p0: float, p1: float, duration_s: float, tau_s: float) -> tuple[float, float, float]:
     """Rest-to-rest quintic from p0 to p1 over ``duration_s``: (position, velocity, acceleration)."""
     s = min(max(tau_s / duration_s, 0.0), 1.0)
@@ -59,24 +69,46 @@ def quintic(p0: float, p1: float, duration_s: float, tau_s: float) -> tuple[floa
     return pos, vel, acc
 
 
+@njit(cache=True)
+def cycloid_kernel(step_length_m: float, swing_s: float, x_start_m: float, y_base_m: float, tau_s: float, out: np.ndarray) -> None:
+    """Swing reference at ``tau_s`` after lift-off into ``out`` (3 x 2: position, velocity, acceleration; m, m/s, m/s^2)."""
+    r = step_length_m / (2.0 * math.pi)
+    w = 2.0 * math.pi / swing_s
+    a = w * tau_s
+    sin_a, cos_a = math.sin(a), math.cos(a)
+    out[0, 0] = x_start_m + r * (a - sin_a)
+    out[0, 1] = y_base_m + r * (1.0 - cos_a)
+    out[1, 0] = r * w * (1.0 - cos_a)
+    out[1, 1] = r * w * sin_a
+    out[2, 0] = r * w * w * sin_a
+    out[2, 1] = r * w * w * cos_a
+
+
 def cycloid(params: CoordinatorParams, y_base_m: float, tau_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Swing reference at time ``tau_s`` after lift-off: position, velocity, acceleration (m, m/s, m/s^2)."""
-    r = params.step_length_m / (2.0 * math.pi)
-    w = 2.0 * math.pi / params.swing_s
-    a = w * tau_s
-    pos = np.array([params.swing_start_x_m + r * (a - math.sin(a)), y_base_m + r * (1.0 - math.cos(a))])
-    vel = np.array([r * w * (1.0 - math.cos(a)), r * w * math.sin(a)])
-    acc = np.array([r * w * w * math.sin(a), r * w * w * math.cos(a)])
-    return pos, vel, acc
+    out = np.empty((3, 2))
+    cycloid_kernel(params.step_length_m, params.swing_s, params.swing_start_x_m, y_base_m, tau_s, out)
+    return out[0], out[1], out[2]
+
+
+@njit(cache=True)
+def force_kernel(
+    force_base_n: float, amplitude_n: float, q: float, beta: float, f: float, x_ratio_per_s: float, contact_s: float, tau_s: float,
+) -> tuple[float, float, float, float]:
+    """(F_dx, F_dy (N), dF_dy/dt (N/s), d2F_dy/dt2 (N/s^2)) at ``tau_s`` after touchdown: the kernel of
+    :func:`contact_force_reference`."""
+    w = math.pi * f / beta
+    phi = w * (tau_s - 0.5 * contact_s)
+    f_y = force_base_n + amplitude_n * (math.cos(phi) - q * math.cos(3.0 * phi))
+    df_y = amplitude_n * w * (-math.sin(phi) + 3.0 * q * math.sin(3.0 * phi))
+    d2f_y = amplitude_n * w * w * (-math.cos(phi) + 9.0 * q * math.cos(3.0 * phi))
+    return x_ratio_per_s * tau_s * f_y, f_y, df_y, d2f_y
 
 
 def contact_force_reference(params: CoordinatorParams, tau_s: float) -> tuple[np.ndarray, float, float]:
     """F_d (N) at ``tau_s`` after touchdown, and dF_dy/dt (N/s), d2F_dy/dt2 (N/s^2)."""
-    w = math.pi * params.force_f / params.force_beta
-    phi = w * (tau_s - 0.5 * params.contact_s)
-    c, q = params.force_amplitude_n, params.force_q
-    f_y = params.force_base_n + c * (math.cos(phi) - q * math.cos(3.0 * phi))
-    df_y = c * w * (-math.sin(phi) + 3.0 * q * math.sin(3.0 * phi))
-    d2f_y = c * w * w * (-math.cos(phi) + 9.0 * q * math.cos(3.0 * phi))
-    f_x = params.force_x_ratio_per_s * tau_s * f_y
+    p = params
+    f_x, f_y, df_y, d2f_y = force_kernel(
+        p.force_base_n, p.force_amplitude_n, p.force_q, p.force_beta, p.force_f, p.force_x_ratio_per_s, p.contact_s, tau_s,
+    )
     return np.array([f_x, f_y]), df_y, d2f_y

@@ -9,9 +9,12 @@ the effective stiffness of sensor + ground seen from the foot.
 
 from __future__ import annotations
 
-__all__ = ["ground_prediction", "stage2_update"]
+from numba import njit
+
+__all__ = ["ground_prediction", "stage2_kernel", "stage2_update"]
 
 
+@njit(cache=True)
 def ground_prediction(stiffness_hat_n_per_m: float, height_hat_m: float, foot_y_m: float) -> float:
     """Eq (38): the predicted normal force F_e_hat (N)."""
     return stiffness_hat_n_per_m * (height_hat_m - foot_y_m)
@@ -32,6 +35,14 @@ def stage2_update(
     Returns:
         (K_e_hat(k+1) (N/m), y_e_hat(k+1) (m), F_e_hat(k) (N), prediction error F_e_hat - F_e (N)).
     """
+    return stage2_kernel(stiffness_hat_n_per_m, height_hat_m, foot_y_m, force_n, gamma_e1, gamma_e2, h_s)
+
+
+@njit(cache=True)
+def stage2_kernel(
+    stiffness_hat_n_per_m: float, height_hat_m: float, foot_y_m: float, force_n: float, gamma_e1: float, gamma_e2: float, h_s: float,
+) -> tuple[float, float, float, float]:
+    """:func:`stage2_update` with positional arguments (the compiled kernel)."""
     f_hat = ground_prediction(stiffness_hat_n_per_m, height_hat_m, foot_y_m)
     err = f_hat - force_n
     k_dot = gamma_e1 * foot_y_m * err

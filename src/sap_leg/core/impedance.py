@@ -25,9 +25,13 @@ from sap_leg.core.signals import ParameterEstimate, Reference, SensorSample, Tor
 __all__ = ["ImpedanceController", "impedance_step", "tare_wrench"]
 
 
+@njit(cache=True)
 def tare_wrench(wrench_raw_n: np.ndarray, pad_mass_kg: float, gravity_m_s2: float) -> np.ndarray:
     """Remove the pad's weight from the raw reading: the still, airborne sensor then reads zero (N)."""
-    return wrench_raw_n + np.array([0.0, pad_mass_kg * gravity_m_s2])
+    out = np.empty(2)
+    out[0] = wrench_raw_n[0] + 0.0
+    out[1] = wrench_raw_n[1] + pad_mass_kg * gravity_m_s2
+    return out
 
 
 @njit(cache=True)
@@ -108,13 +112,13 @@ class ImpedanceController:
         self.params = params
         self.h = control_period_s
         self.geom = geometry_from(params.link_lengths_m, params.com_fraction, params.gravity_m_s2)
-        self._m_r = np.asarray(params.target_inertia_kg)
-        self._b_r = np.asarray(params.target_damping_n_s_per_m)
-        self._k_r = np.asarray(params.target_stiffness_n_per_m)
-        self._a = np.asarray(params.sliding_gain_per_s)
-        self._gamma = np.array([params.gamma_inertia, params.gamma_mass, params.gamma_inertia, params.gamma_mass])
-        self._theta_lo = np.asarray(params.theta_min, dtype=np.float64)
-        self._theta_hi = np.asarray(params.theta_max, dtype=np.float64)
+        self.m_r = np.asarray(params.target_inertia_kg)
+        self.b_r = np.asarray(params.target_damping_n_s_per_m)
+        self.k_r = np.asarray(params.target_stiffness_n_per_m)
+        self.a_gain = np.asarray(params.sliding_gain_per_s)
+        self.gamma = np.array([params.gamma_inertia, params.gamma_mass, params.gamma_inertia, params.gamma_mass])
+        self.theta_lo = np.asarray(params.theta_min, dtype=np.float64)
+        self.theta_hi = np.asarray(params.theta_max, dtype=np.float64)
         self.reset()
 
     def reset(self, theta_hat: np.ndarray | None = None) -> None:
@@ -135,8 +139,8 @@ class ImpedanceController:
             sample.q_rad, sample.qd_rad_s, sample.wrench_raw_n, f_tared,
             ref.x_d_m, ref.xd_d_m_s, ref.xdd_d_m_s2, ref.f_d_n,
             theta_used, self._integr, self._prev_s, self._prev_e_d, self._prev_e_f, self._has_prev,
-            self._m_r, self._b_r, self._k_r, self._a, self._gamma, self.h,
-            p.stage1_enabled, p.s_integration == "trapezoid", self.geom, p.projection_enabled, self._theta_lo, self._theta_hi,
+            self.m_r, self.b_r, self.k_r, self.a_gain, self.gamma, self.h,
+            p.stage1_enabled, p.s_integration == "trapezoid", self.geom, p.projection_enabled, self.theta_lo, self.theta_hi,
         )
         self._integr = integr
         self._prev_s, self._prev_e_d, self._prev_e_f = s, e_d, e_f

@@ -23,19 +23,24 @@ from numba import njit
 __all__ = [
     "GEOM_SIZE",
     "bias_scalar",
+    "bias_trig",
     "bias_torque",
     "cartesian_regressor",
     "fk_scalar",
+    "fk_trig",
     "forward_kinematics",
     "geometry_from",
     "inverse_kinematics",
     "jacobian",
     "jacobian_scalar",
+    "jacobian_trig",
     "jacobian_dot_qdot",
     "joint_regressor",
     "make_geometry",
     "mass_matrix",
+    "link_trig",
     "mass_scalar",
+    "mass_trig",
     "matvec2",
     "matvec2_t",
     "solve2",
@@ -96,40 +101,69 @@ def solve2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def fk_scalar(q1: float, q2: float, l1: float, l2: float) -> tuple[float, float]:
-    """G(q) as a tuple (m): the allocation-free kernel behind :func:`forward_kinematics`."""
-    return l1 * math.cos(q1) + l2 * math.cos(q1 + q2), l1 * math.sin(q1) + l2 * math.sin(q1 + q2)
+def link_trig(q1: float, q2: float) -> tuple[float, float, float, float, float, float]:
+    """(sin q1, cos q1, sin(q1 + q2), cos(q1 + q2), sin q2, cos q2): every angle function the leg's
+    kinematics and dynamics use, computed once (the plant needs them all four times a substep)."""
+    q12 = q1 + q2
+    return math.sin(q1), math.cos(q1), math.sin(q12), math.cos(q12), math.sin(q2), math.cos(q2)
 
 
 @njit(cache=True)
-def jacobian_scalar(q1: float, q2: float, l1: float, l2: float) -> tuple[float, float, float, float]:
-    """J(q) entries (J00, J01, J10, J11) (m/rad): the kernel behind :func:`jacobian`."""
-    s1, c1 = math.sin(q1), math.cos(q1)
-    s12, c12 = math.sin(q1 + q2), math.cos(q1 + q2)
+def fk_trig(s1: float, c1: float, s12: float, c12: float, l1: float, l2: float) -> tuple[float, float]:
+    """G(q) (m) from :func:`link_trig`'s values."""
+    return l1 * c1 + l2 * c12, l1 * s1 + l2 * s12
+
+
+@njit(cache=True)
+def jacobian_trig(s1: float, c1: float, s12: float, c12: float, l1: float, l2: float) -> tuple[float, float, float, float]:
+    """J(q) entries (J00, J01, J10, J11) (m/rad) from :func:`link_trig`'s values."""
     return -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
 
 
 @njit(cache=True)
-def mass_scalar(q2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, float, float]:
-    """M(q) entries (M11, M12, M22) (kg m^2): the kernel behind :func:`mass_matrix`."""
+def mass_trig(c2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, float, float]:
+    """M(q) entries (M11, M12, M22) (kg m^2) from cos q2."""
     l1, lc1, lc2 = geom[0], geom[2], geom[3]
     i1, m1, i2, m2 = theta[0], theta[1], theta[2], theta[3]
-    c2 = math.cos(q2)
     m12 = i2 + m2 * (lc2 * lc2 + l1 * lc2 * c2)
     return i1 + m1 * lc1 * lc1 + i2 + m2 * (l1 * l1 + lc2 * lc2 + 2.0 * l1 * lc2 * c2), m12, i2 + m2 * lc2 * lc2
 
 
 @njit(cache=True)
-def bias_scalar(q1: float, q2: float, qd1: float, qd2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, float]:
-    """h(q, q') entries (N m): the kernel behind :func:`bias_torque`."""
+def bias_trig(c1: float, c12: float, s2: float, qd1: float, qd2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, float]:
+    """h(q, q') entries (N m) from cos q1, cos(q1 + q2), sin q2."""
     l1, lc1, lc2, g = geom[0], geom[2], geom[3], geom[4]
     m1, m2 = theta[1], theta[3]
-    k = m2 * l1 * lc2 * math.sin(q2)
-    c1 = math.cos(q1)
-    c12 = math.cos(q1 + q2)
+    k = m2 * l1 * lc2 * s2
     h1 = -k * (2.0 * qd1 * qd2 + qd2 * qd2) + (m1 * lc1 + m2 * l1) * g * c1 + m2 * lc2 * g * c12
     h2 = k * qd1 * qd1 + m2 * lc2 * g * c12
     return h1, h2
+
+
+@njit(cache=True)
+def fk_scalar(q1: float, q2: float, l1: float, l2: float) -> tuple[float, float]:
+    """G(q) as a tuple (m): the allocation-free kernel behind :func:`forward_kinematics`."""
+    s1, c1, s12, c12, _, _ = link_trig(q1, q2)
+    return fk_trig(s1, c1, s12, c12, l1, l2)
+
+
+@njit(cache=True)
+def jacobian_scalar(q1: float, q2: float, l1: float, l2: float) -> tuple[float, float, float, float]:
+    """J(q) entries (J00, J01, J10, J11) (m/rad): the kernel behind :func:`jacobian`."""
+    s1, c1, s12, c12, _, _ = link_trig(q1, q2)
+    return jacobian_trig(s1, c1, s12, c12, l1, l2)
+
+
+@njit(cache=True)
+def mass_scalar(q2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, float, float]:
+    """M(q) entries (M11, M12, M22) (kg m^2): the kernel behind :func:`mass_matrix`."""
+    return mass_trig(math.cos(q2), theta, geom)
+
+
+@njit(cache=True)
+def bias_scalar(q1: float, q2: float, qd1: float, qd2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, float]:
+    """h(q, q') entries (N m): the kernel behind :func:`bias_torque`."""
+    return bias_trig(math.cos(q1), math.cos(q1 + q2), math.sin(q2), qd1, qd2, theta, geom)
 
 
 @njit(cache=True)

@@ -8,6 +8,7 @@ static equilibrium: the pad hanging under its weight, the actuators holding the 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from sap_leg.core.config import PlantParams
 from sap_leg.core.leg import bias_torque, geometry_from, inverse_kinematics, jacobian
@@ -33,9 +34,10 @@ from sap_leg.core.plant_model import (
     plant_tick,
     sensor_wrench,
 )
+from sap_leg.core.noise import standard_normals
 from sap_leg.core.signals import SensorSample
 
-__all__ = ["Plant", "plant_parameter_vector"]
+__all__ = ["Plant", "measure", "plant_parameter_vector"]
 
 
 def plant_parameter_vector(params: PlantParams) -> np.ndarray:
@@ -64,6 +66,48 @@ def theta_true(params: PlantParams) -> np.ndarray:
     return np.array([params.link_inertias_kg_m2[0], params.link_masses_kg[0], params.link_inertias_kg_m2[1], params.link_masses_kg[1]])
 
 
+@njit(cache=True)
+def stiffness_steps_at(tick: int, tick_s: float, step_s: float) -> bool:
+    """Does the ground stiffness take its after-step value for the integration from ``tick`` on? (0 s: never)."""
+    return step_s > 0.0 and tick * tick_s >= step_s
+
+
+@njit(cache=True)
+def measure(
+    x: np.ndarray, P: np.ndarray, k0sl: np.ndarray, noise_rms: np.ndarray, noise_seed: int, tick: int, tick_s: float, slipping: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool, bool, float]:
+    """The measurements of state ``x`` at ``tick``.
+
+    Args:
+        x: plant state (sap_leg.core.plant_model layout).
+        P: true parameters (sap_leg.core.plant_model.P_*).
+        k0sl: torque per pressure k0 S l of the actuators (m^3), shape (2,).
+        noise_rms: rms of the encoder (rad), velocity (rad/s) and force (N) noise, shape (3,).
+        noise_seed: seed of the noise (>= 0).
+        tick: the tick measured (its noise is a function of (noise_seed, tick)).
+        tick_s: tick period (s).
+        slipping: the pad slipped at the end of the last integration.
+
+    Returns:
+        (q (rad), q' (rad/s), tau (N m), pressure z (Pa), raw wrench (N), in contact, slipping, belt travel (m)).
+    """
+    _, _, _, in_contact, _ = contact_forces(x, P)
+    tau = x[4:6].copy()
+    q = x[0:2].copy()
+    qd = x[2:4].copy()
+    wrench = sensor_wrench(x, P)
+    if noise_rms[0] != 0.0 or noise_rms[1] != 0.0 or noise_rms[2] != 0.0:
+        noise = np.empty(6)
+        standard_normals(noise_seed, tick, noise)
+        for j in range(2):
+            q[j] = q[j] + noise_rms[0] * noise[j]
+            qd[j] = qd[j] + noise_rms[1] * noise[2 + j]
+            wrench[j] = wrench[j] + noise_rms[2] * noise[4 + j]
+    pressure = tau / k0sl
+    belt = P[P_VB] * tick * tick_s
+    return q, qd, tau, pressure, wrench, in_contact, in_contact and slipping, belt
+
+
 class Plant:
     """The simulated leg; ``tick`` counts plant ticks of ``tick_s`` seconds since t = 0."""
 
@@ -72,9 +116,10 @@ class Plant:
         self.tick_s = tick_s
         self.P = plant_parameter_vector(params)
         self.geom = self.P[P_GEOM : P_GEOM + 5].copy()
-        self._substeps = params.integration_substeps
-        self._dt = tick_s / params.integration_substeps
-        self._k0sl = np.asarray(params.torque_per_pressure_m3)
+        self.substeps = params.integration_substeps
+        self.dt_s = tick_s / params.integration_substeps
+        self.k0sl = np.asarray(params.torque_per_pressure_m3, dtype=np.float64)
+        self.noise_rms = np.array([params.encoder_noise_rad, params.velocity_noise_rad_s, params.force_noise_n])
         self.reset()
 
     def reset(self) -> None:
@@ -96,37 +141,22 @@ class Plant:
         self._slipping = False
 
     def sample(self) -> SensorSample:
-        """Measurements at the current tick (with the configured sensor noise: white, Gaussian, drawn
-        from a generator seeded by (noise_seed, tick), so every call for a tick gives the same sample)."""
-        x = self.state
-        _, _, _, in_contact, _ = contact_forces(x, self.P)
-        tau = x[4:6].copy()
-        q, qd, wrench = x[0:2].copy(), x[2:4].copy(), sensor_wrench(x, self.P)
-        p = self.params
-        if p.encoder_noise_rad or p.velocity_noise_rad_s or p.force_noise_n:
-            noise = np.random.default_rng([p.noise_seed, self.tick]).standard_normal(6)
-            q = q + p.encoder_noise_rad * noise[0:2]
-            qd = qd + p.velocity_noise_rad_s * noise[2:4]
-            wrench = wrench + p.force_noise_n * noise[4:6]
+        """Measurements at the current tick (with the configured sensor noise: white, Gaussian, a pure
+        function of (noise_seed, tick), sap_leg.core.noise, so every call for a tick gives the same sample)."""
+        q, qd, tau, pressure, wrench, in_contact, slipping, belt = measure(
+            self.state, self.P, self.k0sl, self.noise_rms, self.params.noise_seed, self.tick, self.tick_s, self._slipping,
+        )
         return SensorSample(
-            tick=self.tick,
-            q_rad=q,
-            qd_rad_s=qd,
-            tau_n_m=tau,
-            pressure_pa=tau / self._k0sl,
-            wrench_raw_n=wrench,
-            in_contact=bool(in_contact),
-            slipping=bool(in_contact and self._slipping),
-            belt_position_m=self.params.belt_speed_m_s * self.tick * self.tick_s,
+            tick=self.tick, q_rad=q, qd_rad_s=qd, tau_n_m=tau, pressure_pa=pressure, wrench_raw_n=wrench,
+            in_contact=in_contact, slipping=slipping, belt_position_m=belt,
         )
 
     def step(self, current_a: np.ndarray) -> SensorSample:
         """Integrate one tick with the valve currents (A) held; returns the next tick's sample."""
         if not np.all(np.isfinite(current_a)):
             raise ValueError(f"valve currents must be finite, got {current_a}")
-        step_s = self.params.ground_stiffness_step_s
-        if step_s > 0.0 and self.tick * self.tick_s >= step_s:
+        if stiffness_steps_at(self.tick, self.tick_s, self.params.ground_stiffness_step_s):
             self.P[P_KE] = self.params.ground_stiffness_after_step_n_per_m
-        self.state, self._slipping = plant_tick(self.state, np.asarray(current_a, dtype=np.float64), self.P, self._substeps, self._dt)
+        self.state, self._slipping = plant_tick(self.state, np.asarray(current_a, dtype=np.float64), self.P, self.substeps, self.dt_s)
         self.tick += 1
         return self.sample()

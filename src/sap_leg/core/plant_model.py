@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-from sap_leg.core.leg import bias_scalar, fk_scalar, jacobian_scalar, mass_scalar
+from sap_leg.core.leg import bias_trig, fk_trig, jacobian_trig, link_trig, mass_trig
 
 __all__ = [
     "PARAM_SIZE",
@@ -29,6 +29,7 @@ __all__ = [
     "derivative_into",
     "plant_derivative",
     "plant_tick",
+    "plant_tick_into",
     "sensor_wrench",
 ]
 
@@ -53,11 +54,12 @@ STATE_SIZE = 11
 
 
 @njit(cache=True)
-def _sensor_scalar(x: np.ndarray, P: np.ndarray) -> tuple[float, float, float, float, float, float]:
-    """Sensor spring force on the tip (fx, fy) (N) and the Jacobian entries used to get it."""
+def _sensor_trig(x: np.ndarray, P: np.ndarray, s1: float, c1: float, s12: float, c12: float) -> tuple[float, float, float, float, float, float]:
+    """Sensor spring force on the tip (fx, fy) (N) and the Jacobian entries used to get it, from the
+    angle functions of x's q (sap_leg.core.leg.link_trig)."""
     l1, l2 = P[P_GEOM], P[P_GEOM + 1]
-    px, py = fk_scalar(x[0], x[1], l1, l2)
-    j00, j01, j10, j11 = jacobian_scalar(x[0], x[1], l1, l2)
+    px, py = fk_trig(s1, c1, s12, c12, l1, l2)
+    j00, j01, j10, j11 = jacobian_trig(s1, c1, s12, c12, l1, l2)
     vx = j00 * x[2] + j01 * x[3]
     vy = j10 * x[2] + j11 * x[3]
     fx = P[P_KF] * (x[6] - px) + P[P_BF] * (x[8] - vx)
@@ -71,7 +73,8 @@ def sensor_wrench(x: np.ndarray, P: np.ndarray) -> np.ndarray:
 
     With the pad hanging in the air it reads (0, -M_f g): the pad's weight (tare it before use).
     """
-    fx, fy, _, _, _, _ = _sensor_scalar(x, P)
+    s1, c1, s12, c12, _, _ = link_trig(x[0], x[1])
+    fx, fy, _, _, _, _ = _sensor_trig(x, P, s1, c1, s12, c12)
     out = np.empty(2)
     out[0] = fx
     out[1] = fy
@@ -104,12 +107,13 @@ def derivative_into(x: np.ndarray, current: np.ndarray, P: np.ndarray, dx: np.nd
     """Write dx/dt of the plant for valve currents ``current`` (A) into ``dx`` (no allocation)."""
     geom = P[P_GEOM : P_GEOM + 5]
     theta = P[P_THETA : P_THETA + 4]
-    fx, fy, j00, j01, j10, j11 = _sensor_scalar(x, P)
-    h1, h2 = bias_scalar(x[0], x[1], x[2], x[3], theta, geom)
+    s1, c1, s12, c12, s2, c2 = link_trig(x[0], x[1])
+    fx, fy, j00, j01, j10, j11 = _sensor_trig(x, P, s1, c1, s12, c12)
+    h1, h2 = bias_trig(c1, c12, s2, x[2], x[3], theta, geom)
     # eq (1): M q'' = tau + J^T F_s - h
     r1 = x[4] + j00 * fx + j10 * fy - h1
     r2 = x[5] + j01 * fx + j11 * fy - h2
-    m11, m12, m22 = mass_scalar(x[1], theta, geom)
+    m11, m12, m22 = mass_trig(c2, theta, geom)
     det = m11 * m22 - m12 * m12
     f_t, f_n, _, in_contact, _ = contact_forces(x, P)
     dx[0] = x[2]
@@ -155,13 +159,16 @@ def plant_tick(x: np.ndarray, current: np.ndarray, P: np.ndarray, substeps: int,
     Returns:
         (new state, slipping at the end of the last substep).
     """
-    n = x.shape[0]
     y = x.copy()
-    tmp = np.empty(n)
-    k1 = np.empty(n)
-    k2 = np.empty(n)
-    k3 = np.empty(n)
-    k4 = np.empty(n)
+    slip = plant_tick_into(y, current, P, substeps, dt_s, np.empty((5, x.shape[0])))
+    return y, slip
+
+
+@njit(cache=True)
+def plant_tick_into(y: np.ndarray, current: np.ndarray, P: np.ndarray, substeps: int, dt_s: float, work: np.ndarray) -> bool:
+    """:func:`plant_tick` in place on ``y``, with ``work`` (5 x STATE_SIZE) as scratch; returns slipping."""
+    n = y.shape[0]
+    tmp, k1, k2, k3, k4 = work[0], work[1], work[2], work[3], work[4]
     slip = False
     for _ in range(substeps):
         derivative_into(y, current, P, k1)
@@ -177,4 +184,4 @@ def plant_tick(x: np.ndarray, current: np.ndarray, P: np.ndarray, substeps: int,
         for j in range(n):
             y[j] = y[j] + (dt_s / 6.0) * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         slip = _project_anchor(y, P)
-    return y, slip
+    return slip

@@ -18,7 +18,7 @@ import numpy as np
 from sap_leg.core.leg import forward_kinematics, geometry_from
 from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Reference, SensorSample, TorqueCommand, ValveCommand
 
-__all__ = ["TRACE_FIELDS", "TraceRecorder"]
+__all__ = ["TRACE_COLUMNS", "TRACE_FIELDS", "TRACE_WIDTH", "TraceRecorder", "trace_from_matrix"]
 
 TRACE_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
     "t": ((), float),
@@ -46,6 +46,31 @@ TRACE_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
     "ground_active": ((), bool),
     "prediction_error": ((), float),
 }
+
+
+
+def _columns() -> dict[str, int]:
+    offsets, at = {}, 0
+    for name, (shape, _) in TRACE_FIELDS.items():
+        offsets[name] = at
+        at += int(np.prod(shape, dtype=int))
+    return offsets
+
+
+TRACE_COLUMNS = _columns()
+"""The first column of each field in a trace matrix (one row a tick, every field as float64)."""
+TRACE_WIDTH = sum(int(np.prod(shape, dtype=int)) for shape, _ in TRACE_FIELDS.values())
+"""Columns of a trace matrix."""
+
+
+def trace_from_matrix(matrix: np.ndarray) -> dict[str, np.ndarray]:
+    """The trace fields of a trace matrix (N x TRACE_WIDTH; bools as 0/1, ints as exact floats)."""
+    out = {}
+    for name, (shape, kind) in TRACE_FIELDS.items():
+        at = TRACE_COLUMNS[name]
+        width = int(np.prod(shape, dtype=int))
+        out[name] = matrix[:, at : at + width].reshape((matrix.shape[0], *shape)).astype(kind)
+    return out
 
 
 class TraceRecorder:

@@ -52,21 +52,21 @@ class ValveLoop:
 
     def __init__(self, params: ValveLoopParams) -> None:
         self.params = params
-        self._k0sl = np.asarray(params.torque_per_pressure_m3)
-        self._b_hat = np.asarray(params.actuator_B_hat_per_s)
-        self._e_hat = np.asarray(params.actuator_E_hat_n_m_per_rad)
-        self._g = np.asarray(params.actuator_G_n_m_per_a_s)
+        self.k0sl = np.asarray(params.torque_per_pressure_m3)
+        self.b_hat = np.asarray(params.actuator_B_hat_per_s)
+        self.e_hat = np.asarray(params.actuator_E_hat_n_m_per_rad)
+        self.g_n_m_per_a_s = np.asarray(params.actuator_G_n_m_per_a_s)
 
     def currents(self, tau_d_n_m: np.ndarray, tau_n_m: np.ndarray, qd_rad_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Eq (7): currents (A) and saturation flags for desired and measured torques (N m), q' (rad/s)."""
         p = self.params
         return _valve_kernel(
-            p.torque_gain_per_s, self._b_hat, self._e_hat, self._g, p.current_limit_a,
+            p.torque_gain_per_s, self.b_hat, self.e_hat, self.g_n_m_per_a_s, p.current_limit_a,
             np.asarray(tau_d_n_m, dtype=np.float64), np.asarray(tau_n_m, dtype=np.float64), np.asarray(qd_rad_s, dtype=np.float64),
         )
 
     def step(self, tau_d_n_m: np.ndarray | None, sample: SensorSample) -> ValveCommand:
         """Currents for the torque command (None before the first command: hold the present torque)."""
-        tau = torque_from_pressure(sample.pressure_pa, self._k0sl)
+        tau = torque_from_pressure(sample.pressure_pa, self.k0sl)
         current, saturated = self.currents(tau if tau_d_n_m is None else tau_d_n_m, tau, sample.qd_rad_s)
         return ValveCommand(tick=sample.tick, current_a=current, saturated=saturated)
