@@ -113,7 +113,11 @@ for node in "${nodes[@]}"; do
 done
 log_of_plant="$run_dir/logs/plant.log"; [ "$composed" = 1 ] && log_of_plant="$run_dir/logs/graph.log"
 
-# readiness: the plant prints one line once every publisher and subscriber of the graph is matched
+# readiness: the plant prints one line once every publisher and subscriber of the graph is matched; it
+# gives up itself after graph.connect_timeout_s (and dies, which the loop reports); this script allows
+# the processes 30 s more to start (imports, numba's cache) before it gives up on a hung one
+connect_timeout_s=$(awk '$1 == "connect_timeout_s:" {print $2}' "$run_dir/params/plant.yaml")
+wait_limit_s=$(awk -v c="${connect_timeout_s:-30}" 'BEGIN{print c + 30}')
 started_wait=$(date +%s.%N)
 until grep -q "graph connected" "$log_of_plant" 2> /dev/null; do
   for name in "${order[@]}"; do
@@ -125,8 +129,8 @@ until grep -q "graph connected" "$log_of_plant" 2> /dev/null; do
     fi
   done
   if [ "$interrupted" = 1 ]; then stop_all; exit 130; fi
-  if [ "$(awk -v s="$started_wait" -v n="$(date +%s.%N)" 'BEGIN{print (n - s > 60)}')" = 1 ]; then
-    echo "launch_graph.sh: the graph did not connect within 60 s; see $run_dir/logs/" >&2; stop_all; exit 1
+  if [ "$(awk -v s="$started_wait" -v n="$(date +%s.%N)" -v w="$wait_limit_s" 'BEGIN{print (n - s > w)}')" = 1 ]; then
+    echo "launch_graph.sh: the graph did not connect within $wait_limit_s s (graph.connect_timeout_s + 30 s to start); see $run_dir/logs/" >&2; stop_all; exit 1
   fi
   sleep 0.05
 done

@@ -377,6 +377,23 @@ def test_a_node_refuses_a_bad_params_file_with_one_line(tmp_path: Path, node: st
     assert "endpoints up" not in result.stdout  # nothing started
 
 
+def test_a_plant_alone_gives_up_after_the_configured_connect_timeout(tmp_path: Path) -> None:
+    """graph.connect_timeout_s (one value, read by the plant and by launch_graph.sh): the plant with no
+    other node exits with status 3 after it, naming the missing endpoints."""
+    params = tmp_path / "params"
+    subprocess.run([*SAPLEG, "params", "--scenario", "stage12", "--out-dir", str(params)], check=True, capture_output=True, timeout=60)
+    path = params / "plant.yaml"
+    text = path.read_text()
+    assert "connect_timeout_s: 30.0" in text
+    path.write_text(text.replace("connect_timeout_s: 30.0", "connect_timeout_s: 1.5"))
+    result = subprocess.run(["bash", str(ROOT / "scripts" / "start_node.sh"), "plant", "--params-dir", str(params)], capture_output=True,
+                            text=True, env=graph_env(fresh_domain()), check=False, timeout=120)
+    assert result.returncode == 3, result.stderr
+    output = result.stdout + result.stderr
+    assert "graph did not connect within 1.5 s (graph.connect_timeout_s); missing: " in output
+    assert "/sap/leg/valve_currents (0 publishers" in output
+
+
 def test_a_node_refuses_a_missing_params_file(tmp_path: Path) -> None:
     result = subprocess.run([sys.executable, "-m", "sap_leg.nodes.controller", "--ros-args", "--params-file", str(tmp_path / "nope.yaml")],
                             capture_output=True, text=True, env=graph_env(fresh_domain()), check=False, timeout=120)
@@ -405,12 +422,14 @@ def test_a_parameter_set_over_the_wire_is_refused_and_changes_nothing(tmp_path: 
         plausible = param("set", f"{NS}/valve_loop", "torque_gain_per_s", "800.0")
         negative = param("set", f"{NS}/plant", "ground_stiffness_n_per_m", "-1.0")
         after = param("get", f"{NS}/valve_loop", "torque_gain_per_s")
+        described = param("describe", f"{NS}/valve_loop", "torque_gain_per_s")
         missing = param("get", "/no/such_node", "x")
     finally:
         code = run.finish(interrupt=True)
     assert code == 130
-    assert unstable.returncode == 1 and "Setting parameter failed:" in unstable.stdout and "a gain below 2472 1/s" in unstable.stdout
-    assert plausible.returncode == 1 and "reads its parameters once at start" in plausible.stdout
-    assert negative.returncode == 1 and "ground_stiffness_n_per_m" in negative.stdout
+    for refused, name in ((unstable, "torque_gain_per_s"), (plausible, "torque_gain_per_s"), (negative, "ground_stiffness_n_per_m")):
+        assert refused.returncode == 1
+        assert refused.stdout.strip() == f"Setting parameter failed: Trying to set a read-only parameter: {name}."
+    assert described.returncode == 0 and "Read only: true" in described.stdout
     assert after.returncode == 0 and after.stdout.strip() == "Double value is: 300.0"
     assert missing.returncode == 1 and "node '/no/such_node' not found" in missing.stderr

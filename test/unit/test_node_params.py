@@ -1,10 +1,12 @@
 """Node parameters: declared from the config dataclasses with descriptors, loaded from a params file
-written by `sapleg params`, validated with the same one-line errors, refused when set at run time."""
+written by `sapleg params`, validated with the same one-line errors, read-only (every set at run time refused)."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rclpy.parameter import Parameter
 
@@ -47,22 +49,25 @@ def test_controller_node_declares_and_loads_its_parameters(ros, params_dir: Path
         node.destroy_node()
 
 
-def test_a_bad_value_set_at_run_time_is_refused_with_the_reason(ros, params_dir: Path) -> None:
+def test_every_parameter_is_read_only_and_every_set_is_refused(ros, params_dir: Path) -> None:
+    """The nodes read their parameters once at start: the descriptors say read-only, and rclpy refuses
+    a set at run time whatever the value (in range, out of range, an array)."""
     ros("--params-file", str(params_dir / "controller.yaml"))
     from sap_leg.nodes.controller import ControllerNode
 
     node = ControllerNode()
     try:
-        bad = node.set_parameters([Parameter("gamma_mass", Parameter.Type.DOUBLE, -1.0)])[0]
-        # refused by the descriptor's range (rclpy's own wording names parameter, range and value)
-        assert not bad.successful and "gamma_mass" in bad.reason and "-1.0" in bad.reason and "1000" in bad.reason
-        # arrays carry no descriptor range: our validator refuses, with its one line
-        bad_array = node.set_parameters([Parameter("target_inertia_kg", Parameter.Type.DOUBLE_ARRAY, [0.0, 1.0])])[0]
-        assert not bad_array.successful
-        assert "key 'target_inertia_kg': value [0.0, 1.0] is not allowed; expected a list of 2 numbers in (0, 1000] (kg)" in bad_array.reason
-        good = node.set_parameters([Parameter("gamma_mass", Parameter.Type.DOUBLE, 1.0)])[0]
-        assert not good.successful and "restart it with a new params file" in good.reason
+        names = [f.name for f in dataclasses.fields(node.params)]
+        assert names and all(node.describe_parameter(name).read_only for name in names)
+        for parameter in (
+            Parameter("gamma_mass", Parameter.Type.DOUBLE, -1.0),
+            Parameter("gamma_mass", Parameter.Type.DOUBLE, 1.0),
+            Parameter("target_inertia_kg", Parameter.Type.DOUBLE_ARRAY, [0.0, 1.0]),
+        ):
+            result = node.set_parameters([parameter])[0]
+            assert not result.successful and result.reason == f"Trying to set a read-only parameter: {parameter.name}."
         assert node.get_parameter("gamma_mass").value == 2.0 and node.params.gamma_mass == 2.0
+        np.testing.assert_array_equal(node.get_parameter("target_inertia_kg").value, node.params.target_inertia_kg)
     finally:
         node.destroy_node()
 

@@ -315,17 +315,14 @@ class ScheduleParams(_Block):
     control_period_ticks: int = _spec(unit="ticks", doc="controller and coordinator period h in ticks", low=1, high=1000)
     torque_command_lag_ticks: int = _spec(unit="ticks", doc="extra delay of torque_command at the valve loop", low=0, high=100)
 
-    def control_period_s(self) -> float:
-        """h (s)."""
-        return self.tick_s * self.control_period_ticks
-
 
 @dataclass(frozen=True)
 class GraphParams(_Block):
-    """How the node graph runs: mode, duration, lockstep wait, QoS depth, diagnostics period."""
+    """How the node graph runs: mode, duration, connect and lockstep waits, QoS depth, diagnostics period."""
 
     mode: str = _spec(unit="-", doc="lockstep (plant owns the clock) or realtime (wall-clock timers)", choices=("lockstep", "realtime"))
     duration_s: float = _spec(unit="s", doc="graph time after which the plant stops; 0 runs until stopped", low=0.0, high=86400.0)
+    connect_timeout_s: float = _spec(unit="s", doc="wall time the plant waits for every endpoint of the graph to match before it exits with an error", low=0.0, low_open=True, high=600.0)
     lockstep_timeout_s: float = _spec(unit="s", doc="wall time the plant waits for a tick's input before it exits with an error", low=0.0, low_open=True, high=600.0)
     expected_recorders: int = _spec(unit="-", doc="recorders the plant waits for (on every topic) before the first tick", low=0, high=10)
     qos_depth: int = _spec(unit="messages", doc="history depth of every topic (reliable; transient-local in lockstep)", low=1, high=100000)

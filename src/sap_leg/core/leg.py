@@ -21,7 +21,6 @@ import numpy as np
 from numba import njit
 
 __all__ = [
-    "GEOM_SIZE",
     "bias_scalar",
     "bias_trig",
     "bias_torque",
@@ -46,9 +45,6 @@ __all__ = [
     "solve2",
     "potential_energy",
 ]
-
-GEOM_SIZE = 5
-
 
 def make_geometry(
     *, l1_m: float, l2_m: float, lc1_m: float, lc2_m: float, gravity_m_s2: float

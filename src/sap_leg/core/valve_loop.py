@@ -12,7 +12,7 @@ from numba import njit
 from sap_leg.core.config import ValveLoopParams
 from sap_leg.core.signals import SensorSample, ValveCommand
 
-__all__ = ["ValveLoop", "torque_from_pressure", "valve_currents"]
+__all__ = ["ValveLoop", "torque_from_pressure"]
 
 
 def torque_from_pressure(pressure_pa: np.ndarray, torque_per_pressure_m3: np.ndarray) -> np.ndarray:
@@ -38,13 +38,6 @@ def _valve_kernel(
         else:
             current[j] = unclipped
     return current, saturated
-
-
-def valve_currents(
-    params: ValveLoopParams, tau_d_n_m: np.ndarray, tau_n_m: np.ndarray, qd_rad_s: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Eq (7): currents (A) and saturation flags for desired and measured torques (N m), q' (rad/s)."""
-    return ValveLoop(params).currents(tau_d_n_m, tau_n_m, qd_rad_s)
 
 
 class ValveLoop:

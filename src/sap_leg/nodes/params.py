@@ -8,7 +8,7 @@ import dataclasses
 import sys
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -46,7 +46,7 @@ def _descriptor(f: dataclasses.Field[Any]) -> ParameterDescriptor:
         type=type_id,
         description=f"{meta['doc']} [{meta['unit']}]",
         additional_constraints=describe_allowed(meta, kind_word(str(f.type))),
-        read_only=False,
+        read_only=True,  # the node reads its parameters once at start: rclpy refuses every set
     )
     low, high = meta["low"], meta["high"]
     if low is not None and high is not None and meta["choices"] is None:
@@ -86,8 +86,8 @@ def declare_blocks(node: Node, classes: list[type[Any]], argv: list[str] | None 
     """Declare every field of ``classes`` as a parameter and build the validated dataclasses
     (``argv``: the node's own arguments when it has them, for error messages; else the process's).
 
-    Setting a parameter at run time is refused: with the validator's reason when the value is bad,
-    and otherwise because the node reads its parameters once at start.
+    Every parameter is read-only (its descriptor says so): the node reads them once at start, and rclpy
+    refuses a set at run time ("Trying to set a read-only parameter"); a new value takes a restart.
 
     Raises:
         ConfigError: a missing, unknown-typed or out-of-range value (one line: file, key, value, allowed).
@@ -98,23 +98,4 @@ def declare_blocks(node: Node, classes: list[type[Any]], argv: list[str] | None 
     for cls in classes:
         for f in dataclasses.fields(cls):
             node.declare_parameter(f.name, _param_types(f)[0], _descriptor(f))
-    owners = {f.name: (i, f) for i, cls in enumerate(classes) for f in dataclasses.fields(cls)}
-
-    def on_set(params: list[Parameter]) -> SetParametersResult:
-        for p in params:
-            if p.name not in owners:
-                continue
-            index, _ = owners[p.name]
-            values = {**dataclasses.asdict(blocks[index]), p.name: p.value if not hasattr(p.value, "tolist") else list(p.value)}
-            try:
-                block_from_mapping(classes[index], values, f"parameter set on {node.get_fully_qualified_name()}")
-            except ConfigError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-            return SetParametersResult(
-                successful=False,
-                reason=f"{p.name}: the node reads its parameters once at start; restart it with a new params file",
-            )
-        return SetParametersResult(successful=True)
-
-    node.add_on_set_parameters_callback(on_set)
     return blocks

@@ -41,8 +41,6 @@ __all__ = ["PlantNode", "main"]
 
 READINESS_PERIOD_S = 0.02
 """How often the plant looks whether the graph is connected before the first tick (s)."""
-CONNECT_TIMEOUT_S = 30.0
-"""Wall time after which a graph that does not connect ends the plant with status 3 (s)."""
 
 
 class PlantNode(LegNode):
@@ -116,8 +114,8 @@ class PlantNode(LegNode):
             missing = self.missing_endpoints()
             if not missing:
                 return True
-            if time.monotonic() - self.wait_started > CONNECT_TIMEOUT_S:
-                self.finish(3, f"graph did not connect within {CONNECT_TIMEOUT_S:g} s; missing: " + "; ".join(missing))
+            if time.monotonic() - self.wait_started > self.graph.connect_timeout_s:
+                self.finish(3, f"graph did not connect within {self.graph.connect_timeout_s:g} s (graph.connect_timeout_s); missing: " + "; ".join(missing))
                 return False
             time.sleep(READINESS_PERIOD_S)
         return False

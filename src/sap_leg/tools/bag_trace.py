@@ -54,9 +54,7 @@ class BagTrace:
     """The trace of a bag and what it was read from."""
 
     trace: dict[str, np.ndarray]
-    counts: dict[str, int]
     wall_s: float
-    custom: dict[str, str]
 
 
 def _held(messages: dict[int, Any], ticks: np.ndarray) -> list[Any]:
@@ -124,7 +122,6 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
     tick_ns = int(round(scenario.schedule.tick_s * 1e9))
     names = {f"{namespace.rstrip('/')}/{name}": name for name in (*SENSOR_TOPICS, *HELD_TOPICS)}
     msgs: dict[str, dict[int, Any]] = {name: {} for name in names.values()}
-    custom = bag_custom_data(bag)
     try:
         with Reader(bag) as reader:
             present = {c.topic for c in reader.connections}
@@ -163,5 +160,4 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
             parameter_estimate_from_msg(held["parameter_estimate"][i], tick_ns),
             valve_command_from_msg(held["valve_currents"][i], tick_ns),
         )
-    counts = {name: len(msgs[name]) for name in msgs}
-    return BagTrace(trace=recorder.arrays(), counts=counts, wall_s=wall_s, custom=custom)
+    return BagTrace(trace=recorder.arrays(), wall_s=wall_s)

@@ -10,7 +10,7 @@ Sub-commands:
     foxglove  the live graph, or a bag as it plays, on the Foxglove WebSocket protocol.
     sweep     many reference runs over grids / random draws of scenario keys and seeds, on Dask; sweep-report: maps.
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
-    param     get, set: the ros2 param commands (a node refuses a set, with its reason).
+    param     get, set, describe: the ros2 param commands (every parameter of ours is read-only).
     report    several runs side by side in one HTML page.
 """
 
@@ -429,6 +429,8 @@ def _cmd_param(args: argparse.Namespace) -> int:
 
     if args.param_command == "get":
         return param.get(args.node, args.name)
+    if args.param_command == "describe":
+        return param.describe(args.node, args.name)
     return param.set_(args.node, args.name, args.value)
 
 
@@ -589,7 +591,10 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
     ps.add_argument("name")
     ps.add_argument("value", help="YAML text, as ros2 param set reads it")
-    for p in (pg, ps):
+    pd = prm.add_parser("describe", help="a parameter's descriptor: type, unit, range, read-only", parents=[ros])
+    pd.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
+    pd.add_argument("name")
+    for p in (pg, ps, pd):
         p.set_defaults(func=_cmd_param)
     rep = sub.add_parser("report", help="several runs side by side in one HTML page")
     rep.add_argument("runs", nargs="+", help="simulate/analyze output directories or bags")

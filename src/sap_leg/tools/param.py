@@ -1,4 +1,4 @@
-"""``sapleg param get|set NODE NAME [VALUE]``: the ros2 param commands, over the nodes' parameter
+"""``sapleg param get|set|describe NODE NAME [VALUE]``: the ros2 param commands, over the nodes' parameter
 services (rclpy's AsyncParameterClient), with ros2's wording. A value is read as YAML, as ``ros2 param
 set`` does (``2.0`` a double, ``2`` an integer, ``[1.0, 2.0]`` a double array)."""
 
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import sys
 
-__all__ = ["get", "set_"]
+__all__ = ["describe", "get", "set_"]
 
 SERVICE_WAIT_S = 10.0
 
@@ -84,5 +84,40 @@ def set_(node_name: str, name: str, text: str) -> int:
             return 0
         print(f"Setting parameter failed: {result.reason}")
         return 1
+
+    return _run(node_name, action)
+
+
+def describe(node_name: str, name: str) -> int:
+    """Print a parameter's descriptor as ``ros2 param describe`` does."""
+    from rcl_interfaces.msg import ParameterType
+
+    types = {ParameterType.PARAMETER_BOOL: "boolean", ParameterType.PARAMETER_INTEGER: "integer",
+             ParameterType.PARAMETER_DOUBLE: "double", ParameterType.PARAMETER_STRING: "string",
+             ParameterType.PARAMETER_DOUBLE_ARRAY: "double array"}
+
+    def action(client, executor) -> int:
+        response = _call(executor, client.describe_parameters([name]))
+        if response is None:
+            print(f"sapleg param: error: no answer from '{node_name}'", file=sys.stderr)
+            return 1
+        d = response.descriptors[0]
+        if d.type == ParameterType.PARAMETER_NOT_SET:
+            print(f"Parameter not set: {name}")
+            return 1
+        print(f"Parameter name: {d.name}")
+        print(f"  Type: {types.get(d.type, 'unknown')}")
+        if d.description:
+            print(f"  Description: {d.description}")
+        if d.read_only or d.additional_constraints or d.floating_point_range or d.integer_range:
+            print("  Constraints:")
+            if d.read_only:
+                print("    Read only: true")
+            if d.additional_constraints:
+                print(f"    Additional constraints: {d.additional_constraints}")
+            for r in (*d.floating_point_range, *d.integer_range):
+                print(f"    Min value: {r.from_value}")
+                print(f"    Max value: {r.to_value}")
+        return 0
 
     return _run(node_name, action)

@@ -16,14 +16,10 @@ import yaml
 
 from sap_leg.core.config import ConfigError, GraphParams, Scenario, block_from_mapping
 
-__all__ = ["NODE_BLOCKS", "node_parameters", "write_params_files"]
+__all__ = ["NODES", "node_parameters", "write_params_files"]
 
-NODE_BLOCKS = {
-    "plant": "plant",
-    "controller": "controller",
-    "coordinator": "coordinator",
-    "valve_loop": "valve_loop",
-}
+NODES = ("plant", "controller", "coordinator", "valve_loop")
+"""The leg's nodes; each takes the scenario block of its name."""
 
 
 def _plain(value: Any) -> Any:
@@ -36,13 +32,13 @@ def node_parameters(scenario: Scenario, node: str, graph_overrides: dict[str, An
     Raises:
         ConfigError: unknown node or a bad override value.
     """
-    if node not in NODE_BLOCKS:
-        raise ConfigError(f"unknown node '{node}'; expected one of {', '.join(NODE_BLOCKS)}")
+    if node not in NODES:
+        raise ConfigError(f"unknown node '{node}'; expected one of {', '.join(NODES)}")
     graph = scenario.graph
     if graph_overrides:
         graph = block_from_mapping(GraphParams, {**dataclasses.asdict(graph), **graph_overrides}, "the command line")
     params: dict[str, Any] = {}
-    for block in (scenario.block(NODE_BLOCKS[node]), scenario.schedule, graph, scenario.safety):
+    for block in (scenario.block(node), scenario.schedule, graph, scenario.safety):
         params.update({k: _plain(v) for k, v in dataclasses.asdict(block).items()})
     params["use_sim_time"] = False
     return params
@@ -52,7 +48,7 @@ def write_params_files(scenario: Scenario, out_dir: Path, graph_overrides: dict[
     """Write ``<node>.yaml`` for every node into ``out_dir``; returns node -> path."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {}
-    for node in NODE_BLOCKS:
+    for node in NODES:
         path = out_dir / f"{node}.yaml"
         body = {"/**": {"ros__parameters": node_parameters(scenario, node, graph_overrides)}}
         header = f"# {node} parameters of scenario '{scenario.name}' ({scenario.source}); written by sapleg params\n"
