@@ -4,4 +4,4 @@
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/setup.sh" > /dev/null
-exec "$root/.venv/bin/python" -m sap_leg.tools.bench_simulate --runs "${1:-9}" --scenario "${2:-stage12}"
+exec "$root/.venv/bin/sapleg" bench simulate --runs "${1:-9}" --scenario "${2:-stage12}"

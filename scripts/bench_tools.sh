@@ -4,4 +4,4 @@
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/setup.sh" > /dev/null
-exec "$root/.venv/bin/python" -m sap_leg.tools.bench_tools "$@"
+exec "$root/.venv/bin/sapleg" bench tools "$@"

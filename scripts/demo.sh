@@ -23,7 +23,7 @@ echo "[demo] the graph: four nodes in lockstep, stage12, 8 s of graph time, reco
 "$sapleg" analyze out/demo/bag --out out/demo/graph_stage12
 
 echo
-"$root/.venv/bin/python" -m sap_leg.tools.summary out/demo/exact out/demo/fixed out/demo/stage1 out/demo/stage12 out/demo/graph_stage12
+"$root/.venv/bin/sapleg" summary out/demo/exact out/demo/fixed out/demo/stage1 out/demo/stage12 out/demo/graph_stage12
 "$sapleg" report out/demo/fixed out/demo/stage1 out/demo/stage12 out/demo/graph_stage12 --out out/demo/report
 echo "[demo] reports in $root/out/demo/ (graph_stage12 is the recorded graph; the others are reference runs)"
 echo "[demo] side by side: $root/out/demo/report/report.html"

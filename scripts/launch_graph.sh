@@ -167,5 +167,5 @@ while true; do
 done
 stop_all
 [ "$died_during_run" = 1 ] && [ "$status_all" = 0 ] && status_all=1  # a node died (--keep-going): not a clean run
-"$py" -m sap_leg.tools.graph_summary "$run_dir/logs" ${record:+--bag "$record"}
+"$root/.venv/bin/sapleg" graph-summary "$run_dir/logs" ${record:+--bag "$record"}
 exit "$status_all"

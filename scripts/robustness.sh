@@ -7,4 +7,4 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 "$root/scripts/setup.sh" > /dev/null
 cd "$root"
-exec "$root/.venv/bin/python" -m sap_leg.tools.robustness "$@"
+exec "$root/.venv/bin/sapleg" robustness "$@"

@@ -9,12 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 
 from sap_leg.core.config import Scenario, load_scenario
 from sap_leg.core.plant import plant_parameter_vector
 from sap_leg.core.reference_run import simulate
-from sap_leg.tools.params_files import write_params_files
+from sap_leg.tools.ros.params_files import write_params_files
 
 
 @pytest.fixture(scope="session")
@@ -50,6 +49,7 @@ def params_dir(tmp_path: Path) -> Path:
 @pytest.fixture
 def ros(monkeypatch: pytest.MonkeyPatch):
     """rclpy initialised with the given ros args (for the global context the nodes use)."""
+    rclpy = pytest.importorskip("rclpy")  # the core maths tests run where ROS is not installed
     started = []
 
     def init(*ros_args: str) -> None:

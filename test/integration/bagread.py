@@ -12,7 +12,7 @@ def topic_messages(bag: Path, topic: str) -> list[tuple[int, Any]]:
     """(receive time ns, decoded message) of ``topic``, in file order."""
     from rosbags.rosbag2 import Reader
 
-    from sap_leg.tools.schemas import typestore
+    from sap_leg.tools.bag.schemas import typestore
 
     store = typestore()
     with Reader(bag) as reader:
@@ -35,7 +35,7 @@ def raw_by_stamp(bag: Path, topic: str) -> list[tuple[int, bytes]]:
     """(header or clock stamp ns, serialized CDR bytes) of ``topic``, sorted: for exact comparisons."""
     from rosbags.rosbag2 import Reader
 
-    from sap_leg.tools.schemas import typestore
+    from sap_leg.tools.bag.schemas import typestore
 
     store = typestore()
     out = []

@@ -17,7 +17,7 @@ from bagread import stamps_ns, topic_messages
 from conftest import ROOT, default_sigint, graph_env, launch
 from test_failures import NS, SAPLEG, Launch
 
-from sap_leg.tools.graph_summary import read_summaries
+from sap_leg.tools.graph.summary import read_summaries
 
 NODES = ("plant", "valve_loop", "controller", "coordinator")
 

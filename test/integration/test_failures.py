@@ -22,7 +22,7 @@ from bagread import stamps_ns, topic_messages
 from conftest import ROOT, default_sigint, fresh_domain, graph_env, launch, orphans
 
 from sap_leg.nodes import wire
-from sap_leg.tools.launch_output import read_until_connected
+from sap_leg.tools.graph.launch_output import read_until_connected
 
 NS = "/sap/leg"
 SAPLEG = [sys.executable, "-m", "sap_leg.tools.cli"]
@@ -102,7 +102,7 @@ class Launch:
 
     def bag_holds(self, bag: Path, size: int, timeout: float = 30.0) -> None:
         """Wait until the bag's storage files hold ``size`` bytes (the recorder has flushed that much)."""
-        from sap_leg.tools.bag_repair import storage_files
+        from sap_leg.tools.bag.repair import storage_files
 
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:

@@ -16,7 +16,7 @@ import pytest
 from conftest import ROOT, background, default_sigint, fresh_domain, graph_env
 from foxglove_ws import collect
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "unit"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "unit" / "tools"))
 from bagfactory import write_reference_bag  # noqa: E402 - the unit tests' bag writer
 
 from sap_leg.nodes.topics import TOPICS

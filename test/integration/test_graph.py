@@ -13,23 +13,12 @@ import pytest
 from bagread import raw_by_stamp, stamps_ns, topic_messages, topic_types
 from conftest import ROOT, launch
 
-from sap_leg.tools.graph_summary import read_summaries
-from sap_leg.tools.launch_output import read_until_connected
+from sap_leg.core.wiring import DIAGNOSTICS, TOPICS
+from sap_leg.tools.graph.summary import read_summaries
+from sap_leg.tools.graph.launch_output import read_until_connected
 
 NS = "/sap/leg"
-DESIGN_TOPICS = {
-    f"{NS}/joint_states": "sensor_msgs/msg/JointState",
-    f"{NS}/foot_wrench": "geometry_msgs/msg/WrenchStamped",
-    f"{NS}/actuator_state": "sap_leg_interfaces/msg/ActuatorState",
-    f"{NS}/valve_currents": "sap_leg_interfaces/msg/ValveCurrents",
-    f"{NS}/torque_command": "sap_leg_interfaces/msg/TorqueCommand",
-    f"{NS}/reference": "sap_leg_interfaces/msg/Reference",
-    f"{NS}/ground_estimate": "sap_leg_interfaces/msg/GroundEstimate",
-    f"{NS}/parameter_estimate": "sap_leg_interfaces/msg/ParameterEstimate",
-    f"{NS}/contact": "sap_leg_interfaces/msg/Contact",
-    "/clock": "rosgraph_msgs/msg/Clock",
-    "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-}
+DESIGN_TOPICS = {(t.name if t.name.startswith("/") else f"{NS}/{t.name}"): t.type_name for t in (*TOPICS, DIAGNOSTICS)}
 
 
 def test_launch_reports_every_process_and_the_summary(lockstep_run) -> None:

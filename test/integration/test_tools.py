@@ -15,7 +15,7 @@ from bagread import raw_by_stamp, topic_messages
 from conftest import ROOT, default_sigint, fresh_domain, graph_env, orphans
 from test_graph import DESIGN_TOPICS, NS
 
-from sap_leg.tools.launch_output import read_until_connected
+from sap_leg.tools.graph.launch_output import read_until_connected
 
 REALTIME_TOPICS = {topic: msgtype for topic, msgtype in DESIGN_TOPICS.items() if topic != "/clock"}
 """A realtime graph's topics: /clock is the lockstep plant's (in realtime the wall clock is the clock)."""

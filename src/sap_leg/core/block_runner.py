@@ -87,7 +87,7 @@ class BlockRunner:
     def __post_init__(self) -> None:
         # both modes start at the first sample seen: in a lockstep graph that is tick 0 (the plant
         # publishes nothing before every node is matched, and waits for each tick's answers); a replay
-        # (sap_leg.tools.replay) starts a node at the first tick its recording answered
+        # (sap_leg.tools.ros.replay) starts a node at the first tick its recording answered
         self._every_tick = self.block == "valve_loop"
         self._step = 1 if self._every_tick else self.schedule.control_period_ticks
         self._inputs = self.schedule.inputs_of(self.block)

@@ -432,13 +432,10 @@ def read_yaml_mapping(path: Path) -> dict[str, Any]:
 
 
 def config_dir() -> Path:
-    """The project's ``config/`` directory (``SAPLEG_CONFIG_DIR`` overrides it)."""
-    import os
+    """The ``config/`` directory (package data; ``SAPLEG_CONFIG_DIR`` overrides it)."""
+    from sap_leg.resources import config_dir as package_config_dir
 
-    env = os.environ.get("SAPLEG_CONFIG_DIR")
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parents[3] / "config"
+    return package_config_dir()
 
 
 def resolve_scenario_path(name_or_path: str, base: Path | None = None) -> Path:

@@ -12,10 +12,11 @@ One plant tick is ``tick_s`` (1 ms). At tick k (graph time t_k = k tick_s):
 5. plant: consumes valve_currents k, integrates [t_k, t_k+1] with them held, and moves to tick k + 1.
 
 Both the reference run and the graph's nodes follow this, so lockstep runs reproduce the reference run.
-The ``*_inputs`` methods name, for each block, the (topic, tick) pairs it consumes at a tick, in the order
-the graph produces them within a tick (the plant publishes joint_states, foot_wrench, actuator_state,
-contact in that order; references and torque commands come later, from the samples): the nodes wait on
-exactly these, in both modes (sap_leg.core.block_runner; :class:`TickInbox` joins them by stamp).
+:meth:`Schedule.inputs` names, for each block, the (topic, tick) pairs it consumes at a tick: its
+subscriptions in the wiring table (sap_leg.core.wiring), in the order the graph produces them within a
+tick (the plant publishes joint_states, foot_wrench, actuator_state, contact in that order; references
+and torque commands come later, from the samples): the nodes wait on exactly these, in both modes
+(sap_leg.core.block_runner; :class:`TickInbox` joins them by stamp).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sap_leg.core.config import ScheduleParams
+from sap_leg.core.wiring import inputs_of
 
 __all__ = ["BLOCKS", "SAMPLE_TOPIC", "Schedule", "TickInbox", "WallSchedule"]
 
@@ -86,30 +88,24 @@ class Schedule:
         return self.inputs_of(block)(tick)
 
     def inputs_of(self, block: str) -> Callable[[int], list[tuple[str, int]]]:
-        """tick -> what ``block`` consumes at it (:meth:`inputs` without choosing the block each call)."""
-        if block == "coordinator":
-            return self.coordinator_inputs
-        if block == "controller":
-            return self.controller_inputs
-        if block == "valve_loop":
-            return self.valve_loop_inputs
-        raise ValueError(f"unknown block '{block}'; expected one of {', '.join(BLOCKS)}")
+        """tick -> what ``block`` consumes at it (:meth:`inputs` without choosing the block each call): the
+        block's subscriptions in the wiring table (sap_leg.core.wiring), each of its own tick, the torque
+        command of :meth:`torque_command_source`'s."""
+        if block not in BLOCKS:
+            raise ValueError(f"unknown block '{block}'; expected one of {', '.join(BLOCKS)}")
+        names = inputs_of(block)
+        own = tuple(name for name in names if name != "torque_command")
+        if len(own) == len(names):
+            return lambda tick: [(name, tick) for name in own]
 
-    def coordinator_inputs(self, tick: int) -> list[tuple[str, int]]:
-        """What the coordinator consumes at a control tick."""
-        return [("joint_states", tick), ("foot_wrench", tick)]
+        def with_command(tick: int) -> list[tuple[str, int]]:
+            inputs = [(name, tick) for name in own]
+            source = self.torque_command_source(tick)
+            if source is not None:
+                inputs.append(("torque_command", source))
+            return inputs
 
-    def controller_inputs(self, tick: int) -> list[tuple[str, int]]:
-        """What the controller consumes at a control tick."""
-        return [("joint_states", tick), ("foot_wrench", tick), ("reference", tick)]
-
-    def valve_loop_inputs(self, tick: int) -> list[tuple[str, int]]:
-        """What the valve loop consumes at every tick."""
-        inputs = [("joint_states", tick), ("actuator_state", tick)]
-        source = self.torque_command_source(tick)
-        if source is not None:
-            inputs.append(("torque_command", source))
-        return inputs
+        return with_command
 
     def oldest_tick_needed(self, topic: str, next_tick: int) -> int:
         """The oldest tick of ``topic`` that a block at ``next_tick`` or later can still consume: the

@@ -43,7 +43,8 @@ from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
 from sap_leg.nodes.conversions import flat_values, message_problem
 from sap_leg.nodes.params import declare_blocks, params_source
-from sap_leg.nodes.topics import TOPICS, qos_for
+from sap_leg.core.wiring import inputs_of, watched_of
+from sap_leg.nodes.topics import TOPICS, message_class, qos_for
 from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
 
 __all__ = ["IDLE_WAIT_S", "UNKNOWN_NODE", "LegNode", "SampleDrivenNode", "raw_sender", "resting_sample", "run_node", "run_nodes"]
@@ -77,9 +78,11 @@ class LegNode(Node):
             process (sap_leg.nodes.composed); None: the process's.
     """
 
-    def __init__(self, name: str, block_classes: list[type[Any]], period_ticks: int | None, inputs: dict[str, Any],
-                 watched: dict[str, str], cli_args: list[str] | None = None) -> None:
+    def __init__(self, name: str, block_classes: list[type[Any]], period_ticks: int | None, cli_args: list[str] | None = None) -> None:
+        """Node ``name`` of the wiring table (sap_leg.core.wiring): its inputs and watchdogs come from there."""
         super().__init__(name, cli_args=cli_args)
+        inputs = {topic: message_class(topic) for topic in inputs_of(name)}
+        watched = watched_of(name)
         self._created = time.monotonic()
         self.clock_s: Callable[[], float] = time.monotonic
         """Monotonic clock (s) of the watchdogs and statistics (a test may replace it)."""
@@ -336,10 +339,9 @@ class SampleDrivenNode(LegNode):
     block = ""
     optional: tuple[str, ...] = ()
 
-    def __init__(self, name: str, block_classes: list[type[Any]], inputs: dict[str, Any], watched: dict[str, str],
-                 cli_args: list[str] | None = None) -> None:
+    def __init__(self, name: str, block_classes: list[type[Any]], cli_args: list[str] | None = None) -> None:
         period = 1 if self.block == "valve_loop" else None
-        super().__init__(name, block_classes, period, inputs, watched, cli_args)
+        super().__init__(name, block_classes, period, cli_args)
         if period is None:
             self.stats.period_s = self.schedule.control_period_s
         self.runner = BlockRunner(self.schedule, self.block, realtime=not self.lockstep, watchdog=Watchdog(self.watchdog_timeouts),

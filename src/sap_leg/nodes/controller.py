@@ -16,9 +16,7 @@ import sys
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
-from sap_leg_interfaces.msg import ParameterEstimate, Reference, TorqueCommand
-from sensor_msgs.msg import JointState
+from sap_leg_interfaces.msg import ParameterEstimate, TorqueCommand
 
 from sap_leg.core.config import ControllerParams
 from sap_leg.core.impedance import ImpedanceController
@@ -37,10 +35,7 @@ class ControllerNode(SampleDrivenNode):
 
     def __init__(self, cli_args: list[str] | None = None) -> None:
         super().__init__(
-            "controller", [ControllerParams],
-            inputs={"joint_states": JointState, "foot_wrench": WrenchStamped, "reference": Reference},
-            watched={"joint_states": "sensor_timeout_s", "foot_wrench": "sensor_timeout_s", "reference": "reference_timeout_s"},
-            cli_args=cli_args,
+            "controller", [ControllerParams], cli_args=cli_args,
         )
         (self.params,) = self.blocks
         self.core = ImpedanceController(self.params, self.schedule.control_period_s)

@@ -7,7 +7,6 @@ tools, the tests, and a node's rare message of a foreign layout (:func:`flat_val
 
 from __future__ import annotations
 
-import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from sap_leg_interfaces.msg import (
@@ -37,20 +36,13 @@ __all__ = [
     "JOINT_NAMES",
     "PLATFORM_FRAME",
     "flat_values",
-    "ground_estimate_from_msg",
     "ground_estimate_to_msg",
     "message_problem",
-    "parameter_estimate_from_msg",
     "parameter_estimate_to_msg",
-    "reference_from_msg",
     "reference_to_msg",
-    "sample_from_msgs",
     "sample_to_msgs",
     "stamp_of_tick",
-    "tick_of_stamp",
-    "torque_command_from_msg",
     "torque_command_to_msg",
-    "valve_command_from_msg",
     "valve_command_to_msg",
 ]
 
@@ -65,9 +57,6 @@ def stamp_of_tick(tick: int, tick_ns: int) -> Time:
     return Time(sec=ns // _NS, nanosec=ns % _NS)
 
 
-def tick_of_stamp(stamp: Time, tick_ns: int) -> int:
-    """The tick a stamp belongs to (nearest)."""
-    return wire.tick_of_ns(stamp.sec * _NS + stamp.nanosec, tick_ns)
 
 
 def sample_to_msgs(sample: SensorSample, tick_ns: int) -> tuple[JointState, WrenchStamped, ActuatorState, Contact]:
@@ -96,21 +85,6 @@ def sample_to_msgs(sample: SensorSample, tick_ns: int) -> tuple[JointState, Wren
     return js, fw, act, contact
 
 
-def sample_from_msgs(
-    js: JointState, fw: WrenchStamped | None = None, act: ActuatorState | None = None, contact: Contact | None = None, *, tick_ns: int
-) -> SensorSample:
-    """A SensorSample from the messages a node receives; parts it does not subscribe to are zero."""
-    return SensorSample(
-        tick=tick_of_stamp(js.header.stamp, tick_ns),
-        q_rad=np.array(js.position, dtype=np.float64),
-        qd_rad_s=np.array(js.velocity, dtype=np.float64),
-        tau_n_m=np.array(js.effort, dtype=np.float64),
-        pressure_pa=np.array(act.pressure, dtype=np.float64) if act is not None else np.zeros(2),
-        wrench_raw_n=np.array([fw.wrench.force.x, fw.wrench.force.y]) if fw is not None else np.zeros(2),
-        in_contact=bool(contact.in_contact) if contact is not None else False,
-        slipping=bool(contact.slipping) if contact is not None else False,
-        belt_position_m=float(contact.belt_position) if contact is not None else 0.0,
-    )
 
 
 def reference_to_msg(ref: Reference, tick_ns: int) -> ReferenceMsg:
@@ -127,18 +101,6 @@ def reference_to_msg(ref: Reference, tick_ns: int) -> ReferenceMsg:
     return msg
 
 
-def reference_from_msg(msg: ReferenceMsg, tick_ns: int) -> Reference:
-    """sap_leg_interfaces/Reference -> Reference."""
-    return Reference(
-        tick=tick_of_stamp(msg.header.stamp, tick_ns),
-        x_d_m=np.array(msg.position, dtype=np.float64),
-        xd_d_m_s=np.array(msg.velocity, dtype=np.float64),
-        xdd_d_m_s2=np.array(msg.acceleration, dtype=np.float64),
-        f_d_n=np.array(msg.force, dtype=np.float64),
-        phase=int(msg.phase),
-        step_index=int(msg.step_index),
-        phase_start_s=float(msg.phase_start),
-    )
 
 
 def ground_estimate_to_msg(est: GroundEstimate, tick_ns: int) -> GroundEstimateMsg:
@@ -153,12 +115,6 @@ def ground_estimate_to_msg(est: GroundEstimate, tick_ns: int) -> GroundEstimateM
     return msg
 
 
-def ground_estimate_from_msg(msg: GroundEstimateMsg, tick_ns: int) -> GroundEstimate:
-    """sap_leg_interfaces/GroundEstimate -> GroundEstimate."""
-    return GroundEstimate(
-        tick=tick_of_stamp(msg.header.stamp, tick_ns), stiffness_hat_n_per_m=float(msg.stiffness), height_hat_m=float(msg.height),
-        force_hat_n=float(msg.force_prediction), prediction_error_n=float(msg.prediction_error), active=bool(msg.active),
-    )
 
 
 def torque_command_to_msg(cmd: TorqueCommand, tick_ns: int) -> TorqueCommandMsg:
@@ -169,9 +125,6 @@ def torque_command_to_msg(cmd: TorqueCommand, tick_ns: int) -> TorqueCommandMsg:
     return msg
 
 
-def torque_command_from_msg(msg: TorqueCommandMsg, tick_ns: int) -> TorqueCommand:
-    """sap_leg_interfaces/TorqueCommand -> TorqueCommand."""
-    return TorqueCommand(tick=tick_of_stamp(msg.header.stamp, tick_ns), tau_d_n_m=np.array(msg.torque, dtype=np.float64))
 
 
 def parameter_estimate_to_msg(est: ParameterEstimate, tick_ns: int) -> ParameterEstimateMsg:
@@ -183,12 +136,6 @@ def parameter_estimate_to_msg(est: ParameterEstimate, tick_ns: int) -> Parameter
     return msg
 
 
-def parameter_estimate_from_msg(msg: ParameterEstimateMsg, tick_ns: int) -> ParameterEstimate:
-    """sap_leg_interfaces/ParameterEstimate -> ParameterEstimate."""
-    return ParameterEstimate(
-        tick=tick_of_stamp(msg.header.stamp, tick_ns), theta_hat=np.array(msg.theta_hat, dtype=np.float64),
-        s_m_s=np.array(msg.impedance_error, dtype=np.float64),
-    )
 
 
 def valve_command_to_msg(cmd: ValveCommand, tick_ns: int) -> ValveCurrents:
@@ -200,12 +147,6 @@ def valve_command_to_msg(cmd: ValveCommand, tick_ns: int) -> ValveCurrents:
     return msg
 
 
-def valve_command_from_msg(msg: ValveCurrents, tick_ns: int) -> ValveCommand:
-    """sap_leg_interfaces/ValveCurrents -> ValveCommand."""
-    return ValveCommand(
-        tick=tick_of_stamp(msg.header.stamp, tick_ns), current_a=np.array(msg.current, dtype=np.float64),
-        saturated=np.array(msg.saturated, dtype=bool),
-    )
 
 
 def message_problem(topic: str, msg: object, limits: SafetyParams) -> str | None:

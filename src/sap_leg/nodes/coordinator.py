@@ -13,9 +13,7 @@ import sys
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
 from sap_leg_interfaces.msg import GroundEstimate, Reference
-from sensor_msgs.msg import JointState
 
 from sap_leg.core.config import CoordinatorParams
 from sap_leg.core.coordinator import Coordinator
@@ -34,8 +32,6 @@ class CoordinatorNode(SampleDrivenNode):
     def __init__(self, cli_args: list[str] | None = None) -> None:
         super().__init__(
             "coordinator", [CoordinatorParams],
-            inputs={"joint_states": JointState, "foot_wrench": WrenchStamped},
-            watched={"joint_states": "sensor_timeout_s", "foot_wrench": "sensor_timeout_s"},
             cli_args=cli_args,
         )
         (self.params,) = self.blocks

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
 from rosgraph_msgs.msg import Clock as ClockMsg
-from sap_leg_interfaces.msg import ActuatorState, Contact, ValveCurrents
+from sap_leg_interfaces.msg import ActuatorState, Contact
 from sensor_msgs.msg import JointState
 
 from sap_leg.core.config import PlantParams
@@ -47,8 +47,7 @@ class PlantNode(LegNode):
     """The simulated leg on the graph."""
 
     def __init__(self, cli_args: list[str] | None = None) -> None:
-        super().__init__("plant", [PlantParams], period_ticks=1, inputs={"valve_currents": ValveCurrents},
-                         watched={"valve_currents": "current_timeout_s"}, cli_args=cli_args)
+        super().__init__("plant", [PlantParams], period_ticks=1, cli_args=cli_args)
         (self.params,) = self.blocks
         self.watchdog = Watchdog(self.watchdog_timeouts)
         self.plant = Plant(self.params, self.schedule.tick_s)

@@ -1,38 +1,20 @@
-"""The graph's topics (DESIGN.md section 3): names relative to the namespace, types, who publishes,
-who subscribes. The plant's readiness check and the tools read this table."""
+"""The graph's topics on rclpy: the QoS of the data topics, and the message class of a topic of the
+wiring table (sap_leg.core.wiring, the one table of names, types, publishers, subscribers, watchdogs)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import importlib
+from typing import Any
 
-__all__ = ["TOPICS", "TopicSpec", "qos_for"]
+from sap_leg.core.wiring import TOPICS, topic
 
-
-@dataclass(frozen=True)
-class TopicSpec:
-    """One topic: relative name (absolute when it starts with /), ROS type, publisher, subscribers, and
-    whether it exists in lockstep mode only."""
-
-    name: str
-    type_name: str
-    publisher: str
-    subscribers: tuple[str, ...]
-    rate: str
-    lockstep_only: bool = False
+__all__ = ["TOPICS", "message_class", "qos_for"]
 
 
-TOPICS: tuple[TopicSpec, ...] = (
-    TopicSpec("joint_states", "sensor_msgs/msg/JointState", "plant", ("coordinator", "controller", "valve_loop"), "1 kHz"),
-    TopicSpec("foot_wrench", "geometry_msgs/msg/WrenchStamped", "plant", ("coordinator", "controller"), "1 kHz"),
-    TopicSpec("actuator_state", "sap_leg_interfaces/msg/ActuatorState", "plant", ("valve_loop",), "1 kHz"),
-    TopicSpec("contact", "sap_leg_interfaces/msg/Contact", "plant", (), "1 kHz"),
-    TopicSpec("valve_currents", "sap_leg_interfaces/msg/ValveCurrents", "valve_loop", ("plant",), "1 kHz"),
-    TopicSpec("torque_command", "sap_leg_interfaces/msg/TorqueCommand", "controller", ("valve_loop",), "333 Hz"),
-    TopicSpec("reference", "sap_leg_interfaces/msg/Reference", "coordinator", ("controller",), "333 Hz"),
-    TopicSpec("ground_estimate", "sap_leg_interfaces/msg/GroundEstimate", "coordinator", (), "333 Hz"),
-    TopicSpec("parameter_estimate", "sap_leg_interfaces/msg/ParameterEstimate", "controller", (), "333 Hz"),
-    TopicSpec("/clock", "rosgraph_msgs/msg/Clock", "plant", (), "per tick", lockstep_only=True),
-)
+def message_class(name: str) -> Any:
+    """The rclpy message class of topic ``name`` (its type in the wiring table, imported)."""
+    package, _, type_ = topic(name).type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), type_)
 
 
 def qos_for(mode: str, depth: int, *, reader: bool = False):  # noqa: ANN201 - rclpy type, imported lazily

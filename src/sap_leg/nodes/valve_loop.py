@@ -14,8 +14,7 @@ import sys
 from typing import Any
 
 import numpy as np
-from sap_leg_interfaces.msg import ActuatorState, TorqueCommand, ValveCurrents
-from sensor_msgs.msg import JointState
+from sap_leg_interfaces.msg import ValveCurrents
 
 from sap_leg.core.config import ValveLoopParams
 from sap_leg.core.valve_loop import ValveLoop
@@ -34,8 +33,6 @@ class ValveLoopNode(SampleDrivenNode):
     def __init__(self, cli_args: list[str] | None = None) -> None:
         super().__init__(
             "valve_loop", [ValveLoopParams],
-            inputs={"joint_states": JointState, "actuator_state": ActuatorState, "torque_command": TorqueCommand},
-            watched={"joint_states": "sensor_timeout_s", "actuator_state": "sensor_timeout_s", "torque_command": "torque_command_timeout_s"},
             cli_args=cli_args,
         )
         (self.params,) = self.blocks

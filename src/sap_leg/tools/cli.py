@@ -11,7 +11,10 @@ Sub-commands:
     sweep     many reference runs over grids / random draws of scenario keys and seeds, on Dask; sweep-report: maps.
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
     param     get, set, describe: the ros2 param commands (every parameter of ours is read-only).
-    report    several runs side by side in one HTML page.
+    report    several runs side by side in one HTML page; summary: their metrics as one table.
+    robustness  stage12 against noise, delay, ground stiffness and offset: the README's table.
+    graph-summary  the table launch_graph.sh prints at the end of a run, from its logs.
+    bench     the benchmarks (simulate, graph, floor, play, tools, checks, failures; scripts/bench_*.sh).
 """
 
 from __future__ import annotations
@@ -99,7 +102,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(f"sapleg simulate: error: {exc}", file=sys.stderr)
         return 2
     from sap_leg.core.reference_run import simulate, warm_up
-    from sap_leg.tools.outputs import write_run_outputs
+    from sap_leg.tools.outputs.run import write_run_outputs
 
     out_dir = Path(args.out) if args.out else Path("out") / "simulate" / scenario.name
     warm_up(scenario)
@@ -120,7 +123,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_params(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario
-    from sap_leg.tools.params_files import write_params_files
+    from sap_leg.tools.ros.params_files import write_params_files
 
     overrides: dict[str, object] = {}
     if args.mode is not None:
@@ -141,7 +144,7 @@ def _cmd_params(args: argparse.Namespace) -> int:
 
 
 def _cmd_bag_record(args: argparse.Namespace) -> int:
-    from sap_leg.tools.bag_record import RecordOptions, record
+    from sap_leg.tools.bag.record import RecordOptions, record
 
     if not (args.all or args.topics or args.regex):
         print("sapleg bag record: error: name topics, or give -a (all) or -e REGEX", file=sys.stderr)
@@ -167,7 +170,7 @@ def _bag_dir(text: str, who: str) -> Path | None:
 def _graph_bag(text: str, scenario: str | None, who: str) -> tuple[Path, dict[str, str], str] | None:
     """A graph's recording named on the command line: (its directory, its custom data, its scenario:
     ``scenario`` or the one the recorder stored), or None after one line saying why not."""
-    from sap_leg.tools.bag_trace import bag_custom_data
+    from sap_leg.tools.bag.trace import bag_custom_data
 
     bag = _bag_dir(text, who)
     if bag is None or _not_a_bag(bag, who):
@@ -182,7 +185,7 @@ def _graph_bag(text: str, scenario: str | None, who: str) -> tuple[Path, dict[st
 
 def _not_a_bag(bag: Path, who: str) -> bool:
     """True, after one line, when ``bag`` is neither a bag nor one its recorder left open."""
-    from sap_leg.tools.bag_repair import is_unclosed
+    from sap_leg.tools.bag.repair import is_unclosed
 
     if (bag / "metadata.yaml").is_file() or is_unclosed(bag):
         return False
@@ -194,7 +197,7 @@ def _not_a_bag(bag: Path, who: str) -> bool:
 def _readable(bag: Path, who: str) -> Iterator[Path]:
     """``bag`` itself, or for a bag its recorder did not close, a closed copy of what it holds (in a
     temporary directory, removed afterwards), announced on stderr."""
-    from sap_leg.tools.bag_repair import is_unclosed, recover
+    from sap_leg.tools.bag.repair import is_unclosed, recover
 
     if not is_unclosed(bag):
         yield bag
@@ -226,8 +229,8 @@ def _positive(what: str, allow_zero: bool = False):  # noqa: ANN202 - an argpars
 def _cmd_bag_play(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from sap_leg.tools.bag_play import PlayError, PlayOptions, play, remaps
-    from sap_leg.tools.bag_repair import BagRepairError
+    from sap_leg.tools.bag.play import PlayError, PlayOptions, play, remaps
+    from sap_leg.tools.bag.repair import BagRepairError
 
     who = "sapleg bag play"
     bag = _bag_dir(args.bag, who)
@@ -255,7 +258,7 @@ def _cmd_bag_play(args: argparse.Namespace) -> int:
 
 
 def _cmd_bag_reindex(args: argparse.Namespace) -> int:
-    from sap_leg.tools.bag_repair import BagRepairError, reindex
+    from sap_leg.tools.bag.repair import BagRepairError, reindex
 
     bag = _bag_dir(args.bag, "sapleg bag reindex")
     if bag is None:
@@ -272,9 +275,9 @@ def _cmd_bag_reindex(args: argparse.Namespace) -> int:
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario
-    from sap_leg.tools.bag_repair import BagRepairError
-    from sap_leg.tools.bag_trace import BagError, trace_from_bag
-    from sap_leg.tools.outputs import write_run_outputs
+    from sap_leg.tools.bag.repair import BagRepairError
+    from sap_leg.tools.bag.trace import BagError, trace_from_bag
+    from sap_leg.tools.outputs.run import write_run_outputs
 
     found = _graph_bag(args.bag, args.scenario, "sapleg analyze")
     if found is None:
@@ -302,8 +305,8 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario, with_settings
-    from sap_leg.tools.bag_repair import BagRepairError
-    from sap_leg.tools.replay import NodeFailure, ReplayError, replay
+    from sap_leg.tools.bag.repair import BagRepairError
+    from sap_leg.tools.ros.replay import NodeFailure, ReplayError, replay
 
     who = "sapleg replay"
     found = _graph_bag(args.bag, args.scenario, who)
@@ -345,7 +348,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_foxglove(args: argparse.Namespace) -> int:
-    from sap_leg.tools.foxglove_view import FoxgloveError, serve_bag, serve_live
+    from sap_leg.tools.ros.foxglove import FoxgloveError, serve_bag, serve_live
 
     who = "sapleg foxglove"
     if args.namespace is not None and not args.namespace.startswith("/"):
@@ -378,8 +381,8 @@ def _port(text: str) -> int:
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from sap_leg.tools.sweep import SpecError, load_spec, sweep
-    from sap_leg.tools.sweep_report import write_sweep_report
+    from sap_leg.tools.sweep.run import SpecError, load_spec, sweep
+    from sap_leg.tools.sweep.report import write_sweep_report
 
     who = "sapleg sweep"
     if args.workers is not None and args.workers < 1:
@@ -401,7 +404,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_sweep_report(args: argparse.Namespace) -> int:
-    from sap_leg.tools.sweep_report import write_sweep_report
+    from sap_leg.tools.sweep.report import write_sweep_report
 
     out = Path(args.dir)
     if not any((out / "results.parquet").glob("part-*.parquet")):
@@ -412,7 +415,7 @@ def _cmd_sweep_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_topic(args: argparse.Namespace) -> int:
-    from sap_leg.tools import topic
+    from sap_leg.tools.ros import topic
 
     if args.topic_command == "list":
         return topic.list_topics(args.show_types)
@@ -425,7 +428,7 @@ def _cmd_topic(args: argparse.Namespace) -> int:
 
 
 def _cmd_param(args: argparse.Namespace) -> int:
-    from sap_leg.tools import param
+    from sap_leg.tools.ros import param
 
     if args.param_command == "get":
         return param.get(args.node, args.name)
@@ -435,7 +438,7 @@ def _cmd_param(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from sap_leg.tools.report import write_report
+    from sap_leg.tools.outputs.report import write_report
 
     out = Path(args.out)
     runs = []
@@ -456,8 +459,8 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_bag_info(args: argparse.Namespace) -> int:
-    from sap_leg.tools.bag_info import bag_info
-    from sap_leg.tools.bag_repair import BagRepairError, is_unclosed
+    from sap_leg.tools.bag.info import bag_info
+    from sap_leg.tools.bag.repair import BagRepairError, is_unclosed
 
     bag = _bag_dir(args.bag, "sapleg bag info")
     if bag is None:
@@ -600,7 +603,56 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("runs", nargs="+", help="simulate/analyze output directories or bags")
     rep.add_argument("--out", required=True, help="output directory (report.html)")
     rep.set_defaults(func=_cmd_report)
+    for name, help_text in PROGRAMS.items():
+        program = sub.add_parser(name, help=help_text, add_help=False)
+        program.add_argument("args", nargs=argparse.REMAINDER, help="its own arguments (--help lists them)")
+        program.set_defaults(func=_cmd_program)
+    ben = sub.add_parser("bench", help="benchmarks: each prints its figures (scripts/bench_*.sh)")
+    ben.add_argument("name", choices=BENCHMARKS, help="which benchmark")
+    ben.add_argument("args", nargs=argparse.REMAINDER, help="its own arguments (--help lists them)")
+    ben.set_defaults(func=_cmd_bench)
     return parser
+
+
+PROGRAMS = {
+    "summary": "the metrics of several run directories side by side as one table",
+    "robustness": "stage12 against sensor noise, delay, a stiffness step and a ground offset (README table)",
+    "graph-summary": "the end-of-run table of launch_graph.sh, from a run's logs (and bag)",
+}
+_PROGRAM_MODULES = {"summary": "outputs.summary", "robustness": "sweep.robustness", "graph-summary": "graph.summary"}
+BENCHMARKS = ("simulate", "graph", "floor", "play", "tools", "checks", "failures")
+
+
+def _run_module(module: str, prog: str, argv: list[str]) -> int:
+    import importlib
+
+    return int(importlib.import_module(f"sap_leg.tools.{module}").main(argv, prog=prog))
+
+
+def _cmd_program(args: argparse.Namespace) -> int:
+    return _run_module(_PROGRAM_MODULES[args.command], f"sapleg {args.command}", args.args)
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    return _run_module(f"bench.{args.name}", f"sapleg bench {args.name}", args.args)
+
+
+_EXTRAS = {
+    "ros": ("the ROS 2 runtime", ("rclpy", "rcl_interfaces", "rmw", "builtin_interfaces", "std_msgs", "std_srvs", "sensor_msgs",
+                                  "geometry_msgs", "rosgraph_msgs", "diagnostic_msgs", "sap_leg_interfaces")),
+    "sweep": ("Dask and pandas", ("dask", "distributed", "pandas", "pyarrow", "tqdm")),
+    "foxglove": ("the Foxglove SDK", ("foxglove",)),
+}
+"""pyproject's extras, and the top-level modules each brings (``pip install .`` alone has none of them)."""
+
+
+def _extra_of(module: str) -> tuple[str, str] | None:
+    """(extra, what it is) that provides ``module``, or None for a module of no extra."""
+    top = module.split(".")[0]
+    for extra, (what, modules) in _EXTRAS.items():
+        if top in modules:
+            return extra, what
+    return None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -614,6 +666,13 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     try:
         return int(args.func(args))
+    except ModuleNotFoundError as exc:
+        extra = _extra_of(exc.name or "")
+        if extra is None:
+            raise
+        print(f"sapleg {args.command}: error: this command needs {extra[1]} (module '{exc.name}' is not installed): "
+              f"pip install '.[{extra[0]}]' from the checkout, or scripts/setup.sh", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:  # Ctrl-C (or SIGTERM in a topic command) where the command has no stop of its own
         print(f"sapleg {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -1,0 +1,166 @@
+"""A recorded bag back into a trace (sap_leg.core.trace): the same TraceRecorder the reference run
+uses, fed tick by tick from the decoded messages, so metrics and figures have one implementation.
+
+Ticks come from the header stamps (graph time). The plant's four sensor topics share each tick's
+stamp; the other topics are held from their latest message at or before the tick (in lockstep every
+one of them exists for its tick, so the trace equals the reference run's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sap_leg.core.config import Scenario
+from sap_leg.core.trace import TraceRecorder
+from sap_leg.core.wiring import TOPICS, published_by, topic
+
+__all__ = ["BagError", "BagTrace", "bag_custom_data", "open_bag", "read_error", "trace_from_bag"]
+
+SENSOR_TOPICS = tuple(name for name in published_by("plant") if not topic(name).lockstep_only)
+"""The plant's sample, one message each per tick (the wiring table, sap_leg.core.wiring)."""
+HELD_TOPICS = tuple(t.name for t in TOPICS if t.publisher != "plant")
+"""The blocks' outputs: each tick of the trace holds the latest one at or before it."""
+
+
+class BagError(Exception):
+    """A bag that cannot be analysed; the message is one line for the user."""
+
+
+def read_error(bag: Path, exc: Exception, error: type[Exception] = BagError) -> Exception:
+    """``error`` saying in one line why rosbags could not read ``bag`` (its errors for damaged files
+    span several lines: a YAML parser's context, say)."""
+    text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return error(f"{bag}: cannot read the bag: {text}")
+
+
+def open_bag(bag: Path, error: type[Exception] = BagError) -> Any:
+    """An opened rosbags Reader of ``bag`` (close it), or ``error`` with one line: not a rosbag2
+    directory, or one rosbags cannot read."""
+    from rosbags.rosbag2 import Reader
+
+    if not (bag / "metadata.yaml").is_file():
+        raise error(f"{bag}: not a rosbag2 directory (no metadata.yaml)")
+    try:
+        reader = Reader(bag)
+        reader.open()
+    except Exception as exc:  # rosbags raises several reader errors for damaged files
+        raise read_error(bag, exc, error) from None
+    return reader
+
+
+@dataclass(frozen=True)
+class BagTrace:
+    """The trace of a bag and what it was read from."""
+
+    trace: dict[str, np.ndarray]
+    wall_s: float
+
+
+def _held(messages: dict[int, Any], ticks: np.ndarray) -> list[Any]:
+    """For every tick, the message with the largest tick <= it (None before the first)."""
+    keys = np.array(sorted(messages), dtype=np.int64)
+    if keys.size == 0:
+        return [None] * len(ticks)
+    index = np.searchsorted(keys, ticks, side="right") - 1
+    return [messages[int(keys[i])] if i >= 0 else None for i in index]
+
+
+def bag_custom_data(bag: Path) -> dict[str, str]:
+    """The ``custom_data`` of a bag's metadata.yaml (the recorder stores scenario, mode, namespace); of
+    an unclosed bag, the recorder's marker."""
+    import yaml
+
+    from sap_leg.tools.bag.repair import is_unclosed, marker_custom_data
+
+    if is_unclosed(bag):
+        return marker_custom_data(bag)
+    try:
+        info = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return {}
+    return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+
+
+PROGRESS_MIN_MESSAGES = 20_000
+"""Bags with more messages than this (a few seconds of reading) show a progress bar on stderr."""
+
+
+def _progress(done: int, total: int) -> None:
+    import sys
+
+    width = 40
+    filled = int(width * done / total) if total else width
+    sys.stderr.write(f"\ranalysing [{'#' * filled}{'.' * (width - filled)}] {100 * done / max(total, 1):5.1f}% ({done}/{total} messages)")
+    if done >= total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg") -> BagTrace:
+    """Decode ``bag`` and rebuild the trace of the run it recorded.
+
+    Raises:
+        BagError: missing or unreadable bag, or a topic the trace needs is not in it.
+    """
+    from rosbags.rosbag2 import Reader
+
+    from sap_leg.nodes.decode import (
+        ground_estimate_from_msg,
+        parameter_estimate_from_msg,
+        reference_from_msg,
+        sample_from_msgs,
+        tick_of_stamp,
+        torque_command_from_msg,
+        valve_command_from_msg,
+    )
+    from sap_leg.tools.bag.schemas import typestore
+
+    if not (bag / "metadata.yaml").is_file():
+        raise BagError(f"{bag}: not a rosbag2 directory (no metadata.yaml)")
+    store = typestore()
+    tick_ns = int(round(scenario.schedule.tick_s * 1e9))
+    names = {f"{namespace.rstrip('/')}/{name}": name for name in (*SENSOR_TOPICS, *HELD_TOPICS)}
+    msgs: dict[str, dict[int, Any]] = {name: {} for name in names.values()}
+    try:
+        with Reader(bag) as reader:
+            present = {c.topic for c in reader.connections}
+            missing = [topic for topic in names if topic not in present]
+            if missing:
+                raise BagError(f"{bag}: the bag has no {', '.join(missing)}; record the graph's namespace ({namespace})")
+            connections = [c for c in reader.connections if c.topic in names]
+            total = sum(c.msgcount for c in connections)
+            show = total > PROGRESS_MIN_MESSAGES
+            for done, (connection, _, raw) in enumerate(reader.messages(connections=connections), start=1):
+                msg = store.deserialize_cdr(raw, connection.msgtype)
+                msgs[names[connection.topic]][tick_of_stamp(msg.header.stamp, tick_ns)] = msg
+                if show and (done % 5000 == 0 or done == total):
+                    _progress(done, total)
+            wall_s = reader.duration / 1e9
+    except BagError:
+        raise
+    except Exception as exc:  # rosbags raises several reader errors for damaged files
+        raise read_error(bag, exc) from None
+    ticks = np.array(sorted(set(msgs["joint_states"]) & set(msgs["foot_wrench"]) & set(msgs["actuator_state"]) & set(msgs["contact"])), dtype=np.int64)
+    if ticks.size == 0:
+        raise BagError(f"{bag}: no tick has all of {', '.join(SENSOR_TOPICS)}")
+    recorder = TraceRecorder.for_plant(len(ticks), scenario.schedule.tick_s, scenario.plant)
+    held = {name: _held(msgs[name], ticks) for name in HELD_TOPICS}
+    for i, tick in enumerate(ticks):
+        if any(held[name][i] is None for name in ("reference", "ground_estimate", "parameter_estimate", "valve_currents")):
+            continue  # before the first control tick's outputs
+        k = int(tick)
+        sample = sample_from_msgs(msgs["joint_states"][k], msgs["foot_wrench"][k], msgs["actuator_state"][k], msgs["contact"][k], tick_ns=tick_ns)
+        command = held["torque_command"][i]
+        recorder.add(
+            sample,
+            reference_from_msg(held["reference"][i], tick_ns),
+            ground_estimate_from_msg(held["ground_estimate"][i], tick_ns),
+            None if command is None else torque_command_from_msg(command, tick_ns),
+            parameter_estimate_from_msg(held["parameter_estimate"][i], tick_ns),
+            valve_command_from_msg(held["valve_currents"][i], tick_ns),
+        )
+    return BagTrace(trace=recorder.arrays(), wall_s=wall_s)

@@ -1,0 +1,50 @@
+"""The one-screen summary of a graph run, from the ``summary NODE {json}`` lines the nodes print at exit:
+``sapleg graph-summary LOG_DIR [--bag DIR]``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+__all__ = ["main", "read_summaries"]
+
+
+def read_summaries(log_dir: Path) -> dict[str, dict]:
+    """node -> its summary dict, from every ``*.log`` in ``log_dir``."""
+    out = {}
+    for log in sorted(log_dir.glob("*.log")):
+        for line in log.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("summary "):
+                _, node, payload = line.split(" ", 2)
+                out[node] = json.loads(payload)
+    return out
+
+
+def _ms(value: object) -> str:
+    return f"{1e3 * float(value):8.3f}" if isinstance(value, (int, float)) else f"{'-':>8}"
+
+
+def main(argv: list[str] | None = None, prog: str | None = None) -> int:
+    """Print the summary table."""
+    parser = argparse.ArgumentParser(prog=prog, description=__doc__)
+    parser.add_argument("log_dir", type=Path)
+    parser.add_argument("--bag")
+    args = parser.parse_args(argv)
+    summaries = read_summaries(args.log_dir)
+    print(f"{'node':<12}{'loops':>8}{'rate Hz':>10}{'per.err p50 ms':>15}{'p99 ms':>9}{'late %':>8}{'overruns':>9}{'stale':>7}{'rejected':>9}{'lat p50 ms':>11}{'p99 ms':>9}")
+    for node in ("plant", "valve_loop", "controller", "coordinator"):
+        s = summaries.get(node)
+        if s is None:
+            print(f"{node:<12}  (no summary: did it exit cleanly?)")
+            continue
+        late = s.get("late_fraction")
+        print(
+            f"{node:<12}{s['loops']:>8}{(s['rate_hz'] or 0):>10.1f}{_ms(s['period_err_p50_s']):>15}{_ms(s['period_err_p99_s']):>9}"
+            f"{(100 * late if isinstance(late, (int, float)) else float('nan')):>8.2f}{s['overruns']:>9}{s['stale_inputs']:>7}"
+            f"{s['rejected_messages']:>9}{_ms(s['latency_p50_s']):>11}{_ms(s['latency_p99_s']):>9}"
+        )
+    if args.bag:
+        print(f"bag: {args.bag}")
+    return 0
+

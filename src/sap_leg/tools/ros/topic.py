@@ -1,0 +1,230 @@
+"""``sapleg topic list/info/echo/hz``: the ros2 topic commands on rclpy, for any ROS 2 Jazzy graph on
+the domain (ROS_DOMAIN_ID), not only ours. Output as ros2 prints it; QoS adapts to the publishers."""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from collections import deque
+from typing import Any
+
+import numpy as np
+
+__all__ = ["echo", "hz", "info", "list_topics", "matched_qos", "message_class"]
+
+DISCOVERY_MIN_S = 3.5
+"""There is no daemon: a command listens at least this long for the graph's endpoints (s). Measured
+here: a new participant usually sees the whole graph within 0.3-0.9 s, but now and then one peer only
+shows up with Fast DDS's periodic announcement, ~3 s later..."""
+DISCOVERY_SETTLE_S = 0.5
+"""...then until nothing new has appeared for this long (s)..."""
+DISCOVERY_MAX_S = 8.0
+"""...and at most this long (s)."""
+
+
+def message_class(msgtype: str) -> Any:
+    """The generated Python class of ``pkg/msg/Name`` (rosidl_runtime_py has no wheel here)."""
+    import importlib
+
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def matched_qos(node: Any, topic: str, depth: int, reliability: str | None = None) -> Any:
+    """A subscription QoS compatible with every publisher of ``topic``: reliable and transient-local
+    only when all publishers offer it (``reliability`` forces one)."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    infos = node.get_publishers_info_by_topic(topic)
+    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+    if reliability is not None:
+        reliable = reliability == "reliable"
+    transient = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
+    )
+
+
+class _Session:
+    """An rclpy context, a node and an EventsExecutor for one command."""
+
+    def __init__(self) -> None:
+        import os
+
+        import rclpy
+        from rclpy.experimental import EventsExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        # no rclpy signal handlers: on SIGTERM they shut the context down under a call in flight (an
+        # RCLError for the invalid context, a traceback). Nor a KeyboardInterrupt raised from our own: one
+        # that surfaced inside the EventsExecutor's spin left it to abort the process when destroyed (seen
+        # here under load, "Fatal Python error: Aborted"). Ctrl-C and SIGTERM set ``stopped``; the
+        # command's loops end on it and close node and context in order (as sapleg bag record does).
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        self.stopped = False
+        signal.signal(signal.SIGINT, self._stop)
+        signal.signal(signal.SIGTERM, self._stop)
+        self.rclpy = rclpy
+        self.node = rclpy.create_node(f"sapleg_cli_{os.getpid()}")
+        self.executor = EventsExecutor()
+        self.executor.add_node(self.node)
+
+    def _stop(self, _signum: int, _frame: Any) -> None:
+        self.stopped = True
+
+    def running(self) -> bool:
+        """Should the command go on? (Not after Ctrl-C or SIGTERM.)"""
+        return not self.stopped and self.rclpy.ok()
+
+    def spin_for(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while self.running() and (left := end - time.monotonic()) > 0:
+            self.executor.spin_once(timeout_sec=min(0.05, left))
+
+    def settle(self) -> list[tuple[str, list[str]]]:
+        """Topics once discovery has stopped finding new topics or endpoints (or after DISCOVERY_MAX_S)."""
+        start, last, seen = time.monotonic(), time.monotonic(), None
+        while time.monotonic() - start < DISCOVERY_MAX_S and self.running():
+            self.spin_for(0.05)
+            now = sorted(
+                (n, tuple(t), self.node.count_publishers(n), self.node.count_subscribers(n))
+                for n, t in self.node.get_topic_names_and_types()
+            )
+            if now != seen:
+                seen, last = now, time.monotonic()
+            elif time.monotonic() - last >= DISCOVERY_SETTLE_S and time.monotonic() - start >= DISCOVERY_MIN_S:
+                break
+        return [(n, list(t)) for n, t, _, _ in (seen or [])]
+
+    def wait_for_publisher(self, topic: str, timeout_s: float, who: str = "sapleg topic") -> str | None:
+        """The topic's type once it has a publisher, or None after ``timeout_s`` (or a stop); says on
+        stderr that it waits when the first look finds none (as ros2's "does not appear to be published yet")."""
+        end = time.monotonic() + timeout_s
+        said = False
+        while time.monotonic() < end and self.running():
+            for name, types in self.node.get_topic_names_and_types():
+                if name == topic and self.node.count_publishers(topic) > 0:
+                    return types[0]
+            if not said:
+                print(f"{who}: waiting for a publisher of {topic}", file=sys.stderr, flush=True)
+                said = True
+            self.spin_for(0.05)
+        return None
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+def list_topics(show_types: bool) -> int:
+    """``topic list [-t]``."""
+    session = _Session()
+    try:
+        for name, types in session.settle():
+            print(f"{name} [{', '.join(types)}]" if show_types else name)
+    finally:
+        session.close()
+    return 0
+
+
+def info(topic: str, timeout_s: float = DISCOVERY_MAX_S) -> int:
+    """``topic info TOPIC``: type, publisher and subscription counts."""
+    session = _Session()
+    try:
+        session.settle()
+        types = dict(session.node.get_topic_names_and_types())
+        if topic not in types:
+            print(f"Unknown topic '{topic}'", file=sys.stderr)
+            return 1
+        print(f"Type: {types[topic][0]}")
+        print(f"Publisher count: {session.node.count_publishers(topic)}")
+        print(f"Subscription count: {session.node.count_subscribers(topic)}")
+    finally:
+        session.close()
+    return 0
+
+
+def echo(topic: str, *, once: bool, field: str | None, csv: bool, timeout_s: float | None, reliability: str | None,
+         count: int | None = None) -> int:
+    """``topic echo TOPIC``: messages as YAML separated by ``---``, or one field / CSV row per line.
+
+    Returns 1 when ``timeout_s`` passes with nothing received, 2 for a bad --field.
+    """
+    from sap_leg.tools.ros.msg_yaml import field_value, flat_values, one_line, to_yaml
+
+    session = _Session()
+    try:
+        msgtype = session.wait_for_publisher(topic, timeout_s if timeout_s is not None else 3600.0, "sapleg topic echo")
+        if session.stopped:
+            return 0
+        if msgtype is None:
+            print(f"sapleg topic echo: no publisher on {topic} within {timeout_s:g} s", file=sys.stderr)
+            return 1
+        received = {"n": 0, "error": None}
+        limit = 1 if once else count
+
+        def on_message(msg: Any) -> None:
+            if received["error"] is not None or (limit is not None and received["n"] >= limit):
+                return
+            try:
+                value = field_value(msg, field) if field else msg
+            except ValueError as exc:
+                received["error"] = str(exc)
+                return
+            if csv:
+                print(",".join(flat_values(value)), flush=True)
+            elif field:
+                print(one_line(value), flush=True)
+            else:
+                print(to_yaml(msg) + "\n---", flush=True)
+            received["n"] += 1
+
+        session.node.create_subscription(message_class(msgtype), topic, on_message, matched_qos(session.node, topic, 10, reliability))
+        start = time.monotonic()
+        while session.running():
+            session.spin_for(0.05)
+            if received["error"] is not None:
+                print(f"sapleg topic echo: error: {received['error']}", file=sys.stderr)
+                return 2
+            if limit is not None and received["n"] >= limit:
+                return 0
+            if timeout_s is not None and received["n"] == 0 and time.monotonic() - start > timeout_s:
+                print(f"sapleg topic echo: no message on {topic} within {timeout_s:g} s", file=sys.stderr)
+                return 1
+    finally:
+        session.close()
+    return 0
+
+
+def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 10.0) -> int:
+    """``topic hz TOPIC``: receive rate over the last ``window`` messages, printed every second."""
+    session = _Session()
+    try:
+        msgtype = session.wait_for_publisher(topic, timeout_s, "sapleg topic hz")
+        if session.stopped:
+            return 0
+        if msgtype is None:
+            print(f"sapleg topic hz: no publisher on {topic} within {timeout_s:g} s", file=sys.stderr)
+            return 1
+        times: deque[float] = deque(maxlen=window + 1)
+        session.node.create_subscription(message_class(msgtype), topic, lambda _raw: times.append(time.monotonic()),
+                                         matched_qos(session.node, topic, 1000), raw=True)
+        start = time.monotonic()
+        next_print = start + 1.0
+        while session.running():
+            session.spin_for(max(0.0, next_print - time.monotonic()))
+            next_print += 1.0
+            if len(times) >= 2:
+                periods = np.diff(np.array(times))
+                print(f"average rate: {1.0 / periods.mean():.3f}")
+                print(f"\tmin: {periods.min():.3f}s max: {periods.max():.3f}s std dev: {periods.std():.5f}s window: {len(periods)}", flush=True)
+            else:
+                print("no new messages", flush=True)
+            if duration_s is not None and time.monotonic() - start >= duration_s:
+                break
+    finally:
+        session.close()
+    return 0

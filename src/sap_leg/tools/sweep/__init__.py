@@ -1,0 +1,3 @@
+"""Many reference runs: sweeps on Dask and their maps; the robustness table."""
+
+__all__: list[str] = []

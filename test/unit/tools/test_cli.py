@@ -1,0 +1,68 @@
+"""``sapleg simulate`` end to end: outputs written, and bad input exits 2 with one line."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+METRIC_KEYS = {
+    "scenario", "duration_s", "wall_s", "pos_rms_free_m", "force_err_contact_N", "force_err_last_N", "slip_fraction",
+    "no_contact_fraction", "swing_contact_fraction", "current_saturation_fraction", "theta_hat_final", "theta_true",
+    "ground_hat_final", "ground_true",
+}
+
+
+def sapleg(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, timeout=300, check=False)
+
+
+def test_simulate_writes_metrics_trace_and_figures(tmp_path: Path) -> None:
+    result = sapleg("simulate", "--scenario", "stage12", "--duration", "3.5", "--out", str(tmp_path))
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert METRIC_KEYS <= set(metrics)
+    assert metrics["duration_s"] == 3.5 and metrics["scenario"] == "stage12"
+    assert set(metrics["ground_true"]) == {"K_e", "K_e_eff", "y_e"} and set(metrics["ground_hat_final"]) == {"K_e", "y_e"}
+    trace = np.load(tmp_path / "trace.npz")
+    assert trace["t"].shape == (3500,) and trace["q"].shape == (3500, 2)
+    for name in ("position", "force", "slip", "actuators", "robot_parameters", "ground_parameters", "path"):
+        assert (tmp_path / f"{name}.png").stat().st_size > 10_000
+
+
+def test_bad_scenario_file_exits_2_with_one_line(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plant:\n  pad_mass_kg: -1.0\n")
+    result = sapleg("simulate", "--scenario", str(bad), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert str(bad) in lines[0] and "pad_mass_kg" in lines[0] and "-1.0" in lines[0] and "in (0, 10] (kg)" in lines[0]
+    assert not (tmp_path / "out").exists()
+
+
+def test_missing_scenario_exits_2() -> None:
+    result = sapleg("simulate", "--scenario", "no_such_scenario")
+    assert result.returncode == 2
+    assert "no_such_scenario.yaml: scenario file not found" in result.stderr
+
+
+@pytest.mark.parametrize("duration", ["0", "-1", "abc", "1e9"])
+def test_bad_duration_exits_2(duration: str) -> None:
+    result = sapleg("simulate", "--scenario", "exact", "--duration", duration)
+    assert result.returncode == 2
+    assert len(result.stderr.strip().splitlines()) == 1 and "duration" in result.stderr
+
+
+def test_launch_output_gives_the_pids_up_to_the_connected_line() -> None:
+    from sap_leg.tools.graph.launch_output import read_until_connected
+
+    lines = iter(["started recorder pid 11\n", "started plant pid 12\n", "graph connected (lockstep, namespace /sap/leg)\n", "later\n"])
+    seen: list[str] = []
+    assert read_until_connected(lines, seen) == {"recorder": 11, "plant": 12}
+    assert seen[-1].startswith("graph connected") and next(lines) == "later\n"  # nothing read past it
+    assert read_until_connected(["started plant\n", "the end\n"]) == {}  # no pid: not a started line
