@@ -35,7 +35,10 @@ def paper_runs() -> dict[str, dict]:
     for name in ("exact", "fixed", "stage1", "stage12"):
         scenario = load_scenario(name)
         result = simulate(scenario=scenario, duration_s=8.0)
-        out[name] = {"trace": result.trace, "metrics": scenario_metrics(result.trace, scenario, duration_s=8.0, wall_s=result.wall_s)}
+        out[name] = {
+            "trace": result.trace,
+            "metrics": scenario_metrics(result.trace, scenario, duration_s=8.0, wall_s=result.wall_s),
+        }
     return out
 
 

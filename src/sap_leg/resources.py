@@ -38,6 +38,8 @@ def checkout_root() -> Path:
     """
     root = Path(__file__).resolve().parents[2]
     if not (root / "scripts" / "launch_graph.sh").is_file():
-        raise FileNotFoundError(f"no checkout of the project around {Path(__file__).parent}: this tool starts "
-                                "scripts/launch_graph.sh or scripts/start_node.sh; run it from a clone (README)")
+        raise FileNotFoundError(
+            f"no checkout of the project around {Path(__file__).parent}: this tool starts "
+            "scripts/launch_graph.sh or scripts/start_node.sh; run it from a clone (README)"
+        )
     return root

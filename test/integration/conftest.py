@@ -70,16 +70,24 @@ def orphans(run_dir: Path) -> list[str]:
     return [line for line in out.splitlines() if "pgrep" not in line]
 
 
-def launch(tmp_path: Path, *args: str, record: bool = True, domain: int | None = None, timeout: float = 240.0) -> GraphRun:
+def launch(
+    tmp_path: Path, *args: str, record: bool = True, domain: int | None = None, timeout: float = 240.0
+) -> GraphRun:
     """Run scripts/launch_graph.sh to completion; kill its process group on any failure."""
     run_dir = tmp_path / "run"
     bag = tmp_path / "bag" if record else None
     cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(run_dir)]
     if bag is not None:
         cmd += ["--record", str(bag)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=graph_env(fresh_domain() if domain is None else domain), start_new_session=True,
-                            preexec_fn=default_sigint)
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=graph_env(fresh_domain() if domain is None else domain),
+        start_new_session=True,
+        preexec_fn=default_sigint,
+    )
     try:
         stdout, stderr = proc.communicate(timeout=timeout)
     finally:

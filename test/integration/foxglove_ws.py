@@ -32,17 +32,23 @@ class Session:
 
     def decoder(self, topic: str) -> Any:
         ch = self.channel(topic)
-        return DecoderFactory().decoder_for(ch["encoding"], Schema(id=1, data=ch["schema"].encode(), encoding=ch["schemaEncoding"],
-                                                                   name=ch["schemaName"]))
+        return DecoderFactory().decoder_for(
+            ch["encoding"],
+            Schema(id=1, data=ch["schema"].encode(), encoding=ch["schemaEncoding"], name=ch["schemaName"]),
+        )
 
 
-def collect(url: str, topics: list[str], seconds: float, advertised: set[str] | None = None, advertise_timeout_s: float = 20.0) -> Session:
+def collect(
+    url: str, topics: list[str], seconds: float, advertised: set[str] | None = None, advertise_timeout_s: float = 20.0
+) -> Session:
     """Connect, wait until ``topics`` (and ``advertised``) are advertised, subscribe to ``topics``, and
     collect their frames for ``seconds``."""
     return asyncio.run(_collect(url, topics, seconds, advertised or set(), advertise_timeout_s))
 
 
-async def _collect(url: str, topics: list[str], seconds: float, advertised: set[str], advertise_timeout_s: float) -> Session:
+async def _collect(
+    url: str, topics: list[str], seconds: float, advertised: set[str], advertise_timeout_s: float
+) -> Session:
     session = Session()
     async with websockets.connect(url, subprotocols=SUBPROTOCOLS, max_size=None) as ws:
         deadline = time.monotonic() + advertise_timeout_s
@@ -54,7 +60,9 @@ async def _collect(url: str, topics: list[str], seconds: float, advertised: set[
         while session.server_info is None or not wanted <= seen():
             left = deadline - time.monotonic()
             if left <= 0:
-                raise AssertionError(f"not advertised within {advertise_timeout_s} s: {sorted(wanted - seen())}; got {sorted(seen())}")
+                raise AssertionError(
+                    f"not advertised within {advertise_timeout_s} s: {sorted(wanted - seen())}; got {sorted(seen())}"
+                )
             try:
                 raw = await asyncio.wait_for(ws.recv(), left)
             except asyncio.TimeoutError:
@@ -64,7 +72,14 @@ async def _collect(url: str, topics: list[str], seconds: float, advertised: set[
         for i, topic in enumerate(topics):
             subs[i + 1] = topic
             session.frames[topic] = []
-        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": i, "channelId": session.channel(t)["id"]} for i, t in subs.items()]}))
+        await ws.send(
+            json.dumps(
+                {
+                    "op": "subscribe",
+                    "subscriptions": [{"id": i, "channelId": session.channel(t)["id"]} for i, t in subs.items()],
+                }
+            )
+        )
         end = time.monotonic() + seconds
         while (left := end - time.monotonic()) > 0:
             try:

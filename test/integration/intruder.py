@@ -45,10 +45,15 @@ def main() -> int:
     rclpy.init()
     node = rclpy.create_node("intruder")
     msg = _message(topic)
-    pub = node.create_publisher(type(msg), f"{namespace}/{topic}", QoSProfile(depth=int(rate_hz * duration_s) + 100,
-                                                                             reliability=ReliabilityPolicy.RELIABLE,
-                                                                             durability=DurabilityPolicy.TRANSIENT_LOCAL if durable
-                                                                             else DurabilityPolicy.VOLATILE))
+    pub = node.create_publisher(
+        type(msg),
+        f"{namespace}/{topic}",
+        QoSProfile(
+            depth=int(rate_hz * duration_s) + 100,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE,
+        ),
+    )
     stamp = {"now": None}
 
     control = topic in ("torque_command", "reference")  # consumed at control ticks only: stamp on one (h = 3 ms)
@@ -59,7 +64,12 @@ def main() -> int:
             tick -= tick % 3
         stamp["now"] = Time(sec=tick // 1000, nanosec=(tick % 1000) * 1_000_000)
 
-    node.create_subscription(JointState, f"{namespace}/joint_states", on_sample, QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    node.create_subscription(
+        JointState,
+        f"{namespace}/joint_states",
+        on_sample,
+        QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
+    )
     deadline = time.monotonic() + 30.0
     while stamp["now"] is None and time.monotonic() < deadline:  # the graph found
         rclpy.spin_once(node, timeout_sec=0.05)

@@ -45,7 +45,9 @@ def _udp_addresses(pid: int) -> set[str]:
             fields = line.split()
             if fields[9] in inodes:
                 raw = bytes.fromhex(fields[1].split(":")[0])
-                words = b"".join(raw[i:i + 4][::-1] for i in range(0, size, 4))  # /proc prints each 32-bit word little-endian
+                words = b"".join(
+                    raw[i : i + 4][::-1] for i in range(0, size, 4)
+                )  # /proc prints each 32-bit word little-endian
                 found.add(socket.inet_ntop(socket.AF_INET if size == 4 else socket.AF_INET6, words))
     return found
 
@@ -55,17 +57,35 @@ def _shared_memory_ports(pid: int) -> list[str]:
     return [line for line in Path(f"/proc/{pid}/maps").read_text().splitlines() if "/dev/shm/fastrtps_" in line]
 
 
-def test_a_graph_started_without_a_discovery_variable_stays_on_this_machine_and_the_tools_see_it(tmp_path: Path) -> None:
-    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "6", "--record", str(tmp_path / "bag"),
-                 discovery=None)
+def test_a_graph_started_without_a_discovery_variable_stays_on_this_machine_and_the_tools_see_it(
+    tmp_path: Path,
+) -> None:
+    run = Launch(
+        tmp_path / "run",
+        "--scenario",
+        "stage12",
+        "--mode",
+        "realtime",
+        "--duration",
+        "6",
+        "--record",
+        str(tmp_path / "bag"),
+        discovery=None,
+    )
     try:
         run.controlling()
         processes = (*NODES, "recorder")
         environs = {name: _environ(run.pids[name]) for name in processes}
         addresses = {name: _udp_addresses(run.pids[name]) for name in processes}
         shm = {name: _shared_memory_ports(run.pids[name]) for name in processes}
-        listing = subprocess.run([*SAPLEG, "topic", "list"], capture_output=True, text=True, check=False, timeout=60,
-                                 env=graph_env(run.domain, None))
+        listing = subprocess.run(
+            [*SAPLEG, "topic", "list"],
+            capture_output=True,
+            text=True,
+            check=False,
+            timeout=60,
+            env=graph_env(run.domain, None),
+        )
         code = run.finish(interrupt=True)
     except BaseException:
         run.finish(interrupt=True)
@@ -95,12 +115,32 @@ def test_network_makes_the_graph_discoverable_on_the_subnet(tmp_path: Path) -> N
 
 def test_a_discovery_range_rcl_does_not_know_is_refused_before_anything_starts(tmp_path: Path) -> None:
     env = graph_env(0, "EVERYWHERE")
-    out = subprocess.run(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "lockstep",
-                          "--duration", "1", "--run-dir", str(tmp_path / "run")], capture_output=True, text=True, env=env, timeout=60)
+    out = subprocess.run(
+        [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--mode",
+            "lockstep",
+            "--duration",
+            "1",
+            "--run-dir",
+            str(tmp_path / "run"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=60,
+    )
     assert out.returncode == 2 and not (tmp_path / "run").exists()
     assert "ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE is not one of OFF, LOCALHOST, SUBNET, SYSTEM_DEFAULT" in out.stderr
-    node = subprocess.run(["bash", str(ROOT / "scripts" / "start_node.sh"), "plant"], capture_output=True, text=True, env=env, timeout=60)
-    assert node.returncode == 2 and node.stderr.startswith("start_node.sh plant: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE is not one of")
+    node = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "start_node.sh"), "plant"], capture_output=True, text=True, env=env, timeout=60
+    )
+    assert node.returncode == 2 and node.stderr.startswith(
+        "start_node.sh plant: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE is not one of"
+    )
     tool = subprocess.run([*SAPLEG, "topic", "list"], capture_output=True, text=True, env=env, timeout=60)
     assert tool.returncode == 2 and "sapleg topic list: error: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE" in tool.stderr
 
@@ -112,8 +152,14 @@ def _intrude(run: Launch, topic: str, durability: str) -> int:
     intruder = None
     try:
         run.controlling()
-        intruder = subprocess.Popen([sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS, "2", durability],
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=run.env, preexec_fn=default_sigint)
+        intruder = subprocess.Popen(
+            [sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS, "2", durability],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=run.env,
+            preexec_fn=default_sigint,
+        )
         done = next((line for line in intruder.stdout if line.startswith("done ")), "")
         code = run.finish()
     except BaseException:
@@ -128,8 +174,12 @@ def _intrude(run: Launch, topic: str, durability: str) -> int:
     return int(done.split()[1])
 
 
-@pytest.mark.parametrize(("topic", "victim"), [("torque_command", "valve_loop"), ("reference", "controller"), ("valve_currents", "plant")])
-def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as_without_it(tmp_path: Path, topic: str, victim: str) -> None:
+@pytest.mark.parametrize(
+    ("topic", "victim"), [("torque_command", "valve_loop"), ("reference", "controller"), ("valve_currents", "plant")]
+)
+def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as_without_it(
+    tmp_path: Path, topic: str, victim: str
+) -> None:
     """A foreign node publishes plausible messages (stamped with the graph's newest sample) on one input
     at 333 Hz for 2 s into a realtime stage12 run: the victim drops every one that arrives, counts them,
     names the intruder in its summary and reports it at ERROR on /diagnostics while it publishes. That
@@ -138,8 +188,19 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
     participant joining or leaving disturbs the graph for 10-30 ms; 2 of about 20 runs here went above
     15 mA or 0.5 N after such a disturbance, with every foreign message dropped)."""
     bag = tmp_path / "bag"
-    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "9", "--rt-priority", "20",
-                 "--record", str(bag))
+    run = Launch(
+        tmp_path / "run",
+        "--scenario",
+        "stage12",
+        "--mode",
+        "realtime",
+        "--duration",
+        "9",
+        "--rt-priority",
+        "20",
+        "--record",
+        str(bag),
+    )
     sent = _intrude(run, topic, "volatile")
     summary = read_summaries(run.run_dir / "logs")[victim]
     (intrusion,) = summary["intruders"]
@@ -152,13 +213,19 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
     assert 1 <= len(flagged) <= 4, [s.message for s in reports]  # reported while it publishes (1 Hz diagnostics, 2 s)
 
 
-@pytest.mark.parametrize(("topic", "victim"), [("torque_command", "valve_loop"), ("reference", "controller"), ("valve_currents", "plant")])
-def test_in_lockstep_a_foreign_publisher_changes_no_tick_of_the_run(tmp_path: Path, topic: str, victim: str, reference_stage12) -> None:
+@pytest.mark.parametrize(
+    ("topic", "victim"), [("torque_command", "valve_loop"), ("reference", "controller"), ("valve_currents", "plant")]
+)
+def test_in_lockstep_a_foreign_publisher_changes_no_tick_of_the_run(
+    tmp_path: Path, topic: str, victim: str, reference_stage12
+) -> None:
     """The same intruder into a lockstep 8 s stage12 run, whose every tick is known: every recorded
     joint_states and every valve current of the graph's valve loop equal the reference run's (none of the
     foreign messages was used), and the victim counts what it dropped."""
     bag = tmp_path / "bag"
-    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "lockstep", "--duration", "8", "--record", str(bag))
+    run = Launch(
+        tmp_path / "run", "--scenario", "stage12", "--mode", "lockstep", "--duration", "8", "--record", str(bag)
+    )
     _intrude(run, topic, "transient_local")
     summary = read_summaries(run.run_dir / "logs")[victim]
     assert summary["intruder_messages"] > 0 and [i["publisher"] for i in summary["intruders"]] == ["/intruder"]
@@ -167,7 +234,12 @@ def test_in_lockstep_a_foreign_publisher_changes_no_tick_of_the_run(tmp_path: Pa
     np.testing.assert_array_equal(stamps_ns(js)[order], np.arange(8000) * 1_000_000)
     q = np.array([m.position for _, m in js])[order]
     assert np.max(np.abs(q - reference_stage12["q"])) <= 1e-9
-    currents = [(s, m) for s, (_, m) in zip(stamps_ns(topic_messages(bag, f"{NS}/valve_currents")), topic_messages(bag, f"{NS}/valve_currents"))
-                if not np.all(np.array(m.current) == 0.018)]  # the bag holds the intruder's valve currents too
+    currents = [
+        (s, m)
+        for s, (_, m) in zip(
+            stamps_ns(topic_messages(bag, f"{NS}/valve_currents")), topic_messages(bag, f"{NS}/valve_currents")
+        )
+        if not np.all(np.array(m.current) == 0.018)
+    ]  # the bag holds the intruder's valve currents too
     i = np.array([m.current for _, m in sorted(currents, key=lambda c: c[0])])
     assert np.max(np.abs(i - reference_stage12["i"])) <= 1e-12

@@ -21,15 +21,22 @@ def test_launch_graph_runs_lockstep_when_no_mode_is_given(tmp_path: Path) -> Non
 
 
 def test_analyze_of_a_directory_that_is_not_a_bag_says_so(tmp_path: Path) -> None:
-    result = subprocess.run([SAPLEG, "analyze", str(tmp_path), "--out", str(tmp_path / "out")], capture_output=True, text=True,
-                            timeout=60, check=False)
+    result = subprocess.run(
+        [SAPLEG, "analyze", str(tmp_path), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert result.returncode == 2 and f"{tmp_path}: not a rosbag2 directory (no metadata.yaml)" in result.stderr
     assert "scenario" not in result.stderr
 
 
 @pytest.mark.parametrize("command", [["topic", "echo", "/sapleg_nothing"], ["topic", "hz", "/sapleg_nothing"]])
 def test_sigterm_ends_a_topic_command_cleanly(command: list[str]) -> None:
-    proc = subprocess.Popen([SAPLEG, *command], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(fresh_domain()))
+    proc = subprocess.Popen(
+        [SAPLEG, *command], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(fresh_domain())
+    )
     assert proc.stderr is not None
     for line in proc.stderr:  # running: it says it waits for the topic's publisher
         if "waiting for a publisher of /sapleg_nothing" in line:

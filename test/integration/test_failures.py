@@ -31,20 +31,28 @@ SAPLEG = [sys.executable, "-m", "sap_leg.tools.cli"]
 class Launch:
     """scripts/launch_graph.sh running in its own process group; stderr lines kept with arrival times."""
 
-    def __init__(self, run_dir: Path, *args: str, domain: int | None = None, discovery: str | None = "LOCALHOST") -> None:
+    def __init__(
+        self, run_dir: Path, *args: str, domain: int | None = None, discovery: str | None = "LOCALHOST"
+    ) -> None:
         self.run_dir = run_dir
         self.domain = fresh_domain() if domain is None else domain
         self.env = graph_env(self.domain, discovery)
         self.proc = subprocess.Popen(
             ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(run_dir)],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=self.env, start_new_session=True,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=self.env,
+            start_new_session=True,
             preexec_fn=default_sigint,
         )
         self.stdout: list[str] = []
         self.stderr: list[tuple[float, str]] = []
         self.pids = read_until_connected(self.proc.stdout, self.stdout)
-        self._threads = [threading.Thread(target=self._drain, args=(self.proc.stdout, False), daemon=True),
-                         threading.Thread(target=self._drain, args=(self.proc.stderr, True), daemon=True)]
+        self._threads = [
+            threading.Thread(target=self._drain, args=(self.proc.stdout, False), daemon=True),
+            threading.Thread(target=self._drain, args=(self.proc.stderr, True), daemon=True),
+        ]
         for t in self._threads:
             t.start()
 
@@ -129,8 +137,20 @@ def _sorted(bag: Path, topic: str, field: str) -> tuple[np.ndarray, np.ndarray]:
 @pytest.mark.parametrize("victim", ["controller", "coordinator", "valve_loop", "plant"])
 def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_path: Path, victim: str) -> None:
     bag = tmp_path / "bag"
-    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "12", "--keep-going",
-                 "--rt-priority", "20", "--record", str(bag))
+    run = Launch(
+        tmp_path / "run",
+        "--scenario",
+        "stage12",
+        "--mode",
+        "realtime",
+        "--duration",
+        "12",
+        "--keep-going",
+        "--rt-priority",
+        "20",
+        "--record",
+        str(bag),
+    )
     try:
         run.controlling()
         killed_at = time.monotonic()
@@ -163,7 +183,9 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
         assert after.sum() > 1000 and np.all(current[after] == 0.0)  # limp from 20 ms after the last command to the end
         first_zero = t_i[(t_i > last) & np.all(current == 0.0, axis=1)][0]
         assert first_zero - last <= 0.020, first_zero - last
-        assert len(t_js) == 12000 and _sorted(bag, f"{NS}/reference", "force")[0][-1] > 11.9  # plant, coordinator ran on
+        assert (
+            len(t_js) == 12000 and _sorted(bag, f"{NS}/reference", "force")[0][-1] > 11.9
+        )  # plant, coordinator ran on
         assert "stale input: torque_command" in run.log("valve_loop")
     if victim == "coordinator":
         last = _sorted(bag, f"{NS}/reference", "force")[0][-1]
@@ -183,7 +205,19 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
 
 def test_launch_graph_stops_the_rest_when_a_realtime_node_dies(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
-    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "30", "--rt-priority", "20", "--record", str(bag))
+    run = Launch(
+        tmp_path / "run",
+        "--scenario",
+        "stage12",
+        "--mode",
+        "realtime",
+        "--duration",
+        "30",
+        "--rt-priority",
+        "20",
+        "--record",
+        str(bag),
+    )
     try:
         run.controlling()
         killed_at = time.monotonic()
@@ -224,8 +258,20 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     is Fast DDS's and is reported, not asserted). The bag holds that first command and estimate (by their
     tick); the recorder receives them within FIRST_CONTACT_S of the inputs."""
     bag = tmp_path / "bag"
-    run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "20", "--keep-going",
-                 "--rt-priority", "20", "--record", str(bag))
+    run = Launch(
+        tmp_path / "run",
+        "--scenario",
+        "stage12",
+        "--mode",
+        "realtime",
+        "--duration",
+        "20",
+        "--keep-going",
+        "--rt-priority",
+        "20",
+        "--record",
+        str(bag),
+    )
     restarted = None
     try:
         run.controlling()
@@ -236,8 +282,14 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
         command = line.split("restart it with ", 1)[1].split()
         log = tmp_path / "controller2.log"
         with log.open("w") as out:
-            restarted = subprocess.Popen(["bash", str(ROOT / command[0]), *command[1:]], stdout=out, stderr=subprocess.STDOUT,
-                                         env=run.env, start_new_session=True, preexec_fn=default_sigint)
+            restarted = subprocess.Popen(
+                ["bash", str(ROOT / command[0]), *command[1:]],
+                stdout=out,
+                stderr=subprocess.STDOUT,
+                env=run.env,
+                start_new_session=True,
+                preexec_fn=default_sigint,
+            )
         run.proc.wait(timeout=120)  # the plant runs its 20 s to the end; launch_graph stops what it started
     finally:
         if restarted is not None and restarted.poll() is None:
@@ -254,7 +306,7 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     gap = int(np.argmax(np.diff(received)))
     assert received[gap + 1] - received[gap] > 0.5  # the controller's absence
     ticks = _ticks(msgs)
-    assert ticks[gap + 1:].min() >= first_tick  # it answered no sample older than its first inputs
+    assert ticks[gap + 1 :].min() >= first_tick  # it answered no sample older than its first inputs
     assert received[gap + 1] - first_inputs < FIRST_CONTACT_S, received[gap + 1] - first_inputs
     theta0 = np.array([0.0, 0.5, 0.0, 0.5])
     # its first estimate (of its first tick with fresh inputs: the first may be a safe-state one)
@@ -268,14 +320,26 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     for recorded in at_first:
         np.testing.assert_array_equal(np.array(recorded), first_estimate)  # the log says what the topic carried
     t_i, current = _sorted(bag, f"{NS}/valve_currents", "current")
-    resumed = t_i > stamps_ns(msgs[gap + 1:gap + 2])[0] / 1e9 + 0.01
+    resumed = t_i > stamps_ns(msgs[gap + 1 : gap + 2])[0] / 1e9 + 0.01
     assert np.any(current[resumed] != 0.0)  # the valve loop left its safe state
     assert "inputs fresh again" in run.log("valve_loop")
 
 
 def test_a_killed_recorder_leaves_a_bag_that_info_and_analyze_read(tmp_path: Path) -> None:
     run_dir, bag = tmp_path / "run", tmp_path / "bag"
-    run = Launch(run_dir, "--scenario", "stage12", "--mode", "realtime", "--duration", "20", "--rt-priority", "20", "--record", str(bag))
+    run = Launch(
+        run_dir,
+        "--scenario",
+        "stage12",
+        "--mode",
+        "realtime",
+        "--duration",
+        "20",
+        "--rt-priority",
+        "20",
+        "--record",
+        str(bag),
+    )
     try:
         run.controlling()
         run.bag_holds(bag, 1_000_000)  # ~1.5 s recorded and flushed
@@ -293,8 +357,13 @@ def test_a_killed_recorder_leaves_a_bag_that_info_and_analyze_read(tmp_path: Pat
     end = next(line for line in info.stdout.splitlines() if line.startswith("End:"))
     last_written = float(end.split("(")[1].rstrip(")"))
     assert killed_wall - last_written < 1.0, killed_wall - last_written  # all but the last fraction of a second
-    analysis = subprocess.run([*SAPLEG, "analyze", str(bag), "--out", str(tmp_path / "out")], capture_output=True, text=True,
-                              check=False, timeout=300)
+    analysis = subprocess.run(
+        [*SAPLEG, "analyze", str(bag), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
     assert analysis.returncode == 0, analysis.stderr
     assert "the bag was not closed" in analysis.stderr and (tmp_path / "out" / "metrics.json").is_file()
 
@@ -317,10 +386,31 @@ def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, refere
     }
     procs = {}
     for key, (scenario, namespace, dom, duration) in jobs.items():
-        cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", scenario, "--mode", "lockstep", "--duration", str(duration),
-               "--namespace", namespace, "--run-dir", str(tmp_path / key / "run"), "--record", str(tmp_path / key / "bag")]
-        procs[key] = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(dom), start_new_session=True,
-                                      preexec_fn=default_sigint)
+        cmd = [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            scenario,
+            "--mode",
+            "lockstep",
+            "--duration",
+            str(duration),
+            "--namespace",
+            namespace,
+            "--run-dir",
+            str(tmp_path / key / "run"),
+            "--record",
+            str(tmp_path / key / "bag"),
+        ]
+        procs[key] = subprocess.Popen(
+            cmd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=graph_env(dom),
+            start_new_session=True,
+            preexec_fn=default_sigint,
+        )
     try:
         for key, proc in procs.items():
             _, err = proc.communicate(timeout=240)
@@ -335,7 +425,11 @@ def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, refere
         bag = tmp_path / key / "bag"
         ticks = round(duration * 1000)
         topics = set(topic_types(bag))
-        shared = {"/clock", "/diagnostics"} if namespace == "/sap/leg" else {f"{namespace}/clock", f"{namespace}/diagnostics"}
+        shared = (
+            {"/clock", "/diagnostics"}
+            if namespace == "/sap/leg"
+            else {f"{namespace}/clock", f"{namespace}/diagnostics"}
+        )
         assert shared <= topics and all(t.startswith(namespace + "/") or t in shared for t in topics), (key, topics)
         clock = topic_messages(bag, "/clock" if namespace == "/sap/leg" else f"{namespace}/clock")
         clock_ns = np.array([m.clock.sec * 1_000_000_000 + m.clock.nanosec for _, m in clock])
@@ -352,25 +446,52 @@ def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, refere
 @pytest.mark.parametrize(
     ("node", "edit", "message"),
     [
-        ("plant", ("ground_stiffness_n_per_m: 200000.0", "ground_stiffness_n_per_m: -200000.0"), "key 'ground_stiffness_n_per_m': value -200000.0 is not allowed"),
-        ("valve_loop", ("current_limit_a: 0.02", "current_limit_a: 0.0"), "key 'current_limit_a': value 0.0 is not allowed; expected a number in (0, 1] (A)"),
+        (
+            "plant",
+            ("ground_stiffness_n_per_m: 200000.0", "ground_stiffness_n_per_m: -200000.0"),
+            "key 'ground_stiffness_n_per_m': value -200000.0 is not allowed",
+        ),
+        (
+            "valve_loop",
+            ("current_limit_a: 0.02", "current_limit_a: 0.0"),
+            "key 'current_limit_a': value 0.0 is not allowed; expected a number in (0, 1] (A)",
+        ),
         ("valve_loop", ("torque_gain_per_s: 300.0", "torque_gain_per_s: 3000.0"), "a gain below 2472 1/s"),
         ("controller", ("tick_s: 0.001", "tick_s: 0.0"), "key 'tick_s': value 0.0 is not allowed"),
         ("coordinator", ("swing_s: 1.0", "swing_s: one"), "key 'swing_s': value 'one' is not allowed"),
         ("controller", ("gamma_mass: 2.0", "gamma_mass: 2.0\n    gama_mass: 2.0"), "unknown parameter 'gama_mass'"),
     ],
-    ids=["plant_negative_stiffness", "valve_zero_current_limit", "valve_unstable_gain", "controller_zero_period", "coordinator_wrong_type",
-         "controller_unknown_key"],
+    ids=[
+        "plant_negative_stiffness",
+        "valve_zero_current_limit",
+        "valve_unstable_gain",
+        "controller_zero_period",
+        "coordinator_wrong_type",
+        "controller_unknown_key",
+    ],
 )
-def test_a_node_refuses_a_bad_params_file_with_one_line(tmp_path: Path, node: str, edit: tuple[str, str], message: str) -> None:
+def test_a_node_refuses_a_bad_params_file_with_one_line(
+    tmp_path: Path, node: str, edit: tuple[str, str], message: str
+) -> None:
     params = tmp_path / "params"
-    subprocess.run([*SAPLEG, "params", "--scenario", "stage12", "--out-dir", str(params)], check=True, capture_output=True, timeout=60)
+    subprocess.run(
+        [*SAPLEG, "params", "--scenario", "stage12", "--out-dir", str(params)],
+        check=True,
+        capture_output=True,
+        timeout=60,
+    )
     path = params / f"{node}.yaml"
     text = path.read_text()
     assert edit[0] in text
     path.write_text(text.replace(edit[0], edit[1]))
-    result = subprocess.run(["bash", str(ROOT / "scripts" / "start_node.sh"), node, "--params-dir", str(params)], capture_output=True,
-                            text=True, env=graph_env(fresh_domain()), check=False, timeout=120)
+    result = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "start_node.sh"), node, "--params-dir", str(params)],
+        capture_output=True,
+        text=True,
+        env=graph_env(fresh_domain()),
+        check=False,
+        timeout=120,
+    )
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and str(path) in lines[0] and message in lines[0], lines
@@ -381,13 +502,24 @@ def test_a_plant_alone_gives_up_after_the_configured_connect_timeout(tmp_path: P
     """graph.connect_timeout_s (one value, read by the plant and by launch_graph.sh): the plant with no
     other node exits with status 3 after it, naming the missing endpoints."""
     params = tmp_path / "params"
-    subprocess.run([*SAPLEG, "params", "--scenario", "stage12", "--out-dir", str(params)], check=True, capture_output=True, timeout=60)
+    subprocess.run(
+        [*SAPLEG, "params", "--scenario", "stage12", "--out-dir", str(params)],
+        check=True,
+        capture_output=True,
+        timeout=60,
+    )
     path = params / "plant.yaml"
     text = path.read_text()
     assert "connect_timeout_s: 30.0" in text
     path.write_text(text.replace("connect_timeout_s: 30.0", "connect_timeout_s: 1.5"))
-    result = subprocess.run(["bash", str(ROOT / "scripts" / "start_node.sh"), "plant", "--params-dir", str(params)], capture_output=True,
-                            text=True, env=graph_env(fresh_domain()), check=False, timeout=120)
+    result = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "start_node.sh"), "plant", "--params-dir", str(params)],
+        capture_output=True,
+        text=True,
+        env=graph_env(fresh_domain()),
+        check=False,
+        timeout=120,
+    )
     assert result.returncode == 3, result.stderr
     output = result.stdout + result.stderr
     assert "graph did not connect within 1.5 s (graph.connect_timeout_s); missing: " in output
@@ -395,8 +527,14 @@ def test_a_plant_alone_gives_up_after_the_configured_connect_timeout(tmp_path: P
 
 
 def test_a_node_refuses_a_missing_params_file(tmp_path: Path) -> None:
-    result = subprocess.run([sys.executable, "-m", "sap_leg.nodes.controller", "--ros-args", "--params-file", str(tmp_path / "nope.yaml")],
-                            capture_output=True, text=True, env=graph_env(fresh_domain()), check=False, timeout=120)
+    result = subprocess.run(
+        [sys.executable, "-m", "sap_leg.nodes.controller", "--ros-args", "--params-file", str(tmp_path / "nope.yaml")],
+        capture_output=True,
+        text=True,
+        env=graph_env(fresh_domain()),
+        check=False,
+        timeout=120,
+    )
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [f"controller: error: {tmp_path / 'nope.yaml'}: params file not found"]
 
@@ -407,7 +545,13 @@ def test_launch_graph_refuses_an_unstable_valve_gain_before_anything_starts(tmp_
     run = launch(tmp_path, "--scenario", str(bad), "--mode", "realtime", "--duration", "1", record=False)
     assert run.returncode == 2 and "started" not in run.stdout
     lines = run.stderr.strip().splitlines()
-    assert len(lines) == 1 and str(bad) in lines[0] and "torque_gain_per_s" in lines[0] and "2500.0" in lines[0] and "below 2472 1/s" in lines[0]
+    assert (
+        len(lines) == 1
+        and str(bad) in lines[0]
+        and "torque_gain_per_s" in lines[0]
+        and "2500.0" in lines[0]
+        and "below 2472 1/s" in lines[0]
+    )
     assert not (tmp_path / "run" / "logs").exists() or not any((tmp_path / "run" / "logs").iterdir())
 
 
@@ -415,8 +559,11 @@ def test_a_parameter_set_over_the_wire_is_refused_and_changes_nothing(tmp_path: 
     """`sapleg param set` (rclpy's parameter client, what ros2 param set uses) on a running node."""
     run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "lockstep", "--duration", "120")
     try:
+
         def param(*args: str) -> subprocess.CompletedProcess:
-            return subprocess.run([*SAPLEG, "param", *args], capture_output=True, text=True, env=run.env, check=False, timeout=60)
+            return subprocess.run(
+                [*SAPLEG, "param", *args], capture_output=True, text=True, env=run.env, check=False, timeout=60
+            )
 
         unstable = param("set", f"{NS}/valve_loop", "torque_gain_per_s", "3000.0")
         plausible = param("set", f"{NS}/valve_loop", "torque_gain_per_s", "800.0")
@@ -427,7 +574,11 @@ def test_a_parameter_set_over_the_wire_is_refused_and_changes_nothing(tmp_path: 
     finally:
         code = run.finish(interrupt=True)
     assert code == 130
-    for refused, name in ((unstable, "torque_gain_per_s"), (plausible, "torque_gain_per_s"), (negative, "ground_stiffness_n_per_m")):
+    for refused, name in (
+        (unstable, "torque_gain_per_s"),
+        (plausible, "torque_gain_per_s"),
+        (negative, "ground_stiffness_n_per_m"),
+    ):
         assert refused.returncode == 1
         assert refused.stdout.strip() == f"Setting parameter failed: Trying to set a read-only parameter: {name}."
     assert described.returncode == 0 and "Read only: true" in described.stdout

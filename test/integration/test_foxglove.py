@@ -49,8 +49,18 @@ def _stop(proc: subprocess.Popen[str]) -> tuple[int, str]:
 
 def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(tmp_path: Path) -> None:
     env = graph_env(fresh_domain())
-    launch_cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration", "30",
-                  "--run-dir", str(tmp_path / "run")]
+    launch_cmd = [
+        "bash",
+        str(ROOT / "scripts" / "launch_graph.sh"),
+        "--scenario",
+        "stage12",
+        "--mode",
+        "realtime",
+        "--duration",
+        "30",
+        "--run-dir",
+        str(tmp_path / "run"),
+    ]
     with background(launch_cmd, env, preexec_fn=default_sigint) as graph:
         assert graph.stdout is not None
         for line in graph.stdout:
@@ -105,23 +115,38 @@ def test_a_port_in_use_exits_2_with_one_line() -> None:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        result = subprocess.run([SAPLEG, "foxglove", "--port", str(port)], capture_output=True, text=True, timeout=60,
-                                env=graph_env(fresh_domain()), check=False)
+        result = subprocess.run(
+            [SAPLEG, "foxglove", "--port", str(port)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            env=graph_env(fresh_domain()),
+            check=False,
+        )
     assert result.returncode == 2
     lines = [line for line in result.stderr.splitlines() if "discovery" not in line]
     assert len(lines) == 1 and f"cannot serve on 127.0.0.1:{port}" in lines[0]
 
 
-@pytest.mark.parametrize(("args", "expected"), [
-    (["--rate", "2"], "--rate and --loop go with --bag"),
-    (["--namespace", "sap"], "--namespace must start with /"),
-    (["--port", "70000"], "port 70000 is not in 0..65535"),
-    (["--bag", "/nonexistent/bag"], "no such bag directory"),
-    (["--bag", "/"], "not a rosbag2 directory"),
-])
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["--rate", "2"], "--rate and --loop go with --bag"),
+        (["--namespace", "sap"], "--namespace must start with /"),
+        (["--port", "70000"], "port 70000 is not in 0..65535"),
+        (["--bag", "/nonexistent/bag"], "no such bag directory"),
+        (["--bag", "/"], "not a rosbag2 directory"),
+    ],
+)
 def test_bad_input_exits_2_with_one_line(args: list[str], expected: str) -> None:
-    result = subprocess.run([SAPLEG, "foxglove", *args], capture_output=True, text=True, timeout=60, env=graph_env(fresh_domain()),
-                            check=False)
+    result = subprocess.run(
+        [SAPLEG, "foxglove", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=graph_env(fresh_domain()),
+        check=False,
+    )
     assert result.returncode == 2, result.stdout + result.stderr
     lines = [line for line in result.stderr.splitlines() if "discovery" not in line]
     assert len(lines) == 1 and expected in lines[0], result.stderr

@@ -27,7 +27,9 @@ def test_launch_reports_every_process_and_the_summary(lockstep_run) -> None:
     assert all(s[2] == "pid" and s[3].isdigit() for s in started)
     assert "graph connected (lockstep" in lockstep_run.stdout
     for node in ("plant", "valve_loop", "controller", "coordinator"):
-        assert any(line.startswith(node) and "(no summary" not in line for line in lockstep_run.stdout.splitlines()), node
+        assert any(line.startswith(node) and "(no summary" not in line for line in lockstep_run.stdout.splitlines()), (
+            node
+        )
 
 
 def test_lockstep_run_equals_the_reference_run_at_every_tick(lockstep_run, reference_stage12) -> None:
@@ -45,14 +47,24 @@ def test_lockstep_run_equals_the_reference_run_at_every_tick(lockstep_run, refer
 
 def test_lockstep_bag_analyses_to_the_reference_metrics(lockstep_run, tmp_path: Path) -> None:
     out = tmp_path / "analysis"
-    result = subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(lockstep_run.bag), "--out", str(out)],
-                            capture_output=True, text=True, check=False, timeout=300)
+    result = subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(lockstep_run.bag), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr
     from sap_leg.core.config import load_scenario
     from sap_leg.core.metrics import scenario_metrics
     from sap_leg.core.reference_run import simulate
 
-    reference = scenario_metrics(simulate(scenario=load_scenario("stage12"), duration_s=8.0).trace, load_scenario("stage12"), duration_s=8.0, wall_s=1.0)
+    reference = scenario_metrics(
+        simulate(scenario=load_scenario("stage12"), duration_s=8.0).trace,
+        load_scenario("stage12"),
+        duration_s=8.0,
+        wall_s=1.0,
+    )
     analysed = json.loads((out / "metrics.json").read_text())
     for key, value in reference.items():
         if key in ("wall_s", "real_time_factor"):
@@ -81,7 +93,10 @@ def test_bag_holds_every_topic_of_the_design_with_its_type(lockstep_run) -> None
 def test_two_lockstep_runs_are_identical_even_under_load(lockstep_run, tmp_path: Path) -> None:
     """A second run while a CPU hog competes for both cores: every recorded data message is the same,
     byte for byte (serialized CDR), on every topic but /diagnostics (wall-clock statistics)."""
-    hogs = [subprocess.Popen([sys.executable, "-c", "import time\nt=time.time()\nwhile time.time()-t<60: pass"]) for _ in range(2)]
+    hogs = [
+        subprocess.Popen([sys.executable, "-c", "import time\nt=time.time()\nwhile time.time()-t<60: pass"])
+        for _ in range(2)
+    ]
     try:
         again = launch(tmp_path, "--scenario", "stage12", "--mode", "lockstep", "--duration", "8")
     finally:
@@ -115,7 +130,16 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
     tick came later than its watchdog timeout and was rejected (each rejection costs at most the 3 ticks a
     torque command serves). Rates and latency are the benchmark's (they depend on the machine), not
     asserted here."""
-    run = launch(tmp_path, "--scenario", "stage12", "--mode", "realtime", "--duration", "5", *(["--composed"] if composed else []))
+    run = launch(
+        tmp_path,
+        "--scenario",
+        "stage12",
+        "--mode",
+        "realtime",
+        "--duration",
+        "5",
+        *(["--composed"] if composed else []),
+    )
     assert run.returncode == 0, run.stderr
     js, answered, zero = _answers(run.bag)
     np.testing.assert_array_equal(np.sort(js), np.arange(5000))  # every tick published, none twice
@@ -142,7 +166,9 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
         assert len(unanswered) <= allowed, (topic, sorted(unanswered)[:10])
         ticks, counts = np.unique(control, return_counts=True)
         for tick in ticks[counts > 1]:  # once each, but for a safe-state repeat (the coordinator has none)
-            assert field is not None and any(not np.any(getattr(m, field)) for (_, m), t in zip(messages, control) if t == tick), (topic, tick)
+            assert field is not None and any(
+                not np.any(getattr(m, field)) for (_, m), t in zip(messages, control) if t == tick
+            ), (topic, tick)
 
 
 def test_composed_lockstep_run_equals_the_reference_run_at_every_tick(tmp_path: Path, reference_stage12) -> None:
@@ -202,9 +228,24 @@ def _start_launch(run_dir: Path, *extra: str) -> tuple[subprocess.Popen, dict[st
     from conftest import default_sigint, fresh_domain, graph_env
 
     proc = subprocess.Popen(
-        ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "lockstep", "--duration", "60",
-         "--run-dir", str(run_dir), *extra],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(fresh_domain()), start_new_session=True,
+        [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--mode",
+            "lockstep",
+            "--duration",
+            "60",
+            "--run-dir",
+            str(run_dir),
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=graph_env(fresh_domain()),
+        start_new_session=True,
         preexec_fn=default_sigint,
     )
     return proc, read_until_connected(proc.stdout)
@@ -237,7 +278,11 @@ def test_keep_going_leaves_the_others_up_and_the_plant_names_the_missing_input(t
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
     assert proc.returncode == 130
-    assert "controller (pid" in stderr and "killed by signal KILL" in stderr and "--keep-going: the others stay up" in stderr
+    assert (
+        "controller (pid" in stderr
+        and "killed by signal KILL" in stderr
+        and "--keep-going: the others stay up" in stderr
+    )
     assert "plant (pid" in stderr and "exit status 3" in stderr
     plant_log = (run_dir / "logs" / "plant.log").read_text()
     assert "lockstep stopped: no valve_currents for tick" in plant_log and "within 2 s" in plant_log

@@ -21,8 +21,13 @@ def plain_install(tmp_path_factory: pytest.TempPathFactory) -> Path:
     venv = tmp_path_factory.mktemp("plain") / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=TIMEOUT_S)
     pip = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check"]
-    subprocess.run([*pip, "-c", str(ROOT / "constraints.txt"), str(ROOT)], check=True, timeout=TIMEOUT_S, cwd=venv.parent,
-                   capture_output=True)
+    subprocess.run(
+        [*pip, "-c", str(ROOT / "constraints.txt"), str(ROOT)],
+        check=True,
+        timeout=TIMEOUT_S,
+        cwd=venv.parent,
+        capture_output=True,
+    )
     return venv / "bin"
 
 
@@ -32,17 +37,30 @@ def _metrics(path: Path) -> dict:
 
 
 def test_the_plain_install_has_no_ros(plain_install: Path) -> None:
-    probe = subprocess.run([str(plain_install / "python"), "-c", "import rclpy"], capture_output=True, text=True, timeout=60)
+    probe = subprocess.run(
+        [str(plain_install / "python"), "-c", "import rclpy"], capture_output=True, text=True, timeout=60
+    )
     assert probe.returncode == 1 and "No module named 'rclpy'" in probe.stderr
 
 
-def test_simulate_and_analyze_from_elsewhere_give_the_checkouts_metrics(plain_install: Path, lockstep_run, tmp_path: Path) -> None:
+def test_simulate_and_analyze_from_elsewhere_give_the_checkouts_metrics(
+    plain_install: Path, lockstep_run, tmp_path: Path
+) -> None:
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     commands = {"sim": ["simulate", "--scenario", "stage12"], "an": ["analyze", str(lockstep_run.bag)]}
     for name, command in commands.items():
-        for sapleg, out in ((plain_install / "sapleg", elsewhere / name), (ROOT / ".venv" / "bin" / "sapleg", tmp_path / f"checkout_{name}")):
-            run = subprocess.run([str(sapleg), *command, "--out", str(out)], cwd=elsewhere, capture_output=True, text=True, timeout=TIMEOUT_S)
+        for sapleg, out in (
+            (plain_install / "sapleg", elsewhere / name),
+            (ROOT / ".venv" / "bin" / "sapleg", tmp_path / f"checkout_{name}"),
+        ):
+            run = subprocess.run(
+                [str(sapleg), *command, "--out", str(out)],
+                cwd=elsewhere,
+                capture_output=True,
+                text=True,
+                timeout=TIMEOUT_S,
+            )
             assert run.returncode == 0, run.stderr
         assert _metrics(elsewhere / name) == _metrics(tmp_path / f"checkout_{name}")
     assert _metrics(elsewhere / "an")["force_err_last_N"] == pytest.approx(0.29, abs=0.01)  # the demo's stage12 figure
@@ -50,10 +68,17 @@ def test_simulate_and_analyze_from_elsewhere_give_the_checkouts_metrics(plain_in
 
 @pytest.mark.parametrize(
     ("command", "extra"),
-    [(["topic", "list"], "ros"), (["sweep", str(ROOT / "config" / "sweeps" / "bench_120.yaml"), "--out", "sw"], "sweep")],
+    [
+        (["topic", "list"], "ros"),
+        (["sweep", str(ROOT / "config" / "sweeps" / "bench_120.yaml"), "--out", "sw"], "sweep"),
+    ],
     ids=["topic_list", "sweep"],
 )
-def test_a_command_of_an_extra_names_the_extra(plain_install: Path, tmp_path: Path, command: list[str], extra: str) -> None:
-    run = subprocess.run([str(plain_install / "sapleg"), *command], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+def test_a_command_of_an_extra_names_the_extra(
+    plain_install: Path, tmp_path: Path, command: list[str], extra: str
+) -> None:
+    run = subprocess.run(
+        [str(plain_install / "sapleg"), *command], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
     assert run.returncode == 2
     assert f"pip install '.[{extra}]'" in run.stderr.strip().splitlines()[-1]

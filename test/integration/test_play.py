@@ -73,7 +73,9 @@ def realtime_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return run.bag
 
 
-def _play_while(bag: Path, domain: int, play_args: list[str], measure: list[str]) -> tuple[str, subprocess.CompletedProcess[str]]:
+def _play_while(
+    bag: Path, domain: int, play_args: list[str], measure: list[str]
+) -> tuple[str, subprocess.CompletedProcess[str]]:
     """Run ``bag play --loop`` in the background while ``measure`` runs to its end; then Ctrl-C the
     player (it must stop cleanly, 130). Returns the measurement's output and the player's result."""
     env = _env(domain)
@@ -93,8 +95,12 @@ def _average_rate(text: str) -> float:
 @pytest.mark.parametrize("rate", [1.0, 0.5])
 def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: float) -> None:
     """All ten topics of a realtime recording played; joint_states arrives at 1 kHz x rate (+-2%)."""
-    measured, player = _play_while(realtime_bag, fresh_domain(), ["-r", str(rate)],
-                                   [SAPLEG, "topic", "hz", "/sap/leg/joint_states", "--duration", "4"])
+    measured, player = _play_while(
+        realtime_bag,
+        fresh_domain(),
+        ["-r", str(rate)],
+        [SAPLEG, "topic", "hz", "/sap/leg/joint_states", "--duration", "4"],
+    )
     assert player.returncode == 130, player.stderr
     assert "interrupted: played" in player.stdout and "on 10 topics" in player.stdout
     assert _average_rate(measured) == pytest.approx(1000.0 * rate, rel=0.02)
@@ -105,8 +111,9 @@ def test_play_with_clock_gives_a_sim_time_node_the_bags_time(realtime_bag: Path)
 
     with Reader(realtime_bag) as reader:
         start, end = reader.start_time, reader.end_time
-    measured, player = _play_while(realtime_bag, fresh_domain(), ["--clock", "100", "--topics", "/sap/leg/joint_states"],
-                                   [PY, "-c", SIM_TIME])
+    measured, player = _play_while(
+        realtime_bag, fresh_domain(), ["--clock", "100", "--topics", "/sap/leg/joint_states"], [PY, "-c", SIM_TIME]
+    )
     assert player.returncode == 130, player.stderr
     now = int(re.search(r"now (\d+)", measured).group(1))  # type: ignore[union-attr]
     assert start <= now <= end, (start, now, end)
@@ -130,7 +137,9 @@ def test_a_bag_of_a_plain_rclpy_talker_plays_every_message_to_a_plain_listener(t
     env = _env(fresh_domain())
     bag = tmp_path / "chatter"
     with background([SAPLEG, "bag", "record", "/chatter", "-o", str(bag), "-s", "sqlite3"], env) as recorder:
-        talker = subprocess.run([PY, "-c", TALKER, str(n)], capture_output=True, text=True, env=env, timeout=120, check=False)
+        talker = subprocess.run(
+            [PY, "-c", TALKER, str(n)], capture_output=True, text=True, env=env, timeout=120, check=False
+        )
         assert talker.returncode == 0, talker.stderr
         recorder.send_signal(signal.SIGINT)
         rec_out, rec_err = recorder.communicate(timeout=30)
@@ -139,8 +148,14 @@ def test_a_bag_of_a_plain_rclpy_talker_plays_every_message_to_a_plain_listener(t
     with background([PY, "-c", LISTENER, str(n)], env) as listener:
         assert listener.stdout is not None
         assert listener.stdout.readline().strip() == "listening"
-        played = subprocess.run([SAPLEG, "bag", "play", str(bag), "--wait-for-subscribers"], capture_output=True, text=True, env=env,
-                                timeout=120, check=False)
+        played = subprocess.run(
+            [SAPLEG, "bag", "play", str(bag), "--wait-for-subscribers"],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
+            check=False,
+        )
         out, _ = listener.communicate(timeout=60)
     assert played.returncode == 0, played.stderr
     assert f"played {n} messages on 1 topics" in played.stdout

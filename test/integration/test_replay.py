@@ -11,15 +11,24 @@ import pytest
 from conftest import ROOT, GraphRun, fresh_domain, graph_env
 
 SAPLEG = str(ROOT / ".venv" / "bin" / "sapleg")
-OUTPUTS = {"controller": ("torque_command", "parameter_estimate"), "valve_loop": ("valve_currents",),
-           "coordinator": ("reference", "ground_estimate")}
+OUTPUTS = {
+    "controller": ("torque_command", "parameter_estimate"),
+    "valve_loop": ("valve_currents",),
+    "coordinator": ("reference", "ground_estimate"),
+}
 RUNS = {"controller": 2667, "valve_loop": 8000, "coordinator": 2667}
 """Runs of each block in 8 s: every 3rd of 8000 ticks (h = 3 ms), or every tick."""
 
 
 def _replay(bag: Path, out: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([SAPLEG, "replay", str(bag), "--out", str(out), *args], capture_output=True, text=True,
-                          env=graph_env(fresh_domain()), timeout=300, check=False)
+    return subprocess.run(
+        [SAPLEG, "replay", str(bag), "--out", str(out), *args],
+        capture_output=True,
+        text=True,
+        env=graph_env(fresh_domain()),
+        timeout=300,
+        check=False,
+    )
 
 
 @pytest.mark.parametrize("node", ["controller", "valve_loop", "coordinator"])
@@ -37,7 +46,10 @@ def test_each_node_reproduces_its_lockstep_outputs_exactly(lockstep_run: GraphRu
     assert (tmp_path / "replay.png").stat().st_size > 20_000
     from rosbags.rosbag2 import Reader
 
-    with Reader(tmp_path / "replayed_bag") as replayed, Reader(lockstep_run.bag) as recorded:  # what it published, byte for byte
+    with (
+        Reader(tmp_path / "replayed_bag") as replayed,
+        Reader(lockstep_run.bag) as recorded,
+    ):  # what it published, byte for byte
         names = {f"/sap/leg/{t}" for t in OUTPUTS[node]}
         ours = sorted((c.topic, raw) for c, _, raw in replayed.messages() if c.topic in names)
         theirs = sorted((c.topic, raw) for c, _, raw in recorded.messages() if c.topic in names)
@@ -68,11 +80,21 @@ def test_a_changed_mass_gain_moves_the_mass_estimates_and_torques_only(lockstep_
 def test_a_tolerance_accepts_differences_below_it(lockstep_run: GraphRun, tmp_path: Path) -> None:
     """With --set, the differences are finite: a tolerance above the largest one agrees (exit 0)."""
     assert lockstep_run.bag is not None
-    changed = _replay(lockstep_run.bag, tmp_path / "a", "--node", "coordinator", "--set", "coordinator.gamma_e=[20.0, 20.0]")
+    changed = _replay(
+        lockstep_run.bag, tmp_path / "a", "--node", "coordinator", "--set", "coordinator.gamma_e=[20.0, 20.0]"
+    )
     assert changed.returncode == 1, changed.stdout + changed.stderr
     report = json.loads((tmp_path / "a" / "replay.json").read_text())
     worst = max(f["max_abs_diff"] for t in report["topics"].values() for f in t["fields"].values())
     assert worst > 0
-    tolerant = _replay(lockstep_run.bag, tmp_path / "b", "--node", "coordinator", "--set", "coordinator.gamma_e=[20.0, 20.0]",
-                       "--tolerance", repr(worst * 1.01))
+    tolerant = _replay(
+        lockstep_run.bag,
+        tmp_path / "b",
+        "--node",
+        "coordinator",
+        "--set",
+        "coordinator.gamma_e=[20.0, 20.0]",
+        "--tolerance",
+        repr(worst * 1.01),
+    )
     assert tolerant.returncode == 0, tolerant.stdout + tolerant.stderr

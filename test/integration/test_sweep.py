@@ -17,7 +17,15 @@ from conftest import ROOT, background
 
 SAPLEG = str(ROOT / ".venv" / "bin" / "sapleg")
 DASK = str(ROOT / ".venv" / "bin" / "dask")
-METRICS = ["pos_rms_free_m", "pos_max_free_m", "force_err_last_N", "slip_fraction", "current_peak_A", "theta_hat_final[1]", "mass_hat_min_kg"]
+METRICS = [
+    "pos_rms_free_m",
+    "pos_max_free_m",
+    "force_err_last_N",
+    "slip_fraction",
+    "current_peak_A",
+    "theta_hat_final[1]",
+    "mass_hat_min_kg",
+]
 
 
 def _spec(tmp_path: Path, text: str) -> Path:
@@ -27,7 +35,9 @@ def _spec(tmp_path: Path, text: str) -> Path:
 
 
 def _sweep(spec: Path, out: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([SAPLEG, "sweep", str(spec), "--out", str(out), *args], capture_output=True, text=True, timeout=600, check=False)
+    return subprocess.run(
+        [SAPLEG, "sweep", str(spec), "--out", str(out), *args], capture_output=True, text=True, timeout=600, check=False
+    )
 
 
 def _rows(out: Path) -> pd.DataFrame:
@@ -41,27 +51,39 @@ def _same(a: float, b: float) -> bool:
 def test_the_nominal_row_is_simulates_metrics_and_the_maps_are_written(tmp_path: Path) -> None:
     import json
 
-    spec = _spec(tmp_path, "scenario: stage12\nduration_s: 8\nseeds: [1]\ngrid:\n  plant.velocity_noise_rad_s: [0.0, 0.05]\n"
-                           "  plant.force_noise_n: [0.0, 0.3]\n")
+    spec = _spec(
+        tmp_path,
+        "scenario: stage12\nduration_s: 8\nseeds: [1]\ngrid:\n  plant.velocity_noise_rad_s: [0.0, 0.05]\n"
+        "  plant.force_noise_n: [0.0, 0.3]\n",
+    )
     result = _sweep(spec, tmp_path / "out", "--workers", "2")
     assert result.returncode == 0, result.stderr
     rows = _rows(tmp_path / "out")
     assert len(rows) == 4 and (rows["error"] == "").all()
-    simulated = subprocess.run([SAPLEG, "simulate", "--scenario", "stage12", "--out", str(tmp_path / "sim")], capture_output=True, text=True,
-                               timeout=300, check=True)
+    simulated = subprocess.run(
+        [SAPLEG, "simulate", "--scenario", "stage12", "--out", str(tmp_path / "sim")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=True,
+    )
     assert simulated.returncode == 0
     metrics = json.loads((tmp_path / "sim" / "metrics.json").read_text())
     nominal = rows[(rows["plant.velocity_noise_rad_s"] == 0.0) & (rows["plant.force_noise_n"] == 0.0)].iloc[0]
     for name in ("pos_rms_free_m", "force_err_last_N", "slip_fraction", "current_peak_A", "no_contact_fraction"):
         assert _same(float(nominal[name]), float(metrics[name])), name
-    assert [float(nominal[f"theta_hat_final[{i}]"]) for i in range(4)] == pytest.approx(metrics["theta_hat_final"], abs=1e-12)
+    assert [float(nominal[f"theta_hat_final[{i}]"]) for i in range(4)] == pytest.approx(
+        metrics["theta_hat_final"], abs=1e-12
+    )
     for name in ("map_plant.force_noise_n__plant.velocity_noise_rad_s.png", "failure_share.png", "report.html"):
         assert (tmp_path / "out" / name).stat().st_size > 5_000, name
     assert (tmp_path / "out" / "report.html").read_text().count("data:image/png;base64,") >= 2
 
 
 def test_a_worker_killed_mid_sweep_loses_no_run_and_writes_none_twice(tmp_path: Path) -> None:
-    spec = _spec(tmp_path, "scenario: stage12\nduration_s: 3\nseeds: 8\ngrid:\n  plant.force_noise_n: [0.0, 0.3, 0.6]\n")
+    spec = _spec(
+        tmp_path, "scenario: stage12\nduration_s: 3\nseeds: 8\ngrid:\n  plant.force_noise_n: [0.0, 0.3, 0.6]\n"
+    )
     killed = None
     with background([SAPLEG, "sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "2"]) as proc:
         assert proc.stderr is not None
@@ -98,10 +120,17 @@ def test_resume_runs_only_what_is_missing(tmp_path: Path) -> None:
 
 
 def test_an_existing_cluster_gives_the_same_rows_as_a_local_one(tmp_path: Path) -> None:
-    spec = _spec(tmp_path, "scenario: stage12\nduration_s: 2\nseeds: 2\ngrid:\n  plant.velocity_noise_rad_s: [0.0, 0.05]\n")
+    spec = _spec(
+        tmp_path, "scenario: stage12\nduration_s: 2\nseeds: 2\ngrid:\n  plant.velocity_noise_rad_s: [0.0, 0.05]\n"
+    )
     assert _sweep(spec, tmp_path / "local", "--workers", "2").returncode == 0
-    scheduler = subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard"], stdout=subprocess.PIPE,
-                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
+    scheduler = subprocess.Popen(
+        [DASK, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     workers: list[subprocess.Popen[str]] = []
     try:
         assert scheduler.stderr is not None
@@ -112,8 +141,15 @@ def test_an_existing_cluster_gives_the_same_rows_as_a_local_one(tmp_path: Path) 
                 address = match.group(1)
                 break
         assert address is not None
-        workers = [subprocess.Popen([DASK, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.DEVNULL, start_new_session=True) for _ in range(2)]
+        workers = [
+            subprocess.Popen(
+                [DASK, "worker", address, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+            for _ in range(2)
+        ]
         remote = _sweep(spec, tmp_path / "remote", "--scheduler", address)
         assert remote.returncode == 0, remote.stderr
     finally:
@@ -133,5 +169,7 @@ def test_an_existing_cluster_gives_the_same_rows_as_a_local_one(tmp_path: Path) 
 
 
 def test_sweep_report_of_a_directory_without_results_exits_2(tmp_path: Path) -> None:
-    result = subprocess.run([SAPLEG, "sweep-report", str(tmp_path)], capture_output=True, text=True, timeout=60, check=False)
+    result = subprocess.run(
+        [SAPLEG, "sweep-report", str(tmp_path)], capture_output=True, text=True, timeout=60, check=False
+    )
     assert result.returncode == 2 and "no results.parquet" in result.stderr

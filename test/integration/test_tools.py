@@ -22,8 +22,14 @@ REALTIME_TOPICS = {topic: msgtype for topic, msgtype in DESIGN_TOPICS.items() if
 
 
 def sapleg(env: dict[str, str], *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, env=env,
-                          timeout=timeout, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", *args],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=timeout,
+        check=False,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -35,9 +41,26 @@ def live_graph(tmp_path_factory: pytest.TempPathFactory):
     env = graph_env(domain)
     run_dir, bag = tmp / "run", tmp / "bag"
     proc = subprocess.Popen(
-        ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration", "60",
-         "--record", str(bag), "--run-dir", str(run_dir)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True, preexec_fn=default_sigint,
+        [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--mode",
+            "realtime",
+            "--duration",
+            "60",
+            "--record",
+            str(bag),
+            "--run-dir",
+            str(run_dir),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+        preexec_fn=default_sigint,
     )
     read_until_connected(proc.stdout)
     yield {"env": env, "bag": bag, "proc": proc}
@@ -66,7 +89,9 @@ def test_topic_info_counts_publishers_and_subscribers(live_graph) -> None:
     assert result.stdout.splitlines()[0] == "Type: sensor_msgs/msg/JointState"
     assert "Publisher count: 1" in result.stdout
     subscribers = int(result.stdout.split("Subscription count: ")[1].split()[0])
-    assert subscribers >= 4  # coordinator, controller, valve_loop, recorder (+ CLI nodes of earlier tests DDS has not dropped yet)
+    assert (
+        subscribers >= 4
+    )  # coordinator, controller, valve_loop, recorder (+ CLI nodes of earlier tests DDS has not dropped yet)
 
 
 def test_topic_hz_reports_about_1_khz(live_graph) -> None:
@@ -80,19 +105,27 @@ def test_topic_hz_reports_about_1_khz(live_graph) -> None:
 def test_topic_echo_prints_what_the_bag_holds(live_graph) -> None:
     once = sapleg(live_graph["env"], "topic", "echo", f"{NS}/reference", "--once")
     field = sapleg(live_graph["env"], "topic", "echo", f"{NS}/joint_states", "--field", "position", "--count", "3")
-    stamped = sapleg(live_graph["env"], "topic", "echo", f"{NS}/joint_states", "--field", "header.stamp", "--csv", "--count", "3")
+    stamped = sapleg(
+        live_graph["env"], "topic", "echo", f"{NS}/joint_states", "--field", "header.stamp", "--csv", "--count", "3"
+    )
     assert once.returncode == field.returncode == stamped.returncode == 0
     os.kill(live_graph["proc"].pid, signal.SIGINT)  # stop and close the bag, then compare
     live_graph["proc"].communicate(timeout=60)
     text = once.stdout.split("---")[0]
     sec = int(text.split("sec: ")[1].split()[0])
     nanosec = int(text.split("nanosec: ")[1].split()[0])
-    recorded = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m for _, m in topic_messages(live_graph["bag"], f"{NS}/reference")}
+    recorded = {
+        m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m
+        for _, m in topic_messages(live_graph["bag"], f"{NS}/reference")
+    }
     msg = recorded[sec * 10**9 + nanosec]
     assert f"phase: {msg.phase}" in text and f"step_index: {msg.step_index}" in text
     for value in (*msg.position, *msg.force):
         assert f"- {float(value)!r}" in text
-    js = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m for _, m in topic_messages(live_graph["bag"], f"{NS}/joint_states")}
+    js = {
+        m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m
+        for _, m in topic_messages(live_graph["bag"], f"{NS}/joint_states")
+    }
     positions = {tuple(float(v) for v in m.position) for m in js.values()}
     for line in field.stdout.splitlines():
         assert tuple(float(v) for v in line.strip("[]").split(",")) in positions
@@ -118,17 +151,26 @@ def test_recorded_mcap_decodes_with_the_independent_readers(tmp_path: Path) -> N
     (mcap_file,) = run.bag.glob("*.mcap")
     decoded: dict[str, list] = {}
     with mcap_file.open("rb") as stream:
-        for schema, channel, _message, ros_msg in make_reader(stream, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+        for schema, channel, _message, ros_msg in make_reader(
+            stream, decoder_factories=[DecoderFactory()]
+        ).iter_decoded_messages():
             decoded.setdefault(channel.topic, []).append((schema.name, ros_msg))
     assert decoded[f"{NS}/valve_currents"][0][0] == "sap_leg_interfaces/msg/ValveCurrents"
     for topic in (f"{NS}/valve_currents", f"{NS}/reference", f"{NS}/joint_states", f"{NS}/ground_estimate"):
         theirs = sorted(decoded[topic], key=lambda x: x[1].header.stamp.sec * 10**9 + x[1].header.stamp.nanosec)
-        ours = [m for _, m in sorted(topic_messages(run.bag, topic), key=lambda x: x[1].header.stamp.sec * 10**9 + x[1].header.stamp.nanosec)]
+        ours = [
+            m
+            for _, m in sorted(
+                topic_messages(run.bag, topic), key=lambda x: x[1].header.stamp.sec * 10**9 + x[1].header.stamp.nanosec
+            )
+        ]
         assert len(theirs) == len(ours) == len(raw_by_stamp(run.bag, topic))
         for (_, a), b in zip(theirs, ours):
             for name in ("current", "position", "force", "stiffness", "height", "velocity"):
                 if hasattr(b, name):
-                    np.testing.assert_array_equal(np.asarray(getattr(a, name), dtype=float), np.asarray(getattr(b, name), dtype=float))
+                    np.testing.assert_array_equal(
+                        np.asarray(getattr(a, name), dtype=float), np.asarray(getattr(b, name), dtype=float)
+                    )
 
 
 def test_sqlite3_recording_analyses_like_mcap(tmp_path: Path) -> None:
@@ -139,13 +181,42 @@ def test_sqlite3_recording_analyses_like_mcap(tmp_path: Path) -> None:
     results = {}
     for storage in ("mcap", "sqlite3"):
         bag = tmp_path / f"bag-{storage}"
-        recorder = subprocess.Popen([sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", "-o", str(bag), "-e", f"^{NS}/|^/clock$",
-                                     "-s", storage, "--custom", "scenario=stage12"], env=env, stdout=subprocess.PIPE, text=True)
+        recorder = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "sap_leg.tools.cli",
+                "bag",
+                "record",
+                "-o",
+                str(bag),
+                "-e",
+                f"^{NS}/|^/clock$",
+                "-s",
+                storage,
+                "--custom",
+                "scenario=stage12",
+            ],
+            env=env,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
         try:
             from conftest import launch
 
-            run = launch(tmp_path / storage, "--scenario", "stage12", "--mode", "lockstep", "--duration", "4", "--wait-for-recorders", "1",
-                         record=False, domain=int(env["ROS_DOMAIN_ID"]))
+            run = launch(
+                tmp_path / storage,
+                "--scenario",
+                "stage12",
+                "--mode",
+                "lockstep",
+                "--duration",
+                "4",
+                "--wait-for-recorders",
+                "1",
+                record=False,
+                domain=int(env["ROS_DOMAIN_ID"]),
+            )
             assert run.returncode == 0, run.stderr
         finally:
             recorder.send_signal(signal.SIGINT)
@@ -187,12 +258,41 @@ def test_a_split_recording_is_one_bag_whose_metadata_counts_what_its_files_hold(
 
     env = graph_env(fresh_domain())
     bag = tmp_path / "bag"
-    recorder = subprocess.Popen([sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", "-o", str(bag), "-e", f"^{NS}/|^/clock$",
-                                 "-d", "1", "--custom", "scenario=stage12"], env=env, stdout=subprocess.PIPE, text=True)
+    recorder = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sap_leg.tools.cli",
+            "bag",
+            "record",
+            "-o",
+            str(bag),
+            "-e",
+            f"^{NS}/|^/clock$",
+            "-d",
+            "1",
+            "--custom",
+            "scenario=stage12",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert recorder.stdout.readline().startswith("[record] recording into")
-        run = launch(tmp_path / "graph", "--scenario", "stage12", "--mode", "lockstep", "--duration", "3", "--wait-for-recorders", "1",
-                     record=False, domain=int(env["ROS_DOMAIN_ID"]))
+        run = launch(
+            tmp_path / "graph",
+            "--scenario",
+            "stage12",
+            "--mode",
+            "lockstep",
+            "--duration",
+            "3",
+            "--wait-for-recorders",
+            "1",
+            record=False,
+            domain=int(env["ROS_DOMAIN_ID"]),
+        )
         assert run.returncode == 0, run.stderr
     finally:
         recorder.send_signal(signal.SIGINT)
@@ -216,7 +316,12 @@ def test_a_split_recording_is_one_bag_whose_metadata_counts_what_its_files_hold(
     from sap_leg.core.metrics import scenario_metrics
     from sap_leg.core.reference_run import simulate
 
-    reference = scenario_metrics(simulate(scenario=load_scenario("stage12"), duration_s=3.0).trace, load_scenario("stage12"), duration_s=3.0, wall_s=1.0)
+    reference = scenario_metrics(
+        simulate(scenario=load_scenario("stage12"), duration_s=3.0).trace,
+        load_scenario("stage12"),
+        duration_s=3.0,
+        wall_s=1.0,
+    )
     analysed = json.loads((out / "metrics.json").read_text())
     assert analysed["pos_rms_free_m"] == pytest.approx(reference["pos_rms_free_m"], abs=1e-12)
     assert analysed["theta_hat_final"] == reference["theta_hat_final"]

@@ -140,11 +140,12 @@ class BlockRunner:
                     self.skipped += 1
                     self._advance()
                     continue
-                values, substituted = self._freshest(needed, missing)
-                if values is None:
+                fresh, substituted = self._freshest(needed, missing)
+                if fresh is None:
                     self.skipped += 1
                     self._advance()
                     continue
+                values = fresh
                 self.substituted += 1
             else:
                 break
@@ -154,7 +155,9 @@ class BlockRunner:
             self._advance()
         return out
 
-    def _freshest(self, needed: list[tuple[str, int]], missing: list[tuple[str, int]]) -> tuple[dict[str, Any] | None, tuple[str, ...]]:
+    def _freshest(
+        self, needed: list[tuple[str, int]], missing: list[tuple[str, int]]
+    ) -> tuple[dict[str, Any] | None, tuple[str, ...]]:
         """Values of ``needed``: those received, the freshest held for ``missing`` (None: cannot run)."""
         values = self.inbox.take([key for key in needed if key not in missing])
         for topic, _ in missing:

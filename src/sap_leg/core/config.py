@@ -14,6 +14,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import yaml
@@ -66,7 +67,7 @@ def _spec(
     )
 
 
-def describe_allowed(meta: dict[str, Any], kind: str) -> str:
+def describe_allowed(meta: Mapping[str, Any], kind: str) -> str:
     if meta["choices"] is not None:
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
     what = kind
@@ -84,7 +85,7 @@ def describe_allowed(meta: dict[str, Any], kind: str) -> str:
     return what + (f" ({unit})" if unit and unit != "-" else "")
 
 
-def _check_number(value: Any, meta: dict[str, Any]) -> bool:
+def _check_number(value: Any, meta: Mapping[str, Any]) -> bool:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         return False
     v = float(value)
@@ -104,8 +105,10 @@ def _coerce(name: str, value: Any, f: dataclasses.Field[Any], where: str) -> Any
         shown = repr(value)
         hint = ""
         if isinstance(value, str) and _looks_like_float(value):
-            hint = " (YAML reads a number without a dot as text: write e.g. 2.0e5)"
-        return ConfigError(f"{where}: key '{name}': value {shown} is not allowed; expected {describe_allowed(meta, kind_word(kind))}{hint}{extra}")
+            hint = " (YAML reads an exponent without a dot and a sign as text: write e.g. 2.0e+5 or 200000.0)"
+        return ConfigError(
+            f"{where}: key '{name}': value {shown} is not allowed; expected {describe_allowed(meta, kind_word(kind))}{hint}{extra}"
+        )
 
     if meta["choices"] is not None:
         if value not in meta["choices"] or isinstance(value, bool) != isinstance(meta["choices"][0], bool):
@@ -161,7 +164,9 @@ def block_from_mapping(cls: type[Any], values: dict[str, Any], where: str) -> An
             raise ConfigError(f"{where}: unknown key '{key}'; allowed keys: {', '.join(sorted(fields))}")
     missing = [name for name in fields if name not in values]
     if missing:
-        raise ConfigError(f"{where}: missing key '{missing[0]}'; expected {describe_allowed(fields[missing[0]].metadata, kind_word(str(fields[missing[0]].type)))}")
+        raise ConfigError(
+            f"{where}: missing key '{missing[0]}'; expected {describe_allowed(fields[missing[0]].metadata, kind_word(str(fields[missing[0]].type)))}"
+        )
     kwargs = {name: _coerce(name, values[name], f, where) for name, f in fields.items()}
     obj = cls(**kwargs)
     problem = obj.check()
@@ -183,41 +188,81 @@ class PlantParams(_Block):
     """The plant's true parameters: only the plant node and the reference run's plant read these."""
 
     link_lengths_m: tuple[float, float] = _spec(unit="m", doc="link lengths l1, l2", low=0.01, high=2.0, length=2)
-    com_fraction: tuple[float, float] = _spec(unit="-", doc="COM distance from the proximal joint / link length", low=0.0, high=1.0, length=2)
-    link_masses_kg: tuple[float, float] = _spec(unit="kg", doc="link masses m1, m2", low=0.0, low_open=True, high=100.0, length=2)
-    link_inertias_kg_m2: tuple[float, float] = _spec(unit="kg m^2", doc="link inertias I1, I2 about each COM", low=0.0, high=100.0, length=2)
+    com_fraction: tuple[float, float] = _spec(
+        unit="-", doc="COM distance from the proximal joint / link length", low=0.0, high=1.0, length=2
+    )
+    link_masses_kg: tuple[float, float] = _spec(
+        unit="kg", doc="link masses m1, m2", low=0.0, low_open=True, high=100.0, length=2
+    )
+    link_inertias_kg_m2: tuple[float, float] = _spec(
+        unit="kg m^2", doc="link inertias I1, I2 about each COM", low=0.0, high=100.0, length=2
+    )
     gravity_m_s2: float = _spec(unit="m/s^2", doc="gravity along -y", low=0.0, high=20.0)
-    actuator_B_per_s: tuple[float, float] = _spec(unit="1/s", doc="actuator B of eq (2)", low=0.0, low_open=True, high=1.0e5, length=2)
-    actuator_G_n_m_per_a_s: tuple[float, float] = _spec(unit="N m/(A s)", doc="actuator G of eq (2)", low=0.0, low_open=True, high=1.0e9, length=2)
-    actuator_E_n_m_per_rad: tuple[float, float] = _spec(unit="N m/rad", doc="actuator E of eq (2)", low=0.0, high=1.0e5, length=2)
-    torque_per_pressure_m3: tuple[float, float] = _spec(unit="m^3", doc="k0 S l of eq (3): torque per differential pressure", low=0.0, low_open=True, high=1.0, length=2)
+    actuator_B_per_s: tuple[float, float] = _spec(
+        unit="1/s", doc="actuator B of eq (2)", low=0.0, low_open=True, high=1.0e5, length=2
+    )
+    actuator_G_n_m_per_a_s: tuple[float, float] = _spec(
+        unit="N m/(A s)", doc="actuator G of eq (2)", low=0.0, low_open=True, high=1.0e9, length=2
+    )
+    actuator_E_n_m_per_rad: tuple[float, float] = _spec(
+        unit="N m/rad", doc="actuator E of eq (2)", low=0.0, high=1.0e5, length=2
+    )
+    torque_per_pressure_m3: tuple[float, float] = _spec(
+        unit="m^3", doc="k0 S l of eq (3): torque per differential pressure", low=0.0, low_open=True, high=1.0, length=2
+    )
     pad_mass_kg: float = _spec(unit="kg", doc="force-sensor pad mass M_f", low=0.0, low_open=True, high=10.0)
-    sensor_stiffness_n_per_m: float = _spec(unit="N/m", doc="force-sensor stiffness K_f", low=0.0, low_open=True, high=1.0e8)
+    sensor_stiffness_n_per_m: float = _spec(
+        unit="N/m", doc="force-sensor stiffness K_f", low=0.0, low_open=True, high=1.0e8
+    )
     sensor_damping_n_s_per_m: float = _spec(unit="N s/m", doc="force-sensor damping B_f", low=0.0, high=1.0e6)
     ground_stiffness_n_per_m: float = _spec(unit="N/m", doc="ground stiffness K_e", low=0.0, low_open=True, high=1.0e8)
     ground_damping_n_s_per_m: float = _spec(unit="N s/m", doc="ground damping B_e", low=0.0, high=1.0e6)
-    ground_height_m: float = _spec(unit="m", doc="true belt surface height y_e in the platform frame", low=-2.0, high=0.0)
+    ground_height_m: float = _spec(
+        unit="m", doc="true belt surface height y_e in the platform frame", low=-2.0, high=0.0
+    )
     belt_speed_m_s: float = _spec(unit="m/s", doc="belt surface speed along x", low=-5.0, high=5.0)
     friction_coefficient: float = _spec(unit="-", doc="Coulomb friction coefficient mu", low=0.0, high=5.0)
-    stick_stiffness_n_per_m: float = _spec(unit="N/m", doc="tangential stick spring K_t", low=0.0, low_open=True, high=1.0e8)
+    stick_stiffness_n_per_m: float = _spec(
+        unit="N/m", doc="tangential stick spring K_t", low=0.0, low_open=True, high=1.0e8
+    )
     stick_damping_n_s_per_m: float = _spec(unit="N s/m", doc="tangential stick damper B_t", low=0.0, high=1.0e6)
     integration_substeps: int = _spec(unit="-", doc="RK4 steps inside one plant tick", low=1, high=1000)
-    initial_foot_position_m: tuple[float, float] = _spec(unit="m", doc="foot tip at t = 0, at rest", low=-2.0, high=2.0, length=2)
+    initial_foot_position_m: tuple[float, float] = _spec(
+        unit="m", doc="foot tip at t = 0, at rest", low=-2.0, high=2.0, length=2
+    )
     knee_sign: int = _spec(unit="-", doc="sign of q2 in the initial posture", choices=(-1, 1))
-    ground_stiffness_step_s: float = _spec(unit="s", doc="time at which K_e steps to ground_stiffness_after_step_n_per_m (0: never)", low=0.0, high=86400.0)
-    ground_stiffness_after_step_n_per_m: float = _spec(unit="N/m", doc="ground stiffness K_e after the step", low=0.0, low_open=True, high=1.0e8)
+    ground_stiffness_step_s: float = _spec(
+        unit="s", doc="time at which K_e steps to ground_stiffness_after_step_n_per_m (0: never)", low=0.0, high=86400.0
+    )
+    ground_stiffness_after_step_n_per_m: float = _spec(
+        unit="N/m", doc="ground stiffness K_e after the step", low=0.0, low_open=True, high=1.0e8
+    )
     encoder_noise_rad: float = _spec(unit="rad", doc="rms noise of the measured joint angles", low=0.0, high=0.1)
-    velocity_noise_rad_s: float = _spec(unit="rad/s", doc="rms noise of the measured joint velocities", low=0.0, high=10.0)
+    velocity_noise_rad_s: float = _spec(
+        unit="rad/s", doc="rms noise of the measured joint velocities", low=0.0, high=10.0
+    )
     force_noise_n: float = _spec(unit="N", doc="rms noise of each measured force component", low=0.0, high=100.0)
-    noise_seed: int = _spec(unit="-", doc="seed of the sensor noise (the same noise on every run)", low=0, high=2**31 - 1)
+    noise_seed: int = _spec(
+        unit="-", doc="seed of the sensor noise (the same noise on every run)", low=0, high=2**31 - 1
+    )
 
     def check(self) -> tuple[str, Any, str] | None:
         x, y = self.initial_foot_position_m
         reach = self.link_lengths_m[0] + self.link_lengths_m[1]
-        if math.hypot(x, y) >= 0.999 * reach or math.hypot(x, y) <= abs(self.link_lengths_m[0] - self.link_lengths_m[1]):
-            return ("initial_foot_position_m", list(self.initial_foot_position_m), f"a point inside the leg's reach (|p| < {reach} m)")
+        if math.hypot(x, y) >= 0.999 * reach or math.hypot(x, y) <= abs(
+            self.link_lengths_m[0] - self.link_lengths_m[1]
+        ):
+            return (
+                "initial_foot_position_m",
+                list(self.initial_foot_position_m),
+                f"a point inside the leg's reach (|p| < {reach} m)",
+            )
         if y <= self.ground_height_m:
-            return ("initial_foot_position_m", list(self.initial_foot_position_m), f"a point above the ground (y > {self.ground_height_m} m)")
+            return (
+                "initial_foot_position_m",
+                list(self.initial_foot_position_m),
+                f"a point above the ground (y > {self.ground_height_m} m)",
+            )
         return None
 
 
@@ -226,28 +271,62 @@ class ControllerParams(_Block):
     """The leg-level controller's beliefs and gains (eqs 16, 18-30, Appendix A)."""
 
     link_lengths_m: tuple[float, float] = _spec(unit="m", doc="believed link lengths", low=0.01, high=2.0, length=2)
-    com_fraction: tuple[float, float] = _spec(unit="-", doc="believed COM fraction of each link", low=0.0, high=1.0, length=2)
+    com_fraction: tuple[float, float] = _spec(
+        unit="-", doc="believed COM fraction of each link", low=0.0, high=1.0, length=2
+    )
     gravity_m_s2: float = _spec(unit="m/s^2", doc="believed gravity", low=0.0, high=20.0)
     pad_mass_kg: float = _spec(unit="kg", doc="believed pad mass, to tare the sensor", low=0.0, high=10.0)
-    theta_hat_0: tuple[float, float, float, float] = _spec(unit="kg m^2, kg, kg m^2, kg", doc="initial estimate [I1, m1, I2, m2]", low=0.0, high=100.0, length=4)
-    target_inertia_kg: tuple[float, float] = _spec(unit="kg", doc="M_r = diag(M_x, M_y)", low=0.0, low_open=True, high=1.0e3, length=2)
-    target_damping_n_s_per_m: tuple[float, float] = _spec(unit="N s/m", doc="B_r = diag(B_x, B_y)", low=0.0, high=1.0e5, length=2)
-    target_stiffness_n_per_m: tuple[float, float] = _spec(unit="N/m", doc="K_r = diag(K_x, K_y)", low=0.0, high=1.0e6, length=2)
+    theta_hat_0: tuple[float, float, float, float] = _spec(
+        unit="kg m^2, kg, kg m^2, kg", doc="initial estimate [I1, m1, I2, m2]", low=0.0, high=100.0, length=4
+    )
+    target_inertia_kg: tuple[float, float] = _spec(
+        unit="kg", doc="M_r = diag(M_x, M_y)", low=0.0, low_open=True, high=1.0e3, length=2
+    )
+    target_damping_n_s_per_m: tuple[float, float] = _spec(
+        unit="N s/m", doc="B_r = diag(B_x, B_y)", low=0.0, high=1.0e5, length=2
+    )
+    target_stiffness_n_per_m: tuple[float, float] = _spec(
+        unit="N/m", doc="K_r = diag(K_x, K_y)", low=0.0, high=1.0e6, length=2
+    )
     stage1_enabled: bool = _spec(unit="-", doc="adapt theta_hat by eq (30)")
     gamma_inertia: float = _spec(unit="kg m^2 s^2", doc="gamma_I: entries 1 and 3 of Gamma^-1", low=0.0, high=1.0e3)
     gamma_mass: float = _spec(unit="kg s^2/m^2", doc="gamma_m: entries 2 and 4 of Gamma^-1", low=0.0, high=1.0e3)
-    sliding_gain_per_s: tuple[float, float] = _spec(unit="1/s", doc="A = diag(a1, a2) of eq (24)", low=0.0, low_open=True, high=1.0e4, length=2)
-    s_integration: str = _spec(unit="-", doc="Appendix A rule for s: A2 (rectangle) or A3 (trapezoid)", choices=("euler", "trapezoid"))
-    projection_enabled: bool = _spec(unit="-", doc="keep theta_hat inside [theta_min, theta_max] (projection of law (30)); off: the paper's law")
-    theta_min: tuple[float, float, float, float] = _spec(unit="kg m^2, kg, kg m^2, kg", doc="lower bounds of [I1, m1, I2, m2] for the projection", low=0.0, high=100.0, length=4)
-    theta_max: tuple[float, float, float, float] = _spec(unit="kg m^2, kg, kg m^2, kg", doc="upper bounds of [I1, m1, I2, m2] for the projection", low=0.0, high=100.0, length=4)
+    sliding_gain_per_s: tuple[float, float] = _spec(
+        unit="1/s", doc="A = diag(a1, a2) of eq (24)", low=0.0, low_open=True, high=1.0e4, length=2
+    )
+    s_integration: str = _spec(
+        unit="-", doc="Appendix A rule for s: A2 (rectangle) or A3 (trapezoid)", choices=("euler", "trapezoid")
+    )
+    projection_enabled: bool = _spec(
+        unit="-", doc="keep theta_hat inside [theta_min, theta_max] (projection of law (30)); off: the paper's law"
+    )
+    theta_min: tuple[float, float, float, float] = _spec(
+        unit="kg m^2, kg, kg m^2, kg",
+        doc="lower bounds of [I1, m1, I2, m2] for the projection",
+        low=0.0,
+        high=100.0,
+        length=4,
+    )
+    theta_max: tuple[float, float, float, float] = _spec(
+        unit="kg m^2, kg, kg m^2, kg",
+        doc="upper bounds of [I1, m1, I2, m2] for the projection",
+        low=0.0,
+        high=100.0,
+        length=4,
+    )
 
     def check(self) -> tuple[str, Any, str] | None:
         for i in range(4):
             if self.theta_min[i] >= self.theta_max[i]:
                 return ("theta_max", list(self.theta_max), f"each entry above theta_min {list(self.theta_min)}")
-        if self.projection_enabled and any(not lo <= v <= hi for v, lo, hi in zip(self.theta_hat_0, self.theta_min, self.theta_max)):
-            return ("theta_hat_0", list(self.theta_hat_0), f"inside [theta_min, theta_max] = [{list(self.theta_min)}, {list(self.theta_max)}] with projection_enabled")
+        if self.projection_enabled and any(
+            not lo <= v <= hi for v, lo, hi in zip(self.theta_hat_0, self.theta_min, self.theta_max)
+        ):
+            return (
+                "theta_hat_0",
+                list(self.theta_hat_0),
+                f"inside [theta_min, theta_max] = [{list(self.theta_min)}, {list(self.theta_max)}] with projection_enabled",
+            )
         return None
 
 
@@ -255,14 +334,22 @@ class ControllerParams(_Block):
 class CoordinatorParams(_Block):
     """The coordinator's gait, force profile and ground beliefs (section 4.1, eqs 33-36, 46)."""
 
-    link_lengths_m: tuple[float, float] = _spec(unit="m", doc="believed link lengths (foot position for stage II)", low=0.01, high=2.0, length=2)
+    link_lengths_m: tuple[float, float] = _spec(
+        unit="m", doc="believed link lengths (foot position for stage II)", low=0.01, high=2.0, length=2
+    )
     gravity_m_s2: float = _spec(unit="m/s^2", doc="believed gravity", low=0.0, high=20.0)
     pad_mass_kg: float = _spec(unit="kg", doc="believed pad mass, to tare the sensor", low=0.0, high=10.0)
-    initial_foot_position_m: tuple[float, float] = _spec(unit="m", doc="start of the initial quintic", low=-2.0, high=2.0, length=2)
-    initial_phase_s: float = _spec(unit="s", doc="duration of phase (a), the move down to the believed ground", low=0.0, low_open=True, high=60.0)
+    initial_foot_position_m: tuple[float, float] = _spec(
+        unit="m", doc="start of the initial quintic", low=-2.0, high=2.0, length=2
+    )
+    initial_phase_s: float = _spec(
+        unit="s", doc="duration of phase (a), the move down to the believed ground", low=0.0, low_open=True, high=60.0
+    )
     swing_s: float = _spec(unit="s", doc="swing (free motion) duration", low=0.0, low_open=True, high=60.0)
     contact_s: float = _spec(unit="s", doc="planned contact duration", low=0.0, low_open=True, high=60.0)
-    step_length_m: float = _spec(unit="m", doc="step length (cycloid advance = belt travel in contact)", low=0.0, low_open=True, high=1.0)
+    step_length_m: float = _spec(
+        unit="m", doc="step length (cycloid advance = belt travel in contact)", low=0.0, low_open=True, high=1.0
+    )
     swing_start_x_m: float = _spec(unit="m", doc="x at lift-off", low=-1.0, high=1.0)
     force_base_n: float = _spec(unit="N", doc="F_dy0", low=0.0, high=1.0e4)
     force_amplitude_n: float = _spec(unit="N", doc="C: share of the body weight on this leg", low=0.0, high=1.0e4)
@@ -271,10 +358,16 @@ class CoordinatorParams(_Block):
     force_f: float = _spec(unit="1/s", doc="f of the F_dy profile", low=0.0, low_open=True, high=100.0)
     force_x_ratio_per_s: float = _spec(unit="1/s", doc="v of F_dx = v (t - t_touchdown) F_dy", low=-100.0, high=100.0)
     believed_ground_height_m: float = _spec(unit="m", doc="y_e_hat(0)", low=-2.0, high=0.0)
-    believed_stiffness_n_per_m: float = _spec(unit="N/m", doc="K_e_hat(0), effective sensor + ground stiffness", low=0.0, low_open=True, high=1.0e8)
+    believed_stiffness_n_per_m: float = _spec(
+        unit="N/m", doc="K_e_hat(0), effective sensor + ground stiffness", low=0.0, low_open=True, high=1.0e8
+    )
     stage2_enabled: bool = _spec(unit="-", doc="adapt the ground estimate by eq (46)")
-    gamma_e: tuple[float, float] = _spec(unit="m/(N s), 1/s", doc="gamma_e1, gamma_e2: diagonal of Gamma_e^-1 in eq (46)", low=0.0, high=1.0e6, length=2)
-    stage2_force_threshold_n: float = _spec(unit="N", doc="stage II runs in planned contact while tared F_y exceeds this", low=0.0, high=1.0e4)
+    gamma_e: tuple[float, float] = _spec(
+        unit="m/(N s), 1/s", doc="gamma_e1, gamma_e2: diagonal of Gamma_e^-1 in eq (46)", low=0.0, high=1.0e6, length=2
+    )
+    stage2_force_threshold_n: float = _spec(
+        unit="N", doc="stage II runs in planned contact while tared F_y exceeds this", low=0.0, high=1.0e4
+    )
 
 
 @dataclass(frozen=True)
@@ -284,10 +377,21 @@ class ValveLoopParams(_Block):
     torque_gain_per_s: float = _spec(unit="1/s", doc="K_tau", low=0.0, low_open=True, high=1.0e5)
     actuator_B_hat_per_s: tuple[float, float] = _spec(unit="1/s", doc="B_hat", low=0.0, high=1.0e5, length=2)
     actuator_E_hat_n_m_per_rad: tuple[float, float] = _spec(unit="N m/rad", doc="E_hat", low=0.0, high=1.0e5, length=2)
-    actuator_G_n_m_per_a_s: tuple[float, float] = _spec(unit="N m/(A s)", doc="G (known)", low=0.0, low_open=True, high=1.0e9, length=2)
-    torque_per_pressure_m3: tuple[float, float] = _spec(unit="m^3", doc="believed k0 S l: torque from the measured pressures", low=0.0, low_open=True, high=1.0, length=2)
+    actuator_G_n_m_per_a_s: tuple[float, float] = _spec(
+        unit="N m/(A s)", doc="G (known)", low=0.0, low_open=True, high=1.0e9, length=2
+    )
+    torque_per_pressure_m3: tuple[float, float] = _spec(
+        unit="m^3",
+        doc="believed k0 S l: torque from the measured pressures",
+        low=0.0,
+        low_open=True,
+        high=1.0,
+        length=2,
+    )
     current_limit_a: float = _spec(unit="A", doc="servovalve current saturation", low=0.0, low_open=True, high=1.0)
-    valve_period_s: float = _spec(unit="s", doc="period of the valve loop (current held between updates)", low=0.0, low_open=True, high=1.0)
+    valve_period_s: float = _spec(
+        unit="s", doc="period of the valve loop (current held between updates)", low=0.0, low_open=True, high=1.0
+    )
 
     def stability_bound_per_s(self) -> float:
         """Largest K_tau (1/s) for which the sampled torque loop is stable (|pole| < 1).
@@ -303,7 +407,11 @@ class ValveLoopParams(_Block):
     def check(self) -> tuple[str, Any, str] | None:
         bound = self.stability_bound_per_s()
         if self.torque_gain_per_s >= bound:
-            return ("torque_gain_per_s", self.torque_gain_per_s, f"a gain below {bound:.0f} 1/s (the sampled torque loop at {self.valve_period_s * 1e3:g} ms is unstable above)")
+            return (
+                "torque_gain_per_s",
+                self.torque_gain_per_s,
+                f"a gain below {bound:.0f} 1/s (the sampled torque loop at {self.valve_period_s * 1e3:g} ms is unstable above)",
+            )
         return None
 
 
@@ -311,22 +419,52 @@ class ValveLoopParams(_Block):
 class ScheduleParams(_Block):
     """The tick schedule shared by the graph and the reference run (see sap_leg.core.schedule)."""
 
-    tick_s: float = _spec(unit="s", doc="plant tick: sensor publication and valve loop period", low=0.0, low_open=True, high=1.0)
-    control_period_ticks: int = _spec(unit="ticks", doc="controller and coordinator period h in ticks", low=1, high=1000)
-    torque_command_lag_ticks: int = _spec(unit="ticks", doc="extra delay of torque_command at the valve loop", low=0, high=100)
+    tick_s: float = _spec(
+        unit="s", doc="plant tick: sensor publication and valve loop period", low=0.0, low_open=True, high=1.0
+    )
+    control_period_ticks: int = _spec(
+        unit="ticks", doc="controller and coordinator period h in ticks", low=1, high=1000
+    )
+    torque_command_lag_ticks: int = _spec(
+        unit="ticks", doc="extra delay of torque_command at the valve loop", low=0, high=100
+    )
 
 
 @dataclass(frozen=True)
 class GraphParams(_Block):
     """How the node graph runs: mode, duration, connect and lockstep waits, QoS depth, diagnostics period."""
 
-    mode: str = _spec(unit="-", doc="lockstep (plant owns the clock) or realtime (wall-clock timers)", choices=("lockstep", "realtime"))
-    duration_s: float = _spec(unit="s", doc="graph time after which the plant stops; 0 runs until stopped", low=0.0, high=86400.0)
-    connect_timeout_s: float = _spec(unit="s", doc="wall time the plant waits for every endpoint of the graph to match before it exits with an error", low=0.0, low_open=True, high=600.0)
-    lockstep_timeout_s: float = _spec(unit="s", doc="wall time the plant waits for a tick's input before it exits with an error", low=0.0, low_open=True, high=600.0)
-    expected_recorders: int = _spec(unit="-", doc="recorders the plant waits for (on every topic) before the first tick", low=0, high=10)
-    qos_depth: int = _spec(unit="messages", doc="history depth of every topic (reliable; transient-local in lockstep)", low=1, high=100000)
-    diagnostics_period_s: float = _spec(unit="s", doc="period of /diagnostics (wall clock)", low=0.0, low_open=True, high=60.0)
+    mode: str = _spec(
+        unit="-",
+        doc="lockstep (plant owns the clock) or realtime (wall-clock timers)",
+        choices=("lockstep", "realtime"),
+    )
+    duration_s: float = _spec(
+        unit="s", doc="graph time after which the plant stops; 0 runs until stopped", low=0.0, high=86400.0
+    )
+    connect_timeout_s: float = _spec(
+        unit="s",
+        doc="wall time the plant waits for every endpoint of the graph to match before it exits with an error",
+        low=0.0,
+        low_open=True,
+        high=600.0,
+    )
+    lockstep_timeout_s: float = _spec(
+        unit="s",
+        doc="wall time the plant waits for a tick's input before it exits with an error",
+        low=0.0,
+        low_open=True,
+        high=600.0,
+    )
+    expected_recorders: int = _spec(
+        unit="-", doc="recorders the plant waits for (on every topic) before the first tick", low=0, high=10
+    )
+    qos_depth: int = _spec(
+        unit="messages", doc="history depth of every topic (reliable; transient-local in lockstep)", low=1, high=100000
+    )
+    diagnostics_period_s: float = _spec(
+        unit="s", doc="period of /diagnostics (wall clock)", low=0.0, low_open=True, high=60.0
+    )
 
 
 @dataclass(frozen=True)
@@ -334,26 +472,88 @@ class SafetyParams(_Block):
     """What every node accepts on its inputs, and how old an input may be before the node goes to its
     safe state (realtime mode; sap_leg.core.validation and sap_leg.core.watchdog)."""
 
-    joint_position_min_rad: tuple[float, float] = _spec(unit="rad", doc="lower end of each joint's range", low=-10.0, high=10.0, length=2)
-    joint_position_max_rad: tuple[float, float] = _spec(unit="rad", doc="upper end of each joint's range", low=-10.0, high=10.0, length=2)
-    joint_speed_max_rad_s: float = _spec(unit="rad/s", doc="largest |q'| a joint can reach", low=0.0, low_open=True, high=1.0e4)
-    joint_torque_max_n_m: float = _spec(unit="N m", doc="largest |tau| the actuators' pressures can give (joint_states effort, actuator_state torque)", low=0.0, low_open=True, high=1.0e4)
-    pressure_max_pa: float = _spec(unit="Pa", doc="largest |differential pressure| (actuator_state)", low=0.0, low_open=True, high=1.0e8)
-    force_max_n: float = _spec(unit="N", doc="force-sensor range: largest |F| of foot_wrench and of a reference force", low=0.0, low_open=True, high=1.0e6)
-    torque_command_max_n_m: float = _spec(unit="N m", doc="largest |tau_d| of a torque_command that is taken as a command, not a fault", low=0.0, low_open=True, high=1.0e4)
-    current_max_a: float = _spec(unit="A", doc="largest |i| of valve_currents the plant accepts", low=0.0, low_open=True, high=1.0)
-    reference_position_max_m: float = _spec(unit="m", doc="largest |x_d| of a reference", low=0.0, low_open=True, high=100.0)
-    reference_speed_max_m_s: float = _spec(unit="m/s", doc="largest |x_d'| of a reference", low=0.0, low_open=True, high=1.0e3)
-    reference_acceleration_max_m_s2: float = _spec(unit="m/s^2", doc="largest |x_d''| of a reference", low=0.0, low_open=True, high=1.0e6)
-    torque_command_timeout_s: float = _spec(unit="s", doc="valve loop: age of the last torque_command after which the currents go to zero", low=0.0, low_open=True, high=10.0)
-    sensor_timeout_s: float = _spec(unit="s", doc="controller, coordinator, valve loop: age of the last sensor sample after which they go to their safe state", low=0.0, low_open=True, high=10.0)
-    reference_timeout_s: float = _spec(unit="s", doc="controller: age of the last reference after which it commands zero torque", low=0.0, low_open=True, high=10.0)
-    current_timeout_s: float = _spec(unit="s", doc="plant: age of the last valve_currents after which it applies zero current", low=0.0, low_open=True, high=10.0)
+    joint_position_min_rad: tuple[float, float] = _spec(
+        unit="rad", doc="lower end of each joint's range", low=-10.0, high=10.0, length=2
+    )
+    joint_position_max_rad: tuple[float, float] = _spec(
+        unit="rad", doc="upper end of each joint's range", low=-10.0, high=10.0, length=2
+    )
+    joint_speed_max_rad_s: float = _spec(
+        unit="rad/s", doc="largest |q'| a joint can reach", low=0.0, low_open=True, high=1.0e4
+    )
+    joint_torque_max_n_m: float = _spec(
+        unit="N m",
+        doc="largest |tau| the actuators' pressures can give (joint_states effort, actuator_state torque)",
+        low=0.0,
+        low_open=True,
+        high=1.0e4,
+    )
+    pressure_max_pa: float = _spec(
+        unit="Pa", doc="largest |differential pressure| (actuator_state)", low=0.0, low_open=True, high=1.0e8
+    )
+    force_max_n: float = _spec(
+        unit="N",
+        doc="force-sensor range: largest |F| of foot_wrench and of a reference force",
+        low=0.0,
+        low_open=True,
+        high=1.0e6,
+    )
+    torque_command_max_n_m: float = _spec(
+        unit="N m",
+        doc="largest |tau_d| of a torque_command that is taken as a command, not a fault",
+        low=0.0,
+        low_open=True,
+        high=1.0e4,
+    )
+    current_max_a: float = _spec(
+        unit="A", doc="largest |i| of valve_currents the plant accepts", low=0.0, low_open=True, high=1.0
+    )
+    reference_position_max_m: float = _spec(
+        unit="m", doc="largest |x_d| of a reference", low=0.0, low_open=True, high=100.0
+    )
+    reference_speed_max_m_s: float = _spec(
+        unit="m/s", doc="largest |x_d'| of a reference", low=0.0, low_open=True, high=1.0e3
+    )
+    reference_acceleration_max_m_s2: float = _spec(
+        unit="m/s^2", doc="largest |x_d''| of a reference", low=0.0, low_open=True, high=1.0e6
+    )
+    torque_command_timeout_s: float = _spec(
+        unit="s",
+        doc="valve loop: age of the last torque_command after which the currents go to zero",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
+    sensor_timeout_s: float = _spec(
+        unit="s",
+        doc="controller, coordinator, valve loop: age of the last sensor sample after which they go to their safe state",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
+    reference_timeout_s: float = _spec(
+        unit="s",
+        doc="controller: age of the last reference after which it commands zero torque",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
+    current_timeout_s: float = _spec(
+        unit="s",
+        doc="plant: age of the last valve_currents after which it applies zero current",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
 
     def check(self) -> tuple[str, Any, str] | None:
         for j in range(2):
             if self.joint_position_min_rad[j] >= self.joint_position_max_rad[j]:
-                return ("joint_position_max_rad", list(self.joint_position_max_rad), f"each entry above joint_position_min_rad {list(self.joint_position_min_rad)}")
+                return (
+                    "joint_position_max_rad",
+                    list(self.joint_position_max_rad),
+                    f"each entry above joint_position_min_rad {list(self.joint_position_min_rad)}",
+                )
         return None
 
 
@@ -503,12 +703,15 @@ def with_settings(scenario: Scenario, settings: list[str], where: str = "--set")
             raise ConfigError(f"{where} {item!r}: unknown block '{block}'; expected one of {', '.join(BLOCKS)}")
         fields = {f.name for f in dataclasses.fields(BLOCKS[block])}
         if name not in fields:
-            raise ConfigError(f"{where} {item!r}: unknown key '{block}.{name}'; allowed keys: {', '.join(sorted(fields))}")
+            raise ConfigError(
+                f"{where} {item!r}: unknown key '{block}.{name}'; allowed keys: {', '.join(sorted(fields))}"
+            )
         try:
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             value = text
         blocks.setdefault(block, dataclasses.asdict(scenario.block(block)))[name] = value
-    changed = {block: block_from_mapping(BLOCKS[block], values, f"{where} ({block})") for block, values in blocks.items()}
+    changed = {
+        block: block_from_mapping(BLOCKS[block], values, f"{where} ({block})") for block, values in blocks.items()
+    }
     return dataclasses.replace(scenario, **changed)
-

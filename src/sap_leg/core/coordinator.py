@@ -22,7 +22,17 @@ __all__ = ["Coordinator", "coordinator_kernel", "coordinator_vector"]
 # the coordinator's parameters as one float64 vector for the kernel (C_*: entries)
 C_T0, C_SWING, C_CONTACT, C_X0, C_Y0, C_XS, C_YB, C_STEP = 0, 1, 2, 3, 4, 5, 6, 7
 C_FORCE_BASE, C_FORCE_AMP, C_FORCE_Q, C_FORCE_BETA, C_FORCE_F, C_FORCE_XR = 8, 9, 10, 11, 12, 13
-C_PAD_WEIGHT, C_STAGE2, C_THRESHOLD, C_GAMMA_E1, C_GAMMA_E2, C_H, C_TICK, C_L1, C_L2 = 14, 15, 16, 17, 18, 19, 20, 21, 22
+C_PAD_WEIGHT, C_STAGE2, C_THRESHOLD, C_GAMMA_E1, C_GAMMA_E2, C_H, C_TICK, C_L1, C_L2 = (
+    14,
+    15,
+    16,
+    17,
+    18,
+    19,
+    20,
+    21,
+    22,
+)
 C_SIZE = 23
 # its state: K_e_hat (N/m), y_e_hat (m), the swing's base height (m), the step whose base that is (-1: none)
 S_STIFFNESS, S_HEIGHT, S_SWING_BASE, S_SWING_STEP = 0, 1, 2, 3
@@ -48,7 +58,12 @@ def coordinator_vector(params: CoordinatorParams, control_period_s: float, tick_
 
 @njit(cache=True)
 def coordinator_kernel(
-    tick: int, c: np.ndarray, state: np.ndarray, q: np.ndarray, wrench_raw_n: np.ndarray, ref: np.ndarray,
+    tick: int,
+    c: np.ndarray,
+    state: np.ndarray,
+    q: np.ndarray,
+    wrench_raw_n: np.ndarray,
+    ref: np.ndarray,
 ) -> tuple[int, int, float, float, float, float, float, bool]:
     """One control tick: the references of ``tick`` from the estimate held, then one stage II update.
 
@@ -76,7 +91,14 @@ def coordinator_kernel(
         cycloid_kernel(c[C_STEP], c[C_SWING], c[C_XS], state[S_SWING_BASE], tau, ref)
     elif phase == _CONTACT:
         f_x, f_y, df_y, d2f_y = force_kernel(
-            c[C_FORCE_BASE], c[C_FORCE_AMP], c[C_FORCE_Q], c[C_FORCE_BETA], c[C_FORCE_F], c[C_FORCE_XR], c[C_CONTACT], tau,
+            c[C_FORCE_BASE],
+            c[C_FORCE_AMP],
+            c[C_FORCE_Q],
+            c[C_FORCE_BETA],
+            c[C_FORCE_F],
+            c[C_FORCE_XR],
+            c[C_CONTACT],
+            tau,
         )
         speed = c[C_STEP] / c[C_CONTACT]
         ref[0, 0] = c[C_XS] + c[C_STEP] - speed * tau  # (33)
@@ -96,7 +118,13 @@ def coordinator_kernel(
     k_now, y_now = state[S_STIFFNESS], state[S_HEIGHT]
     if active:
         state[S_STIFFNESS], state[S_HEIGHT], f_hat, err = stage2_kernel(
-            k_now, y_now, foot_y, force_y, c[C_GAMMA_E1], c[C_GAMMA_E2], c[C_H],
+            k_now,
+            y_now,
+            foot_y,
+            force_y,
+            c[C_GAMMA_E1],
+            c[C_GAMMA_E2],
+            c[C_H],
         )
     else:
         f_hat = ground_prediction(k_now, y_now, foot_y)
@@ -119,7 +147,9 @@ class Coordinator:
     def reset(self) -> None:
         """Start from the believed ground."""
         p = self.params
-        self.state = np.array([p.believed_stiffness_n_per_m, p.believed_ground_height_m, p.believed_ground_height_m, -1.0])
+        self.state = np.array(
+            [p.believed_stiffness_n_per_m, p.believed_ground_height_m, p.believed_ground_height_m, -1.0]
+        )
 
     @property
     def stiffness_hat(self) -> float:
@@ -135,14 +165,29 @@ class Coordinator:
         """References for this tick, then one stage II update from this tick's measurements."""
         ref = np.empty((4, 2))
         phase, step, start, k_now, y_now, f_hat, err, active = coordinator_kernel(
-            sample.tick, self.vector, self.state, sample.q_rad, sample.wrench_raw_n, ref,
+            sample.tick,
+            self.vector,
+            self.state,
+            sample.q_rad,
+            sample.wrench_raw_n,
+            ref,
         )
         reference = Reference(
-            tick=sample.tick, x_d_m=ref[0], xd_d_m_s=ref[1], xdd_d_m_s2=ref[2], f_d_n=ref[3],
-            phase=phase, step_index=step, phase_start_s=start,
+            tick=sample.tick,
+            x_d_m=ref[0],
+            xd_d_m_s=ref[1],
+            xdd_d_m_s2=ref[2],
+            f_d_n=ref[3],
+            phase=phase,
+            step_index=step,
+            phase_start_s=start,
         )
         estimate = GroundEstimate(
-            tick=sample.tick, stiffness_hat_n_per_m=k_now, height_hat_m=y_now,
-            force_hat_n=f_hat, prediction_error_n=err, active=active,
+            tick=sample.tick,
+            stiffness_hat_n_per_m=k_now,
+            height_hat_m=y_now,
+            force_hat_n=f_hat,
+            prediction_error_n=err,
+            active=active,
         )
         return reference, estimate

@@ -21,7 +21,16 @@ from numba import njit
 from sap_leg.core.config import CoordinatorParams
 from sap_leg.core.signals import Phase
 
-__all__ = ["GaitPhase", "contact_force_reference", "cycloid", "cycloid_kernel", "force_kernel", "phase_at", "phase_kernel", "quintic"]
+__all__ = [
+    "GaitPhase",
+    "contact_force_reference",
+    "cycloid",
+    "cycloid_kernel",
+    "force_kernel",
+    "phase_at",
+    "phase_kernel",
+    "quintic",
+]
 
 
 _INITIAL, _SWING, _CONTACT = Phase.INITIAL, Phase.SWING, Phase.CONTACT  # ints numba can freeze
@@ -70,7 +79,9 @@ def quintic(p0: float, p1: float, duration_s: float, tau_s: float) -> tuple[floa
 
 
 @njit(cache=True)
-def cycloid_kernel(step_length_m: float, swing_s: float, x_start_m: float, y_base_m: float, tau_s: float, out: np.ndarray) -> None:
+def cycloid_kernel(
+    step_length_m: float, swing_s: float, x_start_m: float, y_base_m: float, tau_s: float, out: np.ndarray
+) -> None:
     """Swing reference at ``tau_s`` after lift-off into ``out`` (3 x 2: position, velocity, acceleration; m, m/s, m/s^2)."""
     r = step_length_m / (2.0 * math.pi)
     w = 2.0 * math.pi / swing_s
@@ -93,7 +104,14 @@ def cycloid(params: CoordinatorParams, y_base_m: float, tau_s: float) -> tuple[n
 
 @njit(cache=True)
 def force_kernel(
-    force_base_n: float, amplitude_n: float, q: float, beta: float, f: float, x_ratio_per_s: float, contact_s: float, tau_s: float,
+    force_base_n: float,
+    amplitude_n: float,
+    q: float,
+    beta: float,
+    f: float,
+    x_ratio_per_s: float,
+    contact_s: float,
+    tau_s: float,
 ) -> tuple[float, float, float, float]:
     """(F_dx, F_dy (N), dF_dy/dt (N/s), d2F_dy/dt2 (N/s^2)) at ``tau_s`` after touchdown: the kernel of
     :func:`contact_force_reference`."""
@@ -109,6 +127,13 @@ def contact_force_reference(params: CoordinatorParams, tau_s: float) -> tuple[np
     """F_d (N) at ``tau_s`` after touchdown, and dF_dy/dt (N/s), d2F_dy/dt2 (N/s^2)."""
     p = params
     f_x, f_y, df_y, d2f_y = force_kernel(
-        p.force_base_n, p.force_amplitude_n, p.force_q, p.force_beta, p.force_f, p.force_x_ratio_per_s, p.contact_s, tau_s,
+        p.force_base_n,
+        p.force_amplitude_n,
+        p.force_q,
+        p.force_beta,
+        p.force_f,
+        p.force_x_ratio_per_s,
+        p.contact_s,
+        tau_s,
     )
     return np.array([f_x, f_y]), df_y, d2f_y

@@ -40,7 +40,13 @@ def stage2_update(
 
 @njit(cache=True)
 def stage2_kernel(
-    stiffness_hat_n_per_m: float, height_hat_m: float, foot_y_m: float, force_n: float, gamma_e1: float, gamma_e2: float, h_s: float,
+    stiffness_hat_n_per_m: float,
+    height_hat_m: float,
+    foot_y_m: float,
+    force_n: float,
+    gamma_e1: float,
+    gamma_e2: float,
+    h_s: float,
 ) -> tuple[float, float, float, float]:
     """:func:`stage2_update` with positional arguments (the compiled kernel)."""
     f_hat = ground_prediction(stiffness_hat_n_per_m, height_hat_m, foot_y_m)

@@ -82,7 +82,9 @@ def impedance_step(
     phi = cartesian_regressor(q, qd, u, geom)
     force = np.empty(2)
     for r in range(2):
-        force[r] = phi[r, 0] * theta_hat[0] + phi[r, 1] * theta_hat[1] + phi[r, 2] * theta_hat[2] + phi[r, 3] * theta_hat[3]
+        force[r] = (
+            phi[r, 0] * theta_hat[0] + phi[r, 1] * theta_hat[1] + phi[r, 2] * theta_hat[2] + phi[r, 3] * theta_hat[3]
+        )
     tau_d = matvec2_t(jac, force - f_raw)  # (19)
     s = e_d_dot + (b_r / m_r) * e_d + integr  # (A1)
     if trapezoid and has_prev:  # (A3)
@@ -97,7 +99,9 @@ def impedance_step(
     if adapt:
         theta_next = np.empty(4)
         for c in range(4):
-            theta_next[c] = theta_hat[c] + h * gamma[c] * (phi[0, c] * s[0] + phi[1, c] * s[1])  # (30), sign of (28) corrected
+            theta_next[c] = theta_hat[c] + h * gamma[c] * (
+                phi[0, c] * s[0] + phi[1, c] * s[1]
+            )  # (30), sign of (28) corrected
             if project:
                 theta_next[c] = min(max(theta_next[c], theta_lo[c]), theta_hi[c])
     else:
@@ -123,7 +127,9 @@ class ImpedanceController:
 
     def reset(self, theta_hat: np.ndarray | None = None) -> None:
         """Start from the configured initial estimate (or ``theta_hat``), s integrator at zero."""
-        self.theta_hat = np.asarray(self.params.theta_hat_0 if theta_hat is None else theta_hat, dtype=np.float64).copy()
+        self.theta_hat = np.asarray(
+            self.params.theta_hat_0 if theta_hat is None else theta_hat, dtype=np.float64
+        ).copy()
         self._integr = np.zeros(2)
         self._prev_s = np.zeros(2)
         self._prev_e_d = np.zeros(2)
@@ -136,11 +142,32 @@ class ImpedanceController:
         f_tared = tare_wrench(sample.wrench_raw_n, p.pad_mass_kg, p.gravity_m_s2)
         theta_used = self.theta_hat
         tau_d, s, integr, theta_next, e_d, e_f = impedance_step(
-            sample.q_rad, sample.qd_rad_s, sample.wrench_raw_n, f_tared,
-            ref.x_d_m, ref.xd_d_m_s, ref.xdd_d_m_s2, ref.f_d_n,
-            theta_used, self._integr, self._prev_s, self._prev_e_d, self._prev_e_f, self._has_prev,
-            self.m_r, self.b_r, self.k_r, self.a_gain, self.gamma, self.h,
-            p.stage1_enabled, p.s_integration == "trapezoid", self.geom, p.projection_enabled, self.theta_lo, self.theta_hi,
+            sample.q_rad,
+            sample.qd_rad_s,
+            sample.wrench_raw_n,
+            f_tared,
+            ref.x_d_m,
+            ref.xd_d_m_s,
+            ref.xdd_d_m_s2,
+            ref.f_d_n,
+            theta_used,
+            self._integr,
+            self._prev_s,
+            self._prev_e_d,
+            self._prev_e_f,
+            self._has_prev,
+            self.m_r,
+            self.b_r,
+            self.k_r,
+            self.a_gain,
+            self.gamma,
+            self.h,
+            p.stage1_enabled,
+            p.s_integration == "trapezoid",
+            self.geom,
+            p.projection_enabled,
+            self.theta_lo,
+            self.theta_hi,
         )
         self._integr = integr
         self._prev_s, self._prev_e_d, self._prev_e_f = s, e_d, e_f

@@ -46,9 +46,8 @@ __all__ = [
     "potential_energy",
 ]
 
-def make_geometry(
-    *, l1_m: float, l2_m: float, lc1_m: float, lc2_m: float, gravity_m_s2: float
-) -> np.ndarray:
+
+def make_geometry(*, l1_m: float, l2_m: float, lc1_m: float, lc2_m: float, gravity_m_s2: float) -> np.ndarray:
     """Pack the leg geometry for the kernels.
 
     Returns:
@@ -57,10 +56,14 @@ def make_geometry(
     return np.array([l1_m, l2_m, lc1_m, lc2_m, gravity_m_s2], dtype=np.float64)
 
 
-def geometry_from(link_lengths_m: tuple[float, float], com_fraction: tuple[float, float], gravity_m_s2: float) -> np.ndarray:
+def geometry_from(
+    link_lengths_m: tuple[float, float], com_fraction: tuple[float, float], gravity_m_s2: float
+) -> np.ndarray:
     """The kernels' geometry from a parameter block's link lengths (m), COM fractions (-) and gravity (m/s^2)."""
     l1, l2 = link_lengths_m
-    return make_geometry(l1_m=l1, l2_m=l2, lc1_m=com_fraction[0] * l1, lc2_m=com_fraction[1] * l2, gravity_m_s2=gravity_m_s2)
+    return make_geometry(
+        l1_m=l1, l2_m=l2, lc1_m=com_fraction[0] * l1, lc2_m=com_fraction[1] * l2, gravity_m_s2=gravity_m_s2
+    )
 
 
 @njit(cache=True)
@@ -111,7 +114,9 @@ def fk_trig(s1: float, c1: float, s12: float, c12: float, l1: float, l2: float) 
 
 
 @njit(cache=True)
-def jacobian_trig(s1: float, c1: float, s12: float, c12: float, l1: float, l2: float) -> tuple[float, float, float, float]:
+def jacobian_trig(
+    s1: float, c1: float, s12: float, c12: float, l1: float, l2: float
+) -> tuple[float, float, float, float]:
     """J(q) entries (J00, J01, J10, J11) (m/rad) from :func:`link_trig`'s values."""
     return -l1 * s1 - l2 * s12, -l2 * s12, l1 * c1 + l2 * c12, l2 * c12
 
@@ -126,7 +131,9 @@ def mass_trig(c2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, fl
 
 
 @njit(cache=True)
-def bias_trig(c1: float, c12: float, s2: float, qd1: float, qd2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, float]:
+def bias_trig(
+    c1: float, c12: float, s2: float, qd1: float, qd2: float, theta: np.ndarray, geom: np.ndarray
+) -> tuple[float, float]:
     """h(q, q') entries (N m) from cos q1, cos(q1 + q2), sin q2."""
     l1, lc1, lc2, g = geom[0], geom[2], geom[3], geom[4]
     m1, m2 = theta[1], theta[3]
@@ -157,7 +164,9 @@ def mass_scalar(q2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, 
 
 
 @njit(cache=True)
-def bias_scalar(q1: float, q2: float, qd1: float, qd2: float, theta: np.ndarray, geom: np.ndarray) -> tuple[float, float]:
+def bias_scalar(
+    q1: float, q2: float, qd1: float, qd2: float, theta: np.ndarray, geom: np.ndarray
+) -> tuple[float, float]:
     """h(q, q') entries (N m): the kernel behind :func:`bias_torque`."""
     return bias_trig(math.cos(q1), math.cos(q1 + q2), math.sin(q2), qd1, qd2, theta, geom)
 
@@ -214,7 +223,7 @@ def potential_energy(q: np.ndarray, theta: np.ndarray, geom: np.ndarray) -> floa
     """Gravitational potential energy of both links relative to the hip height (J)."""
     l1, lc1, lc2, g = geom[0], geom[2], geom[3], geom[4]
     m1, m2 = theta[1], theta[3]
-    return g * (m1 * lc1 * math.sin(q[0]) + m2 * (l1 * math.sin(q[0]) + lc2 * math.sin(q[0] + q[1])))
+    return float(g * (m1 * lc1 * math.sin(q[0]) + m2 * (l1 * math.sin(q[0]) + lc2 * math.sin(q[0] + q[1]))))
 
 
 @njit(cache=True)

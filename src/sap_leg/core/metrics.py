@@ -136,7 +136,9 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
-def scenario_metrics(trace: dict[str, np.ndarray], scenario: Any, *, duration_s: float, wall_s: float) -> dict[str, Any]:
+def scenario_metrics(
+    trace: dict[str, np.ndarray], scenario: Any, *, duration_s: float, wall_s: float
+) -> dict[str, Any]:
     """:func:`compute_metrics` with the windows and the truths taken from a loaded Scenario."""
     from sap_leg.core.plant import theta_true
 

@@ -63,7 +63,14 @@ def plant_parameter_vector(params: PlantParams) -> np.ndarray:
 
 def theta_true(params: PlantParams) -> np.ndarray:
     """The true theta = [I1, m1, I2, m2] (kg m^2, kg)."""
-    return np.array([params.link_inertias_kg_m2[0], params.link_masses_kg[0], params.link_inertias_kg_m2[1], params.link_masses_kg[1]])
+    return np.array(
+        [
+            params.link_inertias_kg_m2[0],
+            params.link_masses_kg[0],
+            params.link_inertias_kg_m2[1],
+            params.link_masses_kg[1],
+        ]
+    )
 
 
 @njit(cache=True)
@@ -74,7 +81,14 @@ def stiffness_steps_at(tick: int, tick_s: float, step_s: float) -> bool:
 
 @njit(cache=True)
 def measure(
-    x: np.ndarray, P: np.ndarray, k0sl: np.ndarray, noise_rms: np.ndarray, noise_seed: int, tick: int, tick_s: float, slipping: bool,
+    x: np.ndarray,
+    P: np.ndarray,
+    k0sl: np.ndarray,
+    noise_rms: np.ndarray,
+    noise_seed: int,
+    tick: int,
+    tick_s: float,
+    slipping: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, bool, bool, float]:
     """The measurements of state ``x`` at ``tick``.
 
@@ -135,7 +149,9 @@ class Plant:
         x[7] = tip[1] - sag
         x[10] = x[6]
         f_s = sensor_wrench(x, self.P)
-        x[4:6] = bias_torque(q0, np.zeros(2), self.P[P_THETA : P_THETA + 4], self.geom) - jacobian(q0, self.geom).T.dot(f_s)
+        x[4:6] = bias_torque(q0, np.zeros(2), self.P[P_THETA : P_THETA + 4], self.geom) - jacobian(q0, self.geom).T.dot(
+            f_s
+        )
         self.state = x
         self.tick = 0
         self._slipping = False
@@ -144,11 +160,25 @@ class Plant:
         """Measurements at the current tick (with the configured sensor noise: white, Gaussian, a pure
         function of (noise_seed, tick), sap_leg.core.noise, so every call for a tick gives the same sample)."""
         q, qd, tau, pressure, wrench, in_contact, slipping, belt = measure(
-            self.state, self.P, self.k0sl, self.noise_rms, self.params.noise_seed, self.tick, self.tick_s, self._slipping,
+            self.state,
+            self.P,
+            self.k0sl,
+            self.noise_rms,
+            self.params.noise_seed,
+            self.tick,
+            self.tick_s,
+            self._slipping,
         )
         return SensorSample(
-            tick=self.tick, q_rad=q, qd_rad_s=qd, tau_n_m=tau, pressure_pa=pressure, wrench_raw_n=wrench,
-            in_contact=in_contact, slipping=slipping, belt_position_m=belt,
+            tick=self.tick,
+            q_rad=q,
+            qd_rad_s=qd,
+            tau_n_m=tau,
+            pressure_pa=pressure,
+            wrench_raw_n=wrench,
+            in_contact=in_contact,
+            slipping=slipping,
+            belt_position_m=belt,
         )
 
     def step(self, current_a: np.ndarray) -> SensorSample:
@@ -157,6 +187,8 @@ class Plant:
             raise ValueError(f"valve currents must be finite, got {current_a}")
         if stiffness_steps_at(self.tick, self.tick_s, self.params.ground_stiffness_step_s):
             self.P[P_KE] = self.params.ground_stiffness_after_step_n_per_m
-        self.state, self._slipping = plant_tick(self.state, np.asarray(current_a, dtype=np.float64), self.P, self.substeps, self.dt_s)
+        self.state, self._slipping = plant_tick(
+            self.state, np.asarray(current_a, dtype=np.float64), self.P, self.substeps, self.dt_s
+        )
         self.tick += 1
         return self.sample()

@@ -54,7 +54,9 @@ STATE_SIZE = 11
 
 
 @njit(cache=True)
-def _sensor_trig(x: np.ndarray, P: np.ndarray, s1: float, c1: float, s12: float, c12: float) -> tuple[float, float, float, float, float, float]:
+def _sensor_trig(
+    x: np.ndarray, P: np.ndarray, s1: float, c1: float, s12: float, c12: float
+) -> tuple[float, float, float, float, float, float]:
     """Sensor spring force on the tip (fx, fy) (N) and the Jacobian entries used to get it, from the
     angle functions of x's q (sap_leg.core.leg.link_trig)."""
     l1, l2 = P[P_GEOM], P[P_GEOM + 1]
@@ -153,7 +155,9 @@ def _project_anchor(x: np.ndarray, P: np.ndarray) -> bool:
 
 
 @njit(cache=True)
-def plant_tick(x: np.ndarray, current: np.ndarray, P: np.ndarray, substeps: int, dt_s: float) -> tuple[np.ndarray, bool]:
+def plant_tick(
+    x: np.ndarray, current: np.ndarray, P: np.ndarray, substeps: int, dt_s: float
+) -> tuple[np.ndarray, bool]:
     """Advance the plant by ``substeps`` RK4 steps of ``dt_s`` seconds with ``current`` held (A).
 
     Returns:
@@ -165,7 +169,9 @@ def plant_tick(x: np.ndarray, current: np.ndarray, P: np.ndarray, substeps: int,
 
 
 @njit(cache=True)
-def plant_tick_into(y: np.ndarray, current: np.ndarray, P: np.ndarray, substeps: int, dt_s: float, work: np.ndarray) -> bool:
+def plant_tick_into(
+    y: np.ndarray, current: np.ndarray, P: np.ndarray, substeps: int, dt_s: float, work: np.ndarray
+) -> bool:
     """:func:`plant_tick` in place on ``y``, with ``work`` (5 x STATE_SIZE) as scratch; returns slipping."""
     n = y.shape[0]
     tmp, k1, k2, k3, k4 = work[0], work[1], work[2], work[3], work[4]

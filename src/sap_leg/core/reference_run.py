@@ -64,15 +64,45 @@ def simulate(*, scenario: Scenario, duration_s: float) -> RunResult:
     pp, cp, vp = scenario.plant, scenario.controller, scenario.valve_loop
     start = time.perf_counter()
     done, current = _run_ticks(
-        n, schedule.tick_s, schedule.control_period_ticks, schedule.torque_command_lag_ticks,
-        plant.state.copy(), plant.P.copy(), plant.k0sl, plant.noise_rms, pp.noise_seed, plant.substeps, plant.dt_s,
-        pp.ground_stiffness_step_s, pp.ground_stiffness_after_step_n_per_m,
-        coordinator.vector, coordinator.state.copy(),
-        controller.theta_hat.copy(), controller.m_r, controller.b_r, controller.k_r, controller.a_gain, controller.gamma,
-        controller.h, cp.stage1_enabled, cp.s_integration == "trapezoid", controller.geom, cp.projection_enabled,
-        controller.theta_lo, controller.theta_hi, cp.pad_mass_kg, cp.gravity_m_s2,
-        vp.torque_gain_per_s, valve.b_hat, valve.e_hat, valve.g_n_m_per_a_s, vp.current_limit_a, valve.k0sl,
-        recorder.geom, recorder.tare_n, matrix,
+        n,
+        schedule.tick_s,
+        schedule.control_period_ticks,
+        schedule.torque_command_lag_ticks,
+        plant.state.copy(),
+        plant.P.copy(),
+        plant.k0sl,
+        plant.noise_rms,
+        pp.noise_seed,
+        plant.substeps,
+        plant.dt_s,
+        pp.ground_stiffness_step_s,
+        pp.ground_stiffness_after_step_n_per_m,
+        coordinator.vector,
+        coordinator.state.copy(),
+        controller.theta_hat.copy(),
+        controller.m_r,
+        controller.b_r,
+        controller.k_r,
+        controller.a_gain,
+        controller.gamma,
+        controller.h,
+        cp.stage1_enabled,
+        cp.s_integration == "trapezoid",
+        controller.geom,
+        cp.projection_enabled,
+        controller.theta_lo,
+        controller.theta_hi,
+        cp.pad_mass_kg,
+        cp.gravity_m_s2,
+        vp.torque_gain_per_s,
+        valve.b_hat,
+        valve.e_hat,
+        valve.g_n_m_per_a_s,
+        vp.current_limit_a,
+        valve.k0sl,
+        recorder.geom,
+        recorder.tare_n,
+        matrix,
     )
     wall_s = time.perf_counter() - start
     if done < n:
@@ -113,20 +143,57 @@ def simulate_blocks(*, scenario: Scenario, duration_s: float) -> RunResult:
 # trace matrix columns (sap_leg.core.trace), frozen as constants in the kernel
 _T, _Q, _QD, _X, _X_D = (TRACE_COLUMNS[name] for name in ("t", "q", "qd", "x", "x_d"))
 _F_E, _F_RAW, _F_D, _TAU, _TAU_D = (TRACE_COLUMNS[name] for name in ("F_e", "F_raw", "F_d", "tau", "tau_d"))
-_I, _SAT, _PRESSURE, _CONTACT, _SLIP = (TRACE_COLUMNS[name] for name in ("i", "saturated", "pressure", "contact", "slip"))
+_I, _SAT, _PRESSURE, _CONTACT, _SLIP = (
+    TRACE_COLUMNS[name] for name in ("i", "saturated", "pressure", "contact", "slip")
+)
 _PHASE, _STEP, _PHASE_START, _BELT = (TRACE_COLUMNS[name] for name in ("phase", "step_index", "phase_start", "belt"))
-_THETA, _S, _GROUND, _ACTIVE, _PRED = (TRACE_COLUMNS[name] for name in ("theta_hat", "s", "ground_hat", "ground_active", "prediction_error"))
+_THETA, _S, _GROUND, _ACTIVE, _PRED = (
+    TRACE_COLUMNS[name] for name in ("theta_hat", "s", "ground_hat", "ground_active", "prediction_error")
+)
 
 
 @njit(cache=True)
-def _run_ticks(
-    n, tick_s, period, lag,
-    x, P, k0sl, noise_rms, noise_seed, substeps, dt_s, stiffness_step_s, stiffness_after_n_per_m,
-    coord_c, coord_state,
-    theta_hat, m_r, b_r, k_r, a_gain, gamma, h, adapt, trapezoid, ctrl_geom, project, theta_lo, theta_hi, ctrl_pad_kg, ctrl_g,
-    valve_gain, b_hat, e_hat, valve_g, current_limit_a, valve_k0sl,
-    trace_geom, tare_n, out,
-):  # type: ignore[no-untyped-def]  # numba kernel: the arguments are Plant's, Coordinator's, ImpedanceController's and ValveLoop's
+def _run_ticks(  # type: ignore[no-untyped-def]  # a numba kernel: the arguments are the blocks' (see simulate)
+    n,
+    tick_s,
+    period,
+    lag,
+    x,
+    P,
+    k0sl,
+    noise_rms,
+    noise_seed,
+    substeps,
+    dt_s,
+    stiffness_step_s,
+    stiffness_after_n_per_m,
+    coord_c,
+    coord_state,
+    theta_hat,
+    m_r,
+    b_r,
+    k_r,
+    a_gain,
+    gamma,
+    h,
+    adapt,
+    trapezoid,
+    ctrl_geom,
+    project,
+    theta_lo,
+    theta_hi,
+    ctrl_pad_kg,
+    ctrl_g,
+    valve_gain,
+    b_hat,
+    e_hat,
+    valve_g,
+    current_limit_a,
+    valve_k0sl,
+    trace_geom,
+    tare_n,
+    out,
+):
     """The tick loop of :func:`simulate_blocks` (schedule: sap_leg.core.schedule) on the blocks' kernels.
 
     Returns:
@@ -141,15 +208,43 @@ def _run_ticks(
     theta_used, s = theta_hat, np.zeros(2)
     phase, step, start, k_now, y_now, err, active = 0, 0, 0.0, 0.0, 0.0, 0.0, False
     slipping = False
-    q, qd, tau, pressure, wrench, in_contact, slip, belt = measure(x, P, k0sl, noise_rms, noise_seed, 0, tick_s, slipping)
+    q, qd, tau, pressure, wrench, in_contact, slip, belt = measure(
+        x, P, k0sl, noise_rms, noise_seed, 0, tick_s, slipping
+    )
     for k in range(n):
         if k % period == 0:  # coordinator, then controller (sap_leg.core.coordinator, .impedance)
-            phase, step, start, k_now, y_now, _, err, active = coordinator_kernel(k, coord_c, coord_state, q, wrench, ref)
+            phase, step, start, k_now, y_now, _, err, active = coordinator_kernel(
+                k, coord_c, coord_state, q, wrench, ref
+            )
             f_tared = tare_wrench(wrench, ctrl_pad_kg, ctrl_g)
             theta_used = theta_hat
             tau_d, s, integr, theta_hat, prev_e_d, prev_e_f = impedance_step(
-                q, qd, wrench, f_tared, ref[0], ref[1], ref[2], ref[3], theta_used, integr, prev_s, prev_e_d, prev_e_f, has_prev,
-                m_r, b_r, k_r, a_gain, gamma, h, adapt, trapezoid, ctrl_geom, project, theta_lo, theta_hi,
+                q,
+                qd,
+                wrench,
+                f_tared,
+                ref[0],
+                ref[1],
+                ref[2],
+                ref[3],
+                theta_used,
+                integr,
+                prev_s,
+                prev_e_d,
+                prev_e_f,
+                has_prev,
+                m_r,
+                b_r,
+                k_r,
+                a_gain,
+                gamma,
+                h,
+                adapt,
+                trapezoid,
+                ctrl_geom,
+                project,
+                theta_lo,
+                theta_hi,
             )
             prev_s = s
             has_prev = True
@@ -157,18 +252,37 @@ def _run_ticks(
         measured_tau = valve_k0sl * pressure  # the valve loop (sap_leg.core.valve_loop)
         latest = k - lag
         command = measured_tau if latest < 0 else commands[(latest - latest % period) // period]
-        current, saturated = _valve_kernel(valve_gain, b_hat, e_hat, valve_g, current_limit_a, command, measured_tau, qd)
+        current, saturated = _valve_kernel(
+            valve_gain, b_hat, e_hat, valve_g, current_limit_a, command, measured_tau, qd
+        )
         row = out[k]
         row[_T] = k * tick_s
         foot = forward_kinematics(q, trace_geom)
         for j in range(2):
             row[_Q + j], row[_QD + j], row[_X + j], row[_X_D + j] = q[j], qd[j], foot[j], ref[0, j]
-            row[_F_RAW + j], row[_F_E + j], row[_F_D + j], row[_TAU + j] = wrench[j], wrench[j] + tare_n[j], ref[3, j], tau[j]
-            row[_TAU_D + j], row[_I + j], row[_SAT + j], row[_PRESSURE + j] = tau_d[j], current[j], saturated[j], pressure[j]
+            row[_F_RAW + j], row[_F_E + j], row[_F_D + j], row[_TAU + j] = (
+                wrench[j],
+                wrench[j] + tare_n[j],
+                ref[3, j],
+                tau[j],
+            )
+            row[_TAU_D + j], row[_I + j], row[_SAT + j], row[_PRESSURE + j] = (
+                tau_d[j],
+                current[j],
+                saturated[j],
+                pressure[j],
+            )
             row[_S + j] = s[j]
         for j in range(4):
             row[_THETA + j] = theta_used[j]
-        row[_CONTACT], row[_SLIP], row[_PHASE], row[_STEP], row[_PHASE_START], row[_BELT] = in_contact, slip, phase, step, start, belt
+        row[_CONTACT], row[_SLIP], row[_PHASE], row[_STEP], row[_PHASE_START], row[_BELT] = (
+            in_contact,
+            slip,
+            phase,
+            step,
+            start,
+            belt,
+        )
         row[_GROUND], row[_GROUND + 1], row[_ACTIVE], row[_PRED] = k_now, y_now, active, err
         for j in range(2):  # the plant (sap_leg.core.plant)
             if not np.isfinite(current[j]):
@@ -176,5 +290,7 @@ def _run_ticks(
         if stiffness_steps_at(k, tick_s, stiffness_step_s):
             P[P_KE] = stiffness_after_n_per_m
         slipping = plant_tick_into(x, current, P, substeps, dt_s, work)
-        q, qd, tau, pressure, wrench, in_contact, slip, belt = measure(x, P, k0sl, noise_rms, noise_seed, k + 1, tick_s, slipping)
+        q, qd, tau, pressure, wrench, in_contact, slip, belt = measure(
+            x, P, k0sl, noise_rms, noise_seed, k + 1, tick_s, slipping
+        )
     return n, np.zeros(2)

@@ -203,7 +203,9 @@ class SourceFilter:
     def _owner_alive(self, topic: str, listed: dict[bytes, str | None], now_s: float) -> bool:
         """Is the topic's owner listed by the graph and heard from within ``owner_silent_s``?"""
         owner = self.owner.get(topic)
-        return owner is not None and owner in listed and now_s - self.owner_heard_s.get(topic, now_s) < self.owner_silent_s
+        return (
+            owner is not None and owner in listed and now_s - self.owner_heard_s.get(topic, now_s) < self.owner_silent_s
+        )
 
     def _drop(self, topic: str, gid: bytes, name: str, arrival_s: float) -> None:
         intrusion = self.intrusions.get((topic, gid))

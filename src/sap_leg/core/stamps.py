@@ -29,7 +29,9 @@ AHEAD_TICKS = 1
 that tick's sample."""
 
 
-def realtime_stamp_problem(tick: int, graph_tick: float, ahead_limit_tick: float, tick_s: float, timeout_s: float | None) -> str | None:
+def realtime_stamp_problem(
+    tick: int, graph_tick: float, ahead_limit_tick: float, tick_s: float, timeout_s: float | None
+) -> str | None:
     """Why a message stamped ``tick`` must not be used at graph time ``graph_tick`` (ticks): stamped more
     than :data:`AHEAD_TICKS` after ``ahead_limit_tick``, or older than ``timeout_s`` (None: no age limit).
     None when it may."""
@@ -62,4 +64,6 @@ class SampleClock:
         before the first sample: nothing to judge by)."""
         if self.newest_tick is None:
             return None
-        return realtime_stamp_problem(tick, self.newest_tick, (arrival_s - self.origin_s) / self.tick_s, self.tick_s, timeout_s)
+        return realtime_stamp_problem(
+            tick, self.newest_tick, (arrival_s - self.origin_s) / self.tick_s, self.tick_s, timeout_s
+        )

@@ -48,7 +48,6 @@ TRACE_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
 }
 
 
-
 def _columns() -> dict[str, int]:
     offsets, at = {}, 0
     for name, (shape, _) in TRACE_FIELDS.items():
@@ -65,7 +64,7 @@ TRACE_WIDTH = sum(int(np.prod(shape, dtype=int)) for shape, _ in TRACE_FIELDS.va
 
 def trace_from_matrix(matrix: np.ndarray) -> dict[str, np.ndarray]:
     """The trace fields of a trace matrix (N x TRACE_WIDTH; bools as 0/1, ints as exact floats)."""
-    out = {}
+    out: dict[str, np.ndarray] = {}
     for name, (shape, kind) in TRACE_FIELDS.items():
         at = TRACE_COLUMNS[name]
         width = int(np.prod(shape, dtype=int))
@@ -88,7 +87,9 @@ class TraceRecorder:
         self.tick_s = tick_s
         self.geom = geom
         self.tare_n = tare_n
-        self.data = {name: np.zeros((n, *shape), dtype=kind) for name, (shape, kind) in TRACE_FIELDS.items()}
+        self.data: dict[str, np.ndarray] = {
+            name: np.zeros((n, *shape), dtype=kind) for name, (shape, kind) in TRACE_FIELDS.items()
+        }
         self.count = 0
 
     @classmethod

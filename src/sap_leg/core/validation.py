@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -34,7 +35,9 @@ def _vector(name: str, values: Sequence[float] | np.ndarray, length: int, limit:
     if len(values) != length:
         return f"{name} has {len(values)} values, expected {length}"
     plain = values.tolist() if isinstance(values, np.ndarray) else values
-    if math.isfinite(sum(plain)) and max(plain) <= limit and min(plain) >= -limit:  # a NaN or inf makes the sum non-finite
+    if (
+        math.isfinite(sum(plain)) and max(plain) <= limit and min(plain) >= -limit
+    ):  # a NaN or inf makes the sum non-finite
         return None
     for j, x in enumerate(plain):
         x = float(x)
@@ -45,9 +48,13 @@ def _vector(name: str, values: Sequence[float] | np.ndarray, length: int, limit:
     return None
 
 
-def check_joint_state(q_rad: Sequence[float], qd_rad_s: Sequence[float], tau_n_m: Sequence[float], limits: SafetyParams) -> str | None:
+def check_joint_state(
+    q_rad: Sequence[float], qd_rad_s: Sequence[float], tau_n_m: Sequence[float], limits: SafetyParams
+) -> str | None:
     """joint_states: q within each joint's range, |q'| and |tau| within the hardware's."""
-    problem = _vector("position", q_rad, 2, np.inf, "rad") or _vector("velocity", qd_rad_s, 2, limits.joint_speed_max_rad_s, "rad/s")
+    problem = _vector("position", q_rad, 2, np.inf, "rad") or _vector(
+        "velocity", qd_rad_s, 2, limits.joint_speed_max_rad_s, "rad/s"
+    )
     problem = problem or _vector("effort", tau_n_m, 2, limits.joint_torque_max_n_m, "N m")
     if problem:
         return problem
@@ -71,7 +78,9 @@ def check_wrench(force_n: Sequence[float], torque_n_m: Sequence[float], limits: 
 
 def check_actuator_state(pressure_pa: Sequence[float], torque_n_m: Sequence[float], limits: SafetyParams) -> str | None:
     """actuator_state: differential pressures and torques within the actuators'."""
-    return _vector("pressure", pressure_pa, 2, limits.pressure_max_pa, "Pa") or _vector("torque", torque_n_m, 2, limits.joint_torque_max_n_m, "N m")
+    return _vector("pressure", pressure_pa, 2, limits.pressure_max_pa, "Pa") or _vector(
+        "torque", torque_n_m, 2, limits.joint_torque_max_n_m, "N m"
+    )
 
 
 def check_torque_command(tau_d_n_m: Sequence[float], limits: SafetyParams) -> str | None:
@@ -85,7 +94,11 @@ def check_currents(current_a: Sequence[float], limits: SafetyParams) -> str | No
 
 
 def check_reference(
-    x_d_m: Sequence[float], xd_d_m_s: Sequence[float], xdd_d_m_s2: Sequence[float], f_d_n: Sequence[float], limits: SafetyParams
+    x_d_m: Sequence[float],
+    xd_d_m_s: Sequence[float],
+    xdd_d_m_s2: Sequence[float],
+    f_d_n: Sequence[float],
+    limits: SafetyParams,
 ) -> str | None:
     """reference: position, velocity, acceleration and force of plausible size."""
     return (
@@ -96,7 +109,7 @@ def check_reference(
     )
 
 
-def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple], str | None]]:
+def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple[Any, ...]], str | None]]:
     """Per topic, the check of its decoded values with ``limits`` bound: values -> reason or None.
 
     Each first tries chained comparisons of the plain floats against the limits (a NaN fails every
@@ -104,42 +117,77 @@ def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple], str | Non
     checks above: the good message, every one of them at 1 kHz, costs a fraction of a
     microsecond."""
     (qlo0, qlo1), (qhi0, qhi1) = limits.joint_position_min_rad, limits.joint_position_max_rad
-    v, t, p, f2 = limits.joint_speed_max_rad_s, limits.joint_torque_max_n_m, limits.pressure_max_pa, limits.force_max_n**2
+    v, t, p, f2 = (
+        limits.joint_speed_max_rad_s,
+        limits.joint_torque_max_n_m,
+        limits.pressure_max_pa,
+        limits.force_max_n**2,
+    )
     tc, i = limits.torque_command_max_n_m, limits.current_max_a
-    rp, rv, ra, rf = (limits.reference_position_max_m, limits.reference_speed_max_m_s, limits.reference_acceleration_max_m_s2,
-                      limits.force_max_n)
+    rp, rv, ra, rf = (
+        limits.reference_position_max_m,
+        limits.reference_speed_max_m_s,
+        limits.reference_acceleration_max_m_s2,
+        limits.force_max_n,
+    )
     inf = math.inf
 
-    def joint_states(x: tuple) -> str | None:
-        if qlo0 <= x[2] <= qhi0 and qlo1 <= x[3] <= qhi1 and -v <= x[4] <= v and -v <= x[5] <= v and -t <= x[6] <= t and -t <= x[7] <= t:
+    def joint_states(x: tuple[Any, ...]) -> str | None:
+        if (
+            qlo0 <= x[2] <= qhi0
+            and qlo1 <= x[3] <= qhi1
+            and -v <= x[4] <= v
+            and -v <= x[5] <= v
+            and -t <= x[6] <= t
+            and -t <= x[7] <= t
+        ):
             return None
         return check_joint_state(x[2:4], x[4:6], x[6:8], limits)
 
-    def foot_wrench(x: tuple) -> str | None:
-        if x[2] * x[2] + x[3] * x[3] + x[4] * x[4] <= f2 and -inf < x[5] < inf and -inf < x[6] < inf and -inf < x[7] < inf:
+    def foot_wrench(x: tuple[Any, ...]) -> str | None:
+        if (
+            x[2] * x[2] + x[3] * x[3] + x[4] * x[4] <= f2
+            and -inf < x[5] < inf
+            and -inf < x[6] < inf
+            and -inf < x[7] < inf
+        ):
             return None
         return check_wrench(x[2:5], x[5:8], limits)
 
-    def actuator_state(x: tuple) -> str | None:
+    def actuator_state(x: tuple[Any, ...]) -> str | None:
         if -p <= x[2] <= p and -p <= x[3] <= p and -t <= x[4] <= t and -t <= x[5] <= t:
             return None
         return check_actuator_state(x[2:4], x[4:6], limits)
 
-    def torque_command(x: tuple) -> str | None:
+    def torque_command(x: tuple[Any, ...]) -> str | None:
         if -tc <= x[2] <= tc and -tc <= x[3] <= tc:
             return None
         return check_torque_command(x[2:4], limits)
 
-    def reference(x: tuple) -> str | None:
-        if (-rp <= x[2] <= rp and -rp <= x[3] <= rp and -rv <= x[4] <= rv and -rv <= x[5] <= rv and -ra <= x[6] <= ra
-                and -ra <= x[7] <= ra and -rf <= x[8] <= rf and -rf <= x[9] <= rf):
+    def reference(x: tuple[Any, ...]) -> str | None:
+        if (
+            -rp <= x[2] <= rp
+            and -rp <= x[3] <= rp
+            and -rv <= x[4] <= rv
+            and -rv <= x[5] <= rv
+            and -ra <= x[6] <= ra
+            and -ra <= x[7] <= ra
+            and -rf <= x[8] <= rf
+            and -rf <= x[9] <= rf
+        ):
             return None
         return check_reference(x[2:4], x[4:6], x[6:8], x[8:10], limits)
 
-    def valve_currents(x: tuple) -> str | None:
+    def valve_currents(x: tuple[Any, ...]) -> str | None:
         if -i <= x[2] <= i and -i <= x[3] <= i:
             return None
         return check_currents(x[2:4], limits)
 
-    return {"joint_states": joint_states, "foot_wrench": foot_wrench, "actuator_state": actuator_state,
-            "torque_command": torque_command, "reference": reference, "valve_currents": valve_currents}
+    return {
+        "joint_states": joint_states,
+        "foot_wrench": foot_wrench,
+        "actuator_state": actuator_state,
+        "torque_command": torque_command,
+        "reference": reference,
+        "valve_currents": valve_currents,
+    }

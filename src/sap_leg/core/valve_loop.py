@@ -17,13 +17,20 @@ __all__ = ["ValveLoop", "torque_from_pressure"]
 
 def torque_from_pressure(pressure_pa: np.ndarray, torque_per_pressure_m3: np.ndarray) -> np.ndarray:
     """Eq (3): tau = k0 S l z (N m) from the differential pressures z (Pa)."""
-    return torque_per_pressure_m3 * pressure_pa
+    torque: np.ndarray = torque_per_pressure_m3 * pressure_pa
+    return torque
 
 
 @njit(cache=True)
 def _valve_kernel(
-    gain: float, b_hat: np.ndarray, e_hat: np.ndarray, g: np.ndarray, limit: float,
-    tau_d: np.ndarray, tau: np.ndarray, qd: np.ndarray,
+    gain: float,
+    b_hat: np.ndarray,
+    e_hat: np.ndarray,
+    g: np.ndarray,
+    limit: float,
+    tau_d: np.ndarray,
+    tau: np.ndarray,
+    qd: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     current = np.empty(2)
     saturated = np.zeros(2, dtype=np.bool_)
@@ -50,12 +57,20 @@ class ValveLoop:
         self.e_hat = np.asarray(params.actuator_E_hat_n_m_per_rad)
         self.g_n_m_per_a_s = np.asarray(params.actuator_G_n_m_per_a_s)
 
-    def currents(self, tau_d_n_m: np.ndarray, tau_n_m: np.ndarray, qd_rad_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def currents(
+        self, tau_d_n_m: np.ndarray, tau_n_m: np.ndarray, qd_rad_s: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Eq (7): currents (A) and saturation flags for desired and measured torques (N m), q' (rad/s)."""
         p = self.params
         return _valve_kernel(
-            p.torque_gain_per_s, self.b_hat, self.e_hat, self.g_n_m_per_a_s, p.current_limit_a,
-            np.asarray(tau_d_n_m, dtype=np.float64), np.asarray(tau_n_m, dtype=np.float64), np.asarray(qd_rad_s, dtype=np.float64),
+            p.torque_gain_per_s,
+            self.b_hat,
+            self.e_hat,
+            self.g_n_m_per_a_s,
+            p.current_limit_a,
+            np.asarray(tau_d_n_m, dtype=np.float64),
+            np.asarray(tau_n_m, dtype=np.float64),
+            np.asarray(qd_rad_s, dtype=np.float64),
         )
 
     def step(self, tau_d_n_m: np.ndarray | None, sample: SensorSample) -> ValveCommand:

@@ -8,6 +8,8 @@ state while any input is stale and leaves it as soon as every input is fresh aga
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 from dataclasses import dataclass, field
 
 __all__ = ["Watchdog"]
@@ -31,7 +33,7 @@ class Watchdog:
     trips: int = 0
     stale_checks: int = 0
 
-    def check(self, now_s: float, arrivals_s: dict[str, float | None]) -> dict[str, float]:
+    def check(self, now_s: float, arrivals_s: Mapping[str, float | None]) -> dict[str, float]:
         """Stale inputs at ``now_s`` (name -> age in s) given each input's last arrival (None: never).
 
         Arms the watchdog at the first call.
@@ -53,4 +55,7 @@ class Watchdog:
 
     def describe(self) -> str:
         """One line for /diagnostics: which inputs are stale and how old they are."""
-        return ", ".join(f"{name} {1e3 * age:.1f} ms old (limit {1e3 * self.timeouts_s[name]:.1f} ms)" for name, age in sorted(self.stale.items()))
+        return ", ".join(
+            f"{name} {1e3 * age:.1f} ms old (limit {1e3 * self.timeouts_s[name]:.1f} ms)"
+            for name, age in sorted(self.stale.items())
+        )

@@ -60,20 +60,51 @@ class Topic:
 _SENSOR = "sensor_timeout_s"
 TOPICS: tuple[Topic, ...] = (
     Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", (), TICK, lockstep_only=True),
-    Topic("joint_states", "sensor_msgs/msg/JointState", "plant", ("coordinator", "controller", "valve_loop"), TICK, watchdog=_SENSOR),
-    Topic("foot_wrench", "geometry_msgs/msg/WrenchStamped", "plant", ("coordinator", "controller"), TICK, watchdog=_SENSOR),
+    Topic(
+        "joint_states",
+        "sensor_msgs/msg/JointState",
+        "plant",
+        ("coordinator", "controller", "valve_loop"),
+        TICK,
+        watchdog=_SENSOR,
+    ),
+    Topic(
+        "foot_wrench", "geometry_msgs/msg/WrenchStamped", "plant", ("coordinator", "controller"), TICK, watchdog=_SENSOR
+    ),
     Topic("actuator_state", "sap_leg_interfaces/msg/ActuatorState", "plant", ("valve_loop",), TICK, watchdog=_SENSOR),
     Topic("contact", "sap_leg_interfaces/msg/Contact", "plant", (), TICK),
-    Topic("reference", "sap_leg_interfaces/msg/Reference", "coordinator", ("controller",), CONTROL_PERIOD, watchdog="reference_timeout_s"),
+    Topic(
+        "reference",
+        "sap_leg_interfaces/msg/Reference",
+        "coordinator",
+        ("controller",),
+        CONTROL_PERIOD,
+        watchdog="reference_timeout_s",
+    ),
     Topic("ground_estimate", "sap_leg_interfaces/msg/GroundEstimate", "coordinator", (), CONTROL_PERIOD),
-    Topic("torque_command", "sap_leg_interfaces/msg/TorqueCommand", "controller", ("valve_loop",), CONTROL_PERIOD,
-          watchdog="torque_command_timeout_s"),
+    Topic(
+        "torque_command",
+        "sap_leg_interfaces/msg/TorqueCommand",
+        "controller",
+        ("valve_loop",),
+        CONTROL_PERIOD,
+        watchdog="torque_command_timeout_s",
+    ),
     Topic("parameter_estimate", "sap_leg_interfaces/msg/ParameterEstimate", "controller", (), CONTROL_PERIOD),
-    Topic("valve_currents", "sap_leg_interfaces/msg/ValveCurrents", "valve_loop", ("plant",), TICK, watchdog="current_timeout_s"),
+    Topic(
+        "valve_currents",
+        "sap_leg_interfaces/msg/ValveCurrents",
+        "valve_loop",
+        ("plant",),
+        TICK,
+        watchdog="current_timeout_s",
+    ),
 )
 """The data topics of the graph, in the order a tick produces them."""
 
-DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "every node", (), DIAGNOSTICS_PERIOD, qos="diagnostics")
+DIAGNOSTICS = Topic(
+    "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "every node", (), DIAGNOSTICS_PERIOD, qos="diagnostics"
+)
 """Each node's status (diagnostic_msgs), beside the data topics."""
 
 _BY_NAME = {t.name: t for t in (*TOPICS, DIAGNOSTICS)}

@@ -47,7 +47,16 @@ from sap_leg.core.wiring import inputs_of, watched_of
 from sap_leg.nodes.topics import TOPICS, message_class, qos_for
 from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
 
-__all__ = ["IDLE_WAIT_S", "UNKNOWN_NODE", "LegNode", "SampleDrivenNode", "raw_sender", "resting_sample", "run_node", "run_nodes"]
+__all__ = [
+    "IDLE_WAIT_S",
+    "UNKNOWN_NODE",
+    "LegNode",
+    "SampleDrivenNode",
+    "raw_sender",
+    "resting_sample",
+    "run_node",
+    "run_nodes",
+]
 
 IDLE_WAIT_S = 0.1
 """Longest wait of the data thread for a message (s): how soon it notices a stop with nothing arriving."""
@@ -78,7 +87,9 @@ class LegNode(Node):
             process (sap_leg.nodes.composed); None: the process's.
     """
 
-    def __init__(self, name: str, block_classes: list[type[Any]], period_ticks: int | None, cli_args: list[str] | None = None) -> None:
+    def __init__(
+        self, name: str, block_classes: list[type[Any]], period_ticks: int | None, cli_args: list[str] | None = None
+    ) -> None:
         """Node ``name`` of the wiring table (sap_leg.core.wiring): its inputs and watchdogs come from there."""
         super().__init__(name, cli_args=cli_args)
         inputs = {topic: message_class(topic) for topic in inputs_of(name)}
@@ -119,8 +130,12 @@ class LegNode(Node):
         self.io = TakeSubscriptions(self, inputs, qos_for(self.graph.mode, self.graph.qos_depth, reader=True))
         self._resolved = {topic: self.resolve_topic_name(topic) for topic in inputs}
         publisher = {spec.name: spec.publisher for spec in TOPICS}
-        self.sources = SourceFilter({topic: _full_name(self.get_namespace(), publisher[topic]) for topic in inputs}, self._writers,
-                                    hold=self.lockstep, owner_silent_s=1.0 if self.lockstep else OWNER_SILENT_REALTIME_S)
+        self.sources = SourceFilter(
+            {topic: _full_name(self.get_namespace(), publisher[topic]) for topic in inputs},
+            self._writers,
+            hold=self.lockstep,
+            owner_silent_s=1.0 if self.lockstep else OWNER_SILENT_REALTIME_S,
+        )
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._last_diag = (time.monotonic(), 0, 0)
@@ -137,8 +152,13 @@ class LegNode(Node):
 
     def _writers(self, topic: str) -> list[tuple[bytes, str | None]]:
         """The writers the graph lists on ``topic``: (gid, node's full name; None while unknown)."""
-        return [(bytes(info.endpoint_gid), None if info.node_name == UNKNOWN_NODE else _full_name(info.node_namespace, info.node_name))
-                for info in self.get_publishers_info_by_topic(self._resolved[topic])]
+        return [
+            (
+                bytes(info.endpoint_gid),
+                None if info.node_name == UNKNOWN_NODE else _full_name(info.node_namespace, info.node_name),
+            )
+            for info in self.get_publishers_info_by_topic(self._resolved[topic])
+        ]
 
     def accept(self, topic: str, data: bytes) -> tuple[Any, ...] | None:
         """Decode and check a received message; its values, or None (counted and remembered) when it
@@ -257,9 +277,13 @@ class LegNode(Node):
         s["intruder_messages"] = self.sources.dropped
         s["unnamed_messages"] = self.sources.unnamed
         s["provisional_messages"] = self.sources.provisional
-        s["intruders"] = [{"topic": i.topic, "publisher": i.name, "dropped": i.count} for i in self.sources.intrusions.values()]
+        s["intruders"] = [
+            {"topic": i.topic, "publisher": i.name, "dropped": i.count} for i in self.sources.intrusions.values()
+        ]
         s.update(self.extra_summary())
-        return f"summary {self.get_name()} " + json.dumps({k: (None if isinstance(v, float) and v != v else v) for k, v in s.items()})
+        return f"summary {self.get_name()} " + json.dumps(
+            {k: (None if isinstance(v, float) and v != v else v) for k, v in s.items()}
+        )
 
     def extra_summary(self) -> dict[str, Any]:
         """Node-specific additions to the summary."""
@@ -281,7 +305,8 @@ class LegNode(Node):
         intruders = self.sources.intruders(self.clock_s(), self.graph.diagnostics_period_s)
         if intruders:
             return DiagnosticStatus.ERROR, "intruder: " + "; ".join(
-                f"{i.name} publishes on {i.topic} ({i.count} messages dropped)" for i in intruders)
+                f"{i.name} publishes on {i.topic} ({i.count} messages dropped)" for i in intruders
+            )
         if rejected_since:
             return DiagnosticStatus.WARN, f"rejected {rejected_since} messages; last: {self.last_rejection}"
         return DiagnosticStatus.OK, self.status_message
@@ -293,7 +318,9 @@ class LegNode(Node):
         rejected_since = self.stats.rejected_messages - last_rejected
         self._last_diag = (now, self.stats.loops, self.stats.rejected_messages)
         if rejected_since:
-            self.get_logger().warning(f"rejected {rejected_since} messages in the last {now - last_time:.1f} s; last: {self.last_rejection}")
+            self.get_logger().warning(
+                f"rejected {rejected_since} messages in the last {now - last_time:.1f} s; last: {self.last_rejection}"
+            )
         s = self.stats.summary(recent=max(1, self.stats.loops - last_loops))  # this period's samples only
         values = {
             "loop_rate_hz": f"{rate:.1f}",
@@ -315,7 +342,10 @@ class LegNode(Node):
         values.update(self.extra_diagnostics())
         level, message = self.diagnostic_state(rejected_since)
         status = DiagnosticStatus(
-            level=level, name=self.get_fully_qualified_name(), message=message, hardware_id="sap_leg",
+            level=level,
+            name=self.get_fully_qualified_name(),
+            message=message,
+            hardware_id="sap_leg",
             values=[KeyValue(key=k, value=v) for k, v in values.items()],
         )
         array = DiagnosticArray(status=[status])
@@ -344,8 +374,13 @@ class SampleDrivenNode(LegNode):
         super().__init__(name, block_classes, period, cli_args)
         if period is None:
             self.stats.period_s = self.schedule.control_period_s
-        self.runner = BlockRunner(self.schedule, self.block, realtime=not self.lockstep, watchdog=Watchdog(self.watchdog_timeouts),
-                                  optional=self.optional)
+        self.runner = BlockRunner(
+            self.schedule,
+            self.block,
+            realtime=not self.lockstep,
+            watchdog=Watchdog(self.watchdog_timeouts),
+            optional=self.optional,
+        )
         self.arrival: dict[int, float] = {}
         """tick -> arrival (monotonic s) of the joint_states of pending ticks (latency statistics)."""
         self._primed = False
@@ -409,8 +444,10 @@ class SampleDrivenNode(LegNode):
 
     def _run(self, due: Due, now: float) -> None:
         if self.stats.loops == 0:
-            print(f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s) for tick {due.tick}; running",
-                  flush=True)
+            print(
+                f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s) for tick {due.tick}; running",
+                flush=True,
+            )
         self.stats.loop(now)
         self.graph_tick = due.tick
         self.note_stale(due.stale)
@@ -419,7 +456,9 @@ class SampleDrivenNode(LegNode):
         else:
             self.process(due.tick, due.values)
         if self.stats.loops == 1:
-            print(f"[{self.get_name()}] first outputs at {time.time():.6f} (unix time, s) for tick {due.tick}", flush=True)
+            print(
+                f"[{self.get_name()}] first outputs at {time.time():.6f} (unix time, s) for tick {due.tick}", flush=True
+            )
         arrived = self.arrival.pop(due.tick, None)
         if arrived is not None:
             self.stats.latency(self.clock_s() - arrived)  # sample in -> outputs out, in this node
@@ -449,12 +488,18 @@ class SampleDrivenNode(LegNode):
             self.step()
 
     def extra_summary(self) -> dict[str, Any]:
-        return {"watchdog_trips": self.runner.watchdog.trips, "substituted_ticks": self.runner.substituted,
-                "skipped_ticks": self.runner.skipped}
+        return {
+            "watchdog_trips": self.runner.watchdog.trips,
+            "substituted_ticks": self.runner.substituted,
+            "skipped_ticks": self.runner.skipped,
+        }
 
     def extra_diagnostics(self) -> dict[str, str]:
-        return {"watchdog_trips": str(self.runner.watchdog.trips), "substituted_ticks": str(self.runner.substituted),
-                "skipped_ticks": str(self.runner.skipped)}
+        return {
+            "watchdog_trips": str(self.runner.watchdog.trips),
+            "substituted_ticks": str(self.runner.substituted),
+            "skipped_ticks": str(self.runner.skipped),
+        }
 
 
 def _warm_up_statistics() -> None:
@@ -488,8 +533,15 @@ def resting_sample(q_rad: Any, tick: int = 0) -> SensorSample:
     import numpy as np
 
     return SensorSample(
-        tick=tick, q_rad=np.asarray(q_rad, dtype=np.float64), qd_rad_s=np.zeros(2), tau_n_m=np.zeros(2),
-        pressure_pa=np.zeros(2), wrench_raw_n=np.zeros(2), in_contact=False, slipping=False, belt_position_m=0.0,
+        tick=tick,
+        q_rad=np.asarray(q_rad, dtype=np.float64),
+        qd_rad_s=np.zeros(2),
+        tau_n_m=np.zeros(2),
+        pressure_pa=np.zeros(2),
+        wrench_raw_n=np.zeros(2),
+        in_contact=False,
+        slipping=False,
+        belt_position_m=0.0,
     )
 
 
@@ -570,7 +622,11 @@ def run_nodes(build: Callable[[], list[LegNode]], argv: list[str] | None = None)
     try:
         rclpy.init(args=args)
     except RuntimeError as exc:  # rcl's own parse of the ROS arguments, e.g. a params file it cannot read
-        print(f"{prog}: error: {params_source(args)}: {str(exc).splitlines()[0].split(', at /')[0]}", file=sys.stderr, flush=True)
+        print(
+            f"{prog}: error: {params_source(args)}: {str(exc).splitlines()[0].split(', at /')[0]}",
+            file=sys.stderr,
+            flush=True,
+        )
         return 2
     nodes: list[LegNode] = []
     try:

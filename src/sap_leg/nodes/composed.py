@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     at = args.index("--params-dir")
     params_dir = Path(args[at + 1])
-    del args[at:at + 2]
+    del args[at : at + 2]
     missing = [name for name in ("plant", *(n for n, _ in ORDER)) if not (params_dir / f"{name}.yaml").is_file()]
     if missing:
         print(f"sapleg-graph: error: {params_dir}: no params file for {', '.join(missing)}", file=sys.stderr)

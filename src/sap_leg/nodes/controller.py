@@ -35,7 +35,9 @@ class ControllerNode(SampleDrivenNode):
 
     def __init__(self, cli_args: list[str] | None = None) -> None:
         super().__init__(
-            "controller", [ControllerParams], cli_args=cli_args,
+            "controller",
+            [ControllerParams],
+            cli_args=cli_args,
         )
         (self.params,) = self.blocks
         self.core = ImpedanceController(self.params, self.schedule.control_period_s)
@@ -50,8 +52,16 @@ class ControllerNode(SampleDrivenNode):
     def _warm_up(self) -> None:
         """Run the law once on a copy, so numba's kernels are loaded before the graph starts."""
         q = inverse_kinematics(np.array([-0.05, -0.45]), self.core.geom)
-        ref = ReferenceSignal(tick=0, x_d_m=np.array([-0.05, -0.45]), xd_d_m_s=np.zeros(2), xdd_d_m_s2=np.zeros(2), f_d_n=np.zeros(2),
-                              phase=0, step_index=0, phase_start_s=0.0)
+        ref = ReferenceSignal(
+            tick=0,
+            x_d_m=np.array([-0.05, -0.45]),
+            xd_d_m_s=np.zeros(2),
+            xdd_d_m_s2=np.zeros(2),
+            f_d_n=np.zeros(2),
+            phase=0,
+            step_index=0,
+            phase_start_s=0.0,
+        )
         copy.deepcopy(self.core).step(resting_sample(q), ref)
 
     def process(self, tick: int, values: dict[str, Any]) -> None:
@@ -59,7 +69,10 @@ class ControllerNode(SampleDrivenNode):
         command, estimate = self.core.step(sample, wire.reference_of(tick, values["reference"]))
         self.send_tau(wire.encode_torque_command(tick, self.finite_or_zero(command.tau_d_n_m.tolist()), self.tick_ns))
         if self.published_theta is None:  # a restarted controller's log shows where its estimates started
-            print(f"[{self.get_name()}] first estimate for tick {tick}: theta_hat {json.dumps(estimate.theta_hat.tolist())}", flush=True)
+            print(
+                f"[{self.get_name()}] first estimate for tick {tick}: theta_hat {json.dumps(estimate.theta_hat.tolist())}",
+                flush=True,
+            )
         self.published_theta = estimate.theta_hat
         self.publish_for_tools(self.send_theta, wire.encode_parameter_estimate(estimate, self.tick_ns))
 

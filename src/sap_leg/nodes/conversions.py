@@ -57,8 +57,6 @@ def stamp_of_tick(tick: int, tick_ns: int) -> Time:
     return Time(sec=ns // _NS, nanosec=ns % _NS)
 
 
-
-
 def sample_to_msgs(sample: SensorSample, tick_ns: int) -> tuple[JointState, WrenchStamped, ActuatorState, Contact]:
     """The plant's four sensor messages for one tick."""
     stamp = stamp_of_tick(sample.tick, tick_ns)
@@ -85,8 +83,6 @@ def sample_to_msgs(sample: SensorSample, tick_ns: int) -> tuple[JointState, Wren
     return js, fw, act, contact
 
 
-
-
 def reference_to_msg(ref: Reference, tick_ns: int) -> ReferenceMsg:
     """Reference -> sap_leg_interfaces/Reference."""
     msg = ReferenceMsg()
@@ -101,8 +97,6 @@ def reference_to_msg(ref: Reference, tick_ns: int) -> ReferenceMsg:
     return msg
 
 
-
-
 def ground_estimate_to_msg(est: GroundEstimate, tick_ns: int) -> GroundEstimateMsg:
     """GroundEstimate -> sap_leg_interfaces/GroundEstimate."""
     msg = GroundEstimateMsg()
@@ -115,16 +109,12 @@ def ground_estimate_to_msg(est: GroundEstimate, tick_ns: int) -> GroundEstimateM
     return msg
 
 
-
-
 def torque_command_to_msg(cmd: TorqueCommand, tick_ns: int) -> TorqueCommandMsg:
     """TorqueCommand -> sap_leg_interfaces/TorqueCommand."""
     msg = TorqueCommandMsg()
     msg.header.stamp = stamp_of_tick(cmd.tick, tick_ns)
     msg.torque = cmd.tau_d_n_m
     return msg
-
-
 
 
 def parameter_estimate_to_msg(est: ParameterEstimate, tick_ns: int) -> ParameterEstimateMsg:
@@ -136,8 +126,6 @@ def parameter_estimate_to_msg(est: ParameterEstimate, tick_ns: int) -> Parameter
     return msg
 
 
-
-
 def valve_command_to_msg(cmd: ValveCommand, tick_ns: int) -> ValveCurrents:
     """ValveCommand -> sap_leg_interfaces/ValveCurrents."""
     msg = ValveCurrents()
@@ -145,8 +133,6 @@ def valve_command_to_msg(cmd: ValveCommand, tick_ns: int) -> ValveCurrents:
     msg.current = cmd.current_a
     msg.saturated = [bool(v) for v in cmd.saturated]
     return msg
-
-
 
 
 def message_problem(topic: str, msg: object, limits: SafetyParams) -> str | None:
@@ -181,8 +167,16 @@ def flat_values(topic: str, msg: object) -> tuple:
     if topic == "torque_command":
         return (*stamp, *map(float, msg.torque))
     if topic == "reference":
-        return (*stamp, *map(float, msg.position), *map(float, msg.velocity), *map(float, msg.acceleration), *map(float, msg.force),
-                int(msg.phase), int(msg.step_index), float(msg.phase_start))
+        return (
+            *stamp,
+            *map(float, msg.position),
+            *map(float, msg.velocity),
+            *map(float, msg.acceleration),
+            *map(float, msg.force),
+            int(msg.phase),
+            int(msg.step_index),
+            float(msg.phase_start),
+        )
     if topic == "valve_currents":
         return (*stamp, *map(float, msg.current), *map(bool, msg.saturated))
     raise ValueError(f"no flat values for topic '{topic}'")

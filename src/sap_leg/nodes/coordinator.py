@@ -31,12 +31,15 @@ class CoordinatorNode(SampleDrivenNode):
 
     def __init__(self, cli_args: list[str] | None = None) -> None:
         super().__init__(
-            "coordinator", [CoordinatorParams],
+            "coordinator",
+            [CoordinatorParams],
             cli_args=cli_args,
         )
         (self.params,) = self.blocks
         self.core = Coordinator(self.params, self.schedule.control_period_s, self.schedule.tick_s)
-        copy.deepcopy(self.core).step(resting_sample(inverse_kinematics(np.array(self.params.initial_foot_position_m), self.core.geom)))
+        copy.deepcopy(self.core).step(
+            resting_sample(inverse_kinematics(np.array(self.params.initial_foot_position_m), self.core.geom))
+        )
         self.pub_ref = self.create_publisher(Reference, "reference", self.qos)
         self.pub_ground = self.create_publisher(GroundEstimate, "ground_estimate", self.qos)
         self.send_ref, self.send_ground = raw_sender(self.pub_ref), raw_sender(self.pub_ground)
@@ -54,7 +57,11 @@ class CoordinatorNode(SampleDrivenNode):
         return
 
     def extra_diagnostics(self) -> dict[str, str]:
-        return {**super().extra_diagnostics(), "K_e_hat_n_per_m": f"{self.core.stiffness_hat:.1f}", "y_e_hat_m": f"{self.core.height_hat:.5f}"}
+        return {
+            **super().extra_diagnostics(),
+            "K_e_hat_n_per_m": f"{self.core.stiffness_hat:.1f}",
+            "y_e_hat_m": f"{self.core.height_hat:.5f}",
+        }
 
 
 def main(argv: list[str] | None = None) -> int:

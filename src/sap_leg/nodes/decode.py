@@ -32,9 +32,7 @@ def tick_of_stamp(stamp: Any, tick_ns: int) -> int:
     return wire.tick_of_ns(stamp.sec * _NS + stamp.nanosec, tick_ns)
 
 
-def sample_from_msgs(
-    js: Any, fw: Any = None, act: Any = None, contact: Any = None, *, tick_ns: int
-) -> SensorSample:
+def sample_from_msgs(js: Any, fw: Any = None, act: Any = None, contact: Any = None, *, tick_ns: int) -> SensorSample:
     """A SensorSample from the messages a node receives; parts it does not subscribe to are zero."""
     return SensorSample(
         tick=tick_of_stamp(js.header.stamp, tick_ns),
@@ -66,20 +64,27 @@ def reference_from_msg(msg: Any, tick_ns: int) -> Reference:
 def ground_estimate_from_msg(msg: Any, tick_ns: int) -> GroundEstimate:
     """sap_leg_interfaces/GroundEstimate -> GroundEstimate."""
     return GroundEstimate(
-        tick=tick_of_stamp(msg.header.stamp, tick_ns), stiffness_hat_n_per_m=float(msg.stiffness), height_hat_m=float(msg.height),
-        force_hat_n=float(msg.force_prediction), prediction_error_n=float(msg.prediction_error), active=bool(msg.active),
+        tick=tick_of_stamp(msg.header.stamp, tick_ns),
+        stiffness_hat_n_per_m=float(msg.stiffness),
+        height_hat_m=float(msg.height),
+        force_hat_n=float(msg.force_prediction),
+        prediction_error_n=float(msg.prediction_error),
+        active=bool(msg.active),
     )
 
 
 def torque_command_from_msg(msg: Any, tick_ns: int) -> TorqueCommand:
     """sap_leg_interfaces/TorqueCommand -> TorqueCommand."""
-    return TorqueCommand(tick=tick_of_stamp(msg.header.stamp, tick_ns), tau_d_n_m=np.array(msg.torque, dtype=np.float64))
+    return TorqueCommand(
+        tick=tick_of_stamp(msg.header.stamp, tick_ns), tau_d_n_m=np.array(msg.torque, dtype=np.float64)
+    )
 
 
 def parameter_estimate_from_msg(msg: Any, tick_ns: int) -> ParameterEstimate:
     """sap_leg_interfaces/ParameterEstimate -> ParameterEstimate."""
     return ParameterEstimate(
-        tick=tick_of_stamp(msg.header.stamp, tick_ns), theta_hat=np.array(msg.theta_hat, dtype=np.float64),
+        tick=tick_of_stamp(msg.header.stamp, tick_ns),
+        theta_hat=np.array(msg.theta_hat, dtype=np.float64),
         s_m_s=np.array(msg.impedance_error, dtype=np.float64),
     )
 
@@ -87,6 +92,7 @@ def parameter_estimate_from_msg(msg: Any, tick_ns: int) -> ParameterEstimate:
 def valve_command_from_msg(msg: Any, tick_ns: int) -> ValveCommand:
     """sap_leg_interfaces/ValveCurrents -> ValveCommand."""
     return ValveCommand(
-        tick=tick_of_stamp(msg.header.stamp, tick_ns), current_a=np.array(msg.current, dtype=np.float64),
+        tick=tick_of_stamp(msg.header.stamp, tick_ns),
+        current_a=np.array(msg.current, dtype=np.float64),
         saturated=np.array(msg.saturated, dtype=bool),
     )

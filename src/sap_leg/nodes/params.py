@@ -51,7 +51,9 @@ def _descriptor(f: dataclasses.Field[Any]) -> ParameterDescriptor:
     low, high = meta["low"], meta["high"]
     if low is not None and high is not None and meta["choices"] is None:
         if type_id == ParameterType.PARAMETER_DOUBLE:
-            descriptor.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)
+            ]
         elif type_id == ParameterType.PARAMETER_INTEGER:
             descriptor.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
     return descriptor
@@ -64,7 +66,9 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
     known = {f.name for cls in classes for f in dataclasses.fields(cls)} | {"use_sim_time"}
     unknown = sorted(set(overrides) - known)
     if unknown:
-        raise ConfigError(f"{where}: unknown parameter '{unknown[0]}' for {node.get_name()}; `sapleg params` writes every key it takes")
+        raise ConfigError(
+            f"{where}: unknown parameter '{unknown[0]}' for {node.get_name()}; `sapleg params` writes every key it takes"
+        )
     out = []
     for cls in classes:
         values: dict[str, Any] = {}

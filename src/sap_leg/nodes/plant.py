@@ -61,7 +61,8 @@ class PlantNode(LegNode):
         # realtime the wall clock is the clock and the stamps count ticks
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", self.qos) if self.lockstep else None
         self.send_js, self.send_fw, self.send_act, self.send_contact = (
-            raw_sender(p) for p in (self.pub_js, self.pub_fw, self.pub_act, self.pub_contact))
+            raw_sender(p) for p in (self.pub_js, self.pub_fw, self.pub_act, self.pub_contact)
+        )
         self.send_clock = raw_sender(self.pub_clock) if self.pub_clock is not None else None
         self.published_at: dict[int, float] = {}
         self.latest_current = (0.0, 0.0)
@@ -84,8 +85,13 @@ class PlantNode(LegNode):
 
         On the plant's own topics it counts what its writers (and its reader) have matched, not only what
         the graph lists: in realtime a sample sent before a reader is matched is not sent again."""
-        own_writers = {"joint_states": self.pub_js, "foot_wrench": self.pub_fw, "actuator_state": self.pub_act,
-                       "contact": self.pub_contact, "/clock": self.pub_clock}
+        own_writers = {
+            "joint_states": self.pub_js,
+            "foot_wrench": self.pub_fw,
+            "actuator_state": self.pub_act,
+            "contact": self.pub_contact,
+            "/clock": self.pub_clock,
+        }
         missing = []
         for spec in TOPICS:
             if spec.lockstep_only and not self.lockstep:
@@ -114,7 +120,11 @@ class PlantNode(LegNode):
             if not missing:
                 return True
             if time.monotonic() - self.wait_started > self.graph.connect_timeout_s:
-                self.finish(3, f"graph did not connect within {self.graph.connect_timeout_s:g} s (graph.connect_timeout_s); missing: " + "; ".join(missing))
+                self.finish(
+                    3,
+                    f"graph did not connect within {self.graph.connect_timeout_s:g} s (graph.connect_timeout_s); missing: "
+                    + "; ".join(missing),
+                )
                 return False
             time.sleep(READINESS_PERIOD_S)
         return False
@@ -125,7 +135,10 @@ class PlantNode(LegNode):
             return
         self.started = True
         self.status_message = "running"
-        print(f"[plant] graph connected after {time.monotonic() - self.wait_started:.2f} s ({self.graph.mode})", flush=True)
+        print(
+            f"[plant] graph connected after {time.monotonic() - self.wait_started:.2f} s ({self.graph.mode})",
+            flush=True,
+        )
         self.run_started = time.monotonic()
         self._publish_sample()
         if self.lockstep:
@@ -140,7 +153,10 @@ class PlantNode(LegNode):
             if left <= 0:
                 self._lockstep_stopped()
                 return
-            self.io.wait(("valve_currents",), min(IDLE_WAIT_S, left, self.sources.refresh_s if self.sources.held() else IDLE_WAIT_S))
+            self.io.wait(
+                ("valve_currents",),
+                min(IDLE_WAIT_S, left, self.sources.refresh_s if self.sources.held() else IDLE_WAIT_S),
+            )
             self._take_currents()
             if self.latest_current_tick == self.plant.tick:
                 last_progress = time.monotonic()
@@ -218,7 +234,9 @@ class PlantNode(LegNode):
             if tick == self.latest_current_tick:
                 return f"a second message for tick {tick}"
             return None
-        return realtime_stamp_problem(tick, self.plant.tick, self.plant.tick, self.schedule.tick_s, self.safety.current_timeout_s)
+        return realtime_stamp_problem(
+            tick, self.plant.tick, self.plant.tick, self.schedule.tick_s, self.safety.current_timeout_s
+        )
 
     def current_to_apply(self, now_s: float) -> tuple[float, float]:
         """Realtime: the latest valve currents, or zero once they are older than current_timeout_s."""
@@ -254,19 +272,30 @@ class PlantNode(LegNode):
     def _advance(self, current: tuple[float, float]) -> None:
         sample = self.plant.step(np.array(current))
         if self.total_ticks is not None and self.plant.tick >= self.total_ticks:
-            self.finish(0, f"done: {self.plant.tick} ticks ({self.plant.tick * self.schedule.tick_s:g} s of graph time)")
+            self.finish(
+                0, f"done: {self.plant.tick} ticks ({self.plant.tick * self.schedule.tick_s:g} s of graph time)"
+            )
             return
         self._publish_sample(sample)
 
     def extra_summary(self) -> dict[str, Any]:
         run_wall = time.monotonic() - self.run_started if self.started else None
-        return {"ticks": self.plant.tick, "graph_time_s": self.plant.tick * self.schedule.tick_s, "run_wall_s": run_wall,
-                "startup_s": self.run_started - self._created if self.started else None, "watchdog_trips": self.watchdog.trips,
-                **{f"ticks_with_{k}_currents": v for k, v in self.currents_used.items()}}
+        return {
+            "ticks": self.plant.tick,
+            "graph_time_s": self.plant.tick * self.schedule.tick_s,
+            "run_wall_s": run_wall,
+            "startup_s": self.run_started - self._created if self.started else None,
+            "watchdog_trips": self.watchdog.trips,
+            **{f"ticks_with_{k}_currents": v for k, v in self.currents_used.items()},
+        }
 
     def extra_diagnostics(self) -> dict[str, str]:
-        return {"tick": str(self.plant.tick), "graph_time_s": f"{self.plant.tick * self.schedule.tick_s:.3f}",
-                "watchdog_trips": str(self.watchdog.trips), **{f"ticks_with_{k}_currents": str(v) for k, v in self.currents_used.items()}}
+        return {
+            "tick": str(self.plant.tick),
+            "graph_time_s": f"{self.plant.tick * self.schedule.tick_s:.3f}",
+            "watchdog_trips": str(self.watchdog.trips),
+            **{f"ticks_with_{k}_currents": str(v) for k, v in self.currents_used.items()},
+        }
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -35,13 +35,22 @@ GID_SIZE = 16
 
 
 class _Allocator(ctypes.Structure):  # rcutils/allocator.h rcutils_allocator_t
-    _fields_ = [("allocate", ctypes.c_void_p), ("deallocate", ctypes.c_void_p), ("reallocate", ctypes.c_void_p),
-                ("zero_allocate", ctypes.c_void_p), ("state", ctypes.c_void_p)]
+    _fields_ = [
+        ("allocate", ctypes.c_void_p),
+        ("deallocate", ctypes.c_void_p),
+        ("reallocate", ctypes.c_void_p),
+        ("zero_allocate", ctypes.c_void_p),
+        ("state", ctypes.c_void_p),
+    ]
 
 
 class _Uint8Array(ctypes.Structure):  # rcutils/types/uint8_array.h = rcl_serialized_message_t
-    _fields_ = [("buffer", ctypes.c_void_p), ("buffer_length", ctypes.c_size_t), ("buffer_capacity", ctypes.c_size_t),
-                ("allocator", _Allocator)]
+    _fields_ = [
+        ("buffer", ctypes.c_void_p),
+        ("buffer_length", ctypes.c_size_t),
+        ("buffer_capacity", ctypes.c_size_t),
+        ("allocator", _Allocator),
+    ]
 
 
 class _Gid(ctypes.Structure):  # rmw/types.h rmw_gid_t
@@ -49,9 +58,14 @@ class _Gid(ctypes.Structure):  # rmw/types.h rmw_gid_t
 
 
 class _MessageInfo(ctypes.Structure):  # rmw/types.h rmw_message_info_t
-    _fields_ = [("source_timestamp", ctypes.c_int64), ("received_timestamp", ctypes.c_int64),
-                ("publication_sequence_number", ctypes.c_uint64), ("reception_sequence_number", ctypes.c_uint64),
-                ("publisher_gid", _Gid), ("from_intra_process", ctypes.c_bool)]
+    _fields_ = [
+        ("source_timestamp", ctypes.c_int64),
+        ("received_timestamp", ctypes.c_int64),
+        ("publication_sequence_number", ctypes.c_uint64),
+        ("reception_sequence_number", ctypes.c_uint64),
+        ("publisher_gid", _Gid),
+        ("from_intra_process", ctypes.c_bool),
+    ]
 
 
 class _RclTake:
@@ -62,14 +76,26 @@ class _RclTake:
     def __init__(self) -> None:
         rcl, rcutils = ctypes.PyDLL("librcl.so"), ctypes.CDLL("librcutils.so")
         rcutils.rcutils_get_default_allocator.restype = _Allocator
-        rcutils.rcutils_uint8_array_init.argtypes = [ctypes.POINTER(_Uint8Array), ctypes.c_size_t, ctypes.POINTER(_Allocator)]
+        rcutils.rcutils_uint8_array_init.argtypes = [
+            ctypes.POINTER(_Uint8Array),
+            ctypes.c_size_t,
+            ctypes.POINTER(_Allocator),
+        ]
         rcutils.rcutils_uint8_array_fini.argtypes = [ctypes.POINTER(_Uint8Array)]
         self._fini = rcutils.rcutils_uint8_array_fini
         self._take = rcl.rcl_take_serialized_message
-        self._take.argtypes = [ctypes.c_void_p, ctypes.POINTER(_Uint8Array), ctypes.POINTER(_MessageInfo), ctypes.c_void_p]
+        self._take.argtypes = [
+            ctypes.c_void_p,
+            ctypes.POINTER(_Uint8Array),
+            ctypes.POINTER(_MessageInfo),
+            ctypes.c_void_p,
+        ]
         self._allocator = rcutils.rcutils_get_default_allocator()
         self._array = _Uint8Array()
-        if rcutils.rcutils_uint8_array_init(ctypes.byref(self._array), 1024, ctypes.byref(self._allocator)) != RCL_RET_OK:
+        if (
+            rcutils.rcutils_uint8_array_init(ctypes.byref(self._array), 1024, ctypes.byref(self._allocator))
+            != RCL_RET_OK
+        ):
             raise MemoryError("rcutils_uint8_array_init failed")
         self._info = _MessageInfo()
         self._array_ref, self._info_ref = ctypes.byref(self._array), ctypes.byref(self._info)
@@ -83,7 +109,11 @@ class _RclTake:
                 return None
             raise RuntimeError(f"rcl_take_serialized_message returned {ret}")
         info = self._info
-        return ctypes.string_at(self._array.buffer, self._array.buffer_length), info.received_timestamp, bytes(info.publisher_gid.data)
+        return (
+            ctypes.string_at(self._array.buffer, self._array.buffer_length),
+            info.received_timestamp,
+            bytes(info.publisher_gid.data),
+        )
 
     def destroy(self) -> None:
         self._fini(self._array_ref)

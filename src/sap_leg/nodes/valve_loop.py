@@ -32,7 +32,8 @@ class ValveLoopNode(SampleDrivenNode):
 
     def __init__(self, cli_args: list[str] | None = None) -> None:
         super().__init__(
-            "valve_loop", [ValveLoopParams],
+            "valve_loop",
+            [ValveLoopParams],
             cli_args=cli_args,
         )
         (self.params,) = self.blocks
@@ -50,7 +51,9 @@ class ValveLoopNode(SampleDrivenNode):
         out = self.core.step(tau_d, sample)
         saturated = out.saturated.tolist()
         self.saturated_ticks += int(any(saturated))
-        self.send_i(wire.encode_valve_currents(tick, self.finite_or_zero(out.current_a.tolist()), saturated, self.tick_ns))
+        self.send_i(
+            wire.encode_valve_currents(tick, self.finite_or_zero(out.current_a.tolist()), saturated, self.tick_ns)
+        )
 
     def safe_state(self) -> str:
         return "zero valve currents (the leg goes limp)"

@@ -218,8 +218,20 @@ LAYOUTS: dict[str, FixedLayout] = {
         FixedLayout(
             "sap_leg_interfaces/msg/Reference",
             [("header", ""), ("f64", 8), ("u8", 1), ("u32", 1), ("f64", 1)],
-            (*_HEADER, "position0", "position1", "velocity0", "velocity1", "acceleration0", "acceleration1",
-             "force0", "force1", "phase", "step_index", "phase_start"),
+            (
+                *_HEADER,
+                "position0",
+                "position1",
+                "velocity0",
+                "velocity1",
+                "acceleration0",
+                "acceleration1",
+                "force0",
+                "force1",
+                "phase",
+                "step_index",
+                "phase_start",
+            ),
         ),
         FixedLayout(
             "sap_leg_interfaces/msg/GroundEstimate",
@@ -258,7 +270,9 @@ def stamp_of(tick: int, tick_ns: int) -> tuple[int, int]:
 def encode_sample(sample: SensorSample, tick_ns: int) -> tuple[bytes, bytes, bytes, bytes]:
     """The plant's four messages of one tick: joint_states, foot_wrench, actuator_state, contact."""
     sec, nsec = stamp_of(sample.tick, tick_ns)
-    q, qd, tau, z, f = (v.tolist() for v in (sample.q_rad, sample.qd_rad_s, sample.tau_n_m, sample.pressure_pa, sample.wrench_raw_n))
+    q, qd, tau, z, f = (
+        v.tolist() for v in (sample.q_rad, sample.qd_rad_s, sample.tau_n_m, sample.pressure_pa, sample.wrench_raw_n)
+    )
     return (
         JOINT_STATE.encode(sec, nsec, *q, *qd, *tau),
         WRENCH.encode(sec, nsec, f[0], f[1], 0.0, 0.0, 0.0, 0.0),
@@ -267,7 +281,9 @@ def encode_sample(sample: SensorSample, tick_ns: int) -> tuple[bytes, bytes, byt
     )
 
 
-def sample_of(tick: int, js: Sequence[Any], fw: Sequence[Any] | None = None, act: Sequence[Any] | None = None) -> SensorSample:
+def sample_of(
+    tick: int, js: Sequence[Any], fw: Sequence[Any] | None = None, act: Sequence[Any] | None = None
+) -> SensorSample:
     """A SensorSample from decoded joint_states (and foot_wrench, actuator_state) values; parts not
     given are zero, as a node sees only the topics it subscribes to."""
     return SensorSample(
@@ -285,22 +301,42 @@ def sample_of(tick: int, js: Sequence[Any], fw: Sequence[Any] | None = None, act
 
 def encode_reference(ref: Reference, tick_ns: int) -> bytes:
     """reference of a control tick."""
-    return REFERENCE.encode(*stamp_of(ref.tick, tick_ns), *ref.x_d_m.tolist(), *ref.xd_d_m_s.tolist(), *ref.xdd_d_m_s2.tolist(),
-                            *ref.f_d_n.tolist(), ref.phase, ref.step_index, ref.phase_start_s)
+    return REFERENCE.encode(
+        *stamp_of(ref.tick, tick_ns),
+        *ref.x_d_m.tolist(),
+        *ref.xd_d_m_s.tolist(),
+        *ref.xdd_d_m_s2.tolist(),
+        *ref.f_d_n.tolist(),
+        ref.phase,
+        ref.step_index,
+        ref.phase_start_s,
+    )
 
 
 def reference_of(tick: int, values: Sequence[Any]) -> Reference:
     """A Reference from decoded reference values."""
     return Reference(
-        tick=tick, x_d_m=np.array(values[2:4]), xd_d_m_s=np.array(values[4:6]), xdd_d_m_s2=np.array(values[6:8]),
-        f_d_n=np.array(values[8:10]), phase=int(values[10]), step_index=int(values[11]), phase_start_s=float(values[12]),
+        tick=tick,
+        x_d_m=np.array(values[2:4]),
+        xd_d_m_s=np.array(values[4:6]),
+        xdd_d_m_s2=np.array(values[6:8]),
+        f_d_n=np.array(values[8:10]),
+        phase=int(values[10]),
+        step_index=int(values[11]),
+        phase_start_s=float(values[12]),
     )
 
 
 def encode_ground_estimate(est: GroundEstimate, tick_ns: int) -> bytes:
     """ground_estimate of a control tick."""
-    return GROUND_ESTIMATE.encode(*stamp_of(est.tick, tick_ns), est.stiffness_hat_n_per_m, est.height_hat_m, est.force_hat_n,
-                                  est.prediction_error_n, est.active)
+    return GROUND_ESTIMATE.encode(
+        *stamp_of(est.tick, tick_ns),
+        est.stiffness_hat_n_per_m,
+        est.height_hat_m,
+        est.force_hat_n,
+        est.prediction_error_n,
+        est.active,
+    )
 
 
 def encode_torque_command(tick: int, tau_d: Sequence[float], tick_ns: int) -> bytes:
@@ -315,7 +351,9 @@ def encode_parameter_estimate(est: ParameterEstimate, tick_ns: int) -> bytes:
 
 def encode_valve_currents(tick: int, current_a: Sequence[float], saturated: Sequence[bool], tick_ns: int) -> bytes:
     """valve_currents of a tick (A)."""
-    return VALVE_CURRENTS.encode(*stamp_of(tick, tick_ns), float(current_a[0]), float(current_a[1]), bool(saturated[0]), bool(saturated[1]))
+    return VALVE_CURRENTS.encode(
+        *stamp_of(tick, tick_ns), float(current_a[0]), float(current_a[1]), bool(saturated[0]), bool(saturated[1])
+    )
 
 
 def encode_clock(tick: int, tick_ns: int) -> bytes:

@@ -71,9 +71,14 @@ def discovery(prog: str, network: bool) -> str | None:
         os.environ["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_dir() / LOOPBACK_PROFILE)
         os.environ[variable] = value = "SYSTEM_DEFAULT"
     shown = value
-    if value == "SYSTEM_DEFAULT" and Path(os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")).name == LOOPBACK_PROFILE:
+    if (
+        value == "SYSTEM_DEFAULT"
+        and Path(os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE", "")).name == LOOPBACK_PROFILE
+    ):
         shown = f"LOCALHOST (UDP on 127.0.0.1 only, config/{LOOPBACK_PROFILE})"  # a tool that launch_graph.sh started
-    print(f"{prog}: discovery {shown}, ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID') or 0}", file=sys.stderr, flush=True)
+    print(
+        f"{prog}: discovery {shown}, ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID') or 0}", file=sys.stderr, flush=True
+    )
     return None
 
 
@@ -83,7 +88,9 @@ def _duration(text: str) -> float:
     except ValueError:
         raise argparse.ArgumentTypeError(f"duration {text!r} is not a number of seconds") from None
     if not 0.0 < value <= MAX_DURATION_S:
-        raise argparse.ArgumentTypeError(f"duration {text} s is not allowed; expected a number of seconds in (0, {MAX_DURATION_S:g}]")
+        raise argparse.ArgumentTypeError(
+            f"duration {text} s is not allowed; expected a number of seconds in (0, {MAX_DURATION_S:g}]"
+        )
     return value
 
 
@@ -108,7 +115,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     warm_up(scenario)
     result = simulate(scenario=scenario, duration_s=args.duration)
     metrics = write_run_outputs(
-        out_dir, result.trace, scenario, duration_s=args.duration, wall_s=result.wall_s,
+        out_dir,
+        result.trace,
+        scenario,
+        duration_s=args.duration,
+        wall_s=result.wall_s,
         title=f"{scenario.name} (reference run)",
     )
     print(
@@ -151,8 +162,14 @@ def _cmd_bag_record(args: argparse.Namespace) -> int:
         return 2
     return record(
         RecordOptions(
-            output=Path(args.output), topics=args.topics, all_topics=args.all, include_regex=args.regex,
-            exclude_regex=args.exclude, storage=args.storage, duration_s=args.duration, split_s=args.split,
+            output=Path(args.output),
+            topics=args.topics,
+            all_topics=args.all,
+            include_regex=args.regex,
+            exclude_regex=args.exclude,
+            storage=args.storage,
+            duration_s=args.duration,
+            split_s=args.split,
             custom_data=dict(item.split("=", 1) for item in args.custom),
         )
     )
@@ -221,8 +238,11 @@ def _positive(what: str, allow_zero: bool = False):  # noqa: ANN202 - an argpars
         except ValueError:
             raise argparse.ArgumentTypeError(f"{what} {text!r} is not a number") from None
         if not (value >= 0.0 if allow_zero else value > 0.0) or value != value or value == float("inf"):
-            raise argparse.ArgumentTypeError(f"{what} {text} is not allowed; expected a finite number {'>= 0' if allow_zero else '> 0'}")
+            raise argparse.ArgumentTypeError(
+                f"{what} {text} is not allowed; expected a finite number {'>= 0' if allow_zero else '> 0'}"
+            )
         return value
+
     return parse
 
 
@@ -238,20 +258,39 @@ def _cmd_bag_play(args: argparse.Namespace) -> int:
         return 2
     try:
         with _readable(bag, who) as readable:
-            result = play(PlayOptions(
-                bag=readable, topics=args.topics or [], exclude_regex=args.exclude, rate=args.rate, clock_hz=args.clock,
-                loop=args.loop, start_offset_s=args.start_offset, duration_s=args.playback_duration,
-                remap=remaps(args.remap), qos_overrides_path=Path(args.qos_profile_overrides_path) if args.qos_profile_overrides_path else None,
-                wait_for_subscribers=args.wait_for_subscribers, delay_s=args.delay, start_paused=args.start_paused,
-            ))
+            result = play(
+                PlayOptions(
+                    bag=readable,
+                    topics=args.topics or [],
+                    exclude_regex=args.exclude,
+                    rate=args.rate,
+                    clock_hz=args.clock,
+                    loop=args.loop,
+                    start_offset_s=args.start_offset,
+                    duration_s=args.playback_duration,
+                    remap=remaps(args.remap),
+                    qos_overrides_path=Path(args.qos_profile_overrides_path)
+                    if args.qos_profile_overrides_path
+                    else None,
+                    wait_for_subscribers=args.wait_for_subscribers,
+                    delay_s=args.delay,
+                    start_paused=args.start_paused,
+                )
+            )
     except (PlayError, BagRepairError) as exc:
         print(f"{who}: error: {exc}", file=sys.stderr)
         return 2
     late = np.asarray(result.lateness_s) * 1e3
-    timing = f"; sent late by p50 {np.median(late):.3f} ms, p99 {np.percentile(late, 99):.3f} ms, max {late.max():.3f} ms" if late.size else ""
+    timing = (
+        f"; sent late by p50 {np.median(late):.3f} ms, p99 {np.percentile(late, 99):.3f} ms, max {late.max():.3f} ms"
+        if late.size
+        else ""
+    )
     total = sum(result.counts.values())
-    print(f"{'interrupted: ' if result.interrupted else ''}played {total} messages on {len(result.counts)} topics "
-          f"({result.bag_span_s:.3f} s of the bag) in {result.wall_s:.3f} s wall at rate {args.rate:g}{timing}")
+    print(
+        f"{'interrupted: ' if result.interrupted else ''}played {total} messages on {len(result.counts)} topics "
+        f"({result.bag_span_s:.3f} s of the bag) in {result.wall_s:.3f} s wall at rate {args.rate:g}{timing}"
+    )
     for topic, count in sorted(result.counts.items()):
         print(f"  {topic}: {count}")
     return 130 if result.interrupted else 0
@@ -268,8 +307,10 @@ def _cmd_bag_reindex(args: argparse.Namespace) -> int:
     except BagRepairError as exc:
         print(f"sapleg bag reindex: error: {exc}", file=sys.stderr)
         return 2
-    print(f"{bag}: rewritten closed: {sum(found.counts.values())} messages on {len(found.counts)} topics "
-          f"({found.dropped_bytes} bytes of a torn last chunk dropped)")
+    print(
+        f"{bag}: rewritten closed: {sum(found.counts.values())} messages on {len(found.counts)} topics "
+        f"({found.dropped_bytes} bytes of a torn last chunk dropped)"
+    )
     return 0
 
 
@@ -293,8 +334,14 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     trace = result.trace
     duration = float(trace["t"][-1] - trace["t"][0] + scenario.schedule.tick_s) if trace["t"].size else 0.0
     out_dir = Path(args.out)
-    metrics = write_run_outputs(out_dir, trace, scenario, duration_s=duration, wall_s=result.wall_s,
-                                title=f"{scenario.name} ({custom.get('mode', 'graph')} bag)")
+    metrics = write_run_outputs(
+        out_dir,
+        trace,
+        scenario,
+        duration_s=duration,
+        wall_s=result.wall_s,
+        title=f"{scenario.name} ({custom.get('mode', 'graph')} bag)",
+    )
     print(
         f"{bag}: {trace['t'].size} ticks ({duration:g} s of graph time, {result.wall_s:.2f} s recorded); "
         f"pos_rms_free {1e3 * (metrics['pos_rms_free_m'] or float('nan')):.2f} mm, "
@@ -324,8 +371,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("out") / "replay" / f"{bag.name}-{args.node}"
     try:
         with _readable(bag, who) as readable:
-            result = replay(readable, args.node, scenario, out, namespace=custom.get("namespace", "/sap/leg"), tolerance=args.tolerance,
-                            settings=args.set, recorded_mode=custom.get("mode", ""))
+            result = replay(
+                readable,
+                args.node,
+                scenario,
+                out,
+                namespace=custom.get("namespace", "/sap/leg"),
+                tolerance=args.tolerance,
+                settings=args.set,
+                recorded_mode=custom.get("mode", ""),
+            )
     except BagRepairError as exc:
         print(f"{who}: error: {exc}", file=sys.stderr)
         return 2
@@ -334,16 +389,26 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         return 1 if isinstance(exc, NodeFailure) else 2
     report = result.report
     for topic, entry in report["topics"].items():
-        worst = max(((f, v["max_abs_diff"]) for f, v in entry["fields"].items() if v["max_abs_diff"] is not None), key=lambda fv: fv[1], default=("-", None))
+        worst = max(
+            ((f, v["max_abs_diff"]) for f, v in entry["fields"].items() if v["max_abs_diff"] is not None),
+            key=lambda fv: fv[1],
+            default=("-", None),
+        )
         first = [v["first_differing_tick"] for v in entry["fields"].values() if v["first_differing_tick"] is not None]
-        print(f"{topic}: {entry['matched']}/{entry['expected']} matched ({entry['replayed']} replayed); "
-              f"max |difference| {worst[1] if worst[1] is not None else float('nan'):.3g} ({worst[0] if worst[1] else 'every field'})"
-              + (f", first beyond {args.tolerance:g} at tick {min(first)}" if first else ""))
+        print(
+            f"{topic}: {entry['matched']}/{entry['expected']} matched ({entry['replayed']} replayed); "
+            f"max |difference| {worst[1] if worst[1] is not None else float('nan'):.3g} ({worst[0] if worst[1] else 'every field'})"
+            + (f", first beyond {args.tolerance:g} at tick {min(first)}" if first else "")
+        )
     if report["substituted_inputs"]:
-        print("inputs missing from the bag, replaced by the freshest earlier one restamped: "
-              + ", ".join(f"{t} {n}" for t, n in sorted(report["substituted_inputs"].items())))
-    print(f"{'agree' if result.agree else 'DIFFER'}: {args.node} replayed over ticks {report['ticks']['first']}..{report['ticks']['last']} "
-          f"({report['ticks']['runs']} runs) in {report['wall_s']:.2f} s; wrote {out}/replay.json, {out}/replay.png")
+        print(
+            "inputs missing from the bag, replaced by the freshest earlier one restamped: "
+            + ", ".join(f"{t} {n}" for t, n in sorted(report["substituted_inputs"].items()))
+        )
+    print(
+        f"{'agree' if result.agree else 'DIFFER'}: {args.node} replayed over ticks {report['ticks']['first']}..{report['ticks']['last']} "
+        f"({report['ticks']['runs']} runs) in {report['wall_s']:.2f} s; wrote {out}/replay.json, {out}/replay.png"
+    )
     return 0 if result.agree else 1
 
 
@@ -394,9 +459,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except SpecError as exc:
         print(f"{who}: error: {exc}", file=sys.stderr)
         return 2
-    print(f"{'interrupted: ' if summary['interrupted'] else ''}{summary['ran']} runs in {summary['wall_s']:.1f} s "
-          f"({summary['ran'] / summary['wall_s']:.2f} runs/s), {summary['failed']} failed, {summary['done_before']} done before; "
-          f"wrote {summary['results']}")
+    print(
+        f"{'interrupted: ' if summary['interrupted'] else ''}{summary['ran']} runs in {summary['wall_s']:.1f} s "
+        f"({summary['ran'] / summary['wall_s']:.2f} runs/s), {summary['failed']} failed, {summary['done_before']} done before; "
+        f"wrote {summary['results']}"
+    )
     if summary["interrupted"]:
         return 130
     print(f"wrote {write_sweep_report(Path(args.out))}")
@@ -408,7 +475,10 @@ def _cmd_sweep_report(args: argparse.Namespace) -> int:
 
     out = Path(args.dir)
     if not any((out / "results.parquet").glob("part-*.parquet")):
-        print(f"sapleg sweep-report: error: {out}: no results.parquet with results (run sapleg sweep SPEC --out {out})", file=sys.stderr)
+        print(
+            f"sapleg sweep-report: error: {out}: no results.parquet with results (run sapleg sweep SPEC --out {out})",
+            file=sys.stderr,
+        )
         return 2
     print(f"wrote {write_sweep_report(out)}")
     return 0
@@ -422,8 +492,15 @@ def _cmd_topic(args: argparse.Namespace) -> int:
     if args.topic_command == "info":
         return topic.info(args.topic)
     if args.topic_command == "echo":
-        return topic.echo(args.topic, once=args.once, field=args.field, csv=args.csv, timeout_s=args.timeout,
-                          reliability=args.qos_reliability, count=args.count)
+        return topic.echo(
+            args.topic,
+            once=args.once,
+            field=args.field,
+            csv=args.csv,
+            timeout_s=args.timeout,
+            reliability=args.qos_reliability,
+            count=args.count,
+        )
     return topic.hz(args.topic, window=args.window, duration_s=args.duration)
 
 
@@ -451,7 +528,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
                 return code
             path = analysed
         if not ((path / "metrics.json").is_file() and (path / "trace.npz").is_file()):
-            print(f"sapleg report: error: {item}: neither a bag nor a simulate/analyze output (metrics.json + trace.npz)", file=sys.stderr)
+            print(
+                f"sapleg report: error: {item}: neither a bag nor a simulate/analyze output (metrics.json + trace.npz)",
+                file=sys.stderr,
+            )
             return 2
         runs.append((Path(item).name, path))
     print(f"wrote {write_report(runs, out)}")
@@ -468,7 +548,9 @@ def _cmd_bag_info(args: argparse.Namespace) -> int:
     try:
         with _readable(bag, "sapleg bag info") as readable:
             if is_unclosed(bag):
-                print("Closed:            no (recorder killed?); below: what was recovered. 'sapleg bag reindex' repairs it")
+                print(
+                    "Closed:            no (recorder killed?); below: what was recovered. 'sapleg bag reindex' repairs it"
+                )
             return bag_info(readable, shown_as=bag)
     except BagRepairError as exc:
         print(f"sapleg bag info: error: {exc}", file=sys.stderr)
@@ -482,8 +564,11 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="sapleg", description="SAP pneumatic leg: adaptive impedance control stack")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     ros = _Parser(add_help=False)  # the commands that join the graph
-    ros.add_argument("--network", action="store_true",
-                     help="discover the graph on the network (SUBNET); default: this machine only (LOCALHOST), or ROS_AUTOMATIC_DISCOVERY_RANGE")
+    ros.add_argument(
+        "--network",
+        action="store_true",
+        help="discover the graph on the network (SUBNET); default: this machine only (LOCALHOST), or ROS_AUTOMATIC_DISCOVERY_RANGE",
+    )
     sim = sub.add_parser("simulate", help="run a scenario in process (the reference run)")
     sim.add_argument("--scenario", required=True, help="a name in config/scenarios/ or a path to a scenario YAML")
     sim.add_argument("--duration", type=_duration, default=8.0, help="simulated time in s (default 8)")
@@ -496,7 +581,9 @@ def build_parser() -> argparse.ArgumentParser:
     par.add_argument("--duration", type=float, help="graph time after which the plant stops (s); 0: until stopped")
     par.add_argument("--expected-recorders", type=int, help="recorders the plant waits for before the first tick")
     par.set_defaults(func=_cmd_params)
-    bag = sub.add_parser("bag", help="rosbag2 recordings").add_subparsers(dest="bag_command", required=True, parser_class=_Parser)
+    bag = sub.add_parser("bag", help="rosbag2 recordings").add_subparsers(
+        dest="bag_command", required=True, parser_class=_Parser
+    )
     rec = bag.add_parser("record", help="record topics into a rosbag2 directory", parents=[ros])
     rec.add_argument("topics", nargs="*", help="topic names to record")
     rec.add_argument("-o", "--output", required=True, help="bag directory to create")
@@ -505,31 +592,69 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("-x", "--exclude", help="leave out topics matching this regular expression")
     rec.add_argument("-s", "--storage", choices=("mcap", "sqlite3"), default="mcap")
     rec.add_argument("--duration", type=_duration, help="stop after this many seconds (wall)")
-    rec.add_argument("-d", "--max-bag-duration", dest="split", type=_duration, help="start a new storage file every SPLIT_S seconds")
-    rec.add_argument("--custom", action="append", default=[], type=_key_value, metavar="KEY=VALUE", help="custom_data entry of metadata.yaml")
+    rec.add_argument(
+        "-d", "--max-bag-duration", dest="split", type=_duration, help="start a new storage file every SPLIT_S seconds"
+    )
+    rec.add_argument(
+        "--custom",
+        action="append",
+        default=[],
+        type=_key_value,
+        metavar="KEY=VALUE",
+        help="custom_data entry of metadata.yaml",
+    )
     rec.set_defaults(func=_cmd_bag_record)
     ply = bag.add_parser("play", help="play a rosbag2 recording back (ros2 bag play's options)", parents=[ros])
     ply.add_argument("bag")
     ply.add_argument("--topics", nargs="+", metavar="TOPIC", help="play only these topics")
     ply.add_argument("-x", "--exclude", metavar="REGEX", help="leave out topics matching this regular expression")
     ply.add_argument("-r", "--rate", type=_positive("rate"), default=1.0, help="playback rate (default 1: as recorded)")
-    ply.add_argument("--clock", type=_positive("clock rate"), nargs="?", const=40.0, metavar="HZ",
-                     help="publish /clock with the bag's time at HZ (default 40); a bag holding /clock plays its own")
+    ply.add_argument(
+        "--clock",
+        type=_positive("clock rate"),
+        nargs="?",
+        const=40.0,
+        metavar="HZ",
+        help="publish /clock with the bag's time at HZ (default 40); a bag holding /clock plays its own",
+    )
     ply.add_argument("-l", "--loop", action="store_true", help="play again from the start at the end, until Ctrl-C")
-    ply.add_argument("--start-offset", type=_positive("start offset", allow_zero=True), default=0.0, metavar="S",
-                     help="start S seconds after the bag's first message")
-    ply.add_argument("--playback-duration", type=_positive("playback duration"), metavar="S", help="play S seconds of the bag")
+    ply.add_argument(
+        "--start-offset",
+        type=_positive("start offset", allow_zero=True),
+        default=0.0,
+        metavar="S",
+        help="start S seconds after the bag's first message",
+    )
+    ply.add_argument(
+        "--playback-duration", type=_positive("playback duration"), metavar="S", help="play S seconds of the bag"
+    )
     ply.add_argument("--remap", nargs="+", default=[], metavar="OLD:=NEW", help="publish topic OLD under the name NEW")
-    ply.add_argument("--qos-profile-overrides-path", metavar="FILE", help="YAML: TOPIC: {history, depth, reliability, durability}")
-    ply.add_argument("--wait-for-subscribers", action="store_true", help="start once every topic played has a subscriber")
-    ply.add_argument("--delay", type=_positive("delay", allow_zero=True), default=0.0, metavar="S", help="wait S seconds before playing")
-    ply.add_argument("-p", "--start-paused", action="store_true",
-                     help="start paused (space: pause/resume, s: one message; services /sapleg_player/{pause,resume,toggle_paused,play_next})")
+    ply.add_argument(
+        "--qos-profile-overrides-path", metavar="FILE", help="YAML: TOPIC: {history, depth, reliability, durability}"
+    )
+    ply.add_argument(
+        "--wait-for-subscribers", action="store_true", help="start once every topic played has a subscriber"
+    )
+    ply.add_argument(
+        "--delay",
+        type=_positive("delay", allow_zero=True),
+        default=0.0,
+        metavar="S",
+        help="wait S seconds before playing",
+    )
+    ply.add_argument(
+        "-p",
+        "--start-paused",
+        action="store_true",
+        help="start paused (space: pause/resume, s: one message; services /sapleg_player/{pause,resume,toggle_paused,play_next})",
+    )
     ply.set_defaults(func=_cmd_bag_play)
     inf = bag.add_parser("info", help="summary of a rosbag2 directory")
     inf.add_argument("bag")
     inf.set_defaults(func=_cmd_bag_info)
-    rei = bag.add_parser("reindex", help="repair a bag whose recorder was killed: rewrite what it holds as a closed bag")
+    rei = bag.add_parser(
+        "reindex", help="repair a bag whose recorder was killed: rewrite what it holds as a closed bag"
+    )
     rei.add_argument("bag")
     rei.set_defaults(func=_cmd_bag_reindex)
     ana = sub.add_parser("analyze", help="metrics, trace and figures of a recorded bag")
@@ -538,28 +663,46 @@ def build_parser() -> argparse.ArgumentParser:
     ana.add_argument("--scenario", help="scenario of the run (default: the one the recorder stored)")
     ana.add_argument("--namespace", help="the graph's namespace (default: the one the recorder stored, or /sap/leg)")
     ana.set_defaults(func=_cmd_analyze)
-    rpl = sub.add_parser("replay", help="one node alone, fed a recording's inputs tick by tick; its outputs against the recorded ones",
-                         parents=[ros])
+    rpl = sub.add_parser(
+        "replay",
+        help="one node alone, fed a recording's inputs tick by tick; its outputs against the recorded ones",
+        parents=[ros],
+    )
     rpl.add_argument("bag", help="rosbag2 directory (the graph's recording)")
     rpl.add_argument("--node", required=True, choices=BLOCKS)
     rpl.add_argument("--out", help="output directory (default out/replay/BAG-NODE/)")
     rpl.add_argument("--scenario", help="scenario of the node's parameters (default: the one the recorder stored)")
-    rpl.add_argument("--set", action="append", default=[], metavar="BLOCK.KEY=VALUE", help="change a parameter (VALUE as YAML), e.g. controller.gamma_mass=4.0")
-    rpl.add_argument("--tolerance", type=float, default=0.0, help="largest |difference| that agrees (default 0: exactly)")
+    rpl.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="BLOCK.KEY=VALUE",
+        help="change a parameter (VALUE as YAML), e.g. controller.gamma_mass=4.0",
+    )
+    rpl.add_argument(
+        "--tolerance", type=float, default=0.0, help="largest |difference| that agrees (default 0: exactly)"
+    )
     rpl.set_defaults(func=_cmd_replay)
-    swp = sub.add_parser("sweep", help="many reference runs over a grid / random draws of scenario keys and seeds, on Dask")
+    swp = sub.add_parser(
+        "sweep", help="many reference runs over a grid / random draws of scenario keys and seeds, on Dask"
+    )
     swp.add_argument("spec", help="sweep spec YAML (config/sweeps/*.yaml)")
     swp.add_argument("--out", required=True, help="output directory (results.parquet, maps, report.html)")
     where = swp.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, help="worker processes of a LocalCluster (default: the cores)")
-    where.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask cluster (dask scheduler / dask worker)")
+    where.add_argument(
+        "--scheduler", metavar="tcp://HOST:PORT", help="an existing Dask cluster (dask scheduler / dask worker)"
+    )
     swp.add_argument("--resume", action="store_true", help="run only the runs not yet in DIR/results.parquet")
     swp.set_defaults(func=_cmd_sweep)
     swr = sub.add_parser("sweep-report", help="maps of a sweep's results.parquet (PNG and report.html)")
     swr.add_argument("dir", help="the sweep's --out directory")
     swr.set_defaults(func=_cmd_sweep_report)
-    fox = sub.add_parser("foxglove", help="the live graph (or a bag) on the Foxglove WebSocket protocol, for Foxglove or Lichtblick",
-                         parents=[ros])
+    fox = sub.add_parser(
+        "foxglove",
+        help="the live graph (or a bag) on the Foxglove WebSocket protocol, for Foxglove or Lichtblick",
+        parents=[ros],
+    )
     fox.add_argument("--port", type=_port, default=8765, help="TCP port (default 8765; 0: any free port)")
     fox.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
     fox.add_argument("--namespace", help="only the topics of this graph namespace (with its /clock and /diagnostics)")
@@ -567,7 +710,9 @@ def build_parser() -> argparse.ArgumentParser:
     fox.add_argument("--rate", type=_positive("rate"), default=1.0, help="with --bag: playback rate (default 1)")
     fox.add_argument("--loop", action="store_true", help="with --bag: play again from the start at the end")
     fox.set_defaults(func=_cmd_foxglove)
-    top = sub.add_parser("topic", help="ros2 topic commands").add_subparsers(dest="topic_command", required=True, parser_class=_Parser)
+    top = sub.add_parser("topic", help="ros2 topic commands").add_subparsers(
+        dest="topic_command", required=True, parser_class=_Parser
+    )
     tl = top.add_parser("list", help="topics of the graph", parents=[ros])
     tl.add_argument("-t", "--show-types", action="store_true", help="print each topic's type in brackets")
     ti = top.add_parser("info", help="type and publisher/subscription counts of a topic", parents=[ros])
@@ -586,11 +731,15 @@ def build_parser() -> argparse.ArgumentParser:
     th.add_argument("--duration", type=_duration, help="stop after S seconds")
     for p in (tl, ti, te, th):
         p.set_defaults(func=_cmd_topic)
-    prm = sub.add_parser("param", help="ros2 param commands").add_subparsers(dest="param_command", required=True, parser_class=_Parser)
+    prm = sub.add_parser("param", help="ros2 param commands").add_subparsers(
+        dest="param_command", required=True, parser_class=_Parser
+    )
     pg = prm.add_parser("get", help="a parameter's value", parents=[ros])
     pg.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
     pg.add_argument("name")
-    ps = prm.add_parser("set", help="set a parameter (the leg's nodes refuse: they read their parameters once)", parents=[ros])
+    ps = prm.add_parser(
+        "set", help="set a parameter (the leg's nodes refuse: they read their parameters once)", parents=[ros]
+    )
     ps.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
     ps.add_argument("name")
     ps.add_argument("value", help="YAML text, as ros2 param set reads it")
@@ -638,8 +787,22 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 _EXTRAS = {
-    "ros": ("the ROS 2 runtime", ("rclpy", "rcl_interfaces", "rmw", "builtin_interfaces", "std_msgs", "std_srvs", "sensor_msgs",
-                                  "geometry_msgs", "rosgraph_msgs", "diagnostic_msgs", "sap_leg_interfaces")),
+    "ros": (
+        "the ROS 2 runtime",
+        (
+            "rclpy",
+            "rcl_interfaces",
+            "rmw",
+            "builtin_interfaces",
+            "std_msgs",
+            "std_srvs",
+            "sensor_msgs",
+            "geometry_msgs",
+            "rosgraph_msgs",
+            "diagnostic_msgs",
+            "sap_leg_interfaces",
+        ),
+    ),
     "sweep": ("Dask and pandas", ("dask", "distributed", "pandas", "pyarrow", "tqdm")),
     "foxglove": ("the Foxglove SDK", ("foxglove",)),
 }
@@ -659,7 +822,11 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``sapleg`` console script."""
     args = build_parser().parse_args(argv)
     if hasattr(args, "network"):
-        command = " ".join(str(getattr(args, key)) for key in ("command", "topic_command", "param_command", "bag_command") if getattr(args, key, None))
+        command = " ".join(
+            str(getattr(args, key))
+            for key in ("command", "topic_command", "param_command", "bag_command")
+            if getattr(args, key, None)
+        )
         problem = discovery(f"sapleg {command}", args.network)
         if problem:
             print(f"sapleg {command}: error: {problem}", file=sys.stderr)
@@ -670,8 +837,11 @@ def main(argv: list[str] | None = None) -> int:
         extra = _extra_of(exc.name or "")
         if extra is None:
             raise
-        print(f"sapleg {args.command}: error: this command needs {extra[1]} (module '{exc.name}' is not installed): "
-              f"pip install '.[{extra[0]}]' from the checkout, or scripts/setup.sh", file=sys.stderr)
+        print(
+            f"sapleg {args.command}: error: this command needs {extra[1]} (module '{exc.name}' is not installed): "
+            f"pip install '.[{extra[0]}]' from the checkout, or scripts/setup.sh",
+            file=sys.stderr,
+        )
         return 2
     except KeyboardInterrupt:  # Ctrl-C (or SIGTERM in a topic command) where the command has no stop of its own
         print(f"sapleg {args.command}: interrupted", file=sys.stderr)

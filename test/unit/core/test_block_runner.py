@@ -28,12 +28,18 @@ def test_lockstep_valve_loop_runs_each_tick_once_when_sample_and_command_are_in(
     assert runner.wait_topics() == ("torque_command",)
     _offer(runner, "torque_command", 0)
     (run,) = runner.due(0.0)
-    assert run.tick == 0 and run.values == {"joint_states": "joint_states@0", "actuator_state": "actuator_state@0",
-                                            "torque_command": "torque_command@0"}
+    assert run.tick == 0 and run.values == {
+        "joint_states": "joint_states@0",
+        "actuator_state": "actuator_state@0",
+        "torque_command": "torque_command@0",
+    }
     for tick in (1, 2):  # the command of tick 0 serves ticks 1 and 2
         _offer(runner, "joint_states", tick)
         _offer(runner, "actuator_state", tick)
-    assert [(r.tick, r.values["torque_command"]) for r in runner.due(0.0)] == [(1, "torque_command@0"), (2, "torque_command@0")]
+    assert [(r.tick, r.values["torque_command"]) for r in runner.due(0.0)] == [
+        (1, "torque_command@0"),
+        (2, "torque_command@0"),
+    ]
     assert runner.due(0.0) == [] and runner.pending == 3 and runner.runs == 3
 
 
@@ -69,7 +75,9 @@ def test_realtime_starts_at_the_first_sample_it_sees() -> None:
 
 
 def test_realtime_late_command_is_replaced_by_the_freshest_once_the_next_sample_is_in() -> None:
-    runner = BlockRunner(SCHEDULE, "valve_loop", realtime=True, watchdog=Watchdog({"torque_command": 0.01}), optional=("torque_command",))
+    runner = BlockRunner(
+        SCHEDULE, "valve_loop", realtime=True, watchdog=Watchdog({"torque_command": 0.01}), optional=("torque_command",)
+    )
     for tick in (0, 1, 2):
         _offer(runner, "joint_states", tick)
         _offer(runner, "actuator_state", tick)
@@ -81,10 +89,14 @@ def test_realtime_late_command_is_replaced_by_the_freshest_once_the_next_sample_
     assert runner.wait_topics() == ("torque_command", "joint_states")  # ...or for the next sample
     _offer(runner, "joint_states", 4)
     _offer(runner, "actuator_state", 4)
-    assert [(r.tick, r.values["torque_command"], r.substituted) for r in runner.due(0.0)] == [(3, "torque_command@0", ("torque_command",))]
+    assert [(r.tick, r.values["torque_command"], r.substituted) for r in runner.due(0.0)] == [
+        (3, "torque_command@0", ("torque_command",))
+    ]
     assert runner.due(0.0) == []  # tick 4's sample is the newest: it waits for the command of tick 3
     _offer(runner, "torque_command", 3)
-    assert [(r.tick, r.values["torque_command"], r.substituted) for r in runner.due(0.0)] == [(4, "torque_command@3", ())]
+    assert [(r.tick, r.values["torque_command"], r.substituted) for r in runner.due(0.0)] == [
+        (4, "torque_command@3", ())
+    ]
     assert runner.substituted == 1 and runner.skipped == 0
 
 
@@ -135,7 +147,9 @@ def test_lockstep_never_substitutes() -> None:
 
 
 def test_the_watchdog_judges_each_run_by_the_inputs_arrival_times() -> None:
-    runner = BlockRunner(SCHEDULE, "valve_loop", realtime=True, watchdog=Watchdog({"torque_command": 0.010, "joint_states": 0.010}))
+    runner = BlockRunner(
+        SCHEDULE, "valve_loop", realtime=True, watchdog=Watchdog({"torque_command": 0.010, "joint_states": 0.010})
+    )
     _offer(runner, "torque_command", 0, arrival=100.0)
     _offer(runner, "joint_states", 0, arrival=100.0)
     _offer(runner, "actuator_state", 0, arrival=100.0)
@@ -156,7 +170,9 @@ def test_the_watchdog_is_armed_by_the_first_run_not_before() -> None:
 
 
 def test_next_check_is_when_the_first_watched_input_turns_stale() -> None:
-    runner = BlockRunner(SCHEDULE, "valve_loop", realtime=True, watchdog=Watchdog({"torque_command": 0.010, "joint_states": 0.020}))
+    runner = BlockRunner(
+        SCHEDULE, "valve_loop", realtime=True, watchdog=Watchdog({"torque_command": 0.010, "joint_states": 0.020})
+    )
     _offer(runner, "torque_command", 0, arrival=10.000)
     _offer(runner, "joint_states", 0, arrival=10.004)
     _offer(runner, "actuator_state", 0, arrival=10.004)

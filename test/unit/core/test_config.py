@@ -38,7 +38,9 @@ def test_scenario_overrides_reach_their_block() -> None:
 
 
 def test_missing_scenario_file_lists_the_known_ones(config_copy: Path) -> None:
-    with pytest.raises(ConfigError, match=r"nope.yaml: scenario file not found; known scenarios: exact, fixed, stage1, stage12"):
+    with pytest.raises(
+        ConfigError, match=r"nope.yaml: scenario file not found; known scenarios: exact, fixed, stage1, stage12"
+    ):
         load_scenario("nope", base=config_copy)
 
 
@@ -56,25 +58,36 @@ def test_unknown_key_in_a_block(config_copy: Path) -> None:
 
 def test_wrong_type(config_copy: Path) -> None:
     path = write_scenario(config_copy, "controller:\n  stage1_enabled: 'yes please'\n")
-    with pytest.raises(ConfigError, match=r"broken.yaml \(controller\): key 'stage1_enabled': value 'yes please' is not allowed; expected true or false"):
+    with pytest.raises(
+        ConfigError,
+        match=r"broken.yaml \(controller\): key 'stage1_enabled': value 'yes please' is not allowed; expected true or false",
+    ):
         load_scenario(str(path), base=config_copy)
 
 
 def test_number_written_as_text_gets_a_hint(config_copy: Path) -> None:
     path = write_scenario(config_copy, "plant:\n  ground_stiffness_n_per_m: 2e5\n")
-    with pytest.raises(ConfigError, match=r"value '2e5' is not allowed; expected a number in \(0, 1e\+08\] \(N/m\) \(YAML reads a number without a dot as text: write e.g. 2.0e5\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"value '2e5' is not allowed; expected a number in \(0, 1e\+08\] \(N/m\) \(YAML reads an exponent without a dot and a sign as text: write e.g. 2.0e\+5 or 200000.0\)",
+    ):
         load_scenario(str(path), base=config_copy)
 
 
 def test_value_out_of_range(config_copy: Path) -> None:
     path = write_scenario(config_copy, "plant:\n  sensor_stiffness_n_per_m: -4.0e+4\n")
-    with pytest.raises(ConfigError, match=r"key 'sensor_stiffness_n_per_m': value -40000.0 is not allowed; expected a number in \(0, 1e\+08\] \(N/m\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"key 'sensor_stiffness_n_per_m': value -40000.0 is not allowed; expected a number in \(0, 1e\+08\] \(N/m\)",
+    ):
         load_scenario(str(path), base=config_copy)
 
 
 def test_current_limit_must_be_positive(config_copy: Path) -> None:
     path = write_scenario(config_copy, "valve_loop:\n  current_limit_a: 0.0\n")
-    with pytest.raises(ConfigError, match=r"key 'current_limit_a': value 0.0 is not allowed; expected a number in \(0, 1\] \(A\)"):
+    with pytest.raises(
+        ConfigError, match=r"key 'current_limit_a': value 0.0 is not allowed; expected a number in \(0, 1\] \(A\)"
+    ):
         load_scenario(str(path), base=config_copy)
 
 
@@ -86,7 +99,9 @@ def test_zero_period_is_refused(config_copy: Path) -> None:
 
 def test_list_of_the_wrong_length(config_copy: Path) -> None:
     path = write_scenario(config_copy, "controller:\n  theta_hat_0: [0.0, 0.5, 0.0]\n")
-    with pytest.raises(ConfigError, match=r"key 'theta_hat_0': value \[0.0, 0.5, 0.0\] is not allowed; expected a list of 4 numbers"):
+    with pytest.raises(
+        ConfigError, match=r"key 'theta_hat_0': value \[0.0, 0.5, 0.0\] is not allowed; expected a list of 4 numbers"
+    ):
         load_scenario(str(path), base=config_copy)
 
 
@@ -98,7 +113,9 @@ def test_nan_is_refused(config_copy: Path) -> None:
 
 def test_choice_outside_the_allowed_set(config_copy: Path) -> None:
     path = write_scenario(config_copy, "controller:\n  s_integration: simpson\n")
-    with pytest.raises(ConfigError, match=r"key 's_integration': value 'simpson' is not allowed; expected one of 'euler', 'trapezoid'"):
+    with pytest.raises(
+        ConfigError, match=r"key 's_integration': value 'simpson' is not allowed; expected one of 'euler', 'trapezoid'"
+    ):
         load_scenario(str(path), base=config_copy)
 
 
@@ -128,7 +145,10 @@ def test_block_section_that_is_not_a_mapping(config_copy: Path) -> None:
 
 def test_missing_key_in_a_base_file(config_copy: Path) -> None:
     base = config_copy / "plant.yaml"
-    base.write_text("\n".join(line for line in base.read_text().splitlines() if not line.startswith("pad_mass_kg")), encoding="utf-8")
+    base.write_text(
+        "\n".join(line for line in base.read_text().splitlines() if not line.startswith("pad_mass_kg")),
+        encoding="utf-8",
+    )
     with pytest.raises(ConfigError, match=rf"{base}: missing key 'pad_mass_kg'"):
         load_scenario("exact", base=config_copy)
 
@@ -148,13 +168,19 @@ def test_bad_value_in_a_base_file_is_reported_against_that_file(config_copy: Pat
 
 def test_a_joint_range_that_is_empty_is_refused(config_copy: Path) -> None:
     path = write_scenario(config_copy, "safety:\n  joint_position_max_rad: [-3.2, 3.14159]\n")
-    with pytest.raises(ConfigError, match=r"key 'joint_position_max_rad': value \[-3.2, 3.14159\] is not allowed; expected each entry above"):
+    with pytest.raises(
+        ConfigError,
+        match=r"key 'joint_position_max_rad': value \[-3.2, 3.14159\] is not allowed; expected each entry above",
+    ):
         load_scenario(str(path), base=config_copy)
 
 
 def test_a_zero_watchdog_timeout_is_refused(config_copy: Path) -> None:
     path = write_scenario(config_copy, "safety:\n  torque_command_timeout_s: 0.0\n")
-    with pytest.raises(ConfigError, match=r"key 'torque_command_timeout_s': value 0.0 is not allowed; expected a number in \(0, 10\] \(s\)"):
+    with pytest.raises(
+        ConfigError,
+        match=r"key 'torque_command_timeout_s': value 0.0 is not allowed; expected a number in \(0, 10\] \(s\)",
+    ):
         load_scenario(str(path), base=config_copy)
 
 

@@ -21,8 +21,17 @@ TICK_S, H_S = 1e-3, 3e-3
 def _sample(tick: int, foot_m, force_y_tared_n: float, coordinator: Coordinator) -> SensorSample:
     q = inverse_kinematics(np.asarray(foot_m, float), coordinator.geom)
     weight = coordinator.params.pad_mass_kg * coordinator.params.gravity_m_s2
-    return SensorSample(tick=tick, q_rad=q, qd_rad_s=np.zeros(2), tau_n_m=np.zeros(2), pressure_pa=np.zeros(2),
-                        wrench_raw_n=np.array([0.0, force_y_tared_n - weight]), in_contact=False, slipping=False, belt_position_m=0.0)
+    return SensorSample(
+        tick=tick,
+        q_rad=q,
+        qd_rad_s=np.zeros(2),
+        tau_n_m=np.zeros(2),
+        pressure_pa=np.zeros(2),
+        wrench_raw_n=np.array([0.0, force_y_tared_n - weight]),
+        in_contact=False,
+        slipping=False,
+        belt_position_m=0.0,
+    )
 
 
 @pytest.fixture
@@ -54,17 +63,29 @@ def test_in_contact_the_reference_is_eq33_and_eq36(stage12) -> None:
     speed = params.step_length_m / params.contact_s
     assert ref.phase == Phase.CONTACT and ref.phase_start_s == pytest.approx(touchdown)
     np.testing.assert_allclose(ref.f_d_n, f_d, rtol=1e-15)
-    np.testing.assert_allclose(ref.x_d_m, (params.swing_start_x_m + params.step_length_m - speed * tau, y_hat - f_d[1] / k_hat), rtol=1e-14)
+    np.testing.assert_allclose(
+        ref.x_d_m, (params.swing_start_x_m + params.step_length_m - speed * tau, y_hat - f_d[1] / k_hat), rtol=1e-14
+    )
     np.testing.assert_allclose(ref.xd_d_m_s, (-speed, -df_y / k_hat), rtol=1e-14)
     np.testing.assert_allclose(ref.xdd_d_m_s2, (0.0, -d2f_y / k_hat), rtol=1e-14)
-    assert f_d[1] == pytest.approx(params.force_base_n + params.force_amplitude_n * (math.cos(math.pi * params.force_f / params.force_beta * (tau - 0.5)) - params.force_q * math.cos(3 * math.pi * params.force_f / params.force_beta * (tau - 0.5))))
+    assert f_d[1] == pytest.approx(
+        params.force_base_n
+        + params.force_amplitude_n
+        * (
+            math.cos(math.pi * params.force_f / params.force_beta * (tau - 0.5))
+            - params.force_q * math.cos(3 * math.pi * params.force_f / params.force_beta * (tau - 0.5))
+        )
+    )
     assert not ground.active and (ground.stiffness_hat_n_per_m, ground.height_hat_m) == (k_hat, y_hat)
 
 
 def test_stage2_runs_in_contact_only_above_the_force_threshold(stage12) -> None:
     params = dataclasses.replace(stage12.coordinator, stage2_enabled=True)
     touchdown_tick = int(round((params.initial_phase_s + params.swing_s) / TICK_S)) + 30
-    for force, active in ((params.stage2_force_threshold_n + 1.0, True), (params.stage2_force_threshold_n - 1.0, False)):
+    for force, active in (
+        (params.stage2_force_threshold_n + 1.0, True),
+        (params.stage2_force_threshold_n - 1.0, False),
+    ):
         coordinator = Coordinator(params, H_S, TICK_S)
         _, ground = coordinator.step(_sample(touchdown_tick, (0.0, -0.49), force, coordinator))
         assert ground.active is active
@@ -87,7 +108,13 @@ def test_the_swing_base_is_the_estimate_held_at_lift_off(stage12) -> None:
     tau = 0.25
     ref, _ = coordinator.step(_sample(first + int(round(tau / TICK_S)), (0.0, -0.47), 0.0, coordinator))
     r, w = params.step_length_m / (2 * math.pi), 2 * math.pi / params.swing_s
-    np.testing.assert_allclose(ref.x_d_m, (params.swing_start_x_m + r * (w * tau - math.sin(w * tau)), -0.47 + r * (1 - math.cos(w * tau))), rtol=1e-12)
+    np.testing.assert_allclose(
+        ref.x_d_m,
+        (params.swing_start_x_m + r * (w * tau - math.sin(w * tau)), -0.47 + r * (1 - math.cos(w * tau))),
+        rtol=1e-12,
+    )
     next_swing = first + int(round((params.swing_s + params.contact_s) / TICK_S))
     ref, _ = coordinator.step(_sample(next_swing, (0.0, -0.40), 0.0, coordinator))
-    assert ref.step_index == 2 and ref.x_d_m[1] == pytest.approx(-0.40, abs=1e-12)  # the next lift-off takes the new one
+    assert ref.step_index == 2 and ref.x_d_m[1] == pytest.approx(
+        -0.40, abs=1e-12
+    )  # the next lift-off takes the new one

@@ -28,8 +28,12 @@ def test_cycloid_derivatives_match_finite_differences(stage12: Scenario) -> None
     p, eps = stage12.coordinator, 1e-6
     for tau in (0.1, 0.37, 0.8):
         pos, vel, acc = cycloid(p, -0.5, tau)
-        np.testing.assert_allclose(vel, (cycloid(p, -0.5, tau + eps)[0] - cycloid(p, -0.5, tau - eps)[0]) / (2 * eps), atol=1e-8)
-        np.testing.assert_allclose(acc, (cycloid(p, -0.5, tau + eps)[1] - cycloid(p, -0.5, tau - eps)[1]) / (2 * eps), atol=1e-6)
+        np.testing.assert_allclose(
+            vel, (cycloid(p, -0.5, tau + eps)[0] - cycloid(p, -0.5, tau - eps)[0]) / (2 * eps), atol=1e-8
+        )
+        np.testing.assert_allclose(
+            acc, (cycloid(p, -0.5, tau + eps)[1] - cycloid(p, -0.5, tau - eps)[1]) / (2 * eps), atol=1e-6
+        )
 
 
 def test_quintic_is_rest_to_rest() -> None:
@@ -51,7 +55,9 @@ def test_force_profile_ends_and_humps(stage12: Scenario) -> None:
     phi = math.asin(math.sqrt(1 / 3))
     w = math.pi * p.force_f / p.force_beta
     hump, df, _ = contact_force_reference(p, 0.5 * p.contact_s + phi / w)
-    assert hump[1] == pytest.approx(p.force_base_n + p.force_amplitude_n * (math.cos(phi) - p.force_q * math.cos(3 * phi)))
+    assert hump[1] == pytest.approx(
+        p.force_base_n + p.force_amplitude_n * (math.cos(phi) - p.force_q * math.cos(3 * phi))
+    )
     assert df == pytest.approx(0.0, abs=1e-9)
     assert 39.0 < hump[1] < 40.5
 
@@ -68,8 +74,15 @@ def test_force_derivatives_match_finite_differences(stage12: Scenario) -> None:
 
 @pytest.mark.parametrize(
     ("t", "phase", "step", "start"),
-    [(0.0, Phase.INITIAL, 0, 0.0), (1.999, Phase.INITIAL, 0, 0.0), (2.0, Phase.SWING, 0, 2.0), (2.999, Phase.SWING, 0, 2.0),
-     (3.0, Phase.CONTACT, 0, 3.0), (4.0, Phase.SWING, 1, 4.0), (7.5, Phase.CONTACT, 2, 7.0)],
+    [
+        (0.0, Phase.INITIAL, 0, 0.0),
+        (1.999, Phase.INITIAL, 0, 0.0),
+        (2.0, Phase.SWING, 0, 2.0),
+        (2.999, Phase.SWING, 0, 2.0),
+        (3.0, Phase.CONTACT, 0, 3.0),
+        (4.0, Phase.SWING, 1, 4.0),
+        (7.5, Phase.CONTACT, 2, 7.0),
+    ],
 )
 def test_phase_timeline(stage12: Scenario, t: float, phase: int, step: int, start: float) -> None:
     gp = phase_at(stage12.coordinator, t)

@@ -17,7 +17,9 @@ K_E, Y_E = 3.333e4, -0.48
 H = 3e-3
 
 
-def run_one_dof(*, f_d: float, y_e_hat: float, k_e_hat: float, stage2: bool, seconds: float) -> tuple[float, float, float]:
+def run_one_dof(
+    *, f_d: float, y_e_hat: float, k_e_hat: float, stage2: bool, seconds: float
+) -> tuple[float, float, float]:
     """Semi-implicit Euler at 0.1 ms; the coordinator runs every 3 ms. Returns (F_e, y_e_hat, K_e_hat)."""
     y, v = Y_E, 0.0
     dt, steps_per_h = 1e-4, 30
@@ -27,8 +29,13 @@ def run_one_dof(*, f_d: float, y_e_hat: float, k_e_hat: float, stage2: bool, sec
         if k % steps_per_h == 0:
             if stage2:
                 k_e_hat, y_e_hat, _, _ = stage2_update(
-                    stiffness_hat_n_per_m=k_e_hat, height_hat_m=y_e_hat, foot_y_m=y, force_n=f_e,
-                    gamma_e1=10.0, gamma_e2=10.0, h_s=H,
+                    stiffness_hat_n_per_m=k_e_hat,
+                    height_hat_m=y_e_hat,
+                    foot_y_m=y,
+                    force_n=f_e,
+                    gamma_e1=10.0,
+                    gamma_e2=10.0,
+                    h_s=H,
                 )
             y_d = y_e_hat - f_d / k_e_hat  # (36)
         acc = (K_R * (y_d - y) + B_R * (0.0 - v) - (f_d - f_e)) / M_R
@@ -71,8 +78,13 @@ def test_stage2_with_the_papers_gains_finds_a_static_grounds_height() -> None:
     y = y_true - 1e-3
     for _ in range(int(2.0 / H)):
         k_hat, y_hat, _, err = stage2_update(
-            stiffness_hat_n_per_m=k_hat, height_hat_m=y_hat, foot_y_m=y, force_n=k_true * (y_true - y),
-            gamma_e1=10.0, gamma_e2=10.0, h_s=H,
+            stiffness_hat_n_per_m=k_hat,
+            height_hat_m=y_hat,
+            foot_y_m=y,
+            force_n=k_true * (y_true - y),
+            gamma_e1=10.0,
+            gamma_e2=10.0,
+            h_s=H,
         )
     assert abs(err) < 1e-6
     assert y_hat == pytest.approx(y_true - (k_hat - k_true) / k_hat * (y_true - y), abs=1e-9)  # F_e_hat = F_e
@@ -92,8 +104,13 @@ def test_stage2_identifies_both_parameters_under_persistent_excitation() -> None
     for k in range(int(60.0 / H)):
         y = -0.03 - 0.02 * math.sin(2 * math.pi * 5.0 * k * H)
         k_hat, y_hat, _, _ = stage2_update(
-            stiffness_hat_n_per_m=k_hat, height_hat_m=y_hat, foot_y_m=y, force_n=k_true * (y_true - y),
-            gamma_e1=1.0e4, gamma_e2=3.0, h_s=H,
+            stiffness_hat_n_per_m=k_hat,
+            height_hat_m=y_hat,
+            foot_y_m=y,
+            force_n=k_true * (y_true - y),
+            gamma_e1=1.0e4,
+            gamma_e2=3.0,
+            h_s=H,
         )
     assert k_hat == pytest.approx(k_true, rel=1e-6)
     assert y_hat == pytest.approx(y_true, abs=1e-9)
@@ -101,7 +118,9 @@ def test_stage2_identifies_both_parameters_under_persistent_excitation() -> None
 
 def test_stage2_update_is_eq46() -> None:
     k, y_hat, y, f = 3.0e4, -0.50, -0.481, 20.0
-    k1, y1, f_hat, err = stage2_update(stiffness_hat_n_per_m=k, height_hat_m=y_hat, foot_y_m=y, force_n=f, gamma_e1=10.0, gamma_e2=10.0, h_s=H)
+    k1, y1, f_hat, err = stage2_update(
+        stiffness_hat_n_per_m=k, height_hat_m=y_hat, foot_y_m=y, force_n=f, gamma_e1=10.0, gamma_e2=10.0, h_s=H
+    )
     assert f_hat == pytest.approx(k * (y_hat - y))
     assert err == pytest.approx(f_hat - f)
     assert k1 == pytest.approx(k + H * 10.0 * y * err)

@@ -9,7 +9,14 @@ import pytest
 
 from sap_leg.core.config import load_scenario
 from sap_leg.core.impedance import ImpedanceController, impedance_step
-from sap_leg.core.leg import bias_torque, cartesian_regressor, forward_kinematics, jacobian, jacobian_dot_qdot, mass_matrix
+from sap_leg.core.leg import (
+    bias_torque,
+    cartesian_regressor,
+    forward_kinematics,
+    jacobian,
+    jacobian_dot_qdot,
+    mass_matrix,
+)
 from sap_leg.core.plant import theta_true
 from sap_leg.core.signals import Phase, Reference, SensorSample
 
@@ -17,22 +24,61 @@ from sap_leg.core.signals import Phase, Reference, SensorSample
 @pytest.fixture(scope="module")
 def law():
     scenario = load_scenario("stage12")
-    controller = ImpedanceController(scenario.controller, scenario.schedule.tick_s * scenario.schedule.control_period_ticks)
+    controller = ImpedanceController(
+        scenario.controller, scenario.schedule.tick_s * scenario.schedule.control_period_ticks
+    )
     return controller, theta_true(scenario.plant)
 
 
-def _step(controller: ImpedanceController, theta: np.ndarray, q, qd, f_e, x_d, xd_d, xdd_d, f_d, integr=np.zeros(2), adapt=False):
+def _step(
+    controller: ImpedanceController,
+    theta: np.ndarray,
+    q,
+    qd,
+    f_e,
+    x_d,
+    xd_d,
+    xdd_d,
+    f_d,
+    integr=np.zeros(2),
+    adapt=False,
+):
     c = controller
     return impedance_step(
-        np.asarray(q, float), np.asarray(qd, float), np.asarray(f_e, float), np.asarray(f_e, float), np.asarray(x_d, float),
-        np.asarray(xd_d, float), np.asarray(xdd_d, float), np.asarray(f_d, float), theta, integr, np.zeros(2), np.zeros(2),
-        np.zeros(2), False, c.m_r, c.b_r, c.k_r, c.a_gain, c.gamma, c.h, adapt, False, c.geom, False, c.theta_lo, c.theta_hi,
+        np.asarray(q, float),
+        np.asarray(qd, float),
+        np.asarray(f_e, float),
+        np.asarray(f_e, float),
+        np.asarray(x_d, float),
+        np.asarray(xd_d, float),
+        np.asarray(xdd_d, float),
+        np.asarray(f_d, float),
+        theta,
+        integr,
+        np.zeros(2),
+        np.zeros(2),
+        np.zeros(2),
+        False,
+        c.m_r,
+        c.b_r,
+        c.k_r,
+        c.a_gain,
+        c.gamma,
+        c.h,
+        adapt,
+        False,
+        c.geom,
+        False,
+        c.theta_lo,
+        c.theta_hi,
     )
 
 
 def _foot_acceleration(q, qd, tau, f_e, theta, geom) -> np.ndarray:
     """x'' of the rigid leg (eq 1 with the external force f_e at the foot): M q'' = tau + J^T f_e - h."""
-    qdd = np.linalg.solve(mass_matrix(q, theta, geom), tau + jacobian(q, geom).T @ f_e - bias_torque(q, qd, theta, geom))
+    qdd = np.linalg.solve(
+        mass_matrix(q, theta, geom), tau + jacobian(q, geom).T @ f_e - bias_torque(q, qd, theta, geom)
+    )
     return jacobian(q, geom) @ qdd + jacobian_dot_qdot(q, qd, geom)
 
 
@@ -43,7 +89,11 @@ def test_with_exact_theta_the_law_imposes_the_target_impedance_8_at_any_state(la
     for _ in range(200):
         q = np.array([rng.uniform(-2.0, -1.0), rng.uniform(0.4, 2.0)])  # the leg below the hip, knee bent
         qd, f_e, f_d = rng.normal(0, 1, 2), rng.normal(0, 20, 2), rng.normal(0, 20, 2)
-        x_d, xd_d, xdd_d = forward_kinematics(q, controller.geom) + rng.normal(0, 0.02, 2), rng.normal(0, 0.2, 2), rng.normal(0, 1, 2)
+        x_d, xd_d, xdd_d = (
+            forward_kinematics(q, controller.geom) + rng.normal(0, 0.02, 2),
+            rng.normal(0, 0.2, 2),
+            rng.normal(0, 1, 2),
+        )
         tau_d = _step(controller, theta, q, qd, f_e, x_d, xd_d, xdd_d, f_d)[0]
         xdd = _foot_acceleration(q, qd, tau_d, f_e, theta, controller.geom)
         x, xd = forward_kinematics(q, controller.geom), jacobian(q, controller.geom) @ qd
@@ -64,7 +114,9 @@ def test_with_exact_theta_the_closed_loop_follows_the_target_dynamics_to_the_int
     def leg(state: np.ndarray) -> np.ndarray:
         q, qd = state[:2], state[2:]
         tau = _step(controller, theta, q, qd, f_e, x_d, np.zeros(2), np.zeros(2), f_d)[0]
-        qdd = np.linalg.solve(mass_matrix(q, theta, geom), tau + jacobian(q, geom).T @ f_e - bias_torque(q, qd, theta, geom))
+        qdd = np.linalg.solve(
+            mass_matrix(q, theta, geom), tau + jacobian(q, geom).T @ f_e - bias_torque(q, qd, theta, geom)
+        )
         return np.concatenate([qd, qdd])
 
     def target(e: np.ndarray) -> np.ndarray:  # e = (x_d - x, -(x')): e'' = (F_d - F_e - b e' - k e) / m
@@ -93,14 +145,22 @@ def test_stage1_moves_theta_hat_by_h_gamma_phi_transpose_s(law) -> None:
     for _ in range(50):
         q, qd = np.array([rng.uniform(-2.0, -1.0), rng.uniform(0.4, 2.0)]), rng.normal(0, 1, 2)
         f_e, f_d, integr = rng.normal(0, 20, 2), rng.normal(0, 20, 2), rng.normal(0, 0.05, 2)
-        x_d, xd_d, xdd_d = forward_kinematics(q, controller.geom) + rng.normal(0, 0.02, 2), rng.normal(0, 0.2, 2), rng.normal(0, 1, 2)
-        _, s, _, theta_next, e_d, e_f = _step(controller, theta_hat, q, qd, f_e, x_d, xd_d, xdd_d, f_d, integr, adapt=True)
+        x_d, xd_d, xdd_d = (
+            forward_kinematics(q, controller.geom) + rng.normal(0, 0.02, 2),
+            rng.normal(0, 0.2, 2),
+            rng.normal(0, 1, 2),
+        )
+        _, s, _, theta_next, e_d, e_f = _step(
+            controller, theta_hat, q, qd, f_e, x_d, xd_d, xdd_d, f_d, integr, adapt=True
+        )
         jac = jacobian(q, controller.geom)
         e_d_dot = xd_d - jac @ qd
         np.testing.assert_allclose(s, e_d_dot + controller.b_r / controller.m_r * e_d + integr, atol=1e-14)  # (A1)
         u = xdd_d + (controller.k_r * e_d + controller.b_r * e_d_dot - e_f) / controller.m_r  # (16)
         phi = cartesian_regressor(q, qd, u, controller.geom)
-        np.testing.assert_allclose(theta_next - theta_hat, controller.h * controller.gamma * (phi.T @ s), rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(
+            theta_next - theta_hat, controller.h * controller.gamma * (phi.T @ s), rtol=1e-12, atol=1e-15
+        )
 
 
 def test_a2_and_a3_as_printed_are_first_order_and_a3s_error_is_twice_a2s() -> None:
@@ -141,9 +201,32 @@ def test_a2_and_a3_as_printed_are_first_order_and_a3s_error_is_twice_a2s() -> No
             ed, ed_dot = e(i * h)
             x_d, xd_d = x + ed, np.full(2, ed_dot)  # q' = 0: e_d' = x_d'
             _, s, integr, _, e_d, e_f = impedance_step(
-                q, qd, np.zeros(2), np.zeros(2), x_d, xd_d, np.zeros(2), np.zeros(2), controller.theta_hat, integr, prev_s,
-                prev_e_d, prev_e_f, has_prev, controller.m_r, controller.b_r, controller.k_r, controller.a_gain, controller.gamma, h,
-                False, trapezoid, controller.geom, False, controller.theta_lo, controller.theta_hi,
+                q,
+                qd,
+                np.zeros(2),
+                np.zeros(2),
+                x_d,
+                xd_d,
+                np.zeros(2),
+                np.zeros(2),
+                controller.theta_hat,
+                integr,
+                prev_s,
+                prev_e_d,
+                prev_e_f,
+                has_prev,
+                controller.m_r,
+                controller.b_r,
+                controller.k_r,
+                controller.a_gain,
+                controller.gamma,
+                h,
+                False,
+                trapezoid,
+                controller.geom,
+                False,
+                controller.theta_lo,
+                controller.theta_hi,
             )
             prev_s, prev_e_d, prev_e_f, has_prev = s, e_d, e_f, True
         return float(integr[0])
@@ -159,11 +242,28 @@ def test_a2_and_a3_as_printed_are_first_order_and_a3s_error_is_twice_a2s() -> No
 def test_the_block_publishes_the_estimate_it_used_and_steps_by_h(stage12) -> None:
     controller = ImpedanceController(stage12.controller, 0.003)
     q = np.array([-1.8, 1.4])
-    sample = SensorSample(tick=3, q_rad=q, qd_rad_s=np.zeros(2), tau_n_m=np.zeros(2), pressure_pa=np.zeros(2),
-                          wrench_raw_n=np.array([0.0, -0.25 * 9.81]), in_contact=False, slipping=False, belt_position_m=0.0)
+    sample = SensorSample(
+        tick=3,
+        q_rad=q,
+        qd_rad_s=np.zeros(2),
+        tau_n_m=np.zeros(2),
+        pressure_pa=np.zeros(2),
+        wrench_raw_n=np.array([0.0, -0.25 * 9.81]),
+        in_contact=False,
+        slipping=False,
+        belt_position_m=0.0,
+    )
     x = forward_kinematics(q, controller.geom)
-    ref = Reference(tick=3, x_d_m=x + 0.01, xd_d_m_s=np.zeros(2), xdd_d_m_s2=np.zeros(2), f_d_n=np.zeros(2),
-                    phase=Phase.INITIAL, step_index=0, phase_start_s=0.0)
+    ref = Reference(
+        tick=3,
+        x_d_m=x + 0.01,
+        xd_d_m_s=np.zeros(2),
+        xdd_d_m_s2=np.zeros(2),
+        f_d_n=np.zeros(2),
+        phase=Phase.INITIAL,
+        step_index=0,
+        phase_start_s=0.0,
+    )
     before = controller.theta_hat.copy()
     command, estimate = controller.step(sample, ref)
     assert command.tick == estimate.tick == 3

@@ -11,12 +11,39 @@ from sap_leg.core.impedance import impedance_step
 from sap_leg.core.leg import geometry_from
 
 
-def _step(theta: np.ndarray, s_integr: np.ndarray, qd: np.ndarray, project: bool, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def _step(
+    theta: np.ndarray, s_integr: np.ndarray, qd: np.ndarray, project: bool, lo: np.ndarray, hi: np.ndarray
+) -> np.ndarray:
     geom = geometry_from((0.3, 0.3), (0.5, 0.5), 9.81)
     z2 = np.zeros(2)
-    out = impedance_step(np.array([-1.9, 1.3]), qd, z2, z2, np.array([-0.05, -0.45]), z2, z2, z2, theta, s_integr, z2, z2, z2, False,
-                         np.ones(2), np.full(2, 30.0), np.full(2, 225.0), np.full(2, 15.0), np.array([0.001, 2.0, 0.001, 2.0]) * 50, 0.003,
-                         True, False, geom, project, lo, hi)
+    out = impedance_step(
+        np.array([-1.9, 1.3]),
+        qd,
+        z2,
+        z2,
+        np.array([-0.05, -0.45]),
+        z2,
+        z2,
+        z2,
+        theta,
+        s_integr,
+        z2,
+        z2,
+        z2,
+        False,
+        np.ones(2),
+        np.full(2, 30.0),
+        np.full(2, 225.0),
+        np.full(2, 15.0),
+        np.array([0.001, 2.0, 0.001, 2.0]) * 50,
+        0.003,
+        True,
+        False,
+        geom,
+        project,
+        lo,
+        hi,
+    )
     return out[3]
 
 
@@ -42,7 +69,10 @@ def test_inside_the_box_the_projected_law_is_the_papers_to_the_bit() -> None:
     lo, hi = np.zeros(4), np.full(4, 100.0)
     theta = np.array([0.005, 1.0, 0.004, 0.7])
     for qd in (np.array([0.1, -0.2]), np.array([1.0, 0.5])):
-        assert np.array_equal(_step(theta, np.array([0.01, -0.02]), qd, True, lo, hi), _step(theta, np.array([0.01, -0.02]), qd, False, lo, hi))
+        assert np.array_equal(
+            _step(theta, np.array([0.01, -0.02]), qd, True, lo, hi),
+            _step(theta, np.array([0.01, -0.02]), qd, False, lo, hi),
+        )
 
 
 def test_projection_is_off_by_default() -> None:
@@ -57,10 +87,16 @@ def noisy_runs() -> dict[bool, dict]:
 
     runs = {}
     for project in (False, True):
-        scenario = with_settings(load_scenario("stage12"), ["plant.velocity_noise_rad_s=0.5", f"controller.projection_enabled={str(project).lower()}"])
+        scenario = with_settings(
+            load_scenario("stage12"),
+            ["plant.velocity_noise_rad_s=0.5", f"controller.projection_enabled={str(project).lower()}"],
+        )
         result = simulate(scenario=scenario, duration_s=8.0)
-        runs[project] = {"trace": result.trace, "metrics": scenario_metrics(result.trace, scenario, duration_s=8.0, wall_s=result.wall_s),
-                         "controller": scenario.controller}
+        runs[project] = {
+            "trace": result.trace,
+            "metrics": scenario_metrics(result.trace, scenario, duration_s=8.0, wall_s=result.wall_s),
+            "controller": scenario.controller,
+        }
     return runs
 
 

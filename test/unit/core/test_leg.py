@@ -58,7 +58,9 @@ def test_cartesian_regressor_equals_m_star_u_plus_h_star(q: np.ndarray, qd: np.n
 @pytest.mark.parametrize(("q", "qd", "_"), random_states(10, seed=4))
 def test_jacobian_and_its_derivative_match_finite_differences(q: np.ndarray, qd: np.ndarray, _: np.ndarray) -> None:
     eps = 1e-6
-    numeric = np.column_stack([(forward_kinematics(q + eps * e, GEOM) - forward_kinematics(q - eps * e, GEOM)) / (2 * eps) for e in np.eye(2)])
+    numeric = np.column_stack(
+        [(forward_kinematics(q + eps * e, GEOM) - forward_kinematics(q - eps * e, GEOM)) / (2 * eps) for e in np.eye(2)]
+    )
     np.testing.assert_allclose(jacobian(q, GEOM), numeric, atol=1e-8)
     jdot = (jacobian(q + eps * qd, GEOM) - jacobian(q - eps * qd, GEOM)) / (2 * eps)
     np.testing.assert_allclose(jacobian_dot_qdot(q, qd, GEOM), jdot @ qd, atol=1e-6)
@@ -67,7 +69,12 @@ def test_jacobian_and_its_derivative_match_finite_differences(q: np.ndarray, qd:
 def test_gravity_torque_is_the_gradient_of_potential_energy() -> None:
     q = np.array([-2.2, 1.4])
     eps = 1e-6
-    grad = np.array([(potential_energy(q + eps * e, THETA, GEOM) - potential_energy(q - eps * e, THETA, GEOM)) / (2 * eps) for e in np.eye(2)])
+    grad = np.array(
+        [
+            (potential_energy(q + eps * e, THETA, GEOM) - potential_energy(q - eps * e, THETA, GEOM)) / (2 * eps)
+            for e in np.eye(2)
+        ]
+    )
     np.testing.assert_allclose(bias_torque(q, np.zeros(2), THETA, GEOM), grad, atol=1e-8)
 
 

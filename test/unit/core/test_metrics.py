@@ -35,8 +35,14 @@ def synthetic_trace() -> dict[str, np.ndarray]:
 @pytest.fixture(scope="module")
 def metrics() -> dict:
     return compute_metrics(
-        synthetic_trace(), scenario="synthetic", duration_s=6.0, wall_s=0.5, initial_phase_s=2.0, contact_s=1.0,
-        theta_true=np.array([0.009, 1.2, 0.006, 0.8]), ground_true={"K_e": 2e5, "K_e_eff": 3.33e4, "y_e": -0.48},
+        synthetic_trace(),
+        scenario="synthetic",
+        duration_s=6.0,
+        wall_s=0.5,
+        initial_phase_s=2.0,
+        contact_s=1.0,
+        theta_true=np.array([0.009, 1.2, 0.006, 0.8]),
+        ground_true={"K_e": 2e5, "K_e_eff": 3.33e4, "y_e": -0.48},
     )
 
 
@@ -61,8 +67,14 @@ def test_fractions(metrics: dict) -> None:
 def test_a_piece_of_a_run_counts_only_the_phases_it_holds() -> None:
     trace = {k: v[3500:] for k, v in synthetic_trace().items()}  # starts mid first contact
     m = compute_metrics(
-        trace, scenario="piece", duration_s=2.5, wall_s=0.1, initial_phase_s=2.0, contact_s=1.0,
-        theta_true=np.zeros(4), ground_true={"K_e": 1.0, "K_e_eff": 1.0, "y_e": 0.0},
+        trace,
+        scenario="piece",
+        duration_s=2.5,
+        wall_s=0.1,
+        initial_phase_s=2.0,
+        contact_s=1.0,
+        theta_true=np.zeros(4),
+        ground_true={"K_e": 1.0, "K_e_eff": 1.0, "y_e": 0.0},
     )
     assert m["force_err_contact_N"] == pytest.approx([-0.5])
 
@@ -72,8 +84,14 @@ def test_a_contact_phase_with_a_hole_in_the_recording_is_not_judged() -> None:
     keep = ~((trace["t"] >= 5.1) & (trace["t"] < 5.9))  # the second contact's middle lost
     trace = {k: v[keep] for k, v in trace.items()}
     m = compute_metrics(
-        trace, scenario="holes", duration_s=6.0, wall_s=0.5, initial_phase_s=2.0, contact_s=1.0,
-        theta_true=np.zeros(4), ground_true={"K_e": 1.0, "K_e_eff": 1.0, "y_e": 0.0},
+        trace,
+        scenario="holes",
+        duration_s=6.0,
+        wall_s=0.5,
+        initial_phase_s=2.0,
+        contact_s=1.0,
+        theta_true=np.zeros(4),
+        ground_true={"K_e": 1.0, "K_e_eff": 1.0, "y_e": 0.0},
     )
     assert m["force_err_contact_N"] == pytest.approx([2.0])
     import json

@@ -36,12 +36,18 @@ def test_actuator_step_response_matches_eq2(plant_vector: np.ndarray, stage12: S
 def test_plant_starts_at_rest_in_static_equilibrium(stage12: Scenario) -> None:
     plant = Plant(stage12.plant, 1e-3)
     sample = plant.sample()
-    steady_current = np.asarray(stage12.plant.actuator_B_per_s) * sample.tau_n_m / np.asarray(stage12.plant.actuator_G_n_m_per_a_s)
+    steady_current = (
+        np.asarray(stage12.plant.actuator_B_per_s) * sample.tau_n_m / np.asarray(stage12.plant.actuator_G_n_m_per_a_s)
+    )
     dx = plant_derivative(plant.state, steady_current, plant.P)
     np.testing.assert_allclose(dx, np.zeros(STATE_SIZE), atol=1e-9)
     # the raw sensor reads the pad's weight, pulling the tip down
-    np.testing.assert_allclose(sample.wrench_raw_n, [0.0, -stage12.plant.pad_mass_kg * stage12.plant.gravity_m_s2], atol=1e-9)
-    np.testing.assert_allclose(sample.pressure_pa * np.asarray(stage12.plant.torque_per_pressure_m3), sample.tau_n_m, rtol=1e-12)
+    np.testing.assert_allclose(
+        sample.wrench_raw_n, [0.0, -stage12.plant.pad_mass_kg * stage12.plant.gravity_m_s2], atol=1e-9
+    )
+    np.testing.assert_allclose(
+        sample.pressure_pa * np.asarray(stage12.plant.torque_per_pressure_m3), sample.tau_n_m, rtol=1e-12
+    )
     assert not sample.in_contact
 
 
@@ -99,7 +105,11 @@ def test_sensor_noise_is_the_configured_rms_and_the_same_for_every_call_of_a_tic
         clean.step(np.zeros(2))
         noisy.state = clean.state.copy()  # the same true state: only the measurement differs
         noisy.tick = clean.tick
-    for values, rms in ((dq, noisy_params.encoder_noise_rad), (dqd, noisy_params.velocity_noise_rad_s), (df, noisy_params.force_noise_n)):
+    for values, rms in (
+        (dq, noisy_params.encoder_noise_rad),
+        (dqd, noisy_params.velocity_noise_rad_s),
+        (df, noisy_params.force_noise_n),
+    ):
         measured = np.sqrt(np.mean(np.square(values), axis=0))
         np.testing.assert_allclose(measured, rms, rtol=0.05)  # 4000 samples: the rms within ~2%
     seeded = Plant(dataclasses.replace(noisy_params, noise_seed=2), 0.001)

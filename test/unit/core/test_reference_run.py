@@ -23,7 +23,9 @@ from sap_leg.core.reference_run import simulate, simulate_blocks
         ("stage12_noise", ["controller.projection_enabled=true", "plant.velocity_noise_rad_s=0.5"], 3.0),
     ],
 )
-def test_compiled_loop_equals_the_blocks_stepped_as_the_nodes_step_them(name: str, settings: list[str], duration_s: float) -> None:
+def test_compiled_loop_equals_the_blocks_stepped_as_the_nodes_step_them(
+    name: str, settings: list[str], duration_s: float
+) -> None:
     scenario = with_settings(load_scenario(name), settings)
     compiled = simulate(scenario=scenario, duration_s=duration_s).trace
     blocks = simulate_blocks(scenario=scenario, duration_s=duration_s).trace

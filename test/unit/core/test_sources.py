@@ -33,7 +33,9 @@ def test_the_owner_is_admitted_and_a_foreign_writer_dropped_counted_and_reported
     graph = Graph()
     graph.writers["joint_states"] = {OWNER: PLANT, FOREIGN: "/intruder"}
     f = _filter(graph)
-    out = f.sort([_msg(OWNER, 0, 0.0), _msg(FOREIGN, 1, 0.0), _msg(OWNER, 2, 0.001), _msg(FOREIGN, 3, 0.001)], now_s=0.001)
+    out = f.sort(
+        [_msg(OWNER, 0, 0.0), _msg(FOREIGN, 1, 0.0), _msg(OWNER, 2, 0.001), _msg(FOREIGN, 3, 0.001)], now_s=0.001
+    )
     assert [m[1] for m in out] == [b"\x00", b"\x02"]
     assert f.dropped == 2 and f.dropped_by_topic() == {"joint_states": 2}
     (intrusion,) = f.intruders(now_s=0.5, within_s=1.0)
@@ -120,7 +122,10 @@ def test_without_hold_a_sole_writer_not_named_yet_is_heard_provisionally_until_n
     assert f.sort([_msg(RESTARTED, 1, 2.0)], now_s=2.0) == [_msg(RESTARTED, 1, 2.0)] and f.provisional == 1
     assert f.sort([_msg(RESTARTED, 2, 2.001)], now_s=2.001) == [_msg(RESTARTED, 2, 2.001)]  # no lookup before refresh_s
     graph.writers["joint_states"][RESTARTED] = PLANT
-    assert f.sort([_msg(RESTARTED, 3, 2.01)], now_s=2.01) == [_msg(RESTARTED, 3, 2.01)] and f.owner["joint_states"] == RESTARTED
+    assert (
+        f.sort([_msg(RESTARTED, 3, 2.01)], now_s=2.01) == [_msg(RESTARTED, 3, 2.01)]
+        and f.owner["joint_states"] == RESTARTED
+    )
     assert f.provisional == 2
     # beside a live owner a writer not named yet is not heard; once named a stranger, it is an intruder
     graph.writers["joint_states"][FOREIGN] = None

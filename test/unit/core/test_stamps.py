@@ -24,7 +24,9 @@ TICK_S = 0.001
         (0, 20, 20.0, None, None),  # no age limit on an unwatched input
     ],
 )
-def test_realtime_stamps_ahead_or_older_than_the_timeout_are_rejected(tick, graph_tick, ahead_limit, timeout_s, problem) -> None:
+def test_realtime_stamps_ahead_or_older_than_the_timeout_are_rejected(
+    tick, graph_tick, ahead_limit, timeout_s, problem
+) -> None:
     assert realtime_stamp_problem(tick, graph_tick, ahead_limit, TICK_S, timeout_s) == problem
 
 

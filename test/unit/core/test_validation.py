@@ -37,7 +37,12 @@ def test_values_of_a_normal_run_pass_every_check() -> None:
         ([math.nan, 1.4], [0.0, 0.0], [0.0, 0.0], r"position\[0\] = nan is not finite"),
         (GOOD_Q, [0.0, math.inf], [0.0, 0.0], r"velocity\[1\] = inf is not finite"),
         (GOOD_Q, [0.0, 0.0], [-math.inf, 0.0], r"effort\[0\] = -inf is not finite"),
-        ([-2.3, 3.5], [0.0, 0.0], [0.0, 0.0], r"position\[1\] = 3.5 rad is outside the joint range \[-3.14159, 3.14159\] rad"),
+        (
+            [-2.3, 3.5],
+            [0.0, 0.0],
+            [0.0, 0.0],
+            r"position\[1\] = 3.5 rad is outside the joint range \[-3.14159, 3.14159\] rad",
+        ),
         ([0.2, 1.4], [0.0, 0.0], [0.0, 0.0], r"position\[0\] = 0.2 rad is outside the joint range \[-3.14159, 0\] rad"),
         (GOOD_Q, [150.0, 0.0], [0.0, 0.0], r"velocity\[0\] = 150 rad/s is beyond \+-100 rad/s"),
         (GOOD_Q, [0.0, 0.0], [0.0, 80.0], r"effort\[1\] = 80 N m is beyond \+-50 N m"),
@@ -54,7 +59,11 @@ def test_joint_state_rejections(q, qd, tau, reason: str) -> None:
 @pytest.mark.parametrize(
     ("check", "args", "reason"),
     [
-        (check_wrench, ([0.0, 2.0e6, 0.0], [0.0, 0.0, 0.0]), r"\|force\| = 2e\+06 N is beyond the sensor's range 2000 N"),
+        (
+            check_wrench,
+            ([0.0, 2.0e6, 0.0], [0.0, 0.0, 0.0]),
+            r"\|force\| = 2e\+06 N is beyond the sensor's range 2000 N",
+        ),
         (check_wrench, ([0.0, 10.0, 0.0], [math.nan, 0.0, 0.0]), r"torque\[0\] = nan is not finite"),
         (check_actuator_state, ([2.0e6, 0.0], [0.0, 0.0]), r"pressure\[0\] = 2e\+06 Pa is beyond \+-1e\+06 Pa"),
         (check_torque_command, ([math.nan, 0.0],), r"torque\[0\] = nan is not finite"),
@@ -62,10 +71,23 @@ def test_joint_state_rejections(q, qd, tau, reason: str) -> None:
         (check_currents, ([0.0, 0.5],), r"current\[1\] = 0.5 A is beyond \+-0.04 A"),
         (check_currents, ([math.inf, 0.0],), r"current\[0\] = inf is not finite"),
         (check_reference, ([0.0, -5.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]), r"position\[1\] = -5 m is beyond \+-1 m"),
-        (check_reference, ([0.0, -0.5], [0.0, 0.0], [0.0, 0.0], [0.0, 1.0e6]), r"force\[1\] = 1e\+06 N is beyond \+-2000 N"),
+        (
+            check_reference,
+            ([0.0, -0.5], [0.0, 0.0], [0.0, 0.0], [0.0, 1.0e6]),
+            r"force\[1\] = 1e\+06 N is beyond \+-2000 N",
+        ),
     ],
-    ids=["megaNewton_wrench", "nan_wrench_torque", "impossible_pressure", "nan_torque_command", "huge_torque_command",
-         "current_far_above_limit", "inf_current", "reference_out_of_reach", "reference_force_megaNewton"],
+    ids=[
+        "megaNewton_wrench",
+        "nan_wrench_torque",
+        "impossible_pressure",
+        "nan_torque_command",
+        "huge_torque_command",
+        "current_far_above_limit",
+        "inf_current",
+        "reference_out_of_reach",
+        "reference_force_megaNewton",
+    ],
 )
 def test_other_inputs_rejections(check, args, reason: str) -> None:
     problem = check(*args, LIMITS)
@@ -94,8 +116,15 @@ def test_the_nodes_fast_checks_agree_with_the_detailed_ones_on_every_topic() -> 
     import numpy as np
 
     from sap_leg.core.config import load_scenario
-    from sap_leg.core.validation import (check_actuator_state, check_currents, check_joint_state, check_reference, check_torque_command,
-                                         check_wrench, values_checks)
+    from sap_leg.core.validation import (
+        check_actuator_state,
+        check_currents,
+        check_joint_state,
+        check_reference,
+        check_torque_command,
+        check_wrench,
+        values_checks,
+    )
 
     limits = load_scenario("stage12").safety
     detailed = {
@@ -106,8 +135,14 @@ def test_the_nodes_fast_checks_agree_with_the_detailed_ones_on_every_topic() -> 
         "reference": lambda x: check_reference(x[2:4], x[4:6], x[6:8], x[8:10], limits),
         "valve_currents": lambda x: check_currents(x[2:4], limits),
     }
-    scale = {"joint_states": [3.2, 3.2, 100, 100, 50, 50], "foot_wrench": [2000, 2000, 2000, 1, 1, 1], "actuator_state": [1e6, 1e6, 50, 50],
-             "torque_command": [100, 100], "reference": [1, 1, 10, 10, 1000, 1000, 2000, 2000], "valve_currents": [0.04, 0.04]}
+    scale = {
+        "joint_states": [3.2, 3.2, 100, 100, 50, 50],
+        "foot_wrench": [2000, 2000, 2000, 1, 1, 1],
+        "actuator_state": [1e6, 1e6, 50, 50],
+        "torque_command": [100, 100],
+        "reference": [1, 1, 10, 10, 1000, 1000, 2000, 2000],
+        "valve_currents": [0.04, 0.04],
+    }
     fast = values_checks(limits)
     rng = np.random.default_rng(3)
     specials = [math.nan, math.inf, -math.inf, 0.0, -0.0]

@@ -16,7 +16,11 @@ def test_unsaturated_current_is_eq7(stage12: Scenario) -> None:
     p = stage12.valve_loop
     tau_d, tau, qd = np.array([1.0, -2.0]), np.array([0.5, -1.0]), np.array([0.3, -0.2])
     current, saturated = ValveLoop(p).currents(tau_d, tau, qd)
-    expected = (p.torque_gain_per_s * (tau_d - tau) + np.asarray(p.actuator_B_hat_per_s) * tau + np.asarray(p.actuator_E_hat_n_m_per_rad) * qd) / np.asarray(p.actuator_G_n_m_per_a_s)
+    expected = (
+        p.torque_gain_per_s * (tau_d - tau)
+        + np.asarray(p.actuator_B_hat_per_s) * tau
+        + np.asarray(p.actuator_E_hat_n_m_per_rad) * qd
+    ) / np.asarray(p.actuator_G_n_m_per_a_s)
     np.testing.assert_allclose(current, expected, rtol=1e-12)
     assert not saturated.any()
 
@@ -55,4 +59,6 @@ def test_unstable_torque_gain_is_refused(stage12: Scenario) -> None:
     with pytest.raises(ConfigError, match=r"valve_loop.yaml: key 'torque_gain_per_s'.*unstable"):
         block_from_mapping(ValveLoopParams, values, "valve_loop.yaml")
     values["torque_gain_per_s"] = 0.99 * bound
-    assert block_from_mapping(ValveLoopParams, values, "valve_loop.yaml").torque_gain_per_s == pytest.approx(0.99 * bound)
+    assert block_from_mapping(ValveLoopParams, values, "valve_loop.yaml").torque_gain_per_s == pytest.approx(
+        0.99 * bound
+    )

@@ -27,7 +27,10 @@ def test_every_type_of_ours_has_its_msg_file() -> None:
 
 def test_rates_on_the_papers_schedule() -> None:
     s = load_scenario("stage12")
-    rates = {t.name: t.rate_hz(s.schedule.tick_s, s.schedule.control_period_ticks, s.graph.diagnostics_period_s) for t in (*TOPICS, DIAGNOSTICS)}
+    rates = {
+        t.name: t.rate_hz(s.schedule.tick_s, s.schedule.control_period_ticks, s.graph.diagnostics_period_s)
+        for t in (*TOPICS, DIAGNOSTICS)
+    }
     assert rates["joint_states"] == pytest.approx(1000.0) and rates["valve_currents"] == pytest.approx(1000.0)
     assert rates["reference"] == pytest.approx(1000.0 / 3) and rates["torque_command"] == pytest.approx(1000.0 / 3)
     assert rates["/diagnostics"] == pytest.approx(1.0)
@@ -61,5 +64,7 @@ def test_the_schedule_takes_its_inputs_from_the_table(block: str) -> None:
 
 
 def test_an_unknown_topic_is_named() -> None:
-    with pytest.raises(KeyError, match="no topic 'joint_state' in the wiring table; expected one of /clock, joint_states"):
+    with pytest.raises(
+        KeyError, match="no topic 'joint_state' in the wiring table; expected one of /clock, joint_states"
+    ):
         topic("joint_state")

@@ -75,10 +75,18 @@ def test_every_parameter_is_read_only_and_every_set_is_refused(ros, params_dir: 
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
-        (lambda text: text.replace("gamma_mass: 2.0", "gamma_mass: -2.0"),
-         r"key 'gamma_mass': value -2.0 is not allowed; expected a number in \[0, 1000\]"),
-        (lambda text: text.replace("gamma_mass: 2.0", "gamma_mass: 2"), r"key 'gamma_mass': value 2 is not allowed.*written with a dot"),
-        (lambda text: "\n".join(line for line in text.splitlines() if "sliding_gain_per_s" not in line), r"missing key 'sliding_gain_per_s'"),
+        (
+            lambda text: text.replace("gamma_mass: 2.0", "gamma_mass: -2.0"),
+            r"key 'gamma_mass': value -2.0 is not allowed; expected a number in \[0, 1000\]",
+        ),
+        (
+            lambda text: text.replace("gamma_mass: 2.0", "gamma_mass: 2"),
+            r"key 'gamma_mass': value 2 is not allowed.*written with a dot",
+        ),
+        (
+            lambda text: "\n".join(line for line in text.splitlines() if "sliding_gain_per_s" not in line),
+            r"missing key 'sliding_gain_per_s'",
+        ),
     ],
     ids=["out_of_range", "integer_for_a_float", "missing"],
 )
@@ -100,7 +108,9 @@ def test_a_bad_params_file_is_reported_against_the_file(ros, params_dir: Path, e
         ("valve_loop", "ValveLoopNode", {"valve_currents"}, {"joint_states", "actuator_state", "torque_command"}),
     ],
 )
-def test_every_node_wires_the_topics_of_the_design(ros, params_dir: Path, module: str, cls: str, publishes: set, subscribes: set) -> None:
+def test_every_node_wires_the_topics_of_the_design(
+    ros, params_dir: Path, module: str, cls: str, publishes: set, subscribes: set
+) -> None:
     import importlib
 
     ros("-r", "__ns:=/sap/leg", "--params-file", str(params_dir / f"{module}.yaml"))

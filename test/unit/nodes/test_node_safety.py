@@ -32,7 +32,9 @@ class FakeClock:
 
 def _sample(tick: int) -> SensorSample:
     s = CORE_SAMPLE
-    return SensorSample(tick, s.q_rad, s.qd_rad_s, s.tau_n_m, s.pressure_pa, s.wrench_raw_n, s.in_contact, s.slipping, s.belt_position_m)
+    return SensorSample(
+        tick, s.q_rad, s.qd_rad_s, s.tau_n_m, s.pressure_pa, s.wrench_raw_n, s.in_contact, s.slipping, s.belt_position_m
+    )
 
 
 def _sensors(tick: int) -> dict[str, bytes]:
@@ -313,13 +315,17 @@ def test_a_message_of_a_foreign_layout_is_read_through_rclpy_and_judged_alike(no
     clock = FakeClock()
     node = nodes("valve_loop", "ValveLoopNode", clock)
     twin = nodes("valve_loop", "ValveLoopNode", clock)
-    out = {"node": _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch),
-           "twin": _capture(twin, "send_i", wire.VALVE_CURRENTS, monkeypatch)}
+    out = {
+        "node": _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch),
+        "twin": _capture(twin, "send_i", wire.VALVE_CURRENTS, monkeypatch),
+    }
     foreign = JointState()
     foreign.header.stamp.sec, foreign.header.stamp.nanosec = 0, 0
     foreign.header.frame_id = "sap_leg_base"
     foreign.name = ["hip", "knee"]
-    foreign.position, foreign.velocity, foreign.effort = (v.tolist() for v in (CORE_SAMPLE.q_rad, CORE_SAMPLE.qd_rad_s, CORE_SAMPLE.tau_n_m))
+    foreign.position, foreign.velocity, foreign.effort = (
+        v.tolist() for v in (CORE_SAMPLE.q_rad, CORE_SAMPLE.qd_rad_s, CORE_SAMPLE.tau_n_m)
+    )
     data = serialize_message(foreign)
     assert wire.JOINT_STATE.decode(data) is None
     for n, js in ((node, data), (twin, _sensors(0)["joint_states"])):

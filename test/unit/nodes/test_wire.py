@@ -73,7 +73,11 @@ def _set(msg, name: str, value) -> None:
         seq.extend([0.0] * (index + 1 - len(seq)))
         seq[index] = value
         kind = type(getattr(msg, name[:-1]))
-        setattr(msg, name[:-1], np.array(seq, dtype=bool if isinstance(value, bool) else float) if kind is np.ndarray else seq)
+        setattr(
+            msg,
+            name[:-1],
+            np.array(seq, dtype=bool if isinstance(value, bool) else float) if kind is np.ndarray else seq,
+        )
     else:
         setattr(msg, name, value)
 
@@ -155,27 +159,72 @@ def test_a_layout_needs_a_name_per_value() -> None:
 
 
 def test_signals_round_trip_through_bytes_exactly() -> None:
-    sample = SensorSample(tick=4321, q_rad=np.array([-2.4812345678901234, 1.5771]), qd_rad_s=np.array([0.1, -0.2]),
-                          tau_n_m=np.array([1.25, -3.5]), pressure_pa=np.array([39808.9, -111464.9]),
-                          wrench_raw_n=np.array([-2.1, 37.26731]), in_contact=True, slipping=False, belt_position_m=-0.4321)
+    sample = SensorSample(
+        tick=4321,
+        q_rad=np.array([-2.4812345678901234, 1.5771]),
+        qd_rad_s=np.array([0.1, -0.2]),
+        tau_n_m=np.array([1.25, -3.5]),
+        pressure_pa=np.array([39808.9, -111464.9]),
+        wrench_raw_n=np.array([-2.1, 37.26731]),
+        in_contact=True,
+        slipping=False,
+        belt_position_m=-0.4321,
+    )
     js, fw, act, contact = wire.encode_sample(sample, TICK_NS)
-    back = wire.sample_of(wire.tick_of_bytes(js, TICK_NS), wire.JOINT_STATE.decode(js), fw=wire.WRENCH.decode(fw),
-                          act=wire.ACTUATOR_STATE.decode(act))
+    back = wire.sample_of(
+        wire.tick_of_bytes(js, TICK_NS),
+        wire.JOINT_STATE.decode(js),
+        fw=wire.WRENCH.decode(fw),
+        act=wire.ACTUATOR_STATE.decode(act),
+    )
     assert back.tick == 4321
     for name in ("q_rad", "qd_rad_s", "tau_n_m", "pressure_pa", "wrench_raw_n"):
         np.testing.assert_array_equal(getattr(back, name), getattr(sample, name), err_msg=name)
     assert wire.CONTACT.decode(contact)[2:] == (True, False, -0.4321)
-    ref = Reference(tick=3003, x_d_m=np.array([0.05, -0.4801]), xd_d_m_s=np.array([-0.1, 1e-4]), xdd_d_m_s2=np.array([0.0, -3e-3]),
-                    f_d_n=np.array([0.1, 5.0]), phase=2, step_index=7, phase_start_s=7.0)
+    ref = Reference(
+        tick=3003,
+        x_d_m=np.array([0.05, -0.4801]),
+        xd_d_m_s=np.array([-0.1, 1e-4]),
+        xdd_d_m_s2=np.array([0.0, -3e-3]),
+        f_d_n=np.array([0.1, 5.0]),
+        phase=2,
+        step_index=7,
+        phase_start_s=7.0,
+    )
     ref_back = wire.reference_of(3003, wire.REFERENCE.decode(wire.encode_reference(ref, TICK_NS)))
     assert (ref_back.phase, ref_back.step_index, ref_back.phase_start_s) == (2, 7, 7.0)
     for name in ("x_d_m", "xd_d_m_s", "xdd_d_m_s2", "f_d_n"):
         np.testing.assert_array_equal(getattr(ref_back, name), getattr(ref, name))
-    ground = GroundEstimate(tick=9, stiffness_hat_n_per_m=33590.4, height_hat_m=-0.47998, force_hat_n=12.5, prediction_error_n=-0.25, active=True)
-    assert wire.GROUND_ESTIMATE.decode(wire.encode_ground_estimate(ground, TICK_NS))[2:] == (33590.4, -0.47998, 12.5, -0.25, True)
+    ground = GroundEstimate(
+        tick=9,
+        stiffness_hat_n_per_m=33590.4,
+        height_hat_m=-0.47998,
+        force_hat_n=12.5,
+        prediction_error_n=-0.25,
+        active=True,
+    )
+    assert wire.GROUND_ESTIMATE.decode(wire.encode_ground_estimate(ground, TICK_NS))[2:] == (
+        33590.4,
+        -0.47998,
+        12.5,
+        -0.25,
+        True,
+    )
     est = ParameterEstimate(tick=6, theta_hat=np.array([0.001, 1.2, 0.007, 0.92]), s_m_s=np.array([1e-3, -2e-3]))
-    assert wire.PARAMETER_ESTIMATE.decode(wire.encode_parameter_estimate(est, TICK_NS))[2:] == (0.001, 1.2, 0.007, 0.92, 1e-3, -2e-3)
-    assert wire.VALVE_CURRENTS.decode(wire.encode_valve_currents(11, [0.02, -0.0031], [True, False], TICK_NS))[2:] == (0.02, -0.0031, True, False)
+    assert wire.PARAMETER_ESTIMATE.decode(wire.encode_parameter_estimate(est, TICK_NS))[2:] == (
+        0.001,
+        1.2,
+        0.007,
+        0.92,
+        1e-3,
+        -2e-3,
+    )
+    assert wire.VALVE_CURRENTS.decode(wire.encode_valve_currents(11, [0.02, -0.0031], [True, False], TICK_NS))[2:] == (
+        0.02,
+        -0.0031,
+        True,
+        False,
+    )
     assert struct.unpack_from("<iI", wire.encode_clock(8001, TICK_NS), 4) == (8, 1_000_000)
 
 

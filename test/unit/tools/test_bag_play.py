@@ -12,8 +12,13 @@ from bagfactory import write_reference_bag
 
 
 def play(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "bag", "play", *args], capture_output=True, text=True,
-                          timeout=120, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "bag", "play", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +67,18 @@ def test_a_malformed_remap(small_bag: Path, remap: str) -> None:
     assert "expected OLD:=NEW" in _one_error_line(play(str(small_bag), "--remap", remap))
 
 
-@pytest.mark.parametrize(("option", "value"), [("-r", "0"), ("-r", "-1"), ("-r", "fast"), ("--clock", "0"), ("--start-offset", "-1"),
-                                               ("--playback-duration", "0"), ("--delay", "nan")])
+@pytest.mark.parametrize(
+    ("option", "value"),
+    [
+        ("-r", "0"),
+        ("-r", "-1"),
+        ("-r", "fast"),
+        ("--clock", "0"),
+        ("--start-offset", "-1"),
+        ("--playback-duration", "0"),
+        ("--delay", "nan"),
+    ],
+)
 def test_bad_numbers(small_bag: Path, option: str, value: str) -> None:
     assert value in _one_error_line(play(str(small_bag), option, value))
 
@@ -72,14 +87,20 @@ def test_a_start_offset_past_the_end(small_bag: Path) -> None:
     assert "past the bag's end" in _one_error_line(play(str(small_bag), "--start-offset", "10"))
 
 
-@pytest.mark.parametrize(("text", "expected"), [
-    ("/sap/leg/joint_states: {reliability: sometimes}", "reliability 'sometimes' is not one of reliable, best_effort"),
-    ("/sap/leg/joint_states: {depth: 0}", "depth 0 is not an integer >= 1"),
-    ("/sap/leg/joint_states: {deadline: {sec: 1, nsec: 0}}", "unsupported QoS setting 'deadline'"),
-    ("joint_states: {depth: 5}", "'joint_states' is not an absolute topic name"),
-    ("[1, 2]", "expected a mapping of topic names"),
-    ("/a: [", "not a YAML file"),
-])
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (
+            "/sap/leg/joint_states: {reliability: sometimes}",
+            "reliability 'sometimes' is not one of reliable, best_effort",
+        ),
+        ("/sap/leg/joint_states: {depth: 0}", "depth 0 is not an integer >= 1"),
+        ("/sap/leg/joint_states: {deadline: {sec: 1, nsec: 0}}", "unsupported QoS setting 'deadline'"),
+        ("joint_states: {depth: 5}", "'joint_states' is not an absolute topic name"),
+        ("[1, 2]", "expected a mapping of topic names"),
+        ("/a: [", "not a YAML file"),
+    ],
+)
 def test_bad_qos_overrides(small_bag: Path, tmp_path: Path, text: str, expected: str) -> None:
     path = tmp_path / "qos.yaml"
     path.write_text(text)
@@ -88,7 +109,9 @@ def test_bad_qos_overrides(small_bag: Path, tmp_path: Path, text: str, expected:
 
 
 def test_a_missing_qos_overrides_file(small_bag: Path, tmp_path: Path) -> None:
-    assert "cannot read the QoS overrides file" in _one_error_line(play(str(small_bag), "--qos-profile-overrides-path", str(tmp_path / "no.yaml")))
+    assert "cannot read the QoS overrides file" in _one_error_line(
+        play(str(small_bag), "--qos-profile-overrides-path", str(tmp_path / "no.yaml"))
+    )
 
 
 def test_a_bag_whose_types_are_not_installed(tmp_path: Path) -> None:
@@ -100,7 +123,9 @@ def test_a_bag_whose_types_are_not_installed(tmp_path: Path) -> None:
     bag = tmp_path / "other"
     with Writer(bag, version=9) as writer:
         conn = writer.add_connection("/thing", "elsewhere_msgs/msg/Thing", typestore=store)
-        writer.write(conn, 1, store.serialize_cdr(store.types["elsewhere_msgs/msg/Thing"](x=1.0), "elsewhere_msgs/msg/Thing"))
+        writer.write(
+            conn, 1, store.serialize_cdr(store.types["elsewhere_msgs/msg/Thing"](x=1.0), "elsewhere_msgs/msg/Thing")
+        )
     result = play(str(bag))
     assert "[play] skipping /thing: type elsewhere_msgs/msg/Thing is not installed here" in result.stderr
     assert "none of the selected topics has a message type installed here" in result.stderr and result.returncode == 2
@@ -117,8 +142,21 @@ def test_recorded_offers_choose_reliability_durability_and_depth() -> None:
         return Qos(QosHistory.KEEP_LAST, depth, reliability, durability, t, t, QosLiveliness.AUTOMATIC, t, False)
 
     agreed = recorded_qos([offer(QosReliability.BEST_EFFORT, QosDurability.TRANSIENT_LOCAL, 5000)] * 2)
-    assert (agreed.reliability, agreed.durability, agreed.depth) == (ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.TRANSIENT_LOCAL, 5000)
-    mixed = recorded_qos([offer(QosReliability.BEST_EFFORT, QosDurability.VOLATILE), offer(QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL)])
-    assert (mixed.reliability, mixed.durability, mixed.depth) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, DEFAULT_DEPTH)
+    assert (agreed.reliability, agreed.durability, agreed.depth) == (
+        ReliabilityPolicy.BEST_EFFORT,
+        DurabilityPolicy.TRANSIENT_LOCAL,
+        5000,
+    )
+    mixed = recorded_qos(
+        [
+            offer(QosReliability.BEST_EFFORT, QosDurability.VOLATILE),
+            offer(QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL),
+        ]
+    )
+    assert (mixed.reliability, mixed.durability, mixed.depth) == (
+        ReliabilityPolicy.RELIABLE,
+        DurabilityPolicy.VOLATILE,
+        DEFAULT_DEPTH,
+    )
     none = recorded_qos([])
     assert (none.reliability, none.durability) == (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)

@@ -48,7 +48,9 @@ def _killed_bag(tmp_path: Path, flush_after: tuple[int, ...], storage: str = "MC
 
 
 def sapleg(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, check=False, timeout=300)
+    return subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, check=False, timeout=300
+    )
 
 
 def _joint_state_ticks(bag: Path) -> list[int]:
@@ -124,7 +126,9 @@ def test_reindex_rewrites_the_bag_closed_and_keeps_every_flushed_message(tmp_pat
     from sap_leg.tools.bag.trace import bag_custom_data
 
     assert bag_custom_data(bag) == {"scenario": "stage12", "mode": "lockstep"}
-    assert {t for t in TOPIC_TYPES} <= {line.split("/sap/leg/")[1].split(" ")[0] for line in info.stdout.splitlines() if "/sap/leg/" in line}
+    assert {t for t in TOPIC_TYPES} <= {
+        line.split("/sap/leg/")[1].split(" ")[0] for line in info.stdout.splitlines() if "/sap/leg/" in line
+    }
 
 
 def test_reindex_refuses_a_closed_bag(tmp_path: Path) -> None:
@@ -134,7 +138,9 @@ def test_reindex_refuses_a_closed_bag(tmp_path: Path) -> None:
     write_reference_bag(bag, seconds=0.05)
     result = sapleg("bag", "reindex", str(bag))
     assert result.returncode == 2
-    assert result.stderr.strip().splitlines() == [f"sapleg bag reindex: error: {bag}: the bag is closed (it has metadata.yaml); nothing to repair"]
+    assert result.stderr.strip().splitlines() == [
+        f"sapleg bag reindex: error: {bag}: the bag is closed (it has metadata.yaml); nothing to repair"
+    ]
 
 
 def test_reindex_of_a_directory_without_storage_files(tmp_path: Path) -> None:
@@ -176,6 +182,11 @@ def test_a_directory_with_bags_below_it_is_not_itself_a_bag(tmp_path: Path) -> N
     (tmp_path / ".parts" / "x_0").mkdir(parents=True)
     (tmp_path / ".parts" / "x_0" / "x_0.mcap").write_bytes(b"\x89MCAP0\r\n")
     assert storage_files(tmp_path) == [tmp_path / ".parts" / "x_0" / "x_0.mcap"] and is_unclosed(tmp_path)
-    result = subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "bag", "info", str(tmp_path / "runs")], capture_output=True,
-                            text=True, timeout=60, check=False)
+    result = subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "bag", "info", str(tmp_path / "runs")],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
     assert result.returncode == 2 and "not a rosbag2 directory (no metadata.yaml)" in result.stderr

@@ -17,7 +17,9 @@ from sap_leg.tools.bag.record import stamp_gaps
 
 
 def sapleg(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, timeout=300, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, timeout=300, check=False
+    )
 
 
 @pytest.fixture(scope="module")
@@ -36,12 +38,16 @@ def test_a_bag_of_the_reference_run_analyses_back_to_its_trace(tmp_path: Path, s
         for name in ("q", "x", "F_e", "i", "theta_hat", "ground_hat", "contact", "phase"):
             np.testing.assert_array_equal(analysed[name], trace[name], err_msg=name)
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
-    assert metrics["samples"] == 3900 and len(metrics["force_err_contact_N"]) == 1  # 3.2-3.8 s: the middle 60% of the first contact
+    assert (
+        metrics["samples"] == 3900 and len(metrics["force_err_contact_N"]) == 1
+    )  # 3.2-3.8 s: the middle 60% of the first contact
 
 
 def test_missing_bag_directory(tmp_path: Path) -> None:
     result = sapleg("analyze", str(tmp_path / "nope"), "--out", str(tmp_path / "out"))
-    assert result.returncode == 2 and result.stderr.strip().splitlines() == [f"sapleg analyze: error: {tmp_path / 'nope'}: no such bag directory"]
+    assert result.returncode == 2 and result.stderr.strip().splitlines() == [
+        f"sapleg analyze: error: {tmp_path / 'nope'}: no such bag directory"
+    ]
 
 
 def test_a_directory_that_is_not_a_bag(tmp_path: Path) -> None:
@@ -92,8 +98,17 @@ def test_a_bag_that_does_not_name_its_scenario(tmp_path: Path, good_bag: tuple[P
 
 def test_report_puts_runs_side_by_side(tmp_path: Path, good_bag: tuple[Path, dict]) -> None:
     for name in ("fixed", "stage12"):
-        assert sapleg("simulate", "--scenario", name, "--duration", "3.6", "--out", str(tmp_path / name)).returncode == 0
-    result = sapleg("report", str(tmp_path / "fixed"), str(tmp_path / "stage12"), str(good_bag[0]), "--out", str(tmp_path / "report"))
+        assert (
+            sapleg("simulate", "--scenario", name, "--duration", "3.6", "--out", str(tmp_path / name)).returncode == 0
+        )
+    result = sapleg(
+        "report",
+        str(tmp_path / "fixed"),
+        str(tmp_path / "stage12"),
+        str(good_bag[0]),
+        "--out",
+        str(tmp_path / "report"),
+    )
     assert result.returncode == 0, result.stderr
     page = (tmp_path / "report" / "report.html").read_text()
     assert page.count("<img") == 5 and "<th>fixed</th>" in page and "<th>good</th>" in page
@@ -108,7 +123,12 @@ def test_report_refuses_a_directory_that_is_no_run(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("stamps", "missing"),
-    [(list(range(0, 1000)), 0), ([s for s in range(1000) if s not in (10, 11, 500)], 3), ([0, 3, 3, 6, 9, 12, 15, 18, 21, 24, 30], 1), ([1, 2, 5], 0)],
+    [
+        (list(range(0, 1000)), 0),
+        ([s for s in range(1000) if s not in (10, 11, 500)], 3),
+        ([0, 3, 3, 6, 9, 12, 15, 18, 21, 24, 30], 1),
+        ([1, 2, 5], 0),
+    ],
 )
 def test_stamp_gaps_counts_missing_periods(stamps: list[int], missing: int) -> None:
     assert stamp_gaps(stamps) == missing

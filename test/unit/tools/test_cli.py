@@ -11,14 +11,27 @@ import numpy as np
 import pytest
 
 METRIC_KEYS = {
-    "scenario", "duration_s", "wall_s", "pos_rms_free_m", "force_err_contact_N", "force_err_last_N", "slip_fraction",
-    "no_contact_fraction", "swing_contact_fraction", "current_saturation_fraction", "theta_hat_final", "theta_true",
-    "ground_hat_final", "ground_true",
+    "scenario",
+    "duration_s",
+    "wall_s",
+    "pos_rms_free_m",
+    "force_err_contact_N",
+    "force_err_last_N",
+    "slip_fraction",
+    "no_contact_fraction",
+    "swing_contact_fraction",
+    "current_saturation_fraction",
+    "theta_hat_final",
+    "theta_true",
+    "ground_hat_final",
+    "ground_true",
 }
 
 
 def sapleg(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, timeout=300, check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", *args], capture_output=True, text=True, timeout=300, check=False
+    )
 
 
 def test_simulate_writes_metrics_trace_and_figures(tmp_path: Path) -> None:
@@ -27,7 +40,10 @@ def test_simulate_writes_metrics_trace_and_figures(tmp_path: Path) -> None:
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert METRIC_KEYS <= set(metrics)
     assert metrics["duration_s"] == 3.5 and metrics["scenario"] == "stage12"
-    assert set(metrics["ground_true"]) == {"K_e", "K_e_eff", "y_e"} and set(metrics["ground_hat_final"]) == {"K_e", "y_e"}
+    assert set(metrics["ground_true"]) == {"K_e", "K_e_eff", "y_e"} and set(metrics["ground_hat_final"]) == {
+        "K_e",
+        "y_e",
+    }
     trace = np.load(tmp_path / "trace.npz")
     assert trace["t"].shape == (3500,) and trace["q"].shape == (3500, 2)
     for name in ("position", "force", "slip", "actuators", "robot_parameters", "ground_parameters", "path"):
@@ -61,7 +77,14 @@ def test_bad_duration_exits_2(duration: str) -> None:
 def test_launch_output_gives_the_pids_up_to_the_connected_line() -> None:
     from sap_leg.tools.graph.launch_output import read_until_connected
 
-    lines = iter(["started recorder pid 11\n", "started plant pid 12\n", "graph connected (lockstep, namespace /sap/leg)\n", "later\n"])
+    lines = iter(
+        [
+            "started recorder pid 11\n",
+            "started plant pid 12\n",
+            "graph connected (lockstep, namespace /sap/leg)\n",
+            "later\n",
+        ]
+    )
     seen: list[str] = []
     assert read_until_connected(lines, seen) == {"recorder": 11, "plant": 12}
     assert seen[-1].startswith("graph connected") and next(lines) == "later\n"  # nothing read past it

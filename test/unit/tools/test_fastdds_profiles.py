@@ -8,8 +8,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[3]
 NS = "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}"
-TRANSPORT_TAGS = {"transport_descriptors", "userTransports", "useBuiltinTransports", "metatrafficUnicastLocatorList",
-                  "initialPeersList"}
+TRANSPORT_TAGS = {
+    "transport_descriptors",
+    "userTransports",
+    "useBuiltinTransports",
+    "metatrafficUnicastLocatorList",
+    "initialPeersList",
+}
 
 
 def _tree(name: str) -> ET.Element:
@@ -18,7 +23,9 @@ def _tree(name: str) -> ET.Element:
 
 def _without_transports(element: ET.Element) -> tuple:
     """The element as nested tuples (tag, text, children), transport settings left out."""
-    children = tuple(_without_transports(child) for child in element if child.tag.removeprefix(NS) not in TRANSPORT_TAGS)
+    children = tuple(
+        _without_transports(child) for child in element if child.tag.removeprefix(NS) not in TRANSPORT_TAGS
+    )
     return element.tag, (element.text or "").strip(), tuple(sorted(element.attrib.items())), children
 
 
@@ -33,7 +40,9 @@ def test_the_loopback_profile_has_only_udp_on_127_0_0_1_and_no_multicast() -> No
     assert [a.text for a in descriptors[0].findall(f"{NS}interfaceWhiteList/{NS}address")] == ["127.0.0.1"]
     rtps = root.find(f"{NS}participant/{NS}rtps")
     assert rtps.findtext(f"{NS}useBuiltinTransports") == "false"  # no SHM, no default UDP on every interface
-    assert [t.text for t in rtps.findall(f"{NS}userTransports/{NS}transport_id")] == [descriptors[0].findtext(f"{NS}transport_id")]
+    assert [t.text for t in rtps.findall(f"{NS}userTransports/{NS}transport_id")] == [
+        descriptors[0].findtext(f"{NS}transport_id")
+    ]
     builtin = rtps.find(f"{NS}builtin")
     assert builtin.find(f"{NS}metatrafficMulticastLocatorList") is None
     for tag in ("metatrafficUnicastLocatorList", "initialPeersList"):

@@ -73,7 +73,12 @@ def test_every_plotted_path_is_a_field_of_its_topic() -> None:
 def test_the_panels_a_reader_of_the_paper_wants_are_there() -> None:
     paths = set(_paths())
     assert {"/studio_script/force.F_ey", "/sap/leg/reference.force[1]"} <= paths  # F_ey vs F_dy
-    assert {"/studio_script/foot.x", "/studio_script/foot.y", "/sap/leg/reference.position[0]", "/sap/leg/reference.position[1]"} <= paths
+    assert {
+        "/studio_script/foot.x",
+        "/studio_script/foot.y",
+        "/sap/leg/reference.position[0]",
+        "/sap/leg/reference.position[1]",
+    } <= paths
     assert {"/sap/leg/valve_currents.current[0]", "/sap/leg/valve_currents.current[1]"} <= paths
     assert {"/sap/leg/ground_estimate.height", "/studio_script/foot.y_e_true"} <= paths
     assert {f"/sap/leg/parameter_estimate.theta_hat[{i}]" for i in range(4)} <= paths
@@ -100,14 +105,19 @@ def test_the_scripts_formulas_are_the_cores() -> None:
     scripts run in Foxglove, not here)."""
     scripts = _scripts()
     foot = scripts["/studio_script/foot"][1]
-    assert "x: L1 * Math.cos(q1) + L2 * Math.cos(q1 + q2)" in foot and "y: L1 * Math.sin(q1) + L2 * Math.sin(q1 + q2)" in foot
+    assert (
+        "x: L1 * Math.cos(q1) + L2 * Math.cos(q1 + q2)" in foot
+        and "y: L1 * Math.sin(q1) + L2 * Math.sin(q1 + q2)" in foot
+    )
     import numpy as np
 
     from sap_leg.core.impedance import tare_wrench
     from sap_leg.core.leg import fk_scalar
 
     q1, q2 = -1.2, 0.7
-    assert fk_scalar(q1, q2, 0.3, 0.3) == pytest.approx((0.3 * np.cos(q1) + 0.3 * np.cos(q1 + q2), 0.3 * np.sin(q1) + 0.3 * np.sin(q1 + q2)))
+    assert fk_scalar(q1, q2, 0.3, 0.3) == pytest.approx(
+        (0.3 * np.cos(q1) + 0.3 * np.cos(q1 + q2), 0.3 * np.sin(q1) + 0.3 * np.sin(q1 + q2))
+    )
     force = scripts["/studio_script/force"][1]
     assert "F_ey: event.message.wrench.force.y + PAD_MASS_KG * GRAVITY_M_S2" in force
     assert tare_wrench(np.array([0.0, -2.0]), 0.25, 9.81)[1] == pytest.approx(-2.0 + 0.25 * 9.81)

@@ -8,9 +8,19 @@ from pathlib import Path
 
 
 def record(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", *args], capture_output=True, text=True,
-                          timeout=120, check=False, env={"ROS_DOMAIN_ID": "231", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                                                         "PATH": "/usr/bin:/bin", "HOME": str(Path.home())})
+    return subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+        env={
+            "ROS_DOMAIN_ID": "231",
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+            "PATH": "/usr/bin:/bin",
+            "HOME": str(Path.home()),
+        },
+    )
 
 
 def test_an_existing_output_directory_is_not_overwritten(tmp_path: Path) -> None:

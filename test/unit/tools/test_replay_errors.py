@@ -14,8 +14,13 @@ from sap_leg.core.config import ConfigError, load_scenario, with_settings
 
 
 def replay(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "replay", *args], capture_output=True, text=True, timeout=120,
-                          check=False)
+    return subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "replay", *args],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
 
 
 def _one_error_line(result: subprocess.CompletedProcess[str]) -> str:
@@ -54,27 +59,36 @@ def test_a_bag_that_does_not_name_its_scenario(tmp_path: Path) -> None:
 
     with Writer(tmp_path / "bag", version=9):
         pass
-    assert "does not name its scenario; give --scenario" in _one_error_line(replay(str(tmp_path / "bag"), "--node", "valve_loop"))
+    assert "does not name its scenario; give --scenario" in _one_error_line(
+        replay(str(tmp_path / "bag"), "--node", "valve_loop")
+    )
 
 
-@pytest.mark.parametrize(("setting", "expected"), [
-    ("controller.gamma_mass", "expected block.key=VALUE"),
-    ("gamma_mass=4", "expected block.key=VALUE"),
-    ("pilot.gamma_mass=4", "unknown block 'pilot'"),
-    ("controller.gamma=4", "unknown key 'controller.gamma'"),
-    ("controller.gamma_mass=-4", "--set (controller): key 'gamma_mass': value -4 is not allowed"),
-])
+@pytest.mark.parametrize(
+    ("setting", "expected"),
+    [
+        ("controller.gamma_mass", "expected block.key=VALUE"),
+        ("gamma_mass=4", "expected block.key=VALUE"),
+        ("pilot.gamma_mass=4", "unknown block 'pilot'"),
+        ("controller.gamma=4", "unknown key 'controller.gamma'"),
+        ("controller.gamma_mass=-4", "--set (controller): key 'gamma_mass': value -4 is not allowed"),
+    ],
+)
 def test_a_bad_setting(bag_without_reference: Path, setting: str, expected: str) -> None:
     assert expected in _one_error_line(replay(str(bag_without_reference), "--node", "controller", "--set", setting))
 
 
 def test_a_negative_tolerance(bag_without_reference: Path) -> None:
-    assert "--tolerance -1.0 is not allowed" in _one_error_line(replay(str(bag_without_reference), "--node", "controller", "--tolerance", "-1"))
+    assert "--tolerance -1.0 is not allowed" in _one_error_line(
+        replay(str(bag_without_reference), "--node", "controller", "--tolerance", "-1")
+    )
 
 
 def test_settings_change_only_their_keys() -> None:
     base = load_scenario("stage12")
-    changed = with_settings(base, ["controller.gamma_mass=4.0", "coordinator.gamma_e=[20, 20]", "plant.ground_height_m=-0.45"])
+    changed = with_settings(
+        base, ["controller.gamma_mass=4.0", "coordinator.gamma_e=[20, 20]", "plant.ground_height_m=-0.45"]
+    )
     assert changed.controller.gamma_mass == 4.0 and changed.coordinator.gamma_e == (20.0, 20.0)
     assert changed.plant.ground_height_m == -0.45
     assert changed.controller.gamma_inertia == base.controller.gamma_inertia and changed.valve_loop == base.valve_loop

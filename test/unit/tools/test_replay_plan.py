@@ -24,12 +24,17 @@ def recorded() -> dict[str, dict[int, bytes]]:
 
 
 @pytest.mark.parametrize("lag", [0, 1, 4])
-def test_the_valve_loop_gets_each_tick_s_sample_and_each_command_once_when_first_needed(recorded: dict, lag: int) -> None:
+def test_the_valve_loop_gets_each_tick_s_sample_and_each_command_once_when_first_needed(
+    recorded: dict, lag: int
+) -> None:
     schedule = Schedule(tick_s=1e-3, control_period_ticks=3, torque_command_lag_ticks=lag)
     plan, substituted = feed_plan(schedule, "valve_loop", list(range(lag, 30)), recorded, TICK_NS)
     assert substituted == {}
     for tick, messages in plan:
-        expected = [("joint_states", recorded["joint_states"][tick]), ("actuator_state", recorded["actuator_state"][tick])]
+        expected = [
+            ("joint_states", recorded["joint_states"][tick]),
+            ("actuator_state", recorded["actuator_state"][tick]),
+        ]
         source = schedule.torque_command_source(tick)
         if tick == lag or (tick - lag) % 3 == 0:  # a new command becomes due
             expected.append(("torque_command", recorded["torque_command"][source]))
@@ -51,7 +56,11 @@ def test_a_missing_input_is_the_last_one_restamped_and_counted(recorded: dict) -
     plan, substituted = feed_plan(schedule, "controller", [0, 3, 6, 9], lacking, TICK_NS)
     assert substituted == {"reference": 1}
     sent = dict(plan[2][1])["reference"]
-    assert wire.tick_of_bytes(sent, TICK_NS) == 6 and sent[:4] == recorded["reference"][3][:4] and sent[12:] == recorded["reference"][3][12:]
+    assert (
+        wire.tick_of_bytes(sent, TICK_NS) == 6
+        and sent[:4] == recorded["reference"][3][:4]
+        and sent[12:] == recorded["reference"][3][12:]
+    )
     assert dict(plan[3][1])["reference"] == recorded["reference"][9]
 
 

@@ -21,7 +21,10 @@ def _spec(tmp_path: Path, text: str) -> Path:
 
 
 def test_a_grid_times_seeds_and_random_draws(tmp_path: Path) -> None:
-    spec = load_spec(_spec(tmp_path, """
+    spec = load_spec(
+        _spec(
+            tmp_path,
+            """
 scenario: stage12
 duration_s: 2
 seeds: 3
@@ -32,9 +35,16 @@ random:
   samples: 4
   plant.ground_height_m: {uniform: [-0.49, -0.47]}
   controller.gamma_mass: {log_uniform: [0.5, 8.0]}
-"""))
+""",
+        )
+    )
     assert len(spec.runs) == 2 * 3 * 4 * 3 and spec.duration_s == 2.0
-    assert spec.keys == ["plant.velocity_noise_rad_s", "plant.force_noise_n", "plant.ground_height_m", "controller.gamma_mass"]
+    assert spec.keys == [
+        "plant.velocity_noise_rad_s",
+        "plant.force_noise_n",
+        "plant.ground_height_m",
+        "controller.gamma_mass",
+    ]
     assert len({r.run_id for r in spec.runs}) == len(spec.runs)
     heights = {dict(r.values)["plant.ground_height_m"] for r in spec.runs}
     gains = [dict(r.values)["controller.gamma_mass"] for r in spec.runs]
@@ -48,27 +58,48 @@ def test_seed_lists_and_no_grid(tmp_path: Path) -> None:
     assert [r.seed for r in spec.runs] == [4, 7] and all(r.settings == () for r in spec.runs)
 
 
-@pytest.mark.parametrize(("text", "expected"), [
-    ("scenario: stage12\nbogus: 1\n", "unknown key 'bogus'"),
-    ("duration_s: 2\n", "key 'scenario' is required"),
-    ("scenario: nope\n", "scenario: "),
-    ("scenario: stage12\nduration_s: 0\n", "duration_s: 0 is not allowed"),
-    ("scenario: stage12\nseeds: 0\n", "seeds: 0 is not allowed"),
-    ("scenario: stage12\nseeds: [1, -2]\n", "seeds: [1, -2] is not allowed"),
-    ("scenario: stage12\ngrid: {plant.force_noise_n: 0.3}\n", "grid.plant.force_noise_n: expected a non-empty list"),
-    ("scenario: stage12\ngrid: {plant.nope: [1]}\n", "unknown key 'plant.nope'"),
-    ("scenario: stage12\ngrid: {pilot.x: [1]}\n", "unknown block 'pilot'"),
-    ("scenario: stage12\ngrid: {plant.force_noise_n: [0.3, -1.0]}\n", "key 'force_noise_n': value -1.0 is not allowed"),
-    ("scenario: stage12\ngrid: {plant.noise_seed: [1, 2]}\n", "plant.noise_seed: set by seeds"),
-    ("scenario: stage12\nrandom: {plant.force_noise_n: {uniform: [0, 1]}}\n", "random.samples: None is not allowed"),
-    ("scenario: stage12\nrandom: {samples: 3, plant.force_noise_n: {gauss: [0, 1]}}\n", "random.plant.force_noise_n: expected one of"),
-    ("scenario: stage12\nrandom: {samples: 3, plant.force_noise_n: {uniform: [1, 0]}}\n", "uniform needs lo < hi"),
-    ("scenario: stage12\nrandom: {samples: 3, plant.force_noise_n: {normal: [0, 0]}}\n", "normal needs sigma > 0"),
-    ("scenario: stage12\nrandom: {samples: 3, plant.force_noise_n: {log_uniform: [0, 1]}}\n", "log_uniform needs 0 < lo < hi"),
-    ("scenario: stage12\nrandom: {samples: 3}\n", "random: no block.key to draw"),
-    ("scenario: stage12\ngrid: {plant.force_noise_n: [0.1]}\nrandom: {samples: 2, plant.force_noise_n: {uniform: [0, 1]}}\n", "also in grid"),
-    ("[1, 2]\n", "expected a mapping"),
-])
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("scenario: stage12\nbogus: 1\n", "unknown key 'bogus'"),
+        ("duration_s: 2\n", "key 'scenario' is required"),
+        ("scenario: nope\n", "scenario: "),
+        ("scenario: stage12\nduration_s: 0\n", "duration_s: 0 is not allowed"),
+        ("scenario: stage12\nseeds: 0\n", "seeds: 0 is not allowed"),
+        ("scenario: stage12\nseeds: [1, -2]\n", "seeds: [1, -2] is not allowed"),
+        (
+            "scenario: stage12\ngrid: {plant.force_noise_n: 0.3}\n",
+            "grid.plant.force_noise_n: expected a non-empty list",
+        ),
+        ("scenario: stage12\ngrid: {plant.nope: [1]}\n", "unknown key 'plant.nope'"),
+        ("scenario: stage12\ngrid: {pilot.x: [1]}\n", "unknown block 'pilot'"),
+        (
+            "scenario: stage12\ngrid: {plant.force_noise_n: [0.3, -1.0]}\n",
+            "key 'force_noise_n': value -1.0 is not allowed",
+        ),
+        ("scenario: stage12\ngrid: {plant.noise_seed: [1, 2]}\n", "plant.noise_seed: set by seeds"),
+        (
+            "scenario: stage12\nrandom: {plant.force_noise_n: {uniform: [0, 1]}}\n",
+            "random.samples: None is not allowed",
+        ),
+        (
+            "scenario: stage12\nrandom: {samples: 3, plant.force_noise_n: {gauss: [0, 1]}}\n",
+            "random.plant.force_noise_n: expected one of",
+        ),
+        ("scenario: stage12\nrandom: {samples: 3, plant.force_noise_n: {uniform: [1, 0]}}\n", "uniform needs lo < hi"),
+        ("scenario: stage12\nrandom: {samples: 3, plant.force_noise_n: {normal: [0, 0]}}\n", "normal needs sigma > 0"),
+        (
+            "scenario: stage12\nrandom: {samples: 3, plant.force_noise_n: {log_uniform: [0, 1]}}\n",
+            "log_uniform needs 0 < lo < hi",
+        ),
+        ("scenario: stage12\nrandom: {samples: 3}\n", "random: no block.key to draw"),
+        (
+            "scenario: stage12\ngrid: {plant.force_noise_n: [0.1]}\nrandom: {samples: 2, plant.force_noise_n: {uniform: [0, 1]}}\n",
+            "also in grid",
+        ),
+        ("[1, 2]\n", "expected a mapping"),
+    ],
+)
 def test_a_bad_spec_names_its_key(tmp_path: Path, text: str, expected: str) -> None:
     path = _spec(tmp_path, text)
     with pytest.raises(SpecError) as err:
@@ -78,8 +109,13 @@ def test_a_bad_spec_names_its_key(tmp_path: Path, text: str, expected: str) -> N
 
 def test_the_command_exits_2_with_the_line_before_any_worker_starts(tmp_path: Path) -> None:
     path = _spec(tmp_path, "scenario: stage12\ngrid: {plant.force_noise_n: [0.3, -1.0]}\n")
-    result = subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "sweep", str(path), "--out", str(tmp_path / "out")],
-                            capture_output=True, text=True, timeout=120, check=False)
+    result = subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "sweep", str(path), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1 and "force_noise_n" in result.stderr
     assert not (tmp_path / "out").exists()
 

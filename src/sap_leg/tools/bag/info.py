@@ -51,7 +51,9 @@ def bag_info(bag: Path, shown_as: Path | None = None) -> int:
             lines = []
             for topic, meta in sorted(reader.topics.items()):
                 rate = meta.msgcount / duration_s if duration_s > 0 else float("nan")
-                lines.append(f"Topic: {topic} | Type: {meta.msgtype} | Count: {meta.msgcount} | Rate: {rate:.1f} Hz | Serialization Format: cdr")
+                lines.append(
+                    f"Topic: {topic} | Type: {meta.msgtype} | Count: {meta.msgcount} | Rate: {rate:.1f} Hz | Serialization Format: cdr"
+                )
             print("Topic information: " + ("\n                   ".join(lines) if lines else "(none)"))
     except Exception as exc:  # rosbags raises several reader errors for damaged files
         print(f"sapleg bag info: error: {read_error(shown_as or bag, exc)}", file=sys.stderr)

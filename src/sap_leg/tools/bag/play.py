@@ -91,11 +91,21 @@ def qos_overrides(path: Path) -> dict[str, Any]:
     if not isinstance(data, dict):
         raise PlayError(f"{path}: expected a mapping of topic names to QoS settings")
     choices = {
-        "history": {"keep_last": HistoryPolicy.KEEP_LAST, "keep_all": HistoryPolicy.KEEP_ALL, "system_default": HistoryPolicy.SYSTEM_DEFAULT},
-        "reliability": {"reliable": ReliabilityPolicy.RELIABLE, "best_effort": ReliabilityPolicy.BEST_EFFORT,
-                        "system_default": ReliabilityPolicy.SYSTEM_DEFAULT},
-        "durability": {"volatile": DurabilityPolicy.VOLATILE, "transient_local": DurabilityPolicy.TRANSIENT_LOCAL,
-                       "system_default": DurabilityPolicy.SYSTEM_DEFAULT},
+        "history": {
+            "keep_last": HistoryPolicy.KEEP_LAST,
+            "keep_all": HistoryPolicy.KEEP_ALL,
+            "system_default": HistoryPolicy.SYSTEM_DEFAULT,
+        },
+        "reliability": {
+            "reliable": ReliabilityPolicy.RELIABLE,
+            "best_effort": ReliabilityPolicy.BEST_EFFORT,
+            "system_default": ReliabilityPolicy.SYSTEM_DEFAULT,
+        },
+        "durability": {
+            "volatile": DurabilityPolicy.VOLATILE,
+            "transient_local": DurabilityPolicy.TRANSIENT_LOCAL,
+            "system_default": DurabilityPolicy.SYSTEM_DEFAULT,
+        },
     }
     out = {}
     for topic, settings in data.items():
@@ -105,7 +115,9 @@ def qos_overrides(path: Path) -> dict[str, Any]:
             raise PlayError(f"{path}: {topic}: expected a mapping of QoS settings")
         unknown = sorted(set(settings) - _QOS_KEYS)
         if unknown:
-            raise PlayError(f"{path}: {topic}: unsupported QoS setting {unknown[0]!r}; allowed: {', '.join(sorted(_QOS_KEYS))}")
+            raise PlayError(
+                f"{path}: {topic}: unsupported QoS setting {unknown[0]!r}; allowed: {', '.join(sorted(_QOS_KEYS))}"
+            )
         profile = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEFAULT_DEPTH)
         for key, value in settings.items():
             if key == "depth":
@@ -127,16 +139,24 @@ def recorded_qos(offered: list[Any]) -> Any:
     largest depth offered (at least DEFAULT_DEPTH)."""
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-    profile = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=DEFAULT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+    profile = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=DEFAULT_DEPTH,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
     if not offered:
         return profile
     reliabilities = {q.reliability.value for q in offered}
     durabilities = {q.durability.value for q in offered}
     if len(reliabilities) == 1 and reliabilities.pop() in (1, 2):
-        profile.reliability = ReliabilityPolicy.RELIABLE if offered[0].reliability.value == 1 else ReliabilityPolicy.BEST_EFFORT
+        profile.reliability = (
+            ReliabilityPolicy.RELIABLE if offered[0].reliability.value == 1 else ReliabilityPolicy.BEST_EFFORT
+        )
     if len(durabilities) == 1 and durabilities.pop() in (1, 2):
-        profile.durability = DurabilityPolicy.TRANSIENT_LOCAL if offered[0].durability.value == 1 else DurabilityPolicy.VOLATILE
+        profile.durability = (
+            DurabilityPolicy.TRANSIENT_LOCAL if offered[0].durability.value == 1 else DurabilityPolicy.VOLATILE
+        )
     profile.depth = max([DEFAULT_DEPTH, *(int(q.depth) for q in offered)])
     return profile
 
@@ -227,7 +247,9 @@ def _selected(reader: Any, options: PlayOptions) -> list[Any]:
             continue
         out.append(connection)
     if not out:
-        raise PlayError(f"{options.bag}: no topic left to play (--topics / -x selected none of {', '.join(present) or 'none'})")
+        raise PlayError(
+            f"{options.bag}: no topic left to play (--topics / -x selected none of {', '.join(present) or 'none'})"
+        )
     return out
 
 
@@ -246,13 +268,19 @@ def play(options: PlayOptions, out: Any = sys.stderr) -> PlayResult:
             try:
                 classes[connection.topic] = message_class(connection.msgtype)
             except (ImportError, AttributeError, ValueError):
-                print(f"[play] skipping {connection.topic}: type {connection.msgtype} is not installed here", file=out, flush=True)
+                print(
+                    f"[play] skipping {connection.topic}: type {connection.msgtype} is not installed here",
+                    file=out,
+                    flush=True,
+                )
         connections = [c for c in connections if c.topic in classes]
         if not connections:
             raise PlayError(f"{bag}: none of the selected topics has a message type installed here")
         start_ns = reader.start_time + int(round(options.start_offset_s * 1e9))
         if start_ns >= reader.end_time + 1 and options.start_offset_s > 0:
-            raise PlayError(f"--start-offset {options.start_offset_s:g} s is past the bag's end ({(reader.end_time - reader.start_time) / 1e9:.3f} s)")
+            raise PlayError(
+                f"--start-offset {options.start_offset_s:g} s is past the bag's end ({(reader.end_time - reader.start_time) / 1e9:.3f} s)"
+            )
         stop_ns = None if options.duration_s is None else start_ns + int(round(options.duration_s * 1e9))
         bag_has_clock = any(c.topic == "/clock" for c in connections)
         return _play(options, reader, connections, classes, overrides, start_ns, stop_ns, bag_has_clock, out)
@@ -260,8 +288,17 @@ def play(options: PlayOptions, out: Any = sys.stderr) -> PlayResult:
         reader.close()
 
 
-def _play(options: PlayOptions, reader: Any, connections: list[Any], classes: dict[str, Any], overrides: dict[str, Any],
-          start_ns: int, stop_ns: int | None, bag_has_clock: bool, out: Any) -> PlayResult:
+def _play(
+    options: PlayOptions,
+    reader: Any,
+    connections: list[Any],
+    classes: dict[str, Any],
+    overrides: dict[str, Any],
+    start_ns: int,
+    stop_ns: int | None,
+    bag_has_clock: bool,
+    out: Any,
+) -> PlayResult:
     """Publish the selected messages (see :func:`play`)."""
     import rclpy
     from rclpy.duration import Duration
@@ -292,7 +329,9 @@ def _play(options: PlayOptions, reader: Any, connections: list[Any], classes: di
         publishers[name] = node.create_publisher(classes[connection.topic], name, qos)
     clock_pub = None
     if options.clock_hz is not None and not bag_has_clock:
-        clock_pub = node.create_publisher(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        clock_pub = node.create_publisher(
+            Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+        )
     elif options.clock_hz is not None:
         print("[play] the bag holds /clock: playing its recorded clock (no /clock of our own)", file=out, flush=True)
 
@@ -301,6 +340,7 @@ def _play(options: PlayOptions, reader: Any, connections: list[Any], classes: di
             response.success = bool(action())
             response.message = "paused" if controls.paused else "playing"
             return response
+
         return handle
 
     node.create_service(Trigger, "~/pause", service(lambda: controls.set_paused(True) or True))
@@ -322,7 +362,7 @@ def _play(options: PlayOptions, reader: Any, connections: list[Any], classes: di
     keyboard = _Keyboard(controls)
     counts = {name: 0 for name in publishers}
     lateness: list[float] = []
-    span_ns = (min(reader.end_time, stop_ns or reader.end_time) - start_ns)
+    span_ns = min(reader.end_time, stop_ns or reader.end_time) - start_ns
     total_s = max(0.0, span_ns / 1e9)
     started = time.monotonic()
     try:
@@ -332,7 +372,9 @@ def _play(options: PlayOptions, reader: Any, connections: list[Any], classes: di
                 time.sleep(IDLE_SLICE_S)
         if options.delay_s > 0:
             _sleep_until(time.monotonic() + options.delay_s, controls)
-        state = _Clocked(rate=options.rate, clock_pub=clock_pub, clock_hz=options.clock_hz or CLOCK_DEFAULT_HZ, clock_class=Clock)
+        state = _Clocked(
+            rate=options.rate, clock_pub=clock_pub, clock_hz=options.clock_hz or CLOCK_DEFAULT_HZ, clock_class=Clock
+        )
         progress = _Progress(out, total_s, options.progress)
         while not controls.stop:
             state.restart(time.monotonic(), start_ns)
@@ -360,8 +402,13 @@ def _play(options: PlayOptions, reader: Any, connections: list[Any], classes: di
                 pub.wait_for_all_acked(Duration(seconds=1))
         node.destroy_node()
         rclpy.try_shutdown()
-    return PlayResult(counts=counts, wall_s=time.monotonic() - started, bag_span_s=total_s, lateness_s=lateness,
-                      interrupted=interrupted["flag"])
+    return PlayResult(
+        counts=counts,
+        wall_s=time.monotonic() - started,
+        bag_span_s=total_s,
+        lateness_s=lateness,
+        interrupted=interrupted["flag"],
+    )
 
 
 @dataclass

@@ -77,8 +77,14 @@ class SplitWriter:
     every FLUSH_PERIOD_S the pending data is written out: rosbags 0.11.9's MCAP writer would otherwise
     keep up to 1 MiB (~1.5 s of the graph) in memory, its sqlite3 writer everything until close."""
 
-    def __init__(self, output: Path, plugin: Any, split_s: float | None, custom_data: dict[str, str],
-                 flush_period_s: float = FLUSH_PERIOD_S) -> None:
+    def __init__(
+        self,
+        output: Path,
+        plugin: Any,
+        split_s: float | None,
+        custom_data: dict[str, str],
+        flush_period_s: float = FLUSH_PERIOD_S,
+    ) -> None:
         self.output = output
         self.flush_period_s = flush_period_s
         self.plugin = plugin
@@ -90,8 +96,12 @@ class SplitWriter:
         self.marker = output / MARKER
         import yaml
 
-        self.marker.write_text(yaml.safe_dump({"storage": getattr(plugin, "name", str(plugin)).lower(), "custom_data": custom_data}, sort_keys=False),
-                               encoding="utf-8")
+        self.marker.write_text(
+            yaml.safe_dump(
+                {"storage": getattr(plugin, "name", str(plugin)).lower(), "custom_data": custom_data}, sort_keys=False
+            ),
+            encoding="utf-8",
+        )
         self.parts_dir = output / ".parts"
         self.parts: list[Path] = []
         self.topics: list[tuple[str, str, Any, tuple[Any, ...]]] = []
@@ -108,7 +118,9 @@ class SplitWriter:
         for key, value in self.custom_data.items():
             self.writer.set_custom_data(key, value)
         for topic, msgtype, store, qos in self.topics:
-            self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store, offered_qos_profiles=qos)
+            self.connections[topic] = self.writer.add_connection(
+                topic, msgtype, typestore=store, offered_qos_profiles=qos
+            )
         self.part_started = time.monotonic()
         self.flushed = time.monotonic()
 
@@ -127,7 +139,9 @@ class SplitWriter:
         """Start recording ``topic`` (in this part and the following ones); ``offered_qos``: its
         publishers' QoS (rosbags Qos), stored as metadata offered_qos_profiles (what bag play offers)."""
         self.topics.append((topic, msgtype, store, offered_qos))
-        self.connections[topic] = self.writer.add_connection(topic, msgtype, typestore=store, offered_qos_profiles=offered_qos)
+        self.connections[topic] = self.writer.add_connection(
+            topic, msgtype, typestore=store, offered_qos_profiles=offered_qos
+        )
 
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
         """Write one serialized message, opening the next part when the split time has passed."""
@@ -154,7 +168,11 @@ class SplitWriter:
         shutil.rmtree(self.parts_dir)
         combined = dict(infos[0])
         starts = [i["starting_time"]["nanoseconds_since_epoch"] for i in infos if i["message_count"]]
-        ends = [i["starting_time"]["nanoseconds_since_epoch"] + i["duration"]["nanoseconds"] for i in infos if i["message_count"]]
+        ends = [
+            i["starting_time"]["nanoseconds_since_epoch"] + i["duration"]["nanoseconds"]
+            for i in infos
+            if i["message_count"]
+        ]
         start = min(starts) if starts else infos[0]["starting_time"]["nanoseconds_since_epoch"]
         combined["starting_time"] = {"nanoseconds_since_epoch": start}
         combined["duration"] = {"nanoseconds": (max(ends) - start) if ends else 0}
@@ -226,7 +244,9 @@ def record(options: RecordOptions) -> int:
             writer.add_topic(topic, msgtype, store, tuple(bag_qos(info.qos_profile) for info in publishers))
             counts[topic], stamps[topic] = 0, []
             stamped[topic] = _starts_with_stamp(store, msgtype)
-            subscriptions[topic] = node.create_subscription(message_class(msgtype), topic, _ignore, matched_qos(node, topic, READER_DEPTH), raw=True)
+            subscriptions[topic] = node.create_subscription(
+                message_class(msgtype), topic, _ignore, matched_qos(node, topic, READER_DEPTH), raw=True
+            )
 
     def drain(cutoff_ns: int | None) -> int:
         """Take everything pending; write what was received up to ``cutoff_ns`` (all: None), in order."""
@@ -289,9 +309,14 @@ def bag_qos(profile: Any) -> Any:
         return QosTime(*divmod(int(duration.nanoseconds), 1_000_000_000))
 
     return Qos(
-        history=QosHistory(int(profile.history)), depth=int(profile.depth), reliability=QosReliability(int(profile.reliability)),
-        durability=QosDurability(int(profile.durability)), deadline=time_of(profile.deadline), lifespan=time_of(profile.lifespan),
-        liveliness=QosLiveliness(int(profile.liveliness)), liveliness_lease_duration=time_of(profile.liveliness_lease_duration),
+        history=QosHistory(int(profile.history)),
+        depth=int(profile.depth),
+        reliability=QosReliability(int(profile.reliability)),
+        durability=QosDurability(int(profile.durability)),
+        deadline=time_of(profile.deadline),
+        lifespan=time_of(profile.lifespan),
+        liveliness=QosLiveliness(int(profile.liveliness)),
+        liveliness_lease_duration=time_of(profile.liveliness_lease_duration),
         avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions),
     )
 

@@ -21,7 +21,16 @@ from typing import Any
 
 import yaml
 
-__all__ = ["MARKER", "BagRepairError", "Recovered", "is_unclosed", "marker_custom_data", "recover", "reindex", "storage_files"]
+__all__ = [
+    "MARKER",
+    "BagRepairError",
+    "Recovered",
+    "is_unclosed",
+    "marker_custom_data",
+    "recover",
+    "reindex",
+    "storage_files",
+]
 
 MARKER = ".sapleg-recording.yaml"
 _MAGIC = b"\x89MCAP0\r\n"
@@ -76,14 +85,18 @@ def _string(buf: bytes, at: int) -> tuple[str, int]:
     return buf[at + 4 : at + 4 + n].decode("utf-8"), at + 4 + n
 
 
-def _chunk_messages(body: bytes, channels: dict[int, tuple[str, str]], schemas: dict[int, str]) -> Iterator[tuple[str, str, int, bytes]]:
+def _chunk_messages(
+    body: bytes, channels: dict[int, tuple[str, str]], schemas: dict[int, str]
+) -> Iterator[tuple[str, str, int, bytes]]:
     """Messages of one MCAP chunk record body (schemas and channels inside it are registered)."""
     _, _, uncompressed_size, _ = struct.unpack_from("<QQQI", body, 0)
     compression, at = _string(body, 28)
     (size,) = struct.unpack_from("<Q", body, at)
     records = body[at + 8 : at + 8 + size]
     if compression:
-        raise BagRepairError(f"chunk compression '{compression}' is not supported by the repair (the recorder writes none)")
+        raise BagRepairError(
+            f"chunk compression '{compression}' is not supported by the repair (the recorder writes none)"
+        )
     if len(records) != uncompressed_size:
         raise BagRepairError("a chunk's records do not have the size its header gives")
     pos = 0
@@ -154,7 +167,9 @@ def recover(bag: Path, out: Path) -> Recovered:
         raise BagRepairError(f"{bag}: no .mcap or .db3 file to recover")
     found = Recovered(custom=marker_custom_data(bag), storage="sqlite3" if files[0].suffix == ".db3" else "mcap")
     store = typestore()
-    writer = Writer(out, version=9, storage_plugin=StoragePlugin.SQLITE3 if found.storage == "sqlite3" else StoragePlugin.MCAP)
+    writer = Writer(
+        out, version=9, storage_plugin=StoragePlugin.SQLITE3 if found.storage == "sqlite3" else StoragePlugin.MCAP
+    )
     writer.open()
     connections: dict[str, Any] = {}
     try:

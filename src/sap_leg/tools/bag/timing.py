@@ -56,7 +56,9 @@ def _stamps_and_times(bag: Path, topic: str, tick_ns: int) -> tuple[np.ndarray, 
     return ticks, times, [raw for raw, _ in rows]
 
 
-def realtime_figures(bag: Path, duration_s: float, *, namespace: str = "/sap/leg", tick_s: float = 1e-3) -> RealtimeFigures:
+def realtime_figures(
+    bag: Path, duration_s: float, *, namespace: str = "/sap/leg", tick_s: float = 1e-3
+) -> RealtimeFigures:
     """The figures of a realtime run of ``duration_s`` recorded in ``bag``."""
     tick_ns = int(round(tick_s * 1e9))
     window = (int(round(1.0 / tick_s)), int(round((duration_s - 1.0) / tick_s)))
@@ -78,7 +80,11 @@ def realtime_figures(bag: Path, duration_s: float, *, namespace: str = "/sap/leg
     first_seen: dict[int, float] = {}
     for tick, t in zip(js_ticks[in_js].tolist(), js_times[in_js].tolist()):
         first_seen.setdefault(tick, t)
-    latency = [t - first_seen[tick] for tick, t in zip(vc_ticks[in_vc].tolist(), vc_times[in_vc].tolist()) if tick in first_seen]
+    latency = [
+        t - first_seen[tick]
+        for tick, t in zip(vc_ticks[in_vc].tolist(), vc_times[in_vc].tolist())
+        if tick in first_seen
+    ]
     if latency:
         ms = np.array(latency) * 1e3
         out.latency_ms = (float(np.percentile(ms, 50)), float(np.percentile(ms, 99)))

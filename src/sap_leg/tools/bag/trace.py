@@ -94,7 +94,9 @@ def _progress(done: int, total: int) -> None:
 
     width = 40
     filled = int(width * done / total) if total else width
-    sys.stderr.write(f"\ranalysing [{'#' * filled}{'.' * (width - filled)}] {100 * done / max(total, 1):5.1f}% ({done}/{total} messages)")
+    sys.stderr.write(
+        f"\ranalysing [{'#' * filled}{'.' * (width - filled)}] {100 * done / max(total, 1):5.1f}% ({done}/{total} messages)"
+    )
     if done >= total:
         sys.stderr.write("\n")
     sys.stderr.flush()
@@ -130,7 +132,9 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
             present = {c.topic for c in reader.connections}
             missing = [topic for topic in names if topic not in present]
             if missing:
-                raise BagError(f"{bag}: the bag has no {', '.join(missing)}; record the graph's namespace ({namespace})")
+                raise BagError(
+                    f"{bag}: the bag has no {', '.join(missing)}; record the graph's namespace ({namespace})"
+                )
             connections = [c for c in reader.connections if c.topic in names]
             total = sum(c.msgcount for c in connections)
             show = total > PROGRESS_MIN_MESSAGES
@@ -144,16 +148,29 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
         raise
     except Exception as exc:  # rosbags raises several reader errors for damaged files
         raise read_error(bag, exc) from None
-    ticks = np.array(sorted(set(msgs["joint_states"]) & set(msgs["foot_wrench"]) & set(msgs["actuator_state"]) & set(msgs["contact"])), dtype=np.int64)
+    ticks = np.array(
+        sorted(
+            set(msgs["joint_states"]) & set(msgs["foot_wrench"]) & set(msgs["actuator_state"]) & set(msgs["contact"])
+        ),
+        dtype=np.int64,
+    )
     if ticks.size == 0:
         raise BagError(f"{bag}: no tick has all of {', '.join(SENSOR_TOPICS)}")
     recorder = TraceRecorder.for_plant(len(ticks), scenario.schedule.tick_s, scenario.plant)
     held = {name: _held(msgs[name], ticks) for name in HELD_TOPICS}
     for i, tick in enumerate(ticks):
-        if any(held[name][i] is None for name in ("reference", "ground_estimate", "parameter_estimate", "valve_currents")):
+        if any(
+            held[name][i] is None for name in ("reference", "ground_estimate", "parameter_estimate", "valve_currents")
+        ):
             continue  # before the first control tick's outputs
         k = int(tick)
-        sample = sample_from_msgs(msgs["joint_states"][k], msgs["foot_wrench"][k], msgs["actuator_state"][k], msgs["contact"][k], tick_ns=tick_ns)
+        sample = sample_from_msgs(
+            msgs["joint_states"][k],
+            msgs["foot_wrench"][k],
+            msgs["actuator_state"][k],
+            msgs["contact"][k],
+            tick_ns=tick_ns,
+        )
         command = held["torque_command"][i]
         recorder.add(
             sample,

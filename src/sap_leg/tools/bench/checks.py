@@ -74,8 +74,13 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             count += 1
         return count
 
-    results: dict[str, list[float]] = {"take, rclpy (no gid)": [], "take, rcl via ctypes (gid)": [],
-                                       "publisher filter, owner": [], "publisher filter, intruder": [], "stamp check": []}
+    results: dict[str, list[float]] = {
+        "take, rclpy (no gid)": [],
+        "take, rcl via ctypes (gid)": [],
+        "publisher filter, owner": [],
+        "publisher filter, intruder": [],
+        "stamp check": [],
+    }
     owner, foreign = b"o" * 16, b"f" * 16
     expected = {"joint_states": "/sap/leg/plant"}
     for _ in range(args.rounds):
@@ -101,8 +106,9 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     print(f"per message, median of {args.rounds} rounds of {n} (us):")
     for label, values in results.items():
         print(f"  {label:<30} {statistics.median(values):6.2f}")
-    extra = statistics.median(results["take, rcl via ctypes (gid)"]) - statistics.median(results["take, rclpy (no gid)"])
+    extra = statistics.median(results["take, rcl via ctypes (gid)"]) - statistics.median(
+        results["take, rclpy (no gid)"]
+    )
     checks = extra + statistics.median(results["publisher filter, owner"]) + statistics.median(results["stamp check"])
     print(f"  {'closed graph (take extra + filter + stamp)':<30} {checks:6.2f}")
     return 0
-

@@ -30,11 +30,32 @@ __all__ = ["main"]
 ROOT = checkout_root()
 
 
-def _launch(run_dir: Path, bag: Path, env: dict[str, str], duration_s: float) -> tuple[subprocess.Popen, dict[str, int]]:
+def _launch(
+    run_dir: Path, bag: Path, env: dict[str, str], duration_s: float
+) -> tuple[subprocess.Popen, dict[str, int]]:
     proc = subprocess.Popen(
-        ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration", str(duration_s),
-         "--keep-going", "--rt-priority", "20", "--run-dir", str(run_dir), "--record", str(bag)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+        [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--mode",
+            "realtime",
+            "--duration",
+            str(duration_s),
+            "--keep-going",
+            "--rt-priority",
+            "20",
+            "--run-dir",
+            str(run_dir),
+            "--record",
+            str(bag),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
     )
     return proc, read_until_connected(proc.stdout)
 
@@ -70,12 +91,20 @@ def _controller_run(work: Path, env: dict[str, str]) -> dict[str, float]:
             break
     if noticed is None or not hint:
         proc.kill()
-        raise RuntimeError(f"launch_graph.sh did not {'name the killed controller' if noticed is None else 'print the restart line'}; "
-                           f"see {run_dir / 'logs'}")
+        raise RuntimeError(
+            f"launch_graph.sh did not {'name the killed controller' if noticed is None else 'print the restart line'}; "
+            f"see {run_dir / 'logs'}"
+        )
     time.sleep(0.5)
     log = work / "controller2.log"
     with log.open("w") as out:
-        restarted = subprocess.Popen(["bash", str(ROOT / hint[0]), *hint[1:]], stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        restarted = subprocess.Popen(
+            ["bash", str(ROOT / hint[0]), *hint[1:]],
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            env=env,
+            start_new_session=True,
+        )
     proc.communicate(timeout=120)
     os.killpg(restarted.pid, signal.SIGINT)
     restarted.wait(timeout=30)
@@ -131,4 +160,3 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     for key, values in results.items():
         print(f"  {key}: {statistics.median(values):.3f} (min {min(values):.3f}, max {max(values):.3f})")
     return 0
-

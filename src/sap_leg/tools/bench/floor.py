@@ -39,12 +39,28 @@ _STAMP = struct.Struct("<iI")
 
 def _types() -> dict[str, type]:
     from geometry_msgs.msg import WrenchStamped
-    from sap_leg_interfaces.msg import ActuatorState, Contact, GroundEstimate, ParameterEstimate, Reference, TorqueCommand, ValveCurrents
+    from sap_leg_interfaces.msg import (
+        ActuatorState,
+        Contact,
+        GroundEstimate,
+        ParameterEstimate,
+        Reference,
+        TorqueCommand,
+        ValveCurrents,
+    )
     from sensor_msgs.msg import JointState
 
-    return {"joint_states": JointState, "foot_wrench": WrenchStamped, "actuator_state": ActuatorState, "contact": Contact,
-            "valve_currents": ValveCurrents, "torque_command": TorqueCommand, "reference": Reference, "ground_estimate": GroundEstimate,
-            "parameter_estimate": ParameterEstimate}
+    return {
+        "joint_states": JointState,
+        "foot_wrench": WrenchStamped,
+        "actuator_state": ActuatorState,
+        "contact": Contact,
+        "valve_currents": ValveCurrents,
+        "torque_command": TorqueCommand,
+        "reference": Reference,
+        "ground_estimate": GroundEstimate,
+        "parameter_estimate": ParameterEstimate,
+    }
 
 
 def _payload(topic: str) -> bytearray:
@@ -54,8 +70,14 @@ def _payload(topic: str) -> bytearray:
 
     layout = LAYOUTS[next(spec.type_name for spec in TOPICS if spec.name == topic)]
     flags = ("in_contact", "slipping", "saturated", "active")
-    return bytearray(layout.encode(*(False if n.startswith(flags) else 0 if n in ("sec", "nanosec", "phase", "step_index") else 0.0
-                                     for n in layout.names)))
+    return bytearray(
+        layout.encode(
+            *(
+                False if n.startswith(flags) else 0 if n in ("sec", "nanosec", "phase", "step_index") else 0.0
+                for n in layout.names
+            )
+        )
+    )
 
 
 def _stamped(buffer: bytearray, tick: int) -> bytes:
@@ -88,7 +110,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     for topic in inputs:
         types[topic].__class__.__import_type_support__()
         subs[topic] = _rclpy.Subscription(node.handle, types[topic], topic, reader_qos.get_c_qos_profile())
-    pubs = {topic: node.create_publisher(types[topic], topic, writer_qos).handle.publish_raw for topic in OUTPUTS.get(role, ())}
+    pubs = {
+        topic: node.create_publisher(types[topic], topic, writer_qos).handle.publish_raw
+        for topic in OUTPUTS.get(role, ())
+    }
     payloads = {topic: _payload(topic) for topic in OUTPUTS.get(role, ())}
     wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, node.context.handle)
     while not all(h.get_publisher_count() for h in subs.values()):
@@ -128,4 +153,3 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     node.destroy_node()
     rclpy.shutdown()
     return 0
-

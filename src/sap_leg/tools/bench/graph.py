@@ -45,7 +45,7 @@ __all__ = ["graph_env", "main"]
 
 ROOT = checkout_root()
 TCK = os.sysconf("SC_CLK_TCK")
-PING_PONG = r'''
+PING_PONG = r"""
 import sys, time, rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -77,7 +77,7 @@ else:
     import numpy as np
     r = np.array(rtt) * 1e3
     print(f"{len(r)} {np.percentile(r, 50):.3f} {np.percentile(r, 99):.3f}")
-'''
+"""
 
 
 def graph_env(domain: int, extra: dict[str, str] | None = None) -> dict[str, str]:
@@ -107,23 +107,42 @@ def _cpu_s(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / TCK
 
 
-def _launch(variant: Variant, mode: str, duration: float, rt: int, work: Path, domain: int, *, cpu_window: bool) -> dict[str, Any]:
+def _launch(
+    variant: Variant, mode: str, duration: float, rt: int, work: Path, domain: int, *, cpu_window: bool
+) -> dict[str, Any]:
     """Run launch_graph.sh once, recorded; its wall time, the processes' steady CPU (cores), the bag."""
     from sap_leg.tools.graph.launch_output import read_until_connected
 
     tag = f"{variant.name}-{mode}-{rt}"
     run_dir, bag = work / f"{tag}-run", work / f"{tag}-bag"
     env = graph_env(domain, {"PYTHONPATH": variant.pythonpath} if variant.pythonpath else None)
-    cmd = ["bash", str(variant.root / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", mode, "--duration", str(duration),
-           "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", str(rt), *variant.args]
+    cmd = [
+        "bash",
+        str(variant.root / "scripts" / "launch_graph.sh"),
+        "--scenario",
+        "stage12",
+        "--mode",
+        mode,
+        "--duration",
+        str(duration),
+        "--record",
+        str(bag),
+        "--run-dir",
+        str(run_dir),
+        "--rt-priority",
+        str(rt),
+        *variant.args,
+    ]
     start = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     pids = read_until_connected(proc.stdout)
     connected = time.monotonic()
     rest: list[str] = []
     errs: list[str] = []
-    readers = [threading.Thread(target=lambda: rest.extend(proc.stdout), daemon=True),  # one reader per pipe,
-               threading.Thread(target=lambda: errs.extend(proc.stderr), daemon=True)]  # neither fills up
+    readers = [
+        threading.Thread(target=lambda: rest.extend(proc.stdout), daemon=True),  # one reader per pipe,
+        threading.Thread(target=lambda: errs.extend(proc.stderr), daemon=True),
+    ]  # neither fills up
     for reader in readers:
         reader.start()
     cores: dict[str, float] = {}
@@ -144,8 +163,12 @@ def _launch(variant: Variant, mode: str, duration: float, rt: int, work: Path, d
 
 def _analysis(bag: Path, work: Path) -> dict[str, float]:
     out = work / (bag.name + "-analysis")
-    subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(bag), "--out", str(out)], check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(bag), "--out", str(out)],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     metrics = json.loads((out / "metrics.json").read_text())
     nan = float("nan")  # a metric the run gives no window for is null in metrics.json
     pos, force = metrics.get("pos_rms_free_m"), metrics.get("force_err_last_N")
@@ -160,7 +183,11 @@ def _reference_metrics(duration_s: float) -> dict[str, float]:
     scenario = load_scenario("stage12")
     result = simulate(scenario=scenario, duration_s=duration_s)
     m = scenario_metrics(result.trace, scenario, duration_s=duration_s, wall_s=result.wall_s)
-    return {"pos_rms_free_mm": 1e3 * m["pos_rms_free_m"], "force_err_last_n": m["force_err_last_N"], "q": result.trace["q"]}
+    return {
+        "pos_rms_free_mm": 1e3 * m["pos_rms_free_m"],
+        "force_err_last_n": m["force_err_last_N"],
+        "q": result.trace["q"],
+    }
 
 
 def _realtime_row(variant: Variant, rt: int, args: argparse.Namespace, work: Path) -> dict[str, Any]:
@@ -194,7 +221,14 @@ def _ping_pong(domain: int, n: int = 5000) -> tuple[float, float]:
     env = graph_env(domain)
     echo = subprocess.Popen([sys.executable, "-c", PING_PONG, "echo", str(n)], env=env)
     try:
-        out = subprocess.run([sys.executable, "-c", PING_PONG, "ping", str(n)], env=env, capture_output=True, text=True, check=True, timeout=120)
+        out = subprocess.run(
+            [sys.executable, "-c", PING_PONG, "ping", str(n)],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=120,
+        )
     finally:
         echo.kill()
         echo.wait()
@@ -207,10 +241,22 @@ def _floor(domain: int, seconds: float = 10.0) -> dict[str, float]:
     from sap_leg.tools.bench.floor import ROLES
 
     # the graph's transport (scripts/discovery.sh for LOCALHOST): UDP on 127.0.0.1, no shared memory
-    env = graph_env(domain, {"FASTRTPS_DEFAULT_PROFILES_FILE": str(ROOT / "config" / "fastdds_loopback.xml"),
-                             "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"})
-    procs = {role: subprocess.Popen([sys.executable, "-m", "sap_leg.tools.cli", "bench", "floor", role, str(seconds)], env=env,
-                                    stdout=subprocess.PIPE, text=True) for role in ROLES}
+    env = graph_env(
+        domain,
+        {
+            "FASTRTPS_DEFAULT_PROFILES_FILE": str(ROOT / "config" / "fastdds_loopback.xml"),
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT",
+        },
+    )
+    procs = {
+        role: subprocess.Popen(
+            [sys.executable, "-m", "sap_leg.tools.cli", "bench", "floor", role, str(seconds)],
+            env=env,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for role in ROLES
+    }
     try:
         for proc in procs.values():
             proc.stdout.readline()  # "[role] matched"
@@ -230,17 +276,45 @@ def _tools_beside(args: argparse.Namespace, work: Path) -> dict[str, Any]:
 
     env = graph_env(args.domain)
     duration = 20.0
-    proc = subprocess.Popen(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime", "--duration",
-                             str(duration), "--record", str(work / "beside-bag"), "--run-dir", str(work / "beside-run")],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    proc = subprocess.Popen(
+        [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--mode",
+            "realtime",
+            "--duration",
+            str(duration),
+            "--record",
+            str(work / "beside-bag"),
+            "--run-dir",
+            str(work / "beside-run"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        env=env,
+    )
     read_until_connected(proc.stdout)
     sapleg = [sys.executable, "-m", "sap_leg.tools.cli"]
-    recorder = subprocess.Popen([*sapleg, "bag", "record", "-o", str(work / "second-bag"), "-e", "^/sap/leg/"], env=env,
-                                stdout=subprocess.PIPE, text=True)
-    hz = subprocess.run([*sapleg, "topic", "hz", "/sap/leg/joint_states", "--duration", "6", "--window", "3000"], env=env,
-                        capture_output=True, text=True, timeout=60)
+    recorder = subprocess.Popen(
+        [*sapleg, "bag", "record", "-o", str(work / "second-bag"), "-e", "^/sap/leg/"],
+        env=env,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    hz = subprocess.run(
+        [*sapleg, "topic", "hz", "/sap/leg/joint_states", "--duration", "6", "--window", "3000"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     started = time.monotonic()
-    echo = subprocess.run([*sapleg, "topic", "echo", "/sap/leg/reference", "--once"], env=env, capture_output=True, text=True, timeout=60)
+    echo = subprocess.run(
+        [*sapleg, "topic", "echo", "/sap/leg/reference", "--once"], env=env, capture_output=True, text=True, timeout=60
+    )
     echo_s = time.monotonic() - started
     proc.wait(timeout=duration + 60)
     recorder.send_signal(2)
@@ -249,11 +323,19 @@ def _tools_beside(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     # the plant publishes its four topics at every tick: a gap in their stamps is a message lost (the
     # others have gaps of their own, e.g. no parameter_estimate while the controller is in its safe state)
     plant_topics = [f"/sap/leg/{t}:" for t in ("joint_states", "foot_wrench", "actuator_state", "contact")]
-    missing = sum(int(line.split("(")[1].split()[0]) for line in log.splitlines()
-                  if "missing by their stamps" in line and any(t in line for t in plant_topics))
+    missing = sum(
+        int(line.split("(")[1].split()[0])
+        for line in log.splitlines()
+        if "missing by their stamps" in line and any(t in line for t in plant_topics)
+    )
     total = sum(int(line.split(": ")[1].split()[0]) for line in log.splitlines() if line.startswith("[record]   "))
-    return {"hz": rates[-1] if rates else float("nan"), "echo_ok": echo.returncode == 0 and "phase:" in echo.stdout, "echo_s": echo_s,
-            "recorded": total, "missing": missing}
+    return {
+        "hz": rates[-1] if rates else float("nan"),
+        "echo_ok": echo.returncode == 0 and "phase:" in echo.stdout,
+        "echo_s": echo_s,
+        "recorded": total,
+        "missing": missing,
+    }
 
 
 def _joins(variant: Variant, args: argparse.Namespace, work: Path, joins: int = 5) -> dict[str, Any]:
@@ -270,9 +352,27 @@ def _joins(variant: Variant, args: argparse.Namespace, work: Path, joins: int = 
     bag, run_dir = work / f"{tag}-bag", work / f"{tag}-run"
     env = graph_env(args.domain, {"PYTHONPATH": variant.pythonpath} if variant.pythonpath else None)
     duration = 3.0 + 3.5 * joins + 2.0
-    proc = subprocess.Popen(["bash", str(variant.root / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime",
-                             "--duration", str(duration), "--record", str(bag), "--run-dir", str(run_dir), *variant.args],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env)
+    proc = subprocess.Popen(
+        [
+            "bash",
+            str(variant.root / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--mode",
+            "realtime",
+            "--duration",
+            str(duration),
+            "--record",
+            str(bag),
+            "--run-dir",
+            str(run_dir),
+            *variant.args,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        env=env,
+    )
     read_until_connected(proc.stdout)
     drain = threading.Thread(target=lambda: proc.stdout.read(), daemon=True)
     drain.start()
@@ -282,8 +382,12 @@ def _joins(variant: Variant, args: argparse.Namespace, work: Path, joins: int = 
     starts = []
     for _ in range(joins):
         starts.append(time.time())
-        echo = subprocess.Popen([sys.executable, "-m", "sap_leg.tools.cli", "topic", "echo", "/sap/leg/valve_currents"], env=tool_env,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        echo = subprocess.Popen(
+            [sys.executable, "-m", "sap_leg.tools.cli", "topic", "echo", "/sap/leg/valve_currents"],
+            env=tool_env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         time.sleep(2.0)
         echo.send_signal(2)
         echo.wait(timeout=30)
@@ -302,43 +406,69 @@ def _joins(variant: Variant, args: argparse.Namespace, work: Path, joins: int = 
         per_join.append(float(gaps[inside].max()) if inside.any() else float("nan"))
     settled = at > received[0] + 2.0
     summaries = read_summaries(run_dir / "logs")
-    return {"per_join_ms": [1e3 * g for g in per_join], "elsewhere_ms": 1e3 * float(gaps[settled & ~near].max()),
-            "valve_stale": summaries.get("valve_loop", {}).get("stale_inputs"), "valve_rejected": summaries.get("valve_loop", {}).get("rejected_messages")}
+    return {
+        "per_join_ms": [1e3 * g for g in per_join],
+        "elsewhere_ms": 1e3 * float(gaps[settled & ~near].max()),
+        "valve_stale": summaries.get("valve_loop", {}).get("stale_inputs"),
+        "valve_rejected": summaries.get("valve_loop", {}).get("rejected_messages"),
+    }
 
 
 def _before_variant(rev: str, work: Path) -> Variant:
     """The graph of git revision ``rev``, in a worktree that uses this venv (its own Python code first)."""
     tree = work / "before"
-    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev], check=True, capture_output=True)
+    subprocess.run(
+        ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(tree), rev], check=True, capture_output=True
+    )
     (tree / ".venv").symlink_to(ROOT / ".venv")
     env = graph_env(0, {"PYTHONPATH": str(tree / "src")})
-    subprocess.run([sys.executable, "-c", "from sap_leg.core.config import load_scenario; from sap_leg.core.reference_run import warm_up; "
-                    "warm_up(load_scenario('stage12'))"], env=env, check=True)  # its numba kernels compiled before it is timed
+    subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from sap_leg.core.config import load_scenario; from sap_leg.core.reference_run import warm_up; "
+            "warm_up(load_scenario('stage12'))",
+        ],
+        env=env,
+        check=True,
+    )  # its numba kernels compiled before it is timed
     return Variant(f"before ({rev})", tree, pythonpath=str(tree / "src"))
 
 
 def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict[str, float]) -> None:
-    print(f"\nrealtime stage12, recorded; targets: rates within 1% of nominal, >= 99.5% answered, <= 0.5% twice, latency p99 <= 1.0 ms "
-          f"(p50 <= 0.5), no all-zero currents, graph + recorder <= 0.8 core; reference run pos_rms_free "
-          f"{reference['pos_rms_free_mm']:.2f} mm, force_err_last {reference['force_err_last_n']:.2f} N")
-    head = (f"  {'variant':<24}{'priority':>9}{'js Hz':>8}{'vc Hz':>8}{'tc Hz':>7}{'ref Hz':>7}{'answered':>9}{'twice':>7}"
-            f"{'lat p50':>8}{'p99 ms':>7}{'zeros':>6}{'cores':>6}{'pos mm':>7}{'F_err N':>8}  CPU per process")
+    print(
+        f"\nrealtime stage12, recorded; targets: rates within 1% of nominal, >= 99.5% answered, <= 0.5% twice, latency p99 <= 1.0 ms "
+        f"(p50 <= 0.5), no all-zero currents, graph + recorder <= 0.8 core; reference run pos_rms_free "
+        f"{reference['pos_rms_free_mm']:.2f} mm, force_err_last {reference['force_err_last_n']:.2f} N"
+    )
+    head = (
+        f"  {'variant':<24}{'priority':>9}{'js Hz':>8}{'vc Hz':>8}{'tc Hz':>7}{'ref Hz':>7}{'answered':>9}{'twice':>7}"
+        f"{'lat p50':>8}{'p99 ms':>7}{'zeros':>6}{'cores':>6}{'pos mm':>7}{'F_err N':>8}  CPU per process"
+    )
     print(head)
     for name, rt, row in rows:
         f, a, cores = row["figures"], row["analysis"], row["run"]["cores"]
         r = f.rates_hz
-        print(f"  {name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}{r.get('joint_states', 0):>8.1f}{r.get('valve_currents', 0):>8.1f}"
-              f"{r.get('torque_command', 0):>7.1f}{r.get('reference', 0):>7.1f}{100 * f.answered:>8.2f}%{100 * f.answered_twice:>6.2f}%"
-              f"{f.latency_ms[0]:>8.2f}{f.latency_ms[1]:>7.2f}{f.zero_currents:>6}{sum(cores.values()):>6.2f}{a['pos_rms_free_mm']:>7.2f}"
-              f"{a['force_err_last_n']:>8.2f}  " + ", ".join(f"{n} {c:.2f}" for n, c in cores.items()))
+        print(
+            f"  {name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}{r.get('joint_states', 0):>8.1f}{r.get('valve_currents', 0):>8.1f}"
+            f"{r.get('torque_command', 0):>7.1f}{r.get('reference', 0):>7.1f}{100 * f.answered:>8.2f}%{100 * f.answered_twice:>6.2f}%"
+            f"{f.latency_ms[0]:>8.2f}{f.latency_ms[1]:>7.2f}{f.zero_currents:>6}{sum(cores.values()):>6.2f}{a['pos_rms_free_mm']:>7.2f}"
+            f"{a['force_err_last_n']:>8.2f}  " + ", ".join(f"{n} {c:.2f}" for n, c in cores.items())
+        )
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=14.0, help="realtime run length (s of graph time)")
-    parser.add_argument("--before", metavar="REV", help="also measure the graph of this git revision (e.g. the commit before the change)")
-    parser.add_argument("--priorities", default="0,20", help="realtime priorities to run: 0 (normal) and/or SCHED_FIFO levels")
+    parser.add_argument(
+        "--before",
+        metavar="REV",
+        help="also measure the graph of this git revision (e.g. the commit before the change)",
+    )
+    parser.add_argument(
+        "--priorities", default="0,20", help="realtime priorities to run: 0 (normal) and/or SCHED_FIFO levels"
+    )
     parser.add_argument("--runs", type=int, default=1, help="realtime runs of each variant and priority")
     parser.add_argument("--no-tools", action="store_true", help="skip the tools-beside-the-graph measurement")
     parser.add_argument("--domain", type=int, default=77)
@@ -353,7 +483,12 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         if args.before:
             variants.insert(0, _before_variant(args.before, work))
         try:
-            rows = [(v.name, rt, _realtime_row(v, rt, args, work)) for _ in range(args.runs) for v in variants for rt in priorities]
+            rows = [
+                (v.name, rt, _realtime_row(v, rt, args, work))
+                for _ in range(args.runs)
+                for v in variants
+                for rt in priorities
+            ]
             _print_realtime(rows, reference)
             if args.runs > 1:
                 print("  medians:")
@@ -363,31 +498,52 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                         cores = statistics.median(sum(r["run"]["cores"].values()) for r in mine)
                         p99 = statistics.median(r["figures"].latency_ms[1] for r in mine)
                         zeros = statistics.median(r["figures"].zero_currents for r in mine)
-                        print(f"  {v.name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}  cores {cores:.2f}, latency p99 {p99:.2f} ms, zeros {zeros:g}")
-            print("\nlockstep stage12 8 s, recorded; target: launch_graph.sh <= 10 s with start-up, equal to the reference run")
+                        print(
+                            f"  {v.name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}  cores {cores:.2f}, latency p99 {p99:.2f} ms, zeros {zeros:g}"
+                        )
+            print(
+                "\nlockstep stage12 8 s, recorded; target: launch_graph.sh <= 10 s with start-up, equal to the reference run"
+            )
             for v in variants:
                 row = _lockstep_row(v, work, args, q_ref)
-                print(f"  {v.name:<24} launch_graph.sh {row['wall_s']:.1f} s, run {row['run_wall_s']:.2f} s, {row['ticks']} ticks, "
-                      f"max |q - q_ref| {row['max_dq']:.3g} rad")
+                print(
+                    f"  {v.name:<24} launch_graph.sh {row['wall_s']:.1f} s, run {row['run_wall_s']:.2f} s, {row['ticks']} ticks, "
+                    f"max |q - q_ref| {row['max_dq']:.3g} rad"
+                )
             # the composed graph is one process on the same transport: not measured again
             joined = [] if args.no_tools else [(v, _joins(v, args, work)) for v in variants if not v.args]
         finally:
             if args.before:
-                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(work / "before")], check=False, capture_output=True)
+                subprocess.run(
+                    ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(work / "before")],
+                    check=False,
+                    capture_output=True,
+                )
         p50, p99 = _ping_pong(args.domain)
         floor = _floor(args.domain)
-        print(f"\nfloor: bare rclpy 1 kHz ping-pong between two processes (EventsExecutor): round trip p50 {p50:.3f} ms, p99 {p99:.3f} ms")
-        print(f"floor: the graph's messages and wake-ups with no work, one process per node (sap_leg.tools.bench.floor): "
-              f"{sum(floor.values()):.2f} cores (" + ", ".join(f"{n} {c:.2f}" for n, c in floor.items()) + ")")
+        print(
+            f"\nfloor: bare rclpy 1 kHz ping-pong between two processes (EventsExecutor): round trip p50 {p50:.3f} ms, p99 {p99:.3f} ms"
+        )
+        print(
+            f"floor: the graph's messages and wake-ups with no work, one process per node (sap_leg.tools.bench.floor): "
+            f"{sum(floor.values()):.2f} cores (" + ", ".join(f"{n} {c:.2f}" for n, c in floor.items()) + ")"
+        )
         if not args.no_tools:
-            print("\na tool joins a normal-priority realtime graph 5 times (sapleg topic echo, 2 s each): largest gap in the "
-                  "recorded joint_states within 3 s of each join")
+            print(
+                "\na tool joins a normal-priority realtime graph 5 times (sapleg topic echo, 2 s each): largest gap in the "
+                "recorded joint_states within 3 s of each join"
+            )
             for v, j in joined:
-                print(f"  {v.name:<24} joins: " + ", ".join(f"{g:.1f}" for g in j["per_join_ms"]) + f" ms; elsewhere at most "
-                      f"{j['elsewhere_ms']:.1f} ms; valve loop safe-state periods {j['valve_stale']}, rejected {j['valve_rejected']}")
+                print(
+                    f"  {v.name:<24} joins: "
+                    + ", ".join(f"{g:.1f}" for g in j["per_join_ms"])
+                    + f" ms; elsewhere at most "
+                    f"{j['elsewhere_ms']:.1f} ms; valve loop safe-state periods {j['valve_stale']}, rejected {j['valve_rejected']}"
+                )
             t = _tools_beside(args, work)
-            print(f"\ntools beside a normal-priority realtime graph (one process per node): topic hz {t['hz']:.1f} Hz "
-                  f"({100 * (t['hz'] / 1000.0 - 1):+.2f}%, target within 2%); topic echo --once {'answered' if t['echo_ok'] else 'FAILED'} "
-                  f"in {t['echo_s']:.1f} s; a second bag record: {t['recorded']} messages, {t['missing']} of the plant's missing by their stamps")
+            print(
+                f"\ntools beside a normal-priority realtime graph (one process per node): topic hz {t['hz']:.1f} Hz "
+                f"({100 * (t['hz'] / 1000.0 - 1):+.2f}%, target within 2%); topic echo --once {'answered' if t['echo_ok'] else 'FAILED'} "
+                f"in {t['echo_s']:.1f} s; a second bag record: {t['recorded']} messages, {t['missing']} of the plant's missing by their stamps"
+            )
     return 0
-

@@ -41,8 +41,25 @@ def _env(domain: int) -> dict[str, str]:
 
 def _record(work: Path, mode: str, duration: float, domain: int) -> Path:
     bag = work / f"{mode}-bag"
-    subprocess.run(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", mode, "--duration", str(duration),
-                    "--record", str(bag), "--run-dir", str(work / f"{mode}-run")], env=_env(domain), check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(
+        [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--mode",
+            mode,
+            "--duration",
+            str(duration),
+            "--record",
+            str(bag),
+            "--run-dir",
+            str(work / f"{mode}-run"),
+        ],
+        env=_env(domain),
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
     return bag
 
 
@@ -57,36 +74,52 @@ def _bench_play(bag: Path, rate: float, domain: int) -> None:
     with Reader(bag) as reader:
         total, span_s = reader.message_count, (reader.end_time - reader.start_time) / 1e9
     env = _env(domain)
-    hz = subprocess.Popen([*SAPLEG, "topic", "hz", "/sap/leg/joint_states", "--duration", f"{span_s / rate + 6:.1f}"], stdout=subprocess.PIPE,
-                          stderr=subprocess.STDOUT, text=True, env=env)
+    hz = subprocess.Popen(
+        [*SAPLEG, "topic", "hz", "/sap/leg/joint_states", "--duration", f"{span_s / rate + 6:.1f}"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+    )
     time.sleep(4.0)  # benchmark only: let hz discover before the player starts (a test would wait on output)
     cpu0 = _children_cpu_s()
     start = time.monotonic()
-    played = subprocess.run([*SAPLEG, "bag", "play", str(bag), "-r", str(rate)], capture_output=True, text=True, env=env, check=True)
+    played = subprocess.run(
+        [*SAPLEG, "bag", "play", str(bag), "-r", str(rate)], capture_output=True, text=True, env=env, check=True
+    )
     wall = time.monotonic() - start
     cpu = _children_cpu_s() - cpu0
     hz_out, _ = hz.communicate(timeout=60)
     rates = re.findall(r"average rate: ([0-9.]+)", hz_out)
     late = re.search(r"p50 ([0-9.]+) ms, p99 ([0-9.]+) ms, max ([0-9.]+) ms", played.stdout)
     sent = int(re.search(r"played (\d+) messages", played.stdout).group(1))  # type: ignore[union-attr]
-    print(f"bag play -r {rate:g}: {sent}/{total} messages in {wall:.2f} s wall (process start included): "
-          f"{sent / wall:.0f} msg/s against the recording's {total / span_s:.0f} x {rate:g} = {total / span_s * rate:.0f}; "
-          f"joint_states received at {float(rates[-1]) if rates else float('nan'):.1f} Hz (topic hz); "
-          f"sent late by p50 {late.group(1)} ms, p99 {late.group(2)} ms, max {late.group(3)} ms; "  # type: ignore[union-attr]
-          f"player CPU {cpu / wall:.2f} cores")
+    print(
+        f"bag play -r {rate:g}: {sent}/{total} messages in {wall:.2f} s wall (process start included): "
+        f"{sent / wall:.0f} msg/s against the recording's {total / span_s:.0f} x {rate:g} = {total / span_s * rate:.0f}; "
+        f"joint_states received at {float(rates[-1]) if rates else float('nan'):.1f} Hz (topic hz); "
+        f"sent late by p50 {late.group(1)} ms, p99 {late.group(2)} ms, max {late.group(3)} ms; "  # type: ignore[union-attr]
+        f"player CPU {cpu / wall:.2f} cores"
+    )
 
 
 def _bench_replay(bag: Path, work: Path, domain: int) -> None:
     for node in ("controller", "valve_loop", "coordinator"):
         out = work / f"replay-{node}"
         start = time.monotonic()
-        result = subprocess.run([*SAPLEG, "replay", str(bag), "--node", node, "--out", str(out)], capture_output=True, text=True,
-                                env=_env(domain), check=False)
+        result = subprocess.run(
+            [*SAPLEG, "replay", str(bag), "--node", node, "--out", str(out)],
+            capture_output=True,
+            text=True,
+            env=_env(domain),
+            check=False,
+        )
         wall = time.monotonic() - start
         report = json.loads((out / "replay.json").read_text())
-        print(f"replay --node {node} of the 8 s lockstep bag: {wall:.2f} s wall (process and node start included), feeding "
-              f"{report['wall_s']:.2f} s for {report['ticks']['runs']} runs ({1e3 * report['wall_s'] / report['ticks']['runs']:.3f} ms a run); "
-              f"exit {result.returncode}, agree {report['agree']}")
+        print(
+            f"replay --node {node} of the 8 s lockstep bag: {wall:.2f} s wall (process and node start included), feeding "
+            f"{report['wall_s']:.2f} s for {report['ticks']['runs']} runs ({1e3 * report['wall_s'] / report['ticks']['runs']:.3f} ms a run); "
+            f"exit {result.returncode}, agree {report['agree']}"
+        )
 
 
 def _cpu_of(pid: int) -> float:
@@ -109,7 +142,11 @@ async def _subscribe_all(url: str, seconds: float) -> dict[str, int]:
             if isinstance(raw, str) and json.loads(raw).get("op") == "advertise":
                 channels.update({c["id"]: c["topic"] for c in json.loads(raw)["channels"]})
         subs = {i + 1: (cid, topic) for i, (cid, topic) in enumerate(channels.items()) if topic.startswith("/sap/leg/")}
-        await ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": i, "channelId": cid} for i, (cid, _) in subs.items()]}))
+        await ws.send(
+            json.dumps(
+                {"op": "subscribe", "subscriptions": [{"id": i, "channelId": cid} for i, (cid, _) in subs.items()]}
+            )
+        )
         end = time.monotonic() + seconds
         while (left := end - time.monotonic()) > 0:
             try:
@@ -124,14 +161,32 @@ async def _subscribe_all(url: str, seconds: float) -> dict[str, int]:
 
 def _bench_foxglove(work: Path, domain: int, port: int) -> None:
     env = _env(domain)
-    graph = subprocess.Popen(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", "realtime",
-                              "--duration", "40", "--run-dir", str(work / "foxglove-run")], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-                             text=True, env=env, start_new_session=True)
+    graph = subprocess.Popen(
+        [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--mode",
+            "realtime",
+            "--duration",
+            "40",
+            "--run-dir",
+            str(work / "foxglove-run"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
     assert graph.stdout is not None
     for line in graph.stdout:
         if "graph connected" in line:
             break
-    bridge = subprocess.Popen([*SAPLEG, "foxglove", "--port", str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    bridge = subprocess.Popen(
+        [*SAPLEG, "foxglove", "--port", str(port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env
+    )
     try:
         time.sleep(6.0)  # benchmark only: discovery and start-up out of the window
         c0, t0 = _cpu_of(bridge.pid), time.monotonic()
@@ -142,9 +197,11 @@ def _bench_foxglove(work: Path, domain: int, port: int) -> None:
         counts = asyncio.run(_subscribe_all(f"ws://127.0.0.1:{port}", seconds))
         busy = (_cpu_of(bridge.pid) - c0) / (time.monotonic() - t0)
         per_s = {t: n / seconds for t, n in sorted(counts.items())}
-        print(f"foxglove beside a realtime graph: {idle:.3f} cores with no client, {busy:.3f} cores with a client subscribed to "
-              f"{len(counts)} topics ({sum(counts.values()) / seconds:.0f} frames/s; joint_states {per_s.get('/sap/leg/joint_states', 0):.0f}/s "
-              f"over {seconds:g} s, subscription and advertisement included)")
+        print(
+            f"foxglove beside a realtime graph: {idle:.3f} cores with no client, {busy:.3f} cores with a client subscribed to "
+            f"{len(counts)} topics ({sum(counts.values()) / seconds:.0f} frames/s; joint_states {per_s.get('/sap/leg/joint_states', 0):.0f}/s "
+            f"over {seconds:g} s, subscription and advertisement included)"
+        )
     finally:
         bridge.send_signal(signal.SIGINT)
         bridge.wait(timeout=30)
@@ -154,7 +211,9 @@ def _bench_foxglove(work: Path, domain: int, port: int) -> None:
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Run and print."""
-    parser = argparse.ArgumentParser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--realtime-duration", type=float, default=14.0)
     parser.add_argument("--domain", type=int, default=79)
     parser.add_argument("--port", type=int, default=8797)
@@ -168,4 +227,3 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         _bench_replay(lockstep, work, args.domain)
         _bench_foxglove(work, args.domain, args.port)
     return 0
-

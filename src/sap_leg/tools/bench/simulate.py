@@ -39,11 +39,16 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     metrics = scenario_metrics(runs[0].trace, scenario, duration_s=args.duration, wall_s=median)
     print(f"reference run '{scenario.name}', {args.duration:g} s simulated, {args.runs} runs, {os.cpu_count()} cores")
     print("wall per run (s): " + " ".join(f"{w:.3f}" for w in walls))
-    print(f"median wall {median:.3f} s (min {min(walls):.3f}, max {max(walls):.3f}); "
-          f"real-time factor {args.duration / median:.1f}x; {median / args.duration:.3f} of simulated time")
-    print(f"blocks stepped as the nodes step them: median {block_median:.3f} s over {args.block_runs} runs; "
-          f"compiled / blocks = {median / block_median:.2f}; traces {'identical' if same else 'DIFFER'}")
-    print(f"metrics: force_err_last {metrics['force_err_last_N']:.4f} N, pos_rms_free {metrics['pos_rms_free_m']:.6f} m, "
-          f"current_peak {metrics['current_peak_A']:.6f} A")
+    print(
+        f"median wall {median:.3f} s (min {min(walls):.3f}, max {max(walls):.3f}); "
+        f"real-time factor {args.duration / median:.1f}x; {median / args.duration:.3f} of simulated time"
+    )
+    print(
+        f"blocks stepped as the nodes step them: median {block_median:.3f} s over {args.block_runs} runs; "
+        f"compiled / blocks = {median / block_median:.2f}; traces {'identical' if same else 'DIFFER'}"
+    )
+    print(
+        f"metrics: force_err_last {metrics['force_err_last_N']:.4f} N, pos_rms_free {metrics['pos_rms_free_m']:.6f} m, "
+        f"current_peak {metrics['current_peak_A']:.6f} A"
+    )
     return 0 if same else 1
-

@@ -28,8 +28,27 @@ def _record_run(work: Path, mode: str, duration: float, domain: int) -> tuple[Pa
 
     env = graph_env(domain)
     bag, run_dir = work / f"{mode}-bag", work / f"{mode}-run"
-    subprocess.run(["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", mode, "--duration", str(duration),
-                    "--record", str(bag), "--run-dir", str(run_dir), "--rt-priority", "20"], env=env, check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(
+        [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--mode",
+            mode,
+            "--duration",
+            str(duration),
+            "--record",
+            str(bag),
+            "--run-dir",
+            str(run_dir),
+            "--rt-priority",
+            "20",
+        ],
+        env=env,
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
     return bag, (run_dir / "logs" / "recorder.log").read_text()
 
 
@@ -50,8 +69,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             lines = [line.replace("[record]   ", "") for line in log.splitlines() if line.startswith("[record]   ")]
             lost = sum(int(m.group(1)) for line in lines if (m := re.search(r"\((\d+) missing by their stamps", line)))
             total = sum(int(line.split(": ")[1].split()[0]) for line in lines)
-            print(f"\nbag record, {mode} {duration:g} s (nodes and recorder at SCHED_FIFO): {total} messages; "
-                  f"missing by their stamps: {lost}")
+            print(
+                f"\nbag record, {mode} {duration:g} s (nodes and recorder at SCHED_FIFO): {total} messages; "
+                f"missing by their stamps: {lost}"
+            )
             for line in lines:
                 if "missing" in line:
                     print(f"  {line}")
@@ -67,11 +88,18 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                 store.deserialize_cdr(raw, conn.msgtype)
         decode_s = time.perf_counter() - start
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(realtime_bag), "--out", str(work / "analysis")],
-                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        subprocess.run(
+            [sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(realtime_bag), "--out", str(work / "analysis")],
+            check=True,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         analyze_s = time.perf_counter() - start
-        print(f"\nanalyze of the {args.realtime_duration:g} s realtime bag ({n} messages): {analyze_s:.1f} s wall (process start, figures included)")
-        print(f"floor: iterating its messages with rosbags {raw_s:.2f} s raw, {decode_s:.2f} s with CDR deserialization; "
-              f"analyze / deserializing floor = {analyze_s / decode_s:.1f}x")
+        print(
+            f"\nanalyze of the {args.realtime_duration:g} s realtime bag ({n} messages): {analyze_s:.1f} s wall (process start, figures included)"
+        )
+        print(
+            f"floor: iterating its messages with rosbags {raw_s:.2f} s raw, {decode_s:.2f} s with CDR deserialization; "
+            f"analyze / deserializing floor = {analyze_s / decode_s:.1f}x"
+        )
     return 0
-

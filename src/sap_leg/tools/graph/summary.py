@@ -32,7 +32,9 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--bag")
     args = parser.parse_args(argv)
     summaries = read_summaries(args.log_dir)
-    print(f"{'node':<12}{'loops':>8}{'rate Hz':>10}{'per.err p50 ms':>15}{'p99 ms':>9}{'late %':>8}{'overruns':>9}{'stale':>7}{'rejected':>9}{'lat p50 ms':>11}{'p99 ms':>9}")
+    print(
+        f"{'node':<12}{'loops':>8}{'rate Hz':>10}{'per.err p50 ms':>15}{'p99 ms':>9}{'late %':>8}{'overruns':>9}{'stale':>7}{'rejected':>9}{'lat p50 ms':>11}{'p99 ms':>9}"
+    )
     for node in ("plant", "valve_loop", "controller", "coordinator"):
         s = summaries.get(node)
         if s is None:
@@ -47,4 +49,3 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     if args.bag:
         print(f"bag: {args.bag}")
     return 0
-

@@ -20,7 +20,11 @@ __all__ = ["write_report"]
 ROWS = (*SUMMARY_ROWS, ("no_contact_fraction", "planned contact in the air", "%", 100.0))
 
 
-def _figure(runs: list[tuple[str, dict[str, np.ndarray]]], title: str, panels: list[tuple[str, str, str, int | None, str | None]]) -> str:
+def _figure(
+    runs: list[tuple[str, dict[str, np.ndarray]]],
+    title: str,
+    panels: list[tuple[str, str, str, int | None, str | None]],
+) -> str:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -36,7 +40,14 @@ def _figure(runs: list[tuple[str, dict[str, np.ndarray]]], title: str, panels: l
             line = ax.plot(trace["t"], (data if column is None else data[:, column]).astype(float), lw=1, label=name)[0]
             if reference is not None and reference != "F_d":  # each run's own reference (stage II moves it)
                 ref = trace[reference]
-                ax.plot(trace["t"], ref if column is None else ref[:, column], "--", lw=0.8, color=line.get_color(), label=f"{name} reference")
+                ax.plot(
+                    trace["t"],
+                    ref if column is None else ref[:, column],
+                    "--",
+                    lw=0.8,
+                    color=line.get_color(),
+                    label=f"{name} reference",
+                )
         ax.set_ylabel(f"{label} ({unit})")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8, loc="upper right")
@@ -60,10 +71,18 @@ def write_report(runs: list[tuple[str, Path]], out_dir: Path) -> Path:
     traces = [(name, trace) for name, _, trace in loaded]
     figures = [
         _figure(traces, "contact force F_ey vs the reference F_dy (Figs 8, 11, 14)", [("F_e", "F_ey", "N", 1, "F_d")]),
-        _figure(traces, "foot position vs reference (Figs 7, 10, 13)", [("x", "x", "m", 0, "x_d"), ("x", "y", "m", 1, "x_d")]),
+        _figure(
+            traces,
+            "foot position vs reference (Figs 7, 10, 13)",
+            [("x", "x", "m", 0, "x_d"), ("x", "y", "m", 1, "x_d")],
+        ),
         _figure(traces, "contact and slip (Figs 9, 12, 15)", [("slip", "slip", "1 = yes", None, None)]),
         _figure(traces, "ground height estimate (Fig. 18)", [("ground_hat", "y_e_hat", "m", 1, None)]),
-        _figure(traces, "mass estimates (Fig. 17)", [("theta_hat", "m1_hat", "kg", 1, None), ("theta_hat", "m2_hat", "kg", 3, None)]),
+        _figure(
+            traces,
+            "mass estimates (Fig. 17)",
+            [("theta_hat", "m1_hat", "kg", 1, None), ("theta_hat", "m2_hat", "kg", 3, None)],
+        ),
     ]
     head = "".join(f"<th>{html.escape(name)}</th>" for name, _, _ in loaded)
     body = []
@@ -73,17 +92,24 @@ def write_report(runs: list[tuple[str, Path]], out_dir: Path) -> Path:
             value = metrics.get(key)
             cells.append(f"<td>{value * scale:.2f}</td>" if isinstance(value, (int, float)) else "<td>-</td>")
         body.append(f"<tr><th>{html.escape(label)} ({unit})</th>{''.join(cells)}</tr>")
-    body.append("<tr><th>y_e_hat at the end (m)</th>" + "".join(f"<td>{m['ground_hat_final']['y_e']:.5f}</td>" for _, m, _ in loaded) + "</tr>")
-    body.append("<tr><th>theta_hat at the end [I1, m1, I2, m2]</th>" + "".join(
-        "<td>" + ", ".join(f"{v:.4f}" for v in m["theta_hat_final"]) + "</td>" for _, m, _ in loaded) + "</tr>")
+    body.append(
+        "<tr><th>y_e_hat at the end (m)</th>"
+        + "".join(f"<td>{m['ground_hat_final']['y_e']:.5f}</td>" for _, m, _ in loaded)
+        + "</tr>"
+    )
+    body.append(
+        "<tr><th>theta_hat at the end [I1, m1, I2, m2]</th>"
+        + "".join("<td>" + ", ".join(f"{v:.4f}" for v in m["theta_hat_final"]) + "</td>" for _, m, _ in loaded)
+        + "</tr>"
+    )
     page = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>SAP leg: runs side by side</title>
 <style>body{{font-family:sans-serif;margin:2em;max-width:1100px}} table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}} th{{background:#f4f4f4}} img{{max-width:100%}}</style></head>
 <body><h1>SAP leg: runs side by side</h1>
-<p>Tzafestas, M'Sirdi, Manamani (1997), section 4. Runs: {html.escape(', '.join(f'{n} ({p})' for n, p in runs))}.</p>
-<h2>Metrics</h2><table><tr><th></th>{head}</tr>{''.join(body)}</table>
-<h2>Figures</h2>{''.join(f'<p><img alt="figure" src="{src}"></p>' for src in figures)}
+<p>Tzafestas, M'Sirdi, Manamani (1997), section 4. Runs: {html.escape(", ".join(f"{n} ({p})" for n, p in runs))}.</p>
+<h2>Metrics</h2><table><tr><th></th>{head}</tr>{"".join(body)}</table>
+<h2>Figures</h2>{"".join(f'<p><img alt="figure" src="{src}"></p>' for src in figures)}
 </body></html>
 """
     out_dir.mkdir(parents=True, exist_ok=True)

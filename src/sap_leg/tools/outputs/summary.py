@@ -33,14 +33,18 @@ def format_summary(metrics: list[dict[str, object]]) -> str:
             value = m.get(key)
             cells.append(f"{float(value) * scale:{col}.2f}" if isinstance(value, (int, float)) else f"{'-':>{col}}")
         lines.append(f"{label:<{width}}" + "".join(cells))
-    lines.append(f"{'y_e_hat final (m)':<{width}}" + "".join(f"{m['ground_hat_final']['y_e']:{col}.4f}" for m in metrics))  # type: ignore[index]
+    lines.append(
+        f"{'y_e_hat final (m)':<{width}}" + "".join(f"{m['ground_hat_final']['y_e']:{col}.4f}" for m in metrics)
+    )  # type: ignore[index]
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Print the table of the run directories named in ``argv``; exit 2 naming one without metrics.json."""
     parser = argparse.ArgumentParser(prog=prog, description=__doc__)
-    parser.add_argument("runs", nargs="+", type=Path, help="simulate/analyze output directories (each with metrics.json)")
+    parser.add_argument(
+        "runs", nargs="+", type=Path, help="simulate/analyze output directories (each with metrics.json)"
+    )
     args = parser.parse_args(argv)
     metrics = []
     for d in args.runs:
@@ -52,4 +56,3 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         metrics.append(m)
     print(format_summary(metrics))
     return 0
-

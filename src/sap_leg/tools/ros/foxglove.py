@@ -74,9 +74,13 @@ def _start(host: str, port: int, listener: Any, name: str) -> Any:
     from foxglove.websocket import Capability
 
     try:
-        return foxglove.start_server(name=name, host=host, port=port, capabilities=[Capability.Time], server_listener=listener)
+        return foxglove.start_server(
+            name=name, host=host, port=port, capabilities=[Capability.Time], server_listener=listener
+        )
     except Exception as exc:  # the SDK raises a RuntimeError naming the OS error (address in use, ...)
-        raise FoxgloveError(f"cannot serve on {host}:{port}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+        raise FoxgloveError(
+            f"cannot serve on {host}:{port}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+        ) from None
 
 
 def _stop_on_signals() -> dict[str, bool]:
@@ -117,8 +121,12 @@ def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdou
     subscriptions: dict[str, Any] = {}
     skipped: set[str] = set()
     forwarded = 0
-    print(f"[foxglove] serving ws://{host}:{server.port} (foxglove.sdk.v1); open it in Foxglove or Lichtblick: "
-          f"Open connection -> Foxglove WebSocket; layout: config/foxglove/sap_leg.json", file=out, flush=True)
+    print(
+        f"[foxglove] serving ws://{host}:{server.port} (foxglove.sdk.v1); open it in Foxglove or Lichtblick: "
+        f"Open connection -> Foxglove WebSocket; layout: config/foxglove/sap_leg.json",
+        file=out,
+        flush=True,
+    )
     next_discovery = next_time = time.monotonic()
     try:
         while not stop["flag"]:
@@ -131,13 +139,16 @@ def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdou
                     msgtype = names[0]
                     if msgtype not in store.fielddefs:
                         skipped.add(topic)
-                        print(f"[foxglove] skipping {topic}: type {msgtype} unknown to the schema", file=out, flush=True)
+                        print(
+                            f"[foxglove] skipping {topic}: type {msgtype} unknown to the schema", file=out, flush=True
+                        )
                         continue
                     channels[topic] = foxglove.Channel(topic, message_encoding="cdr", schema=_schema(msgtype, store))
                     types[topic] = msgtype
                     print(f"[foxglove] advertised {topic} [{msgtype}]", file=out, flush=True)
-                    subscriptions[topic] = node.create_subscription(message_class(msgtype), topic, _ignore,
-                                                                    matched_qos(node, topic, READER_DEPTH), raw=True)
+                    subscriptions[topic] = node.create_subscription(
+                        message_class(msgtype), topic, _ignore, matched_qos(node, topic, READER_DEPTH), raw=True
+                    )
             clock_ns = None
             live = wanted.topics()
             for topic, sub in subscriptions.items():
@@ -148,7 +159,9 @@ def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdou
                         channel.log(data, log_time=info["received_timestamp"])
                         forwarded += 1
                     if topic == "/clock" and len(data) >= 12:
-                        clock_ns = int.from_bytes(data[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(data[8:12], "little")
+                        clock_ns = int.from_bytes(data[4:8], "little", signed=True) * 1_000_000_000 + int.from_bytes(
+                            data[8:12], "little"
+                        )
             if clock_ns is not None:
                 server.broadcast_time(clock_ns)
             elif "/clock" not in channels and now >= next_time:
@@ -178,17 +191,25 @@ def serve_bag(bag: Path, host: str, port: int, rate: float, loop: bool, out: Any
         for connection in reader.connections:
             recorded = connection.msgdef.data if connection.msgdef.format.name.lower() == "msg" else ""
             if not recorded and connection.msgtype not in store.fielddefs:
-                print(f"[foxglove] skipping {connection.topic}: no definition of {connection.msgtype}", file=out, flush=True)
+                print(
+                    f"[foxglove] skipping {connection.topic}: no definition of {connection.msgtype}",
+                    file=out,
+                    flush=True,
+                )
                 continue
-            channels[connection.id] = foxglove.Channel(connection.topic, message_encoding="cdr",
-                                                       schema=_schema(connection.msgtype, store, recorded))
+            channels[connection.id] = foxglove.Channel(
+                connection.topic, message_encoding="cdr", schema=_schema(connection.msgtype, store, recorded)
+            )
         if not channels:
             raise FoxgloveError(f"{bag}: no topic with a message definition to serve")
         wanted = _Wanted()
         server = _start(host, port, wanted, f"sap_leg bag {bag.name}")
         stop = _stop_on_signals()
-        print(f"[foxglove] serving {bag} on ws://{host}:{server.port} (foxglove.sdk.v1); it plays once a client subscribes",
-              file=out, flush=True)
+        print(
+            f"[foxglove] serving {bag} on ws://{host}:{server.port} (foxglove.sdk.v1); it plays once a client subscribes",
+            file=out,
+            flush=True,
+        )
         sent = 0
         try:
             while not stop["flag"] and not wanted.first.wait(0.1):
@@ -197,7 +218,10 @@ def serve_bag(bag: Path, host: str, port: int, rate: float, loop: bool, out: Any
             while not stop["flag"]:
                 origin_wall, origin_ns, next_time = time.monotonic(), reader.start_time, 0.0
                 for connection, log_ns, raw in reader.messages(connections=connections):
-                    while not stop["flag"] and (wait := origin_wall + (log_ns - origin_ns) / 1e9 / rate - time.monotonic()) > 0:
+                    while (
+                        not stop["flag"]
+                        and (wait := origin_wall + (log_ns - origin_ns) / 1e9 / rate - time.monotonic()) > 0
+                    ):
                         time.sleep(min(wait, 0.05))
                     if stop["flag"]:
                         break
@@ -209,7 +233,11 @@ def serve_bag(bag: Path, host: str, port: int, rate: float, loop: bool, out: Any
                 if not loop:
                     break
             if not stop["flag"]:
-                print(f"[foxglove] the bag played to its end ({sent} messages); serving on until Ctrl-C", file=out, flush=True)
+                print(
+                    f"[foxglove] the bag played to its end ({sent} messages); serving on until Ctrl-C",
+                    file=out,
+                    flush=True,
+                )
             while not stop["flag"]:  # the clients keep what they received, and their connection
                 time.sleep(0.1)
         finally:

@@ -35,7 +35,10 @@ def _run(node_name: str, action) -> int:
     node, client, executor = _client(node_name)
     try:
         if not client.wait_for_services(timeout_sec=SERVICE_WAIT_S):
-            print(f"sapleg param: error: node '{node_name}' not found (no parameter services within {SERVICE_WAIT_S:g} s)", file=sys.stderr)
+            print(
+                f"sapleg param: error: node '{node_name}' not found (no parameter services within {SERVICE_WAIT_S:g} s)",
+                file=sys.stderr,
+            )
             return 1
         return action(client, executor)
     finally:
@@ -48,9 +51,13 @@ def get(node_name: str, name: str) -> int:
     from rcl_interfaces.msg import ParameterType
     from rclpy.parameter import parameter_value_to_python
 
-    words = {ParameterType.PARAMETER_BOOL: "Boolean value", ParameterType.PARAMETER_INTEGER: "Integer value",
-             ParameterType.PARAMETER_DOUBLE: "Double value", ParameterType.PARAMETER_STRING: "String value",
-             ParameterType.PARAMETER_DOUBLE_ARRAY: "Double values"}
+    words = {
+        ParameterType.PARAMETER_BOOL: "Boolean value",
+        ParameterType.PARAMETER_INTEGER: "Integer value",
+        ParameterType.PARAMETER_DOUBLE: "Double value",
+        ParameterType.PARAMETER_STRING: "String value",
+        ParameterType.PARAMETER_DOUBLE_ARRAY: "Double values",
+    }
 
     def action(client, executor) -> int:
         response = _call(executor, client.get_parameters([name]))
@@ -62,7 +69,9 @@ def get(node_name: str, name: str) -> int:
             print(f"Parameter not set: {name}")
             return 1
         shown = parameter_value_to_python(value)
-        print(f"{words.get(value.type, 'Value')} {'are' if isinstance(shown, list) else 'is'}: {list(shown) if not isinstance(shown, (bool, int, float, str)) else shown}")
+        print(
+            f"{words.get(value.type, 'Value')} {'are' if isinstance(shown, list) else 'is'}: {list(shown) if not isinstance(shown, (bool, int, float, str)) else shown}"
+        )
         return 0
 
     return _run(node_name, action)
@@ -92,9 +101,13 @@ def describe(node_name: str, name: str) -> int:
     """Print a parameter's descriptor as ``ros2 param describe`` does."""
     from rcl_interfaces.msg import ParameterType
 
-    types = {ParameterType.PARAMETER_BOOL: "boolean", ParameterType.PARAMETER_INTEGER: "integer",
-             ParameterType.PARAMETER_DOUBLE: "double", ParameterType.PARAMETER_STRING: "string",
-             ParameterType.PARAMETER_DOUBLE_ARRAY: "double array"}
+    types = {
+        ParameterType.PARAMETER_BOOL: "boolean",
+        ParameterType.PARAMETER_INTEGER: "integer",
+        ParameterType.PARAMETER_DOUBLE: "double",
+        ParameterType.PARAMETER_STRING: "string",
+        ParameterType.PARAMETER_DOUBLE_ARRAY: "double array",
+    }
 
     def action(client, executor) -> int:
         response = _call(executor, client.describe_parameters([name]))

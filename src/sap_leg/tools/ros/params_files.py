@@ -44,7 +44,9 @@ def node_parameters(scenario: Scenario, node: str, graph_overrides: dict[str, An
     return params
 
 
-def write_params_files(scenario: Scenario, out_dir: Path, graph_overrides: dict[str, Any] | None = None) -> dict[str, Path]:
+def write_params_files(
+    scenario: Scenario, out_dir: Path, graph_overrides: dict[str, Any] | None = None
+) -> dict[str, Path]:
     """Write ``<node>.yaml`` for every node into ``out_dir``; returns node -> path."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {}

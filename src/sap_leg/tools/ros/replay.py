@@ -87,11 +87,15 @@ def _read_bag(bag: Path, namespace: str, topics: list[str], tick_ns: int) -> dic
             present = {c.topic for c in reader.connections}
             missing = [name for name in names if name not in present]
             if missing:
-                raise ReplayError(f"{bag}: the bag has no {', '.join(missing)}; the node's inputs and outputs must be recorded")
+                raise ReplayError(
+                    f"{bag}: the bag has no {', '.join(missing)}; the node's inputs and outputs must be recorded"
+                )
             connections = [c for c in reader.connections if c.topic in names]
             for connection, _, raw in reader.messages(connections=connections):
                 if len(raw) < 12 or raw[1] != 1:
-                    raise ReplayError(f"{bag}: {connection.topic}: a message that is not little-endian CDR with a header")
+                    raise ReplayError(
+                        f"{bag}: {connection.topic}: a message that is not little-endian CDR with a header"
+                    )
                 out[names[connection.topic]].setdefault(wire.tick_of_bytes(raw, tick_ns), raw)
     except ReplayError:
         raise
@@ -108,8 +112,9 @@ def _restamped(data: bytes, tick: int, tick_ns: int) -> bytes:
     return data[:4] + struct.pack("<iI", sec, nanosec) + data[12:]
 
 
-def feed_plan(schedule: Any, node: str, run_ticks: list[int], recorded: dict[str, dict[int, bytes]],
-              tick_ns: int) -> tuple[list[tuple[int, list[tuple[str, bytes]]]], dict[str, int]]:
+def feed_plan(
+    schedule: Any, node: str, run_ticks: list[int], recorded: dict[str, dict[int, bytes]], tick_ns: int
+) -> tuple[list[tuple[int, list[tuple[str, bytes]]]], dict[str, int]]:
     """What to send the node before each of its run ticks: [(tick, [(topic, bytes), ...])], every input
     the schedule names for the tick (sap_leg.core.schedule), in its order, each (topic, tick) once (the
     ticks of a topic's needs only grow: a valve loop needs one torque command for several ticks); and
@@ -152,8 +157,18 @@ def _decoded(type_name: str, data: bytes) -> tuple[Any, ...]:
     return values
 
 
-def replay(bag: Path, node: str, scenario: Any, out_dir: Path, *, namespace: str = "/sap/leg", tolerance: float = 0.0,
-           settings: list[str] | None = None, recorded_mode: str = "", progress: bool = True) -> ReplayResult:
+def replay(
+    bag: Path,
+    node: str,
+    scenario: Any,
+    out_dir: Path,
+    *,
+    namespace: str = "/sap/leg",
+    tolerance: float = 0.0,
+    settings: list[str] | None = None,
+    recorded_mode: str = "",
+    progress: bool = True,
+) -> ReplayResult:
     """Replay ``bag``'s inputs of ``node`` into the node run with ``scenario``; compare and report.
 
     Raises:
@@ -176,26 +191,50 @@ def replay(bag: Path, node: str, scenario: Any, out_dir: Path, *, namespace: str
     answered = [min(recorded[t]) for t in outputs if recorded[t]]
     if not answered:
         raise ReplayError(f"{bag}: the bag has no output of the {node} ({', '.join(outputs)}): nothing to compare with")
-    run_ticks = [k for k in range(min(answered), samples[-1] + 1) if schedule.runs_at(node, k)]  # from its first answer on
+    run_ticks = [
+        k for k in range(min(answered), samples[-1] + 1) if schedule.runs_at(node, k)
+    ]  # from its first answer on
     plan, substituted = feed_plan(schedule, node, run_ticks, recorded, tick_ns)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="sapleg-replay-") as tmp:
-        replayed, wall_s, log = _drive(node, scenario, Path(tmp), out_dir, tick_ns, inputs, outputs, specs, plan, progress)
+        replayed, wall_s, log = _drive(
+            node, scenario, Path(tmp), out_dir, tick_ns, inputs, outputs, specs, plan, progress
+        )
     report, agree, rec_values, rep_values = _compare(outputs, specs, recorded, replayed, run_ticks, tolerance)
     report = {
-        "bag": str(bag), "node": node, "scenario": scenario.name, "recorded_mode": recorded_mode, "settings": list(settings or []),
-        "tolerance": tolerance, "agree": agree, "ticks": {"first": run_ticks[0], "last": run_ticks[-1], "runs": len(run_ticks)},
-        "substituted_inputs": substituted, "wall_s": round(wall_s, 3), "node_log": str(log), **report,
+        "bag": str(bag),
+        "node": node,
+        "scenario": scenario.name,
+        "recorded_mode": recorded_mode,
+        "settings": list(settings or []),
+        "tolerance": tolerance,
+        "agree": agree,
+        "ticks": {"first": run_ticks[0], "last": run_ticks[-1], "runs": len(run_ticks)},
+        "substituted_inputs": substituted,
+        "wall_s": round(wall_s, 3),
+        "node_log": str(log),
+        **report,
     }
-    report["replayed_bag"] = str(_write_outputs(out_dir / "replayed_bag", namespace, outputs, specs, replayed, scenario.name, node))
+    report["replayed_bag"] = str(
+        _write_outputs(out_dir / "replayed_bag", namespace, outputs, specs, replayed, scenario.name, node)
+    )
     (out_dir / "replay.json").write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     _figure(out_dir / "replay.png", node, outputs, specs, rec_values, rep_values, schedule.tick_s, tolerance)
     return ReplayResult(report=report, agree=agree, out_dir=out_dir, recorded=rec_values, replayed=rep_values)
 
 
-def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, tick_ns: int, inputs: list[str], outputs: list[str],
-           specs: dict[str, Any], plan: list[tuple[int, list[tuple[str, bytes]]]],
-           progress: bool) -> tuple[dict[str, dict[int, bytes]], float, Path]:
+def _drive(
+    node: str,
+    scenario: Any,
+    tmp: Path,
+    out_dir: Path,
+    tick_ns: int,
+    inputs: list[str],
+    outputs: list[str],
+    specs: dict[str, Any],
+    plan: list[tuple[int, list[tuple[str, bytes]]]],
+    progress: bool,
+) -> tuple[dict[str, dict[int, bytes]], float, Path]:
     """Start the node (scripts/start_node.sh), send it each tick's inputs of ``plan`` and wait for that
     tick's outputs; returns (outputs by topic and tick, wall time of the feeding, the node's log)."""
     import rclpy
@@ -210,7 +249,15 @@ def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, tick_ns: int, inp
     namespace = f"/sapleg_replay_{os.getpid()}"  # outside /sap/leg: its /clock and /diagnostics are in it too
     write_params_files(scenario, tmp / "params", {"mode": "lockstep", "duration_s": 0.0, "expected_recorders": 0})
     log = out_dir / f"{node}.log"
-    cmd = ["bash", str(checkout_root() / "scripts" / "start_node.sh"), node, "--namespace", namespace, "--params-dir", str(tmp / "params")]
+    cmd = [
+        "bash",
+        str(checkout_root() / "scripts" / "start_node.sh"),
+        node,
+        "--namespace",
+        namespace,
+        "--params-dir",
+        str(tmp / "params"),
+    ]
     depth = scenario.graph.qos_depth
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     got: dict[str, dict[int, bytes]] = {t: {} for t in outputs}
@@ -225,18 +272,27 @@ def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, tick_ns: int, inp
                 nodes.append(upstream)
                 for topic in inputs:
                     if specs[topic].publisher == name:
-                        publishers[topic] = upstream.create_publisher(message_class(specs[topic].type_name), topic, qos_for("lockstep", depth))
+                        publishers[topic] = upstream.create_publisher(
+                            message_class(specs[topic].type_name), topic, qos_for("lockstep", depth)
+                        )
             observer = rclpy.create_node("sapleg_replay", namespace=namespace, start_parameter_services=False)
             nodes.append(observer)
-            io = TakeSubscriptions(observer, {t: message_class(specs[t].type_name) for t in outputs},
-                                   qos_for("lockstep", depth, reader=True))
+            io = TakeSubscriptions(
+                observer,
+                {t: message_class(specs[t].type_name) for t in outputs},
+                qos_for("lockstep", depth, reader=True),
+            )
             resolved = {t: observer.resolve_topic_name(t) for t in outputs}
             deadline = time.monotonic() + START_TIMEOUT_S
-            while not (all(p.get_subscription_count() > 0 for p in publishers.values())
-                       and all(observer.count_publishers(resolved[t]) > 0 for t in outputs)):
+            while not (
+                all(p.get_subscription_count() > 0 for p in publishers.values())
+                and all(observer.count_publishers(resolved[t]) > 0 for t in outputs)
+            ):
                 _alive(proc, log)
                 if time.monotonic() > deadline:
-                    raise NodeFailure(f"the {node} node did not match the replay's endpoints within {START_TIMEOUT_S:g} s; log: {log}")
+                    raise NodeFailure(
+                        f"the {node} node did not match the replay's endpoints within {START_TIMEOUT_S:g} s; log: {log}"
+                    )
                 io.wait(outputs, 0.05)
             send = {t: raw_sender(p) for t, p in publishers.items()}
             started = time.monotonic()
@@ -266,8 +322,15 @@ def _drive(node: str, scenario: Any, tmp: Path, out_dir: Path, tick_ns: int, inp
     return got, wall_s, log
 
 
-def _write_outputs(bag: Path, namespace: str, outputs: list[str], specs: dict[str, Any], replayed: dict[str, dict[int, bytes]],
-                   scenario: str, node: str) -> Path:
+def _write_outputs(
+    bag: Path,
+    namespace: str,
+    outputs: list[str],
+    specs: dict[str, Any],
+    replayed: dict[str, dict[int, bytes]],
+    scenario: str,
+    node: str,
+) -> Path:
     """What the node published, as a rosbag2 MCAP bag under the recording's topic names (log time: the
     message's graph time), replacing an earlier one."""
     import shutil
@@ -285,7 +348,10 @@ def _write_outputs(bag: Path, namespace: str, outputs: list[str], specs: dict[st
     try:
         for key, value in (("scenario", scenario), ("mode", "replay"), ("namespace", namespace), ("node", node)):
             writer.set_custom_data(key, value)
-        connections = {t: writer.add_connection(f"{namespace.rstrip('/')}/{t}", specs[t].type_name, typestore=store) for t in outputs}
+        connections = {
+            t: writer.add_connection(f"{namespace.rstrip('/')}/{t}", specs[t].type_name, typestore=store)
+            for t in outputs
+        }
         messages = sorted((wire.stamp_ns(data), t, data) for t in outputs for data in replayed[t].values())
         for stamp, topic, data in messages:
             writer.write(connections[topic], stamp, data)
@@ -304,8 +370,16 @@ def _alive(proc: subprocess.Popen[bytes], log: Path) -> None:
         raise NodeFailure(f"the node exited with status {proc.returncode}{': ' + tail[0] if tail else ''}; log: {log}")
 
 
-def _await(io: Any, got: dict[str, dict[int, bytes]], outputs: list[str], tick: int, tick_ns: int, proc: subprocess.Popen[bytes],
-           log: Path, node: str) -> None:
+def _await(
+    io: Any,
+    got: dict[str, dict[int, bytes]],
+    outputs: list[str],
+    tick: int,
+    tick_ns: int,
+    proc: subprocess.Popen[bytes],
+    log: Path,
+    node: str,
+) -> None:
     """Take the node's outputs until every output topic has tick ``tick``'s."""
     from sap_leg.nodes import wire
 
@@ -320,12 +394,19 @@ def _await(io: Any, got: dict[str, dict[int, bytes]], outputs: list[str], tick: 
         if any(tick not in got[t] for t in outputs):
             _alive(proc, log)
             if time.monotonic() > deadline:
-                raise NodeFailure(f"the {node} node did not answer tick {tick} within {ANSWER_TIMEOUT_S:g} s; log: {log}")
+                raise NodeFailure(
+                    f"the {node} node did not answer tick {tick} within {ANSWER_TIMEOUT_S:g} s; log: {log}"
+                )
 
 
-def _compare(outputs: list[str], specs: dict[str, Any], recorded: dict[str, dict[int, bytes]], replayed: dict[str, dict[int, bytes]],
-             run_ticks: list[int], tolerance: float) -> tuple[dict[str, Any], bool, dict[str, dict[int, tuple[Any, ...]]],
-                                                          dict[str, dict[int, tuple[Any, ...]]]]:
+def _compare(
+    outputs: list[str],
+    specs: dict[str, Any],
+    recorded: dict[str, dict[int, bytes]],
+    replayed: dict[str, dict[int, bytes]],
+    run_ticks: list[int],
+    tolerance: float,
+) -> tuple[dict[str, Any], bool, dict[str, dict[int, tuple[Any, ...]]], dict[str, dict[int, tuple[Any, ...]]]]:
     """Per output topic and field: messages expected / replayed / matched, max |difference|, first
     tick beyond the tolerance."""
     from sap_leg.nodes import wire
@@ -348,18 +429,33 @@ def _compare(outputs: list[str], specs: dict[str, Any], recorded: dict[str, dict
             diffs = np.array([abs(float(rep[k][j]) - float(rec[k][j])) for k in common], dtype=np.float64)
             over = np.flatnonzero(~(diffs <= tolerance)) if diffs.size else np.array([], dtype=np.int64)
             bad_ticks.update(common[i] for i in over)
-            fields[name] = {"max_abs_diff": float(diffs.max()) if diffs.size else None,
-                            "first_differing_tick": int(common[over[0]]) if over.size else None}
+            fields[name] = {
+                "max_abs_diff": float(diffs.max()) if diffs.size else None,
+                "first_differing_tick": int(common[over[0]]) if over.size else None,
+            }
         matched = len(common) - len(bad_ticks)
         not_replayed = sorted(set(rec) - set(rep))
-        topics[topic] = {"expected": len(rec), "replayed": len(rep), "matched": matched,
-                         "first_missing_tick": not_replayed[0] if not_replayed else None, "fields": fields}
+        topics[topic] = {
+            "expected": len(rec),
+            "replayed": len(rep),
+            "matched": matched,
+            "first_missing_tick": not_replayed[0] if not_replayed else None,
+            "fields": fields,
+        }
         agree = agree and matched == len(rec)
     return {"topics": topics}, agree, rec_values, rep_values
 
 
-def _figure(path: Path, node: str, outputs: list[str], specs: dict[str, Any], rec: dict[str, dict[int, tuple[Any, ...]]],
-            rep: dict[str, dict[int, tuple[Any, ...]]], tick_s: float, tolerance: float) -> None:
+def _figure(
+    path: Path,
+    node: str,
+    outputs: list[str],
+    specs: dict[str, Any],
+    rec: dict[str, dict[int, tuple[Any, ...]]],
+    rep: dict[str, dict[int, tuple[Any, ...]]],
+    tick_s: float,
+    tolerance: float,
+) -> None:
     """Recorded (solid) vs replayed (dashed) values of every output field but the stamp, and |difference|."""
     import matplotlib
 
@@ -368,7 +464,12 @@ def _figure(path: Path, node: str, outputs: list[str], specs: dict[str, Any], re
 
     from sap_leg.nodes import wire
 
-    rows = [(topic, j, name) for topic in outputs for j, name in enumerate(wire.LAYOUTS[specs[topic].type_name].names) if name not in ("sec", "nanosec")]
+    rows = [
+        (topic, j, name)
+        for topic in outputs
+        for j, name in enumerate(wire.LAYOUTS[specs[topic].type_name].names)
+        if name not in ("sec", "nanosec")
+    ]
     fig, axes = plt.subplots(len(rows), 2, figsize=(12, 1.9 * len(rows)), sharex=True, squeeze=False)
     for row, (topic, j, name) in enumerate(rows):
         r_ticks = sorted(rec[topic])

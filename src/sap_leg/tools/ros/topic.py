@@ -42,7 +42,8 @@ def matched_qos(node: Any, topic: str, depth: int, reliability: str | None = Non
         reliable = reliability == "reliable"
     transient = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
     return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST, depth=depth,
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
     )
@@ -147,8 +148,16 @@ def info(topic: str, timeout_s: float = DISCOVERY_MAX_S) -> int:
     return 0
 
 
-def echo(topic: str, *, once: bool, field: str | None, csv: bool, timeout_s: float | None, reliability: str | None,
-         count: int | None = None) -> int:
+def echo(
+    topic: str,
+    *,
+    once: bool,
+    field: str | None,
+    csv: bool,
+    timeout_s: float | None,
+    reliability: str | None,
+    count: int | None = None,
+) -> int:
     """``topic echo TOPIC``: messages as YAML separated by ``---``, or one field / CSV row per line.
 
     Returns 1 when ``timeout_s`` passes with nothing received, 2 for a bad --field.
@@ -182,7 +191,9 @@ def echo(topic: str, *, once: bool, field: str | None, csv: bool, timeout_s: flo
                 print(to_yaml(msg) + "\n---", flush=True)
             received["n"] += 1
 
-        session.node.create_subscription(message_class(msgtype), topic, on_message, matched_qos(session.node, topic, 10, reliability))
+        session.node.create_subscription(
+            message_class(msgtype), topic, on_message, matched_qos(session.node, topic, 10, reliability)
+        )
         start = time.monotonic()
         while session.running():
             session.spin_for(0.05)
@@ -210,8 +221,13 @@ def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 
             print(f"sapleg topic hz: no publisher on {topic} within {timeout_s:g} s", file=sys.stderr)
             return 1
         times: deque[float] = deque(maxlen=window + 1)
-        session.node.create_subscription(message_class(msgtype), topic, lambda _raw: times.append(time.monotonic()),
-                                         matched_qos(session.node, topic, 1000), raw=True)
+        session.node.create_subscription(
+            message_class(msgtype),
+            topic,
+            lambda _raw: times.append(time.monotonic()),
+            matched_qos(session.node, topic, 1000),
+            raw=True,
+        )
         start = time.monotonic()
         next_print = start + 1.0
         while session.running():
@@ -220,7 +236,10 @@ def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 
             if len(times) >= 2:
                 periods = np.diff(np.array(times))
                 print(f"average rate: {1.0 / periods.mean():.3f}")
-                print(f"\tmin: {periods.min():.3f}s max: {periods.max():.3f}s std dev: {periods.std():.5f}s window: {len(periods)}", flush=True)
+                print(
+                    f"\tmin: {periods.min():.3f}s max: {periods.max():.3f}s std dev: {periods.std():.5f}s window: {len(periods)}",
+                    flush=True,
+                )
             else:
                 print("no new messages", flush=True)
             if duration_s is not None and time.monotonic() - start >= duration_s:

@@ -27,8 +27,13 @@ BINS = 6
 
 def _varied(frame: Any) -> list[str]:
     """The scenario keys (block.key columns) that take more than one value."""
-    keys = [c for c in frame.columns if "." in c and not c.startswith("theta_hat_final") and c.split(".")[0] in
-            ("plant", "controller", "coordinator", "valve_loop", "schedule", "graph", "safety")]
+    keys = [
+        c
+        for c in frame.columns
+        if "." in c
+        and not c.startswith("theta_hat_final")
+        and c.split(".")[0] in ("plant", "controller", "coordinator", "valve_loop", "schedule", "graph", "safety")
+    ]
     return [k for k in keys if frame[k].nunique() > 1]
 
 
@@ -39,7 +44,9 @@ def _levels(frame: Any, key: str) -> tuple[Any, list[str]]:
     values = frame[key]
     distinct = sorted(values.unique())
     if len(distinct) <= 12:
-        return values.map({v: i for i, v in enumerate(distinct)}), [f"{v:g}" if isinstance(v, float) else str(v) for v in distinct]
+        return values.map({v: i for i, v in enumerate(distinct)}), [
+            f"{v:g}" if isinstance(v, float) else str(v) for v in distinct
+        ]
     cut = pd.cut(values, BINS)
     return cut.cat.codes, [f"{c.left:.3g}..{c.right:.3g}" for c in cut.cat.categories]
 
@@ -62,14 +69,20 @@ def write_sweep_report(out: Path) -> Path:
 
     frame = pd.read_parquet(out / "results.parquet")
     ok = frame[frame["error"] == ""]
-    frame = frame.assign(failed=(frame["error"] != "") | ~(frame.get("force_err_last_N", pd.Series(np.nan, index=frame.index)).abs() < FORCE_LIMIT_N))
+    frame = frame.assign(
+        failed=(frame["error"] != "")
+        | ~(frame.get("force_err_last_N", pd.Series(np.nan, index=frame.index)).abs() < FORCE_LIMIT_N)
+    )
     keys = _varied(frame)
     images: list[tuple[str, bytes]] = []
     for a, b in itertools.combinations(keys, 2):
         ia, la = _levels(ok, a)
         ib, lb = _levels(ok, b)
         fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
-        for ax, metric, scale, unit in ((axes[0], "force_err_last_N", 1.0, "N"), (axes[1], "pos_rms_free_m", 1e3, "mm")):
+        for ax, metric, scale, unit in (
+            (axes[0], "force_err_last_N", 1.0, "N"),
+            (axes[1], "pos_rms_free_m", 1e3, "mm"),
+        ):
             grid = np.full((len(lb), len(la)), np.nan)
             means = ok.assign(_a=ia, _b=ib).groupby(["_b", "_a"])[metric].mean()
             for (j, i), value in means.items():
@@ -83,7 +96,10 @@ def write_sweep_report(out: Path) -> Path:
             ax.set_yticks(range(len(lb)), lb, fontsize=7)
             ax.set_xlabel(a)
             ax.set_ylabel(b)
-            ax.set_title(f"{metric}: mean over seeds" + (f" (white: {FORCE_LIMIT_N} N)" if metric.startswith("force") else ""), fontsize=9)
+            ax.set_title(
+                f"{metric}: mean over seeds" + (f" (white: {FORCE_LIMIT_N} N)" if metric.startswith("force") else ""),
+                fontsize=9,
+            )
         fig.tight_layout()
         name = f"map_{a}__{b}.png".replace("/", "_")
         data = _png(fig)
@@ -130,12 +146,19 @@ def _html(frame: Any, keys: list[str], images: list[tuple[str, bytes]], spread: 
     rows = len(frame)
     errors = int((frame["error"] != "").sum())
     failed = int(frame["failed"].sum())
-    head = (f"<p>{rows} runs; {errors} with an error; {failed} failed (an error, or |force_err_last| &ge; 1.5 N); "
-            f"varied: {', '.join(html.escape(k) for k in keys) or 'nothing'}; seeds: {frame['seed'].nunique()}; "
-            f"wall time per run: median {frame['wall_s'].median():.3f} s</p>")
+    head = (
+        f"<p>{rows} runs; {errors} with an error; {failed} failed (an error, or |force_err_last| &ge; 1.5 N); "
+        f"varied: {', '.join(html.escape(k) for k in keys) or 'nothing'}; seeds: {frame['seed'].nunique()}; "
+        f"wall time per run: median {frame['wall_s'].median():.3f} s</p>"
+    )
     if spread is not None and len(spread):
         head += f"<p>spread over seeds of force_err_last: median {spread.median():.3f} N, max {spread.max():.3f} N</p>"
-    figures = "".join(f"<h2>{html.escape(title)}</h2><img src='data:image/png;base64,{base64.b64encode(data).decode()}'>" for title, data in images)
-    return ("<!doctype html><html><head><meta charset='utf-8'><title>sweep</title><style>body{font-family:sans-serif;margin:2em;max-width:1200px}"
-            "img{max-width:100%}h2{font-size:1.05em;margin-top:1.6em}</style></head><body><h1>Sweep of the reference run</h1>"
-            f"{head}{figures}</body></html>\n")
+    figures = "".join(
+        f"<h2>{html.escape(title)}</h2><img src='data:image/png;base64,{base64.b64encode(data).decode()}'>"
+        for title, data in images
+    )
+    return (
+        "<!doctype html><html><head><meta charset='utf-8'><title>sweep</title><style>body{font-family:sans-serif;margin:2em;max-width:1200px}"
+        "img{max-width:100%}h2{font-size:1.05em;margin-top:1.6em}</style></head><body><h1>Sweep of the reference run</h1>"
+        f"{head}{figures}</body></html>\n"
+    )

@@ -83,9 +83,15 @@ def _value_text(value: Any) -> str:
 
 def _draw(rng: Any, where: str, key: str, law: Any) -> float:
     if not isinstance(law, dict) or len(law) != 1 or next(iter(law)) not in DISTRIBUTIONS:
-        raise SpecError(f"{where}: random.{key}: expected one of {{uniform: [lo, hi]}}, {{normal: [mu, sigma]}}, {{log_uniform: [lo, hi]}}, got {law!r}")
-    (name, args), = law.items()
-    if not (isinstance(args, list) and len(args) == 2 and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args)):
+        raise SpecError(
+            f"{where}: random.{key}: expected one of {{uniform: [lo, hi]}}, {{normal: [mu, sigma]}}, {{log_uniform: [lo, hi]}}, got {law!r}"
+        )
+    ((name, args),) = law.items()
+    if not (
+        isinstance(args, list)
+        and len(args) == 2
+        and all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in args)
+    ):
         raise SpecError(f"{where}: random.{key}: {name} takes two numbers, got {args!r}")
     a, b = float(args[0]), float(args[1])
     if name == "uniform":
@@ -128,10 +134,16 @@ def load_spec(path: Path) -> SweepSpec:
     seeds_spec = data.get("seeds", [0])
     if isinstance(seeds_spec, int) and not isinstance(seeds_spec, bool) and seeds_spec >= 1:
         seeds = list(range(seeds_spec))
-    elif isinstance(seeds_spec, list) and seeds_spec and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**31 for s in seeds_spec):
+    elif (
+        isinstance(seeds_spec, list)
+        and seeds_spec
+        and all(isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**31 for s in seeds_spec)
+    ):
         seeds = list(dict.fromkeys(seeds_spec))
     else:
-        raise SpecError(f"{where}: seeds: {seeds_spec!r} is not allowed; expected a count >= 1 or a list of integers in [0, 2^31)")
+        raise SpecError(
+            f"{where}: seeds: {seeds_spec!r} is not allowed; expected a count >= 1 or a list of integers in [0, 2^31)"
+        )
     grid = data.get("grid") or {}
     if not isinstance(grid, dict):
         raise SpecError(f"{where}: grid: expected a mapping of block.key to a list of values")
@@ -180,7 +192,9 @@ def run_one(scenario_name: str, duration_s: float, run: Run) -> dict[str, Any]:
     """One reference run (in a worker): its row. A failure is a row with ``error`` set, never a raise."""
     import numpy as np
 
-    row: dict[str, Any] = {key: json.dumps(value) if isinstance(value, list) else value for key, value in run.values}  # a list as its text
+    row: dict[str, Any] = {
+        key: json.dumps(value) if isinstance(value, list) else value for key, value in run.values
+    }  # a list as its text
     row.update({"seed": run.seed, "run_id": run.run_id, "error": ""})
     started = time.perf_counter()
     try:
@@ -248,8 +262,16 @@ class _Parts:
         self.rows = []
 
 
-def sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, scheduler: str | None = None, resume: bool = False,
-          progress: bool = True, log: Any = None) -> dict[str, Any]:
+def sweep(
+    spec: SweepSpec,
+    out: Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    resume: bool = False,
+    progress: bool = True,
+    log: Any = None,
+) -> dict[str, Any]:
     """Run the spec's runs on Dask; returns a summary (runs, skipped as done, failed, wall time)."""
     import sys
 
@@ -271,14 +293,22 @@ def sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, scheduler: 
         client = Client(scheduler, timeout="20s")
     else:
         n = workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40)
+        cluster = LocalCluster(
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
+        )
         client = Client(cluster)
     try:
         pids = sorted(client.run(os.getpid).values())
-        print(f"[sweep] {len(spec.runs)} runs ({len(done)} done already, {len(todo)} to run) on {len(pids)} workers "
-              f"({'scheduler ' + scheduler if scheduler else 'a LocalCluster'}; worker pids {' '.join(map(str, pids))})", file=log, flush=True)
-        futures = [client.submit(run_one, spec.scenario, spec.duration_s, run, key=f"run-{run.run_id}", pure=False, retries=3)
-                   for run in todo]
+        print(
+            f"[sweep] {len(spec.runs)} runs ({len(done)} done already, {len(todo)} to run) on {len(pids)} workers "
+            f"({'scheduler ' + scheduler if scheduler else 'a LocalCluster'}; worker pids {' '.join(map(str, pids))})",
+            file=log,
+            flush=True,
+        )
+        futures = [
+            client.submit(run_one, spec.scenario, spec.duration_s, run, key=f"run-{run.run_id}", pure=False, retries=3)
+            for run in todo
+        ]
         written: set[str] = set()
         bar = tqdm(total=len(todo), unit="run", disable=not progress, file=log, mininterval=0.5)
         try:
@@ -299,5 +329,12 @@ def sweep(spec: SweepSpec, out: Path, *, workers: int | None = None, scheduler: 
         client.close()
         if cluster is not None:
             cluster.close()
-    return {"runs": len(spec.runs), "done_before": len(done), "ran": parts.written, "failed": failed, "interrupted": interrupted,
-            "wall_s": time.monotonic() - started, "results": str(results)}
+    return {
+        "runs": len(spec.runs),
+        "done_before": len(done),
+        "ran": parts.written,
+        "failed": failed,
+        "interrupted": interrupted,
+        "wall_s": time.monotonic() - started,
+        "results": str(results),
+    }
