@@ -270,7 +270,7 @@ class LegNode(Node):
 
     def summary_line(self) -> str:
         """One line for launch_graph's summary: JSON of the node's loop statistics."""
-        s = self.stats.summary()
+        s: dict[str, Any] = dict(self.stats.summary())
         s["cpu_s"] = time.process_time()
         s["output_faults"] = self.output_faults
         s["alive_s"] = time.monotonic() - self._created

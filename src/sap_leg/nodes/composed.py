@@ -45,9 +45,9 @@ def build(params_dir: Path) -> list[LegNode]:
     schedule = plant.schedule
 
     def run_blocks(tick: int) -> None:
-        for node in consumers:
-            if schedule.runs_at(node.block, tick):  # between control ticks their samples wait in the reader
-                node.pump()
+        for consumer in consumers:
+            if schedule.runs_at(consumer.block, tick):  # between control ticks their samples wait in the reader
+                consumer.pump()
         for node in nodes:
             node.flush_tool_outputs()
 

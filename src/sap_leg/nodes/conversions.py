@@ -7,6 +7,8 @@ tools, the tests, and a node's rare message of a foreign layout (:func:`flat_val
 
 from __future__ import annotations
 
+from typing import Any
+
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from sap_leg_interfaces.msg import (
@@ -135,7 +137,7 @@ def valve_command_to_msg(cmd: ValveCommand, tick_ns: int) -> ValveCurrents:
     return msg
 
 
-def message_problem(topic: str, msg: object, limits: SafetyParams) -> str | None:
+def message_problem(topic: str, msg: Any, limits: SafetyParams) -> str | None:
     """Why the message of ``topic`` (relative name) must not be used, or None (sap_leg.core.validation)."""
     if topic == "joint_states":
         return check_joint_state(msg.position, msg.velocity, msg.effort, limits)
@@ -153,7 +155,7 @@ def message_problem(topic: str, msg: object, limits: SafetyParams) -> str | None
     raise ValueError(f"no validity check for topic '{topic}'")
 
 
-def flat_values(topic: str, msg: object) -> tuple:
+def flat_values(topic: str, msg: Any) -> tuple[Any, ...]:
     """The values of a (checked) message as sap_leg.nodes.wire decodes them, for a message that did not
     come in the graph's own layout (a foreign publisher's)."""
     stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)

@@ -221,7 +221,11 @@ def _readable(bag: Path, who: str) -> Iterator[Path]:
         return
     with tempfile.TemporaryDirectory(prefix="sapleg-recovered-") as tmp:
         found = recover(bag, Path(tmp) / bag.name)
-        span = "" if found.first_ns is None else f", {(found.last_ns - found.first_ns) / 1e9:.3f} s"
+        span = (
+            ""
+            if found.first_ns is None or found.last_ns is None
+            else f", {(found.last_ns - found.first_ns) / 1e9:.3f} s"
+        )
         print(
             f"{who}: warning: {bag}: the bag was not closed (its recorder was killed?); reading the "
             f"{sum(found.counts.values())} messages written before that{span} "

@@ -90,7 +90,7 @@ def qos_overrides(path: Path) -> dict[str, Any]:
         raise PlayError(f"{path}: not a YAML file: {getattr(exc, 'problem', exc)}") from None
     if not isinstance(data, dict):
         raise PlayError(f"{path}: expected a mapping of topic names to QoS settings")
-    choices = {
+    choices: dict[str, dict[str, Any]] = {
         "history": {
             "keep_last": HistoryPolicy.KEEP_LAST,
             "keep_all": HistoryPolicy.KEEP_ALL,
@@ -343,9 +343,21 @@ def _play(
 
         return handle
 
-    node.create_service(Trigger, "~/pause", service(lambda: controls.set_paused(True) or True))
-    node.create_service(Trigger, "~/resume", service(lambda: controls.set_paused(False) or True))
-    node.create_service(Trigger, "~/toggle_paused", service(lambda: controls.toggle() or True))
+    def pause() -> bool:
+        controls.set_paused(True)
+        return True
+
+    def resume() -> bool:
+        controls.set_paused(False)
+        return True
+
+    def toggle() -> bool:
+        controls.toggle()
+        return True
+
+    node.create_service(Trigger, "~/pause", service(pause))
+    node.create_service(Trigger, "~/resume", service(resume))
+    node.create_service(Trigger, "~/toggle_paused", service(toggle))
     node.create_service(Trigger, "~/play_next", service(controls.step))
     executor = EventsExecutor()
     executor.add_node(node)

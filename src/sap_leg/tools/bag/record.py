@@ -126,7 +126,7 @@ class SplitWriter:
 
     def flush(self) -> None:
         """Write what is pending to the storage file (rosbags 0.11.9 storage internals)."""
-        storage = self.writer.storage
+        storage: Any = self.writer.storage  # MCAP or sqlite3 writer; their internals are not in rosbags' types
         if hasattr(storage, "close_chunk"):  # MCAP: a complete chunk (schemas and channels in the first)
             if storage.chunk.bio.tell():
                 storage.close_chunk()

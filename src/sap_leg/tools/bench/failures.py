@@ -57,6 +57,7 @@ def _launch(
         env=env,
         start_new_session=True,
     )
+    assert proc.stdout is not None and proc.stderr is not None
     return proc, read_until_connected(proc.stdout)
 
 
@@ -83,6 +84,7 @@ def _controller_run(work: Path, env: dict[str, str]) -> dict[str, float]:
     os.kill(pids["controller"], signal.SIGKILL)
     noticed: float | None = None
     hint: list[str] = []
+    assert proc.stderr is not None
     for line in proc.stderr:
         if "died:" in line and "controller" in line:
             noticed = time.monotonic() - killed
@@ -136,6 +138,8 @@ def _recorder_run(work: Path, env: dict[str, str]) -> dict[str, float]:
     os.kill(pids["recorder"], signal.SIGKILL)
     proc.communicate(timeout=120)
     found = recover(bag, work / "recovered")
+    if found.last_ns is None:
+        raise RuntimeError(f"{bag}: nothing recovered after the recorder was killed")
     return {"recorder kill -> end of recovered data (s)": killed - found.last_ns / 1e9}
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import struct
 import sys
 import time
+from typing import Any
 
 __all__ = ["ROLES", "main"]
 
@@ -37,7 +38,7 @@ OUTPUTS = {
 _STAMP = struct.Struct("<iI")
 
 
-def _types() -> dict[str, type]:
+def _types() -> dict[str, Any]:
     from geometry_msgs.msg import WrenchStamped
     from sap_leg_interfaces.msg import (
         ActuatorState,

@@ -135,13 +135,15 @@ def _launch(
     ]
     start = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    pids = read_until_connected(proc.stdout)
+    stdout, stderr = proc.stdout, proc.stderr
+    assert stdout is not None and stderr is not None
+    pids = read_until_connected(stdout)
     connected = time.monotonic()
     rest: list[str] = []
     errs: list[str] = []
     readers = [
-        threading.Thread(target=lambda: rest.extend(proc.stdout), daemon=True),  # one reader per pipe,
-        threading.Thread(target=lambda: errs.extend(proc.stderr), daemon=True),
+        threading.Thread(target=lambda: rest.extend(stdout), daemon=True),  # one reader per pipe,
+        threading.Thread(target=lambda: errs.extend(stderr), daemon=True),
     ]  # neither fills up
     for reader in readers:
         reader.start()
@@ -151,7 +153,7 @@ def _launch(
         first, t0 = {n: _cpu_s(p) for n, p in pids.items()}, time.monotonic()
         time.sleep(min(8.0, max(1.0, duration - 4.0)))
         last, t1 = {n: _cpu_s(p) for n, p in pids.items()}, time.monotonic()
-        cores = {n: (last[n] - first[n]) / (t1 - t0) for n in pids if first[n] is not None and last[n] is not None}
+        cores = {n: (b - a) / (t1 - t0) for n in pids if (a := first[n]) is not None and (b := last[n]) is not None}
     proc.wait(timeout=duration * 4 + 120)
     for reader in readers:
         reader.join(timeout=10)
@@ -175,7 +177,7 @@ def _analysis(bag: Path, work: Path) -> dict[str, float]:
     return {"pos_rms_free_mm": nan if pos is None else 1e3 * pos, "force_err_last_n": nan if force is None else force}
 
 
-def _reference_metrics(duration_s: float) -> dict[str, float]:
+def _reference_metrics(duration_s: float) -> dict[str, Any]:
     from sap_leg.core.config import load_scenario
     from sap_leg.core.metrics import scenario_metrics
     from sap_leg.core.reference_run import simulate
@@ -210,7 +212,8 @@ def _lockstep_row(variant: Variant, work: Path, args: argparse.Namespace, q_ref:
         conns = [c for c in reader.connections if c.topic == "/sap/leg/joint_states"]
         for _, _, raw in reader.messages(connections=conns):
             values = wire.JOINT_STATE.decode(raw)
-            q[wire.tick_of_bytes(raw, 1_000_000)] = values[2:4]
+            if values is not None:
+                q[wire.tick_of_bytes(raw, 1_000_000)] = values[2:4]
     recorded = np.array([q[k] for k in sorted(q)])
     diff = float(np.max(np.abs(recorded - q_ref))) if recorded.shape == q_ref.shape else float("inf")
     plant = read_summaries(run["run_dir"] / "logs").get("plant", {})
@@ -259,6 +262,7 @@ def _floor(domain: int, seconds: float = 10.0) -> dict[str, float]:
     }
     try:
         for proc in procs.values():
+            assert proc.stdout is not None
             proc.stdout.readline()  # "[role] matched"
         time.sleep(2.5)
         first, t0 = {r: _cpu_s(p.pid) for r, p in procs.items()}, time.monotonic()
@@ -267,7 +271,7 @@ def _floor(domain: int, seconds: float = 10.0) -> dict[str, float]:
     finally:
         for proc in procs.values():
             proc.wait(timeout=seconds + 30)
-    return {r: (last[r] - first[r]) / (t1 - t0) for r in ROLES if first[r] is not None and last[r] is not None}
+    return {r: (b - a) / (t1 - t0) for r in ROLES if (a := first[r]) is not None and (b := last[r]) is not None}
 
 
 def _tools_beside(args: argparse.Namespace, work: Path) -> dict[str, Any]:
@@ -296,6 +300,7 @@ def _tools_beside(args: argparse.Namespace, work: Path) -> dict[str, Any]:
         text=True,
         env=env,
     )
+    assert proc.stdout is not None
     read_until_connected(proc.stdout)
     sapleg = [sys.executable, "-m", "sap_leg.tools.cli"]
     recorder = subprocess.Popen(
@@ -373,8 +378,10 @@ def _joins(variant: Variant, args: argparse.Namespace, work: Path, joins: int = 
         text=True,
         env=env,
     )
-    read_until_connected(proc.stdout)
-    drain = threading.Thread(target=lambda: proc.stdout.read(), daemon=True)
+    out = proc.stdout
+    assert out is not None
+    read_until_connected(out)
+    drain = threading.Thread(target=lambda: out.read(), daemon=True)
     drain.start()
     tool_env = graph_env(args.domain)  # a tool as a user starts it: sapleg's own default discovery
     tool_env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE")

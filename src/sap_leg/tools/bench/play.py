@@ -131,7 +131,9 @@ async def _subscribe_all(url: str, seconds: float) -> dict[str, int]:
     import websockets
 
     counts: dict[str, int] = {}
-    async with websockets.connect(url, subprotocols=["foxglove.sdk.v1"], max_size=None) as ws:
+    from websockets.typing import Subprotocol
+
+    async with websockets.connect(url, subprotocols=[Subprotocol("foxglove.sdk.v1")], max_size=None) as ws:
         channels: dict[int, str] = {}
         deadline = time.monotonic() + 5.0
         while time.monotonic() < deadline:

@@ -23,7 +23,7 @@ def write_run_outputs(
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = scenario_metrics(trace, scenario, duration_s=duration_s, wall_s=wall_s)
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
-    np.savez_compressed(out_dir / "trace.npz", **trace)
+    np.savez_compressed(out_dir / "trace.npz", **trace)  # type: ignore[arg-type]  # numpy's stub reads **kwds as allow_pickle
     p = scenario.plant
     write_figures(
         trace,

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 __all__ = ["format_summary", "main"]
 
@@ -20,7 +21,7 @@ ROWS = (
 """(metrics.json key, label, unit, scale to the unit) of the rows runs are compared by."""
 
 
-def format_summary(metrics: list[dict[str, object]]) -> str:
+def format_summary(metrics: list[dict[str, Any]]) -> str:
     """A plain-text table: one column per run, one row per metric."""
     names = [str(m.get("label") or m.get("scenario", "?")) for m in metrics]
     labels = [f"{label} ({unit})" for _, label, unit, _ in ROWS]
@@ -35,7 +36,7 @@ def format_summary(metrics: list[dict[str, object]]) -> str:
         lines.append(f"{label:<{width}}" + "".join(cells))
     lines.append(
         f"{'y_e_hat final (m)':<{width}}" + "".join(f"{m['ground_hat_final']['y_e']:{col}.4f}" for m in metrics)
-    )  # type: ignore[index]
+    )
     return "\n".join(lines)
 
 

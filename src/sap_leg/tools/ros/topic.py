@@ -172,7 +172,7 @@ def echo(
         if msgtype is None:
             print(f"sapleg topic echo: no publisher on {topic} within {timeout_s:g} s", file=sys.stderr)
             return 1
-        received = {"n": 0, "error": None}
+        received: dict[str, Any] = {"n": 0, "error": None}
         limit = 1 if once else count
 
         def on_message(msg: Any) -> None:
