@@ -12,7 +12,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from sap_leg.core.config import ConfigError, block_from_mapping, describe_allowed, kind_word
+from sap_leg.core.config import ConfigError, block_from_mapping, describe_allowed, field_kinds, kind_word
 
 __all__ = ["declare_blocks", "params_source"]
 
@@ -31,21 +31,21 @@ def params_source(argv: list[str] | None = None) -> str:
     return ", ".join(files) if files else "the node's parameters"
 
 
-def _param_types(f: dataclasses.Field[Any]) -> tuple[Parameter.Type, int]:
-    kind = str(f.type)
-    if kind.startswith("tuple"):
+def _param_types(kind: str) -> tuple[Parameter.Type, int]:
+    """ROS parameter type of a field of ``kind`` (sap_leg.core.config.field_kinds)."""
+    if kind == "tuple":
         return Parameter.Type.DOUBLE_ARRAY, ParameterType.PARAMETER_DOUBLE_ARRAY
     return _TYPES[kind]
 
 
-def _descriptor(f: dataclasses.Field[Any]) -> ParameterDescriptor:
+def _descriptor(f: dataclasses.Field[Any], kind: str) -> ParameterDescriptor:
     meta = f.metadata
-    _, type_id = _param_types(f)
+    _, type_id = _param_types(kind)
     descriptor = ParameterDescriptor(
         name=f.name,
         type=type_id,
         description=f"{meta['doc']} [{meta['unit']}]",
-        additional_constraints=describe_allowed(meta, kind_word(str(f.type))),
+        additional_constraints=describe_allowed(meta, kind_word(kind)),
         read_only=True,  # the node reads its parameters once at start: rclpy refuses every set
     )
     low, high = meta["low"], meta["high"]
@@ -76,7 +76,7 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
             if f.name not in overrides:
                 continue
             value = overrides[f.name].value
-            if str(f.type) == "float" and isinstance(value, int) and not isinstance(value, bool):
+            if field_kinds(cls)[f.name] == "float" and isinstance(value, int) and not isinstance(value, bool):
                 raise ConfigError(
                     f"{where}: key '{f.name}': value {value!r} is not allowed; expected {describe_allowed(f.metadata, 'a number')} "
                     "written with a dot (ROS reads it as an integer)"
@@ -101,5 +101,6 @@ def declare_blocks(node: Node, classes: list[type[Any]], argv: list[str] | None 
     blocks = [block_from_mapping(cls, values, where) for cls, values in zip(classes, mappings)]
     for cls in classes:
         for f in dataclasses.fields(cls):
-            node.declare_parameter(f.name, _param_types(f)[0], _descriptor(f))
+            kind = field_kinds(cls)[f.name]
+            node.declare_parameter(f.name, _param_types(kind)[0], _descriptor(f, kind))
     return blocks

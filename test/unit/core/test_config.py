@@ -188,3 +188,20 @@ def test_a_ground_stiffness_step_to_zero_is_refused(config_copy: Path) -> None:
     path = write_scenario(config_copy, "plant:\n  ground_stiffness_after_step_n_per_m: 0.0\n")
     with pytest.raises(ConfigError, match=r"key 'ground_stiffness_after_step_n_per_m': value 0.0 is not allowed"):
         load_scenario(str(path), base=config_copy)
+
+
+def test_field_kinds_come_from_the_type_hints_not_the_annotations_text() -> None:
+    import dataclasses as dc
+
+    from sap_leg.core.config import ControllerParams, GraphParams, field_kinds
+
+    kinds = field_kinds(ControllerParams)
+    assert kinds["gamma_mass"] == "float" and kinds["stage1_enabled"] == "bool" and kinds["theta_hat_0"] == "tuple"
+    assert field_kinds(GraphParams)["mode"] == "str" and field_kinds(GraphParams)["qos_depth"] == "int"
+
+    @dc.dataclass(frozen=True)
+    class Odd:
+        when: complex
+
+    with pytest.raises(TypeError, match=r"Odd.when: a parameter must be bool, int, float, str or a tuple of floats"):
+        field_kinds(Odd)

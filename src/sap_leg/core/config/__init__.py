@@ -1,0 +1,54 @@
+"""Typed parameter sets of every block, loaded from the YAML files under ``config/``, validated.
+
+Each block (plant, controller, coordinator, valve_loop, schedule) is a frozen dataclass whose fields
+carry their unit, allowed range and a one-line meaning in ``metadata``; the same metadata feeds the ROS
+parameter descriptors of the nodes. The base values of a block live in ``config/<block>.yaml`` (every key,
+with its unit and the reason for its value); a scenario file in ``config/scenarios/`` overrides some of
+them. Any bad input raises :class:`ConfigError` with one line naming the file, the key, the value and
+what is allowed. The package: ``schema`` (field metadata, kinds from the type hints, validation),
+``blocks`` (the dataclasses), ``loading`` (YAML files, scenarios, settings).
+"""
+
+from __future__ import annotations
+
+from sap_leg.core.config.blocks import (
+    BLOCKS,
+    ControllerParams,
+    CoordinatorParams,
+    GraphParams,
+    PlantParams,
+    SafetyParams,
+    Scenario,
+    ScheduleParams,
+    ValveLoopParams,
+)
+from sap_leg.core.config.loading import (
+    config_dir,
+    load_scenario,
+    read_yaml_mapping,
+    resolve_scenario_path,
+    with_settings,
+)
+from sap_leg.core.config.schema import ConfigError, block_from_mapping, describe_allowed, field_kinds, kind_word
+
+__all__ = [
+    "BLOCKS",
+    "ConfigError",
+    "ControllerParams",
+    "CoordinatorParams",
+    "GraphParams",
+    "PlantParams",
+    "SafetyParams",
+    "Scenario",
+    "ScheduleParams",
+    "ValveLoopParams",
+    "block_from_mapping",
+    "config_dir",
+    "describe_allowed",
+    "field_kinds",
+    "kind_word",
+    "load_scenario",
+    "read_yaml_mapping",
+    "resolve_scenario_path",
+    "with_settings",
+]

@@ -1,0 +1,142 @@
+"""Loading scenarios: the base block files ``config/<block>.yaml``, a scenario's overrides, and
+``block.key=VALUE`` settings, each validated with its file and key named (sap_leg.core.config.schema)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from sap_leg.core.config.blocks import BLOCKS, Scenario
+from sap_leg.core.config.schema import ConfigError, block_from_mapping
+
+__all__ = ["config_dir", "load_scenario", "read_yaml_mapping", "resolve_scenario_path", "with_settings"]
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    pass
+
+
+def _no_duplicates(loader: yaml.SafeLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in seen:
+            raise ConfigError(f"duplicate key '{key}' (line {key_node.start_mark.line + 1})")
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _no_duplicates)
+
+
+def read_yaml_mapping(path: Path) -> dict[str, Any]:
+    """Read a YAML file that must hold a mapping.
+
+    Raises:
+        ConfigError: missing file, unreadable YAML, duplicate key, or not a mapping.
+    """
+    if not path.is_file():
+        raise ConfigError(f"{path}: file not found")
+    try:
+        with path.open(encoding="utf-8") as stream:
+            data = yaml.load(stream, Loader=_UniqueKeyLoader)
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}: not valid YAML{at}: {getattr(exc, 'problem', exc)}") from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of keys to values, got {type(data).__name__}")
+    return data
+
+
+def config_dir() -> Path:
+    """The ``config/`` directory (package data; ``SAPLEG_CONFIG_DIR`` overrides it)."""
+    from sap_leg.resources import config_dir as package_config_dir
+
+    return package_config_dir()
+
+
+def resolve_scenario_path(name_or_path: str, base: Path | None = None) -> Path:
+    """A scenario name (a file in ``config/scenarios/``) or a path to a scenario file."""
+    base = base or config_dir()
+    candidate = Path(name_or_path)
+    if candidate.suffix in (".yaml", ".yml") or candidate.parent != Path("."):
+        return candidate
+    return base / "scenarios" / f"{name_or_path}.yaml"
+
+
+def load_scenario(name_or_path: str, *, base: Path | None = None) -> Scenario:
+    """Load the base block files and apply the scenario's overrides.
+
+    Raises:
+        ConfigError: any bad file, key or value, naming the file and key.
+    """
+    base = base or config_dir()
+    path = resolve_scenario_path(name_or_path, base)
+    if not path.is_file():
+        known = sorted(p.stem for p in (base / "scenarios").glob("*.yaml"))
+        raise ConfigError(f"{path}: scenario file not found; known scenarios: {', '.join(known)}")
+    overrides = read_yaml_mapping(path)
+    for key in overrides:
+        if key not in Scenario.SCENARIO_KEYS:
+            raise ConfigError(f"{path}: unknown key '{key}'; allowed keys: {', '.join(Scenario.SCENARIO_KEYS)}")
+    description = overrides.get("description", "")
+    if not isinstance(description, str):
+        raise ConfigError(f"{path}: key 'description': value {description!r} is not allowed; expected text")
+    blocks: dict[str, Any] = {}
+    for block, cls in BLOCKS.items():
+        block_file = base / f"{block}.yaml"
+        values = read_yaml_mapping(block_file)
+        where = str(block_file)
+        section = overrides.get(block, {}) or {}
+        if not isinstance(section, dict):
+            raise ConfigError(f"{path}: key '{block}': expected a mapping of {block} keys to values, got {section!r}")
+        fields = {f.name for f in dataclasses.fields(cls)}
+        for key in section:
+            if key not in fields:
+                raise ConfigError(f"{path}: unknown key '{block}.{key}'; allowed keys: {', '.join(sorted(fields))}")
+        if section:
+            # an override is reported against the scenario file, a base value against its own file
+            block_from_mapping(cls, values, where)
+            values = {**values, **section}
+            where = f"{path} ({block})"
+        blocks[block] = block_from_mapping(cls, values, where)
+    return Scenario(name=path.stem, description=description, source=str(path), **blocks)
+
+
+def with_settings(scenario: Scenario, settings: list[str], where: str = "--set") -> Scenario:
+    """``scenario`` with ``block.key=VALUE`` settings applied (VALUE read as YAML), each validated as a
+    scenario file's override is.
+
+    Raises:
+        ConfigError: a malformed setting, an unknown block or key, or a value the block refuses.
+    """
+    blocks: dict[str, dict[str, Any]] = {}
+    for item in settings:
+        key, sep, text = item.partition("=")
+        block, dot, name = key.partition(".")
+        if not sep or not dot or not block or not name:
+            raise ConfigError(f"{where} {item!r}: expected block.key=VALUE, e.g. controller.gamma_mass=4.0")
+        if block not in BLOCKS:
+            raise ConfigError(f"{where} {item!r}: unknown block '{block}'; expected one of {', '.join(BLOCKS)}")
+        fields = {f.name for f in dataclasses.fields(BLOCKS[block])}
+        if name not in fields:
+            raise ConfigError(
+                f"{where} {item!r}: unknown key '{block}.{name}'; allowed keys: {', '.join(sorted(fields))}"
+            )
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = text
+        blocks.setdefault(block, dataclasses.asdict(scenario.block(block)))[name] = value
+    changed = {
+        block: block_from_mapping(BLOCKS[block], values, f"{where} ({block})") for block, values in blocks.items()
+    }
+    return dataclasses.replace(scenario, **changed)
