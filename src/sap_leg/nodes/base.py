@@ -6,7 +6,7 @@ message as bytes, decodes it (sap_leg.nodes.wire), checks it (sap_leg.core.valid
 block's ticks that are due; it publishes bytes. An EventsExecutor in a second thread serves the node's
 parameter services and its 1 Hz /diagnostics timer. The same data path runs in both modes: the plant
 paces it (lockstep: on the valve currents; realtime: on its wall-clock deadlines) and the other nodes run
-on their inputs (:class:`SampleDrivenNode`, sap_leg.core.block_runner).
+on their inputs (sap_leg.nodes.sample_driven). The process around them is sap_leg.nodes.runner.
 
 Every message received is judged by its sender first: only the graph's own publisher of each input is
 heard (sap_leg.core.sources; others are dropped, counted and reported at ERROR while they publish). Then
@@ -16,47 +16,32 @@ safe state while an input is older than its timeout.
 
 from __future__ import annotations
 
+import abc
 import json
 import math
-import os
-import sys
-import threading
 import time
 from collections.abc import Callable
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from sap_leg.core.block_runner import BlockRunner, Due
-from sap_leg.core.config import ConfigError, GraphParams, SafetyParams, ScheduleParams
+from sap_leg.core.config import GraphParams, SafetyParams, ScheduleParams
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.sources import SourceFilter
-from sap_leg.core.stamps import SampleClock
 from sap_leg.core.stats import LoopStats
 from sap_leg.core.validation import values_checks
-from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
 from sap_leg.nodes.conversions import flat_values, message_problem
-from sap_leg.nodes.params import declare_blocks, params_source
+from sap_leg.nodes.params import declare_blocks
 from sap_leg.core.wiring import inputs_of, watched_of
 from sap_leg.nodes.topics import TOPICS, message_class, qos_for
 from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
 
-__all__ = [
-    "IDLE_WAIT_S",
-    "UNKNOWN_NODE",
-    "LegNode",
-    "SampleDrivenNode",
-    "raw_sender",
-    "resting_sample",
-    "run_node",
-    "run_nodes",
-]
+__all__ = ["IDLE_WAIT_S", "UNKNOWN_NODE", "LegNode", "raw_sender", "resting_sample"]
 
 IDLE_WAIT_S = 0.1
 """Longest wait of the data thread for a message (s): how soon it notices a stop with nothing arriving."""
@@ -69,12 +54,9 @@ timeout) may be replaced by a new writer of its node name. A restarted node send
 owner (which publishes every 1-3 ms) would need it silent for 0.1 s."""
 PRIME_PERIOD_S = 0.02
 """How often a node looks for its inputs' publishers in the graph until it knows each one (s)."""
-SWITCH_INTERVAL_S = 5.0e-4
-"""The interpreter's thread switch interval here (s, Python's default 5 ms): a /diagnostics callback
-holding the GIL cannot keep the data thread from a message for longer."""
 
 
-class LegNode(Node):
+class LegNode(Node, abc.ABC):
     """Base of the four nodes.
 
     Args:
@@ -226,18 +208,18 @@ class LegNode(Node):
         self._in_safe_state = bool(stale)
         return entered
 
+    @abc.abstractmethod
     def safe_state(self) -> str:
         """What the node does while an input is stale (for logs and /diagnostics)."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def watchdog_state(self) -> tuple[dict[str, float], str]:
         """The stale inputs of the last check and their description."""
-        raise NotImplementedError
 
     # --- the data thread -----------------------------------------------------------------------
+    @abc.abstractmethod
     def run_loop(self) -> None:
         """The data thread: runs until the node finishes or rclpy shuts down."""
-        raise NotImplementedError
 
     def running(self) -> bool:
         """Should the data thread go on? (Not after the node finished or rclpy shut down.)"""
@@ -358,150 +340,6 @@ class LegNode(Node):
         return {}
 
 
-class SampleDrivenNode(LegNode):
-    """A node whose block runs on the plant's samples: coordinator, controller, valve loop.
-
-    Subclasses set ``block`` (a block of sap_leg.core.schedule) and implement ``process(tick, values)``
-    (compute and publish the outputs of ``tick``; ``values``: topic -> decoded values, sap_leg.nodes.wire)
-    and ``safe_output(tick)`` (what to publish while an input is stale).
-    """
-
-    block = ""
-    optional: tuple[str, ...] = ()
-
-    def __init__(self, name: str, block_classes: list[type[Any]], cli_args: list[str] | None = None) -> None:
-        period = 1 if self.block == "valve_loop" else None
-        super().__init__(name, block_classes, period, cli_args)
-        if period is None:
-            self.stats.period_s = self.schedule.control_period_s
-        self.runner = BlockRunner(
-            self.schedule,
-            self.block,
-            realtime=not self.lockstep,
-            watchdog=Watchdog(self.watchdog_timeouts),
-            optional=self.optional,
-        )
-        self.arrival: dict[int, float] = {}
-        """tick -> arrival (monotonic s) of the joint_states of pending ticks (latency statistics)."""
-        self._primed = False
-        self.sample_clock = SampleClock(self.schedule.tick_s)
-        """Realtime: the graph's time as the samples tell it (stamp checks, sap_leg.core.stamps)."""
-
-    def process(self, tick: int, values: dict[str, Any]) -> None:
-        """Compute and publish the outputs of ``tick`` from the decoded ``values``."""
-        raise NotImplementedError
-
-    def safe_output(self, tick: int) -> None:
-        """Publish the safe state's output for ``tick`` (realtime, an input stale)."""
-        raise NotImplementedError
-
-    def watchdog_state(self) -> tuple[dict[str, float], str]:
-        return self.runner.watchdog.stale, self.runner.watchdog.describe()
-
-    def receive(self, topic: str, data: bytes, arrival_s: float) -> None:
-        """One message of ``topic`` (CDR bytes) that arrived at ``arrival_s`` (monotonic s). Its stamp is
-        checked first (sap_leg.core.stamps); a message no tick of the block will consume (a sample
-        between control ticks, an old one) is not decoded."""
-        stamp_readable = len(data) >= 12 and data[1] == 1  # little-endian CDR with a stamp at bytes 4..12
-        if stamp_readable:
-            tick = wire.tick_of_bytes(data, self.tick_ns)
-            if not self._stamp_ok(topic, tick, arrival_s) or not self.runner.wants(topic, tick):
-                return
-        values = self.accept(topic, data)
-        if values is None:
-            return
-        tick = self.tick_of(values)
-        if not stamp_readable and (not self._stamp_ok(topic, tick, arrival_s) or not self.runner.wants(topic, tick)):
-            return
-        if topic == "joint_states":
-            self.arrival[tick] = arrival_s
-        self.runner.put(topic, tick, values, arrival_s)
-
-    def _stamp_ok(self, topic: str, tick: int, arrival_s: float) -> bool:
-        """May a message of ``topic`` stamped ``tick`` be used? (Rejected and counted if not.)"""
-        if self.lockstep:
-            problem = self.runner.lockstep_stamp_problem(topic, tick)
-        else:
-            if topic == "joint_states":
-                self.sample_clock.note(tick, arrival_s)  # every sample of the plant (sap_leg.core.stamps)
-            problem = self.sample_clock.problem(tick, arrival_s, self.watchdog_timeouts.get(topic))
-        if problem is None:
-            return True
-        self.reject(topic, problem)
-        return False
-
-    def step(self, now_s: float | None = None) -> None:
-        """Run every tick that is due; in realtime, enter the safe state when an input stopped."""
-        now = self.clock_s() if now_s is None else now_s
-        ran = False
-        for due in self.runner.due(now):
-            ran = True
-            self._run(due, now)
-        if not ran and not self.lockstep:
-            stale = self.runner.check(now)
-            if self.note_stale(stale) and self.runner.pending is not None:
-                self.safe_output(self.runner.pending)  # the safe answer of the tick it would run next
-
-    def _run(self, due: Due, now: float) -> None:
-        if self.stats.loops == 0:
-            print(
-                f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s) for tick {due.tick}; running",
-                flush=True,
-            )
-        self.stats.loop(now)
-        self.graph_tick = due.tick
-        self.note_stale(due.stale)
-        if due.stale:
-            self.safe_output(due.tick)
-        else:
-            self.process(due.tick, due.values)
-        if self.stats.loops == 1:
-            print(
-                f"[{self.get_name()}] first outputs at {time.time():.6f} (unix time, s) for tick {due.tick}", flush=True
-            )
-        arrived = self.arrival.pop(due.tick, None)
-        if arrived is not None:
-            self.stats.latency(self.clock_s() - arrived)  # sample in -> outputs out, in this node
-        if len(self.arrival) > 16:  # samples of ticks run with a substitute, or skipped
-            for tick in [t for t in self.arrival if t < due.tick]:
-                del self.arrival[tick]
-
-    def pump(self) -> None:
-        """Take what has arrived and run what is due, without waiting (sap_leg.nodes.composed)."""
-        if not self._primed:
-            self._primed = self.sources.prime(self.clock_s())
-        for topic, data, arrival, _ in self.take_inputs():
-            self.receive(topic, data, arrival)
-        self.step()
-
-    def run_loop(self) -> None:
-        runner, io, sources = self.runner, self.io, self.sources
-        while self.running():
-            now = self.clock_s()
-            timeout = runner.next_check_s(now, IDLE_WAIT_S)
-            if not self._primed:  # learn the inputs' publishers before their data comes (names lag endpoints)
-                self._primed = sources.prime(now)
-                timeout = min(timeout, PRIME_PERIOD_S)
-            io.wait(runner.wait_topics(), min(timeout, sources.refresh_s) if sources.held() else timeout)
-            for topic, data, arrival, _ in self.take_inputs():
-                self.receive(topic, data, arrival)
-            self.step()
-
-    def extra_summary(self) -> dict[str, Any]:
-        return {
-            "watchdog_trips": self.runner.watchdog.trips,
-            "substituted_ticks": self.runner.substituted,
-            "skipped_ticks": self.runner.skipped,
-        }
-
-    def extra_diagnostics(self) -> dict[str, str]:
-        return {
-            "watchdog_trips": str(self.runner.watchdog.trips),
-            "substituted_ticks": str(self.runner.substituted),
-            "skipped_ticks": str(self.runner.skipped),
-        }
-
-
 def _warm_up_statistics() -> None:
     """Compute a summary once before the graph starts: numpy loads its percentile machinery on first use
     (17 ms here), in the /diagnostics callback, holding the GIL: the data thread stalled that long at
@@ -543,135 +381,3 @@ def resting_sample(q_rad: Any, tick: int = 0) -> SensorSample:
         slipping=False,
         belt_position_m=0.0,
     )
-
-
-def _quiet_garbage_collector() -> None:
-    """Move everything built at start-up out of the collector's view and collect young objects
-    less often: a full collection pass stalls a 1 kHz loop for milliseconds. ``SAPLEG_GC=default``
-    keeps Python's defaults (to measure the difference)."""
-    import gc
-
-    if os.environ.get("SAPLEG_GC") == "default":
-        return
-    gc.collect()
-    gc.freeze()
-    gc.set_threshold(50_000, 50, 1000)
-
-
-def params_file_problem(argv: list[str]) -> str | None:
-    """Why a ``--params-file`` of the command line cannot be read (one line), or None."""
-    import yaml
-
-    for i, arg in enumerate(argv[:-1]):
-        if arg != "--params-file":
-            continue
-        path = argv[i + 1]
-        if not os.path.isfile(path):
-            return f"{path}: params file not found"
-        try:
-            with open(path, encoding="utf-8") as stream:
-                data = yaml.safe_load(stream)
-        except (OSError, yaml.YAMLError) as exc:
-            mark = getattr(exc, "problem_mark", None)
-            return f"{path}: not a readable YAML params file{f' (line {mark.line + 1})' if mark else ''}: {getattr(exc, 'problem', exc)}"
-        if not isinstance(data, dict) or not all(isinstance(v, dict) and "ros__parameters" in v for v in data.values()):
-            return f"{path}: not a ROS 2 params file (expected '<node or /**>: ros__parameters: {{...}}')"
-    return None
-
-
-def _spin_services(executor: Any, nodes: list[LegNode]) -> None:
-    """The second thread: parameter services and /diagnostics timers, until the data thread ends.
-
-    The EventsExecutor catches SIGINT and SIGTERM itself (they surface here, not in the main thread):
-    they stop the nodes' data thread."""
-    from rclpy.executors import ExternalShutdownException
-
-    try:
-        while nodes[0].running():
-            executor.spin_once(timeout_sec=0.2)
-    except (ExternalShutdownException, KeyboardInterrupt):
-        for node in nodes:
-            node.request_stop()
-    except Exception:
-        for node in nodes:
-            node.request_stop()
-        if rclpy.ok():
-            raise
-
-
-def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> int:
-    """Init rclpy, build the node (a bad parameter exits 2 with one line), run its data thread until
-    the node finishes or SIGINT/SIGTERM arrives (services on an EventsExecutor in a second thread),
-    flush, and return the exit code."""
-    return run_nodes(lambda: [factory()], argv)
-
-
-def run_nodes(build: Callable[[], list[LegNode]], argv: list[str] | None = None) -> int:
-    """:func:`run_node` for the nodes ``build`` makes in one process; the first one's data thread drives
-    the process (sap_leg.nodes.composed: the plant, which runs the other blocks after each sample). The
-    exit code is the first non-zero one of the nodes."""
-    from rclpy.executors import ExternalShutdownException
-    from rclpy.experimental import EventsExecutor
-
-    args = argv if argv is not None else sys.argv
-    prog = os.path.splitext(os.path.basename(sys.argv[0]))[0]
-    problem = params_file_problem(args)
-    if problem:
-        print(f"{prog}: error: {problem}", file=sys.stderr, flush=True)
-        return 2
-    try:
-        rclpy.init(args=args)
-    except RuntimeError as exc:  # rcl's own parse of the ROS arguments, e.g. a params file it cannot read
-        print(
-            f"{prog}: error: {params_source(args)}: {str(exc).splitlines()[0].split(', at /')[0]}",
-            file=sys.stderr,
-            flush=True,
-        )
-        return 2
-    nodes: list[LegNode] = []
-    try:
-        try:
-            nodes = build()
-        except ConfigError as exc:
-            print(f"{prog}: error: {exc}", file=sys.stderr, flush=True)
-            return 2
-        driver = nodes[0]
-        for node in nodes:
-            print(f"[{node.get_name()}] endpoints up at {time.time():.6f} (unix time, s)", flush=True)
-        # rclpy 7.1.6's EventsExecutor runs callbacks only in bounded spins (spin() and
-        # spin_until_future_complete without a timeout never run one, measured here)
-        executor = EventsExecutor()
-        for node in nodes:
-            executor.add_node(node)
-        services = threading.Thread(target=_spin_services, args=(executor, nodes), name="services", daemon=True)
-        sys.setswitchinterval(SWITCH_INTERVAL_S)
-        _quiet_garbage_collector()
-        services.start()
-        try:
-            driver.run_loop()
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        except Exception:
-            # SIGINT/SIGTERM invalidates the context while the data thread may still publish: that is a
-            # normal stop; anything raised while the context is alive is a real error
-            if rclpy.ok():
-                raise
-        for node in nodes:
-            if node.exit_code is None:
-                node.finish(0)
-        services.join(timeout=2.0)
-        codes = []
-        for node in nodes:
-            if rclpy.ok():
-                node.flush()
-            code = node.exit_code or 0
-            codes.append(code)
-            if node.exit_message:
-                print(f"[{node.get_name()}] {node.exit_message}", file=sys.stderr if code else sys.stdout, flush=True)
-            print(node.summary_line(), flush=True)
-        return next((c for c in codes if c), 0)
-    finally:
-        for node in nodes:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()

@@ -18,7 +18,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from sap_leg.nodes.base import LegNode, SampleDrivenNode, run_nodes
+from sap_leg.nodes.base import LegNode
+from sap_leg.nodes.runner import run_nodes
+from sap_leg.nodes.sample_driven import SampleDrivenNode
 from sap_leg.nodes.controller import ControllerNode
 from sap_leg.nodes.coordinator import CoordinatorNode
 from sap_leg.nodes.plant import PlantNode

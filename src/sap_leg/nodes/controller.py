@@ -23,7 +23,9 @@ from sap_leg.core.impedance import ImpedanceController
 from sap_leg.core.leg import inverse_kinematics
 from sap_leg.core.signals import Reference as ReferenceSignal
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import SampleDrivenNode, raw_sender, resting_sample, run_node
+from sap_leg.nodes.base import raw_sender, resting_sample
+from sap_leg.nodes.runner import run_node
+from sap_leg.nodes.sample_driven import SampleDrivenNode
 
 __all__ = ["ControllerNode", "main"]
 

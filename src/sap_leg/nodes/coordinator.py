@@ -19,7 +19,9 @@ from sap_leg.core.config import CoordinatorParams
 from sap_leg.core.coordinator import Coordinator
 from sap_leg.core.leg import inverse_kinematics
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import SampleDrivenNode, raw_sender, resting_sample, run_node
+from sap_leg.nodes.base import raw_sender, resting_sample
+from sap_leg.nodes.runner import run_node
+from sap_leg.nodes.sample_driven import SampleDrivenNode
 
 __all__ = ["CoordinatorNode", "main"]
 

@@ -34,7 +34,8 @@ from sap_leg.core.stamps import realtime_stamp_problem
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import IDLE_WAIT_S, UNKNOWN_NODE, LegNode, raw_sender, run_node
+from sap_leg.nodes.base import IDLE_WAIT_S, UNKNOWN_NODE, LegNode, raw_sender
+from sap_leg.nodes.runner import run_node
 from sap_leg.nodes.topics import TOPICS
 
 __all__ = ["PlantNode", "main"]

@@ -19,7 +19,9 @@ from sap_leg_interfaces.msg import ValveCurrents
 from sap_leg.core.config import ValveLoopParams
 from sap_leg.core.valve_loop import ValveLoop
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import SampleDrivenNode, raw_sender, resting_sample, run_node
+from sap_leg.nodes.base import raw_sender, resting_sample
+from sap_leg.nodes.runner import run_node
+from sap_leg.nodes.sample_driven import SampleDrivenNode
 
 __all__ = ["ValveLoopNode", "main"]
 

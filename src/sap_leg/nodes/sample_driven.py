@@ -1,0 +1,162 @@
+"""The nodes that run on the plant's samples (coordinator, controller, valve loop): their ticks come from
+sap_leg.core.block_runner in both modes (lockstep: each tick once all its inputs are in; realtime: with
+late inputs substituted and the watchdog judging freshness). A subclass provides :meth:`process` and
+:meth:`safe_output`."""
+
+from __future__ import annotations
+
+import abc
+import time
+from typing import Any
+
+from sap_leg.core.block_runner import BlockRunner, Due
+from sap_leg.core.stamps import SampleClock
+from sap_leg.core.watchdog import Watchdog
+from sap_leg.nodes import wire
+from sap_leg.nodes.base import IDLE_WAIT_S, PRIME_PERIOD_S, LegNode
+
+__all__ = ["SampleDrivenNode"]
+
+
+class SampleDrivenNode(LegNode):
+    """A node whose block runs on the plant's samples: coordinator, controller, valve loop.
+
+    Subclasses set ``block`` (a block of sap_leg.core.schedule) and implement ``process(tick, values)``
+    (compute and publish the outputs of ``tick``; ``values``: topic -> decoded values, sap_leg.nodes.wire)
+    and ``safe_output(tick)`` (what to publish while an input is stale).
+    """
+
+    block = ""
+    optional: tuple[str, ...] = ()
+
+    def __init__(self, name: str, block_classes: list[type[Any]], cli_args: list[str] | None = None) -> None:
+        period = 1 if self.block == "valve_loop" else None
+        super().__init__(name, block_classes, period, cli_args)
+        if period is None:
+            self.stats.period_s = self.schedule.control_period_s
+        self.runner = BlockRunner(
+            self.schedule,
+            self.block,
+            realtime=not self.lockstep,
+            watchdog=Watchdog(self.watchdog_timeouts),
+            optional=self.optional,
+        )
+        self.arrival: dict[int, float] = {}
+        """tick -> arrival (monotonic s) of the joint_states of pending ticks (latency statistics)."""
+        self._primed = False
+        self.sample_clock = SampleClock(self.schedule.tick_s)
+        """Realtime: the graph's time as the samples tell it (stamp checks, sap_leg.core.stamps)."""
+
+    @abc.abstractmethod
+    def process(self, tick: int, values: dict[str, Any]) -> None:
+        """Compute and publish the outputs of ``tick`` from the decoded ``values``."""
+
+    @abc.abstractmethod
+    def safe_output(self, tick: int) -> None:
+        """Publish the safe state's output for ``tick`` (realtime, an input stale)."""
+
+    def watchdog_state(self) -> tuple[dict[str, float], str]:
+        return self.runner.watchdog.stale, self.runner.watchdog.describe()
+
+    def receive(self, topic: str, data: bytes, arrival_s: float) -> None:
+        """One message of ``topic`` (CDR bytes) that arrived at ``arrival_s`` (monotonic s). Its stamp is
+        checked first (sap_leg.core.stamps); a message no tick of the block will consume (a sample
+        between control ticks, an old one) is not decoded."""
+        stamp_readable = len(data) >= 12 and data[1] == 1  # little-endian CDR with a stamp at bytes 4..12
+        if stamp_readable:
+            tick = wire.tick_of_bytes(data, self.tick_ns)
+            if not self._stamp_ok(topic, tick, arrival_s) or not self.runner.wants(topic, tick):
+                return
+        values = self.accept(topic, data)
+        if values is None:
+            return
+        tick = self.tick_of(values)
+        if not stamp_readable and (not self._stamp_ok(topic, tick, arrival_s) or not self.runner.wants(topic, tick)):
+            return
+        if topic == "joint_states":
+            self.arrival[tick] = arrival_s
+        self.runner.put(topic, tick, values, arrival_s)
+
+    def _stamp_ok(self, topic: str, tick: int, arrival_s: float) -> bool:
+        """May a message of ``topic`` stamped ``tick`` be used? (Rejected and counted if not.)"""
+        if self.lockstep:
+            problem = self.runner.lockstep_stamp_problem(topic, tick)
+        else:
+            if topic == "joint_states":
+                self.sample_clock.note(tick, arrival_s)  # every sample of the plant (sap_leg.core.stamps)
+            problem = self.sample_clock.problem(tick, arrival_s, self.watchdog_timeouts.get(topic))
+        if problem is None:
+            return True
+        self.reject(topic, problem)
+        return False
+
+    def step(self, now_s: float | None = None) -> None:
+        """Run every tick that is due; in realtime, enter the safe state when an input stopped."""
+        now = self.clock_s() if now_s is None else now_s
+        ran = False
+        for due in self.runner.due(now):
+            ran = True
+            self._run(due, now)
+        if not ran and not self.lockstep:
+            stale = self.runner.check(now)
+            if self.note_stale(stale) and self.runner.pending is not None:
+                self.safe_output(self.runner.pending)  # the safe answer of the tick it would run next
+
+    def _run(self, due: Due, now: float) -> None:
+        if self.stats.loops == 0:
+            print(
+                f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s) for tick {due.tick}; running",
+                flush=True,
+            )
+        self.stats.loop(now)
+        self.graph_tick = due.tick
+        self.note_stale(due.stale)
+        if due.stale:
+            self.safe_output(due.tick)
+        else:
+            self.process(due.tick, due.values)
+        if self.stats.loops == 1:
+            print(
+                f"[{self.get_name()}] first outputs at {time.time():.6f} (unix time, s) for tick {due.tick}", flush=True
+            )
+        arrived = self.arrival.pop(due.tick, None)
+        if arrived is not None:
+            self.stats.latency(self.clock_s() - arrived)  # sample in -> outputs out, in this node
+        if len(self.arrival) > 16:  # samples of ticks run with a substitute, or skipped
+            for tick in [t for t in self.arrival if t < due.tick]:
+                del self.arrival[tick]
+
+    def pump(self) -> None:
+        """Take what has arrived and run what is due, without waiting (sap_leg.nodes.composed)."""
+        if not self._primed:
+            self._primed = self.sources.prime(self.clock_s())
+        for topic, data, arrival, _ in self.take_inputs():
+            self.receive(topic, data, arrival)
+        self.step()
+
+    def run_loop(self) -> None:
+        runner, io, sources = self.runner, self.io, self.sources
+        while self.running():
+            now = self.clock_s()
+            timeout = runner.next_check_s(now, IDLE_WAIT_S)
+            if not self._primed:  # learn the inputs' publishers before their data comes (names lag endpoints)
+                self._primed = sources.prime(now)
+                timeout = min(timeout, PRIME_PERIOD_S)
+            io.wait(runner.wait_topics(), min(timeout, sources.refresh_s) if sources.held() else timeout)
+            for topic, data, arrival, _ in self.take_inputs():
+                self.receive(topic, data, arrival)
+            self.step()
+
+    def extra_summary(self) -> dict[str, Any]:
+        return {
+            "watchdog_trips": self.runner.watchdog.trips,
+            "substituted_ticks": self.runner.substituted,
+            "skipped_ticks": self.runner.skipped,
+        }
+
+    def extra_diagnostics(self) -> dict[str, str]:
+        return {
+            "watchdog_trips": str(self.runner.watchdog.trips),
+            "substituted_ticks": str(self.runner.substituted),
+            "skipped_ticks": str(self.runner.skipped),
+        }
