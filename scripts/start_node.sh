@@ -54,8 +54,8 @@ fi
 own=()
 [ "$namespace" != /sap/leg ] && own=(-r "/clock:=$namespace/clock" -r "/diagnostics:=$namespace/diagnostics")
 if [ "$node" = graph ]; then
-  exec "${prefix[@]}" "$root/.venv/bin/python" -m sap_leg.nodes.composed --params-dir "$params_dir" \
+  exec "${prefix[@]}" "$root/.venv/bin/sapleg-graph" --params-dir "$params_dir" \
     --ros-args -r "__ns:=$namespace" "${own[@]}" "${extra[@]}"
 fi
-exec "${prefix[@]}" "$root/.venv/bin/python" -m "sap_leg.nodes.$node" --ros-args -r "__ns:=$namespace" "${own[@]}" \
+exec "${prefix[@]}" "$root/.venv/bin/sapleg-${node//_/-}" --ros-args -r "__ns:=$namespace" "${own[@]}" \
   --params-file "$params_dir/$node.yaml" "${extra[@]}"

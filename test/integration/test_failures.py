@@ -528,7 +528,7 @@ def test_a_plant_alone_gives_up_after_the_configured_connect_timeout(tmp_path: P
 
 def test_a_node_refuses_a_missing_params_file(tmp_path: Path) -> None:
     result = subprocess.run(
-        [sys.executable, "-m", "sap_leg.nodes.controller", "--ros-args", "--params-file", str(tmp_path / "nope.yaml")],
+        [str(ROOT / ".venv" / "bin" / "sapleg-controller"), "--ros-args", "--params-file", str(tmp_path / "nope.yaml")],
         capture_output=True,
         text=True,
         env=graph_env(fresh_domain()),
@@ -536,7 +536,9 @@ def test_a_node_refuses_a_missing_params_file(tmp_path: Path) -> None:
         timeout=120,
     )
     assert result.returncode == 2
-    assert result.stderr.strip().splitlines() == [f"controller: error: {tmp_path / 'nope.yaml'}: params file not found"]
+    assert result.stderr.strip().splitlines() == [
+        f"sapleg-controller: error: {tmp_path / 'nope.yaml'}: params file not found"
+    ]
 
 
 def test_launch_graph_refuses_an_unstable_valve_gain_before_anything_starts(tmp_path: Path) -> None:

@@ -37,7 +37,7 @@ from sap_leg.core.validation import values_checks
 from sap_leg.nodes import wire
 from sap_leg.nodes.conversions import flat_values, message_problem
 from sap_leg.nodes.params import declare_blocks
-from sap_leg.core.wiring import inputs_of, watched_of
+from sap_leg.core.wiring import inputs_of, published_by, watched_of
 from sap_leg.nodes.topics import TOPICS, message_class, qos_for
 from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
 
@@ -74,6 +74,8 @@ class LegNode(Node, abc.ABC):
     ) -> None:
         """Node ``name`` of the wiring table (sap_leg.core.wiring): its inputs and watchdogs come from there."""
         super().__init__(name, cli_args=cli_args)
+        self.role = name
+        """The node's name in the wiring table (sap_leg.core.wiring), whatever it is remapped to."""
         inputs = {topic: message_class(topic) for topic in inputs_of(name)}
         watched = watched_of(name)
         self._created = time.monotonic()
@@ -128,6 +130,18 @@ class LegNode(Node, abc.ABC):
         self.get_logger().info(f"parameters loaded; {self.graph.mode} mode")
 
     # --- inputs --------------------------------------------------------------------------------
+    def advertise(self, topic: str) -> Any:
+        """The publisher of ``topic``, one of this node's outputs in the wiring table (its type and QoS from there).
+
+        Raises:
+            ValueError: a topic the table does not give this node to publish.
+        """
+        if topic not in published_by(self.get_name()):
+            raise ValueError(
+                f"{self.get_name()} does not publish '{topic}' (sap_leg.core.wiring); it publishes {published_by(self.get_name())}"
+            )
+        return self.create_publisher(message_class(topic), topic, self.qos)
+
     def take_inputs(self) -> list[tuple[str, bytes, float, bytes]]:
         """Every pending message of the graph's own publishers (topic, bytes, arrival s, gid), in order."""
         return self.sources.sort(self.io.drain(), self.clock_s())

@@ -10,7 +10,7 @@ deadline; the recorder and other tools still get every message over the shared-m
 per-node code path is the one-process-per-node one (SampleDrivenNode.receive/step); only the waiting
 differs. The default graph stays one process per node (scripts/launch_graph.sh; ``--composed`` here).
 
-    python -m sap_leg.nodes.composed --params-dir DIR [--ros-args -r __ns:=/sap/leg ...]
+    sapleg-graph --params-dir DIR [--ros-args -r __ns:=/sap/leg ...]
 """
 
 from __future__ import annotations
@@ -71,7 +71,3 @@ def main(argv: list[str] | None = None) -> int:
         print(f"sapleg-graph: error: {params_dir}: no params file for {', '.join(missing)}", file=sys.stderr)
         return 2
     return run_nodes(lambda: build(params_dir), args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

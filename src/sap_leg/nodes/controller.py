@@ -12,11 +12,9 @@ from __future__ import annotations
 
 import copy
 import json
-import sys
 from typing import Any
 
 import numpy as np
-from sap_leg_interfaces.msg import ParameterEstimate, TorqueCommand
 
 from sap_leg.core.config import ControllerParams
 from sap_leg.core.impedance import ImpedanceController
@@ -44,8 +42,8 @@ class ControllerNode(SampleDrivenNode):
         (self.params,) = self.blocks
         self.core = ImpedanceController(self.params, self.schedule.control_period_s)
         self._warm_up()
-        self.pub_tau = self.create_publisher(TorqueCommand, "torque_command", self.qos)
-        self.pub_theta = self.create_publisher(ParameterEstimate, "parameter_estimate", self.qos)
+        self.pub_tau = self.advertise("torque_command")
+        self.pub_theta = self.advertise("parameter_estimate")
         self.send_tau, self.send_theta = raw_sender(self.pub_tau), raw_sender(self.pub_theta)
         self.published_theta: np.ndarray | None = None
         """theta_hat of the last parameter_estimate published (kg m^2, kg)."""
@@ -91,7 +89,3 @@ class ControllerNode(SampleDrivenNode):
 def main(argv: list[str] | None = None) -> int:
     """Console entry point ``sapleg-controller``."""
     return run_node(ControllerNode, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -9,11 +9,9 @@ its reference growing old, commands zero torque).
 from __future__ import annotations
 
 import copy
-import sys
 from typing import Any
 
 import numpy as np
-from sap_leg_interfaces.msg import GroundEstimate, Reference
 
 from sap_leg.core.config import CoordinatorParams
 from sap_leg.core.coordinator import Coordinator
@@ -42,8 +40,8 @@ class CoordinatorNode(SampleDrivenNode):
         copy.deepcopy(self.core).step(
             resting_sample(inverse_kinematics(np.array(self.params.initial_foot_position_m), self.core.geom))
         )
-        self.pub_ref = self.create_publisher(Reference, "reference", self.qos)
-        self.pub_ground = self.create_publisher(GroundEstimate, "ground_estimate", self.qos)
+        self.pub_ref = self.advertise("reference")
+        self.pub_ground = self.advertise("ground_estimate")
         self.send_ref, self.send_ground = raw_sender(self.pub_ref), raw_sender(self.pub_ground)
         self.status_message = "running"
 
@@ -69,7 +67,3 @@ class CoordinatorNode(SampleDrivenNode):
 def main(argv: list[str] | None = None) -> int:
     """Console entry point ``sapleg-coordinator``."""
     return run_node(CoordinatorNode, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

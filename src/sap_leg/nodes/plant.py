@@ -16,16 +16,11 @@ publishes every tick that is due, taking what has arrived before each, so no sam
 from __future__ import annotations
 
 import copy
-import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sap_leg_interfaces.msg import ActuatorState, Contact
-from sensor_msgs.msg import JointState
 
 from sap_leg.core.config import PlantParams
 from sap_leg.core.plant import Plant
@@ -54,13 +49,13 @@ class PlantNode(LegNode):
         self.plant = Plant(self.params, self.schedule.tick_s)
         copy.deepcopy(self.plant).step(np.zeros(2))  # loads the numba kernels before the graph starts
         self.total_ticks = self.schedule.ticks_for(self.graph.duration_s) if self.graph.duration_s > 0 else None
-        self.pub_js = self.create_publisher(JointState, "joint_states", self.qos)
-        self.pub_fw = self.create_publisher(WrenchStamped, "foot_wrench", self.qos)
-        self.pub_act = self.create_publisher(ActuatorState, "actuator_state", self.qos)
-        self.pub_contact = self.create_publisher(Contact, "contact", self.qos)
+        self.pub_js = self.advertise("joint_states")
+        self.pub_fw = self.advertise("foot_wrench")
+        self.pub_act = self.advertise("actuator_state")
+        self.pub_contact = self.advertise("contact")
         # graph time for the tools in lockstep, as deep as the data (a recorder behind loses none); in
         # realtime the wall clock is the clock and the stamps count ticks
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", self.qos) if self.lockstep else None
+        self.pub_clock = self.advertise("/clock") if self.lockstep else None
         self.send_js, self.send_fw, self.send_act, self.send_contact = (
             raw_sender(p) for p in (self.pub_js, self.pub_fw, self.pub_act, self.pub_contact)
         )
@@ -302,7 +297,3 @@ class PlantNode(LegNode):
 def main(argv: list[str] | None = None) -> int:
     """Console entry point ``sapleg-plant``."""
     return run_node(PlantNode, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

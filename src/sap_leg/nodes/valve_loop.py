@@ -10,11 +10,9 @@ limp, the safe state of a pneumatic leg) until fresh inputs come back.
 
 from __future__ import annotations
 
-import sys
 from typing import Any
 
 import numpy as np
-from sap_leg_interfaces.msg import ValveCurrents
 
 from sap_leg.core.config import ValveLoopParams
 from sap_leg.core.valve_loop import ValveLoop
@@ -41,7 +39,7 @@ class ValveLoopNode(SampleDrivenNode):
         (self.params,) = self.blocks
         self.core = ValveLoop(self.params)
         self.core.step(np.zeros(2), resting_sample(np.zeros(2)))  # loads the numba kernel before the graph starts
-        self.pub_i = self.create_publisher(ValveCurrents, "valve_currents", self.qos)
+        self.pub_i = self.advertise("valve_currents")
         self.send_i = raw_sender(self.pub_i)
         self.saturated_ticks = 0
         self.status_message = "running"
@@ -70,7 +68,3 @@ class ValveLoopNode(SampleDrivenNode):
 def main(argv: list[str] | None = None) -> int:
     """Console entry point ``sapleg-valve-loop``."""
     return run_node(ValveLoopNode, argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

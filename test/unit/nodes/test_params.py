@@ -134,3 +134,15 @@ def test_controller_params_match_the_dataclass_fields(ros, params_dir: Path) -> 
         assert {f.name for f in dataclasses.fields(ControllerParams)} <= declared
     finally:
         node.destroy_node()
+
+
+def test_a_node_advertises_only_what_the_wiring_table_gives_it(ros, params_dir: Path) -> None:
+    ros("--params-file", str(params_dir / "controller.yaml"))
+    from sap_leg.nodes.controller import ControllerNode
+
+    node = ControllerNode()
+    try:
+        with pytest.raises(ValueError, match=r"controller does not publish 'valve_currents' \(sap_leg.core.wiring\)"):
+            node.advertise("valve_currents")
+    finally:
+        node.destroy_node()
