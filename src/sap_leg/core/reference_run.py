@@ -41,9 +41,27 @@ def warm_up(scenario: Scenario) -> None:
     simulate(scenario=scenario, duration_s=3 * scenario.schedule.tick_s * scenario.schedule.control_period_ticks)
 
 
-def _check_duration(duration_s: float) -> None:
+def _blocks(
+    scenario: Scenario, duration_s: float
+) -> tuple[Schedule, Plant, Coordinator, ImpedanceController, ValveLoop, int, TraceRecorder]:
+    """The schedule, the four blocks at their start, the number of ticks and an empty trace of a run.
+
+    Raises:
+        ValueError: a duration that is not > 0 s.
+    """
     if not duration_s > 0.0:
         raise ValueError(f"duration must be > 0 s, got {duration_s}")
+    schedule = Schedule.from_params(scenario.schedule)
+    n = schedule.ticks_for(duration_s)
+    return (
+        schedule,
+        Plant(scenario.plant, schedule.tick_s),
+        Coordinator(scenario.coordinator, schedule.control_period_s, schedule.tick_s),
+        ImpedanceController(scenario.controller, schedule.control_period_s),
+        ValveLoop(scenario.valve_loop),
+        n,
+        TraceRecorder.for_plant(n, schedule.tick_s, scenario.plant),
+    )
 
 
 def simulate(*, scenario: Scenario, duration_s: float) -> RunResult:
@@ -52,14 +70,7 @@ def simulate(*, scenario: Scenario, duration_s: float) -> RunResult:
     Raises:
         ValueError: a non-positive duration; valve currents that are not finite (a diverged run).
     """
-    _check_duration(duration_s)
-    schedule = Schedule.from_params(scenario.schedule)
-    plant = Plant(scenario.plant, schedule.tick_s)
-    coordinator = Coordinator(scenario.coordinator, schedule.control_period_s, schedule.tick_s)
-    controller = ImpedanceController(scenario.controller, schedule.control_period_s)
-    valve = ValveLoop(scenario.valve_loop)
-    n = schedule.ticks_for(duration_s)
-    recorder = TraceRecorder.for_plant(n, schedule.tick_s, scenario.plant)
+    schedule, plant, coordinator, controller, valve, n, recorder = _blocks(scenario, duration_s)
     matrix = np.zeros((n, TRACE_WIDTH))
     pp, cp, vp = scenario.plant, scenario.controller, scenario.valve_loop
     start = time.perf_counter()
@@ -113,14 +124,7 @@ def simulate(*, scenario: Scenario, duration_s: float) -> RunResult:
 def simulate_blocks(*, scenario: Scenario, duration_s: float) -> RunResult:
     """:func:`simulate` by stepping the block objects one call at a time, as the nodes do (slow; the
     check of the compiled loop)."""
-    _check_duration(duration_s)
-    schedule = Schedule.from_params(scenario.schedule)
-    plant = Plant(scenario.plant, schedule.tick_s)
-    coordinator = Coordinator(scenario.coordinator, schedule.control_period_s, schedule.tick_s)
-    controller = ImpedanceController(scenario.controller, schedule.control_period_s)
-    valve = ValveLoop(scenario.valve_loop)
-    n = schedule.ticks_for(duration_s)
-    recorder = TraceRecorder.for_plant(n, schedule.tick_s, scenario.plant)
+    schedule, plant, coordinator, controller, valve, n, recorder = _blocks(scenario, duration_s)
     commands: dict[int, np.ndarray] = {}
     sample = plant.sample()
     start = time.perf_counter()

@@ -24,6 +24,7 @@ import numpy as np
 
 from sap_leg.tools.graph.launch_output import read_until_connected
 from sap_leg.resources import checkout_root
+from sap_leg.tools.bench.common import launch_graph_command
 
 __all__ = ["main"]
 
@@ -34,23 +35,7 @@ def _launch(
     run_dir: Path, bag: Path, env: dict[str, str], duration_s: float
 ) -> tuple[subprocess.Popen, dict[str, int]]:
     proc = subprocess.Popen(
-        [
-            "bash",
-            str(ROOT / "scripts" / "launch_graph.sh"),
-            "--scenario",
-            "stage12",
-            "--mode",
-            "realtime",
-            "--duration",
-            str(duration_s),
-            "--keep-going",
-            "--rt-priority",
-            "20",
-            "--run-dir",
-            str(run_dir),
-            "--record",
-            str(bag),
-        ],
+        launch_graph_command(ROOT, "realtime", duration_s, run_dir, bag=bag, rt_priority=20, extra=["--keep-going"]),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

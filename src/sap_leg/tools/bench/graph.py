@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from sap_leg.resources import checkout_root
+from sap_leg.tools.bench.common import graph_env, launch_graph_command
 
 __all__ = ["graph_env", "main"]
 
@@ -80,15 +81,6 @@ else:
 """
 
 
-def graph_env(domain: int, extra: dict[str, str] | None = None) -> dict[str, str]:
-    """The environment of a benchmark graph: its own domain, discovery kept on this machine."""
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.update(extra or {})
-    return env
-
-
 @dataclass
 class Variant:
     """A way to bring the graph up: ``root``'s launch_graph.sh with ``args``, Python code from ``pythonpath``."""
@@ -116,23 +108,7 @@ def _launch(
     tag = f"{variant.name}-{mode}-{rt}"
     run_dir, bag = work / f"{tag}-run", work / f"{tag}-bag"
     env = graph_env(domain, {"PYTHONPATH": variant.pythonpath} if variant.pythonpath else None)
-    cmd = [
-        "bash",
-        str(variant.root / "scripts" / "launch_graph.sh"),
-        "--scenario",
-        "stage12",
-        "--mode",
-        mode,
-        "--duration",
-        str(duration),
-        "--record",
-        str(bag),
-        "--run-dir",
-        str(run_dir),
-        "--rt-priority",
-        str(rt),
-        *variant.args,
-    ]
+    cmd = launch_graph_command(variant.root, mode, duration, run_dir, bag=bag, rt_priority=rt, extra=variant.args)
     start = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     stdout, stderr = proc.stdout, proc.stderr
@@ -281,20 +257,7 @@ def _tools_beside(args: argparse.Namespace, work: Path) -> dict[str, Any]:
     env = graph_env(args.domain)
     duration = 20.0
     proc = subprocess.Popen(
-        [
-            "bash",
-            str(ROOT / "scripts" / "launch_graph.sh"),
-            "--scenario",
-            "stage12",
-            "--mode",
-            "realtime",
-            "--duration",
-            str(duration),
-            "--record",
-            str(work / "beside-bag"),
-            "--run-dir",
-            str(work / "beside-run"),
-        ],
+        launch_graph_command(ROOT, "realtime", duration, work / "beside-run", bag=work / "beside-bag"),
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
@@ -358,21 +321,7 @@ def _joins(variant: Variant, args: argparse.Namespace, work: Path, joins: int = 
     env = graph_env(args.domain, {"PYTHONPATH": variant.pythonpath} if variant.pythonpath else None)
     duration = 3.0 + 3.5 * joins + 2.0
     proc = subprocess.Popen(
-        [
-            "bash",
-            str(variant.root / "scripts" / "launch_graph.sh"),
-            "--scenario",
-            "stage12",
-            "--mode",
-            "realtime",
-            "--duration",
-            str(duration),
-            "--record",
-            str(bag),
-            "--run-dir",
-            str(run_dir),
-            *variant.args,
-        ],
+        launch_graph_command(variant.root, "realtime", duration, run_dir, bag=bag, extra=variant.args),
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,

@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 
 from sap_leg.resources import checkout_root
+from sap_leg.tools.bench.common import graph_env, launch_graph_command
 
 __all__ = ["main"]
 
@@ -33,30 +34,11 @@ ROOT = checkout_root()
 SAPLEG = [sys.executable, "-m", "sap_leg.tools.cli"]
 
 
-def _env(domain: int) -> dict[str, str]:
-    from sap_leg.tools.bench.graph import graph_env
-
-    return graph_env(domain)
-
-
 def _record(work: Path, mode: str, duration: float, domain: int) -> Path:
     bag = work / f"{mode}-bag"
     subprocess.run(
-        [
-            "bash",
-            str(ROOT / "scripts" / "launch_graph.sh"),
-            "--scenario",
-            "stage12",
-            "--mode",
-            mode,
-            "--duration",
-            str(duration),
-            "--record",
-            str(bag),
-            "--run-dir",
-            str(work / f"{mode}-run"),
-        ],
-        env=_env(domain),
+        launch_graph_command(ROOT, mode, duration, work / f"{mode}-run", bag=bag),
+        env=graph_env(domain),
         check=True,
         stdout=subprocess.DEVNULL,
     )
@@ -73,7 +55,7 @@ def _bench_play(bag: Path, rate: float, domain: int) -> None:
 
     with Reader(bag) as reader:
         total, span_s = reader.message_count, (reader.end_time - reader.start_time) / 1e9
-    env = _env(domain)
+    env = graph_env(domain)
     hz = subprocess.Popen(
         [*SAPLEG, "topic", "hz", "/sap/leg/joint_states", "--duration", f"{span_s / rate + 6:.1f}"],
         stdout=subprocess.PIPE,
@@ -110,7 +92,7 @@ def _bench_replay(bag: Path, work: Path, domain: int) -> None:
             [*SAPLEG, "replay", str(bag), "--node", node, "--out", str(out)],
             capture_output=True,
             text=True,
-            env=_env(domain),
+            env=graph_env(domain),
             check=False,
         )
         wall = time.monotonic() - start
@@ -162,20 +144,9 @@ async def _subscribe_all(url: str, seconds: float) -> dict[str, int]:
 
 
 def _bench_foxglove(work: Path, domain: int, port: int) -> None:
-    env = _env(domain)
+    env = graph_env(domain)
     graph = subprocess.Popen(
-        [
-            "bash",
-            str(ROOT / "scripts" / "launch_graph.sh"),
-            "--scenario",
-            "stage12",
-            "--mode",
-            "realtime",
-            "--duration",
-            "40",
-            "--run-dir",
-            str(work / "foxglove-run"),
-        ],
+        launch_graph_command(ROOT, "realtime", 40.0, work / "foxglove-run"),
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,

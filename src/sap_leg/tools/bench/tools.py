@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from sap_leg.resources import checkout_root
+from sap_leg.tools.bench.common import graph_env, launch_graph_command
 
 __all__ = ["main"]
 
@@ -24,27 +25,11 @@ ROOT = checkout_root()
 
 
 def _record_run(work: Path, mode: str, duration: float, domain: int) -> tuple[Path, str]:
-    from sap_leg.tools.bench.graph import graph_env
 
     env = graph_env(domain)
     bag, run_dir = work / f"{mode}-bag", work / f"{mode}-run"
     subprocess.run(
-        [
-            "bash",
-            str(ROOT / "scripts" / "launch_graph.sh"),
-            "--scenario",
-            "stage12",
-            "--mode",
-            mode,
-            "--duration",
-            str(duration),
-            "--record",
-            str(bag),
-            "--run-dir",
-            str(run_dir),
-            "--rt-priority",
-            "20",
-        ],
+        launch_graph_command(ROOT, mode, duration, run_dir, bag=bag, rt_priority=20),
         env=env,
         check=True,
         stdout=subprocess.DEVNULL,
