@@ -40,6 +40,8 @@ from typing import Any
 import numpy as np
 
 from sap_leg.resources import checkout_root
+from sap_leg.core.config import load_scenario
+from sap_leg.core.wiring import topic
 from sap_leg.tools.bench.common import graph_env, launch_graph_command
 
 __all__ = ["graph_env", "main"]
@@ -497,9 +499,13 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                     f"{j['elsewhere_ms']:.1f} ms; valve loop safe-state periods {j['valve_stale']}, rejected {j['valve_rejected']}"
                 )
             t = _tools_beside(args, work)
+            stage12 = load_scenario("stage12")
+            nominal = topic("joint_states").rate_hz(
+                stage12.schedule.tick_s, stage12.schedule.control_period_ticks, stage12.graph.diagnostics_period_s
+            )
             print(
                 f"\ntools beside a normal-priority realtime graph (one process per node): topic hz {t['hz']:.1f} Hz "
-                f"({100 * (t['hz'] / 1000.0 - 1):+.2f}%, target within 2%); topic echo --once {'answered' if t['echo_ok'] else 'FAILED'} "
+                f"({100 * (t['hz'] / nominal - 1):+.2f}% of its {nominal:g} Hz, target within 2%); topic echo --once {'answered' if t['echo_ok'] else 'FAILED'} "
                 f"in {t['echo_s']:.1f} s; a second bag record: {t['recorded']} messages, {t['missing']} of the plant's missing by their stamps"
             )
     return 0
