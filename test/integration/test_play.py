@@ -25,7 +25,8 @@ from std_msgs.msg import String
 n = int(sys.argv[1])
 rclpy.init()
 node = rclpy.create_node("talker")
-pub = node.create_publisher(String, "/chatter", QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+qos = QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+pub = node.create_publisher(String, "/chatter", qos)
 while pub.get_subscription_count() == 0:  # the recorder
     rclpy.spin_once(node, timeout_sec=0.05)
 for i in range(n):

@@ -82,7 +82,8 @@ def quintic(p0: float, p1: float, duration_s: float, tau_s: float) -> tuple[floa
 def cycloid_kernel(
     step_length_m: float, swing_s: float, x_start_m: float, y_base_m: float, tau_s: float, out: np.ndarray
 ) -> None:
-    """Swing reference at ``tau_s`` after lift-off into ``out`` (3 x 2: position, velocity, acceleration; m, m/s, m/s^2)."""
+    """Swing reference at ``tau_s`` after lift-off into ``out`` (3 x 2: position, velocity, acceleration;
+    m, m/s, m/s^2)."""
     r = step_length_m / (2.0 * math.pi)
     w = 2.0 * math.pi / swing_s
     a = w * tau_s

@@ -10,8 +10,9 @@ on their inputs (sap_leg.nodes.sample_driven). The process around them is sap_le
 
 Every message received is judged by its sender first: only the graph's own publisher of each input is
 heard (sap_leg.core.sources; others are dropped, counted and reported at ERROR while they publish). Then
-it is checked: a rejected one is counted in /diagnostics and never stored, so it cannot reach an output. In realtime mode a watchdog (sap_leg.core.watchdog) puts the node in its
-safe state while an input is older than its timeout.
+it is checked: a rejected one is counted in /diagnostics and never stored, so it cannot reach an output.
+In realtime mode a watchdog (sap_leg.core.watchdog) puts the node in its safe state while an input is
+older than its timeout.
 """
 
 from __future__ import annotations
@@ -138,7 +139,8 @@ class LegNode(Node, abc.ABC):
         """
         if topic not in published_by(self.get_name()):
             raise ValueError(
-                f"{self.get_name()} does not publish '{topic}' (sap_leg.core.wiring); it publishes {published_by(self.get_name())}"
+                f"{self.get_name()} does not publish '{topic}' (sap_leg.core.wiring); it publishes "
+                f"{published_by(self.get_name())}"
             )
         return self.create_publisher(message_class(topic), topic, self.qos)
 

@@ -70,7 +70,8 @@ class ControllerNode(SampleDrivenNode):
         self.send_tau(wire.encode_torque_command(tick, self.finite_or_zero(command.tau_d_n_m.tolist()), self.tick_ns))
         if self.published_theta is None:  # a restarted controller's log shows where its estimates started
             print(
-                f"[{self.get_name()}] first estimate for tick {tick}: theta_hat {json.dumps(estimate.theta_hat.tolist())}",
+                f"[{self.get_name()}] first estimate for tick {tick}: theta_hat "
+                f"{json.dumps(estimate.theta_hat.tolist())}",
                 flush=True,
             )
         self.published_theta = estimate.theta_hat

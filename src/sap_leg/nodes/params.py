@@ -67,7 +67,8 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ConfigError(
-            f"{where}: unknown parameter '{unknown[0]}' for {node.get_name()}; `sapleg params` writes every key it takes"
+            f"{where}: unknown parameter '{unknown[0]}' for {node.get_name()}; `sapleg params` writes every key "
+            "it takes"
         )
     out = []
     for cls in classes:
@@ -78,7 +79,8 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
             value = overrides[f.name].value
             if field_kinds(cls)[f.name] == "float" and isinstance(value, int) and not isinstance(value, bool):
                 raise ConfigError(
-                    f"{where}: key '{f.name}': value {value!r} is not allowed; expected {describe_allowed(f.metadata, 'a number')} "
+                    f"{where}: key '{f.name}': value {value!r} is not allowed; expected "
+                    f"{describe_allowed(f.metadata, 'a number')} "
                     "written with a dot (ROS reads it as an integer)"
                 )
             values[f.name] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value

@@ -118,8 +118,8 @@ class PlantNode(LegNode):
             if time.monotonic() - self.wait_started > self.graph.connect_timeout_s:
                 self.finish(
                     3,
-                    f"graph did not connect within {self.graph.connect_timeout_s:g} s (graph.connect_timeout_s); missing: "
-                    + "; ".join(missing),
+                    f"graph did not connect within {self.graph.connect_timeout_s:g} s "
+                    "(graph.connect_timeout_s); missing: " + "; ".join(missing),
                 )
                 return False
             time.sleep(READINESS_PERIOD_S)

@@ -51,7 +51,8 @@ def params_file_problem(argv: list[str]) -> str | None:
                 data = yaml.safe_load(stream)
         except (OSError, yaml.YAMLError) as exc:
             mark = getattr(exc, "problem_mark", None)
-            return f"{path}: not a readable YAML params file{f' (line {mark.line + 1})' if mark else ''}: {getattr(exc, 'problem', exc)}"
+            line = f" (line {mark.line + 1})" if mark else ""
+            return f"{path}: not a readable YAML params file{line}: {getattr(exc, 'problem', exc)}"
         if not isinstance(data, dict) or not all(isinstance(v, dict) and "ros__parameters" in v for v in data.values()):
             return f"{path}: not a ROS 2 params file (expected '<node or /**>: ros__parameters: {{...}}')"
     return None

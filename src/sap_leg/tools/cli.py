@@ -100,6 +100,11 @@ def _key_value(text: str) -> str:
     return text
 
 
+def _or_nan(value: float | None) -> float:
+    """A metric that may be missing (None) as a number to print."""
+    return float("nan") if value is None else value
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario
 
@@ -126,7 +131,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         f"{scenario.name}: {args.duration:g} s simulated in {result.wall_s:.3f} s wall "
         f"({metrics['real_time_factor']:.1f}x real time); "
         f"pos_rms_free {1e3 * (metrics['pos_rms_free_m'] or float('nan')):.2f} mm, "
-        f"force_err_last {metrics['force_err_last_N'] if metrics['force_err_last_N'] is not None else float('nan'):.2f} N, "
+        f"force_err_last {_or_nan(metrics['force_err_last_N']):.2f} N, "
         f"slip {100 * (metrics['slip_fraction'] or 0.0):.1f}%; wrote {out_dir}/"
     )
     return 0
@@ -349,7 +354,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     print(
         f"{bag}: {trace['t'].size} ticks ({duration:g} s of graph time, {result.wall_s:.2f} s recorded); "
         f"pos_rms_free {1e3 * (metrics['pos_rms_free_m'] or float('nan')):.2f} mm, "
-        f"force_err_last {metrics['force_err_last_N'] if metrics['force_err_last_N'] is not None else float('nan'):.2f} N; wrote {out_dir}/"
+        f"force_err_last {_or_nan(metrics['force_err_last_N']):.2f} N; wrote {out_dir}/"
     )
     return 0
 
@@ -401,7 +406,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         first = [v["first_differing_tick"] for v in entry["fields"].values() if v["first_differing_tick"] is not None]
         print(
             f"{topic}: {entry['matched']}/{entry['expected']} matched ({entry['replayed']} replayed); "
-            f"max |difference| {worst[1] if worst[1] is not None else float('nan'):.3g} ({worst[0] if worst[1] else 'every field'})"
+            f"max |difference| {worst[1] if worst[1] is not None else float('nan'):.3g} "
+            f"({worst[0] if worst[1] else 'every field'})"
             + (f", first beyond {args.tolerance:g} at tick {min(first)}" if first else "")
         )
     if report["substituted_inputs"]:
@@ -410,7 +416,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
             + ", ".join(f"{t} {n}" for t, n in sorted(report["substituted_inputs"].items()))
         )
     print(
-        f"{'agree' if result.agree else 'DIFFER'}: {args.node} replayed over ticks {report['ticks']['first']}..{report['ticks']['last']} "
+        f"{'agree' if result.agree else 'DIFFER'}: {args.node} replayed over ticks "
+        f"{report['ticks']['first']}..{report['ticks']['last']} "
         f"({report['ticks']['runs']} runs) in {report['wall_s']:.2f} s; wrote {out}/replay.json, {out}/replay.png"
     )
     return 0 if result.agree else 1
@@ -465,7 +472,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         return 2
     print(
         f"{'interrupted: ' if summary['interrupted'] else ''}{summary['ran']} runs in {summary['wall_s']:.1f} s "
-        f"({summary['ran'] / summary['wall_s']:.2f} runs/s), {summary['failed']} failed, {summary['done_before']} done before; "
+        f"({summary['ran'] / summary['wall_s']:.2f} runs/s), {summary['failed']} failed, "
+        f"{summary['done_before']} done before; "
         f"wrote {summary['results']}"
     )
     if summary["interrupted"]:
@@ -553,7 +561,8 @@ def _cmd_bag_info(args: argparse.Namespace) -> int:
         with _readable(bag, "sapleg bag info") as readable:
             if is_unclosed(bag):
                 print(
-                    "Closed:            no (recorder killed?); below: what was recovered. 'sapleg bag reindex' repairs it"
+                    "Closed:            no (recorder killed?); below: what was recovered. 'sapleg bag reindex' "
+                    "repairs it"
                 )
             return bag_info(readable, shown_as=bag)
     except BagRepairError as exc:
@@ -571,7 +580,8 @@ def build_parser() -> argparse.ArgumentParser:
     ros.add_argument(
         "--network",
         action="store_true",
-        help="discover the graph on the network (SUBNET); default: this machine only (LOCALHOST), or ROS_AUTOMATIC_DISCOVERY_RANGE",
+        help="discover the graph on the network (SUBNET); default: this machine only (LOCALHOST), or "
+        "ROS_AUTOMATIC_DISCOVERY_RANGE",
     )
     sim = sub.add_parser("simulate", help="run a scenario in process (the reference run)")
     sim.add_argument("--scenario", required=True, help="a name in config/scenarios/ or a path to a scenario YAML")
@@ -650,7 +660,8 @@ def build_parser() -> argparse.ArgumentParser:
         "-p",
         "--start-paused",
         action="store_true",
-        help="start paused (space: pause/resume, s: one message; services /sapleg_player/{pause,resume,toggle_paused,play_next})",
+        help="start paused (space: pause/resume, s: one message; services "
+        "/sapleg_player/{pause,resume,toggle_paused,play_next})",
     )
     ply.set_defaults(func=_cmd_bag_play)
     inf = bag.add_parser("info", help="summary of a rosbag2 directory")

@@ -60,7 +60,8 @@ def test_wrong_type(config_copy: Path) -> None:
     path = write_scenario(config_copy, "controller:\n  stage1_enabled: 'yes please'\n")
     with pytest.raises(
         ConfigError,
-        match=r"broken.yaml \(controller\): key 'stage1_enabled': value 'yes please' is not allowed; expected true or false",
+        match=r"broken.yaml \(controller\): key 'stage1_enabled': value 'yes please' is not allowed; expected "
+        r"true or false",
     ):
         load_scenario(str(path), base=config_copy)
 
@@ -69,7 +70,8 @@ def test_number_written_as_text_gets_a_hint(config_copy: Path) -> None:
     path = write_scenario(config_copy, "plant:\n  ground_stiffness_n_per_m: 2e5\n")
     with pytest.raises(
         ConfigError,
-        match=r"value '2e5' is not allowed; expected a number in \(0, 1e\+08\] \(N/m\) \(YAML reads an exponent without a dot and a sign as text: write e.g. 2.0e\+5 or 200000.0\)",
+        match=r"value '2e5' is not allowed; expected a number in \(0, 1e\+08\] \(N/m\) \(YAML reads an exponent "
+        r"without a dot and a sign as text: write e.g. 2.0e\+5 or 200000.0\)",
     ):
         load_scenario(str(path), base=config_copy)
 
@@ -78,7 +80,8 @@ def test_value_out_of_range(config_copy: Path) -> None:
     path = write_scenario(config_copy, "plant:\n  sensor_stiffness_n_per_m: -4.0e+4\n")
     with pytest.raises(
         ConfigError,
-        match=r"key 'sensor_stiffness_n_per_m': value -40000.0 is not allowed; expected a number in \(0, 1e\+08\] \(N/m\)",
+        match=r"key 'sensor_stiffness_n_per_m': value -40000.0 is not allowed; expected a number in \(0, "
+        r"1e\+08\] \(N/m\)",
     ):
         load_scenario(str(path), base=config_copy)
 

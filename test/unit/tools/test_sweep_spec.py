@@ -94,7 +94,8 @@ def test_seed_lists_and_no_grid(tmp_path: Path) -> None:
         ),
         ("scenario: stage12\nrandom: {samples: 3}\n", "random: no block.key to draw"),
         (
-            "scenario: stage12\ngrid: {plant.force_noise_n: [0.1]}\nrandom: {samples: 2, plant.force_noise_n: {uniform: [0, 1]}}\n",
+            "scenario: stage12\ngrid: {plant.force_noise_n: [0.1]}\nrandom: {samples: 2, plant.force_noise_n: "
+            "{uniform: [0, 1]}}\n",
             "also in grid",
         ),
         ("[1, 2]\n", "expected a mapping"),

@@ -172,7 +172,8 @@ class ControllerParams(_Block):
             return (
                 "theta_hat_0",
                 list(self.theta_hat_0),
-                f"inside [theta_min, theta_max] = [{list(self.theta_min)}, {list(self.theta_max)}] with projection_enabled",
+                f"inside [theta_min, theta_max] = [{list(self.theta_min)}, {list(self.theta_max)}] with "
+                "projection_enabled",
             )
         return None
 
@@ -257,7 +258,8 @@ class ValveLoopParams(_Block):
             return (
                 "torque_gain_per_s",
                 self.torque_gain_per_s,
-                f"a gain below {bound:.0f} 1/s (the sampled torque loop at {self.valve_period_s * 1e3:g} ms is unstable above)",
+                f"a gain below {bound:.0f} 1/s (the sampled torque loop at {self.valve_period_s * 1e3:g} ms is "
+                "unstable above)",
             )
         return None
 
@@ -373,7 +375,8 @@ class SafetyParams(_Block):
     )
     sensor_timeout_s: float = _spec(
         unit="s",
-        doc="controller, coordinator, valve loop: age of the last sensor sample after which they go to their safe state",
+        doc="controller, coordinator, valve loop: age of the last sensor sample after which they go to their "
+        "safe state",
         low=0.0,
         low_open=True,
         high=10.0,

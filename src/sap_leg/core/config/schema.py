@@ -101,7 +101,8 @@ def _coerce(name: str, value: Any, f: dataclasses.Field[Any], kind: str, where: 
         if isinstance(value, str) and _looks_like_float(value):
             hint = " (YAML reads an exponent without a dot and a sign as text: write e.g. 2.0e+5 or 200000.0)"
         return ConfigError(
-            f"{where}: key '{name}': value {shown} is not allowed; expected {describe_allowed(meta, kind_word(kind))}{hint}{extra}"
+            f"{where}: key '{name}': value {shown} is not allowed; expected "
+            f"{describe_allowed(meta, kind_word(kind))}{hint}{extra}"
         )
 
     if meta["choices"] is not None:
@@ -161,7 +162,8 @@ def block_from_mapping(cls: type[Any], values: dict[str, Any], where: str) -> An
     missing = [name for name in fields if name not in values]
     if missing:
         raise ConfigError(
-            f"{where}: missing key '{missing[0]}'; expected {describe_allowed(fields[missing[0]].metadata, kind_word(kinds[missing[0]]))}"
+            f"{where}: missing key '{missing[0]}'; expected "
+            f"{describe_allowed(fields[missing[0]].metadata, kind_word(kinds[missing[0]]))}"
         )
     kwargs = {name: _coerce(name, values[name], f, kinds[name], where) for name, f in fields.items()}
     obj = cls(**kwargs)

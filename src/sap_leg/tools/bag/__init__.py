@@ -1,3 +1,4 @@
-"""rosbag2 files without ROS (rosbags): record and play (these two need rclpy), info, reindex, the trace of a recorded run."""
+"""rosbag2 files with rosbags: info, reindex and the trace of a recorded run without ROS; record and play
+(these two need rclpy)."""
 
 __all__: list[str] = []

@@ -52,7 +52,8 @@ def bag_info(bag: Path, shown_as: Path | None = None) -> int:
             for topic, meta in sorted(reader.topics.items()):
                 rate = meta.msgcount / duration_s if duration_s > 0 else float("nan")
                 lines.append(
-                    f"Topic: {topic} | Type: {meta.msgtype} | Count: {meta.msgcount} | Rate: {rate:.1f} Hz | Serialization Format: cdr"
+                    f"Topic: {topic} | Type: {meta.msgtype} | Count: {meta.msgcount} | Rate: {rate:.1f} Hz | "
+                    "Serialization Format: cdr"
                 )
             print("Topic information: " + ("\n                   ".join(lines) if lines else "(none)"))
     except Exception as exc:  # rosbags raises several reader errors for damaged files

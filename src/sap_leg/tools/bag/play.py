@@ -279,7 +279,8 @@ def play(options: PlayOptions, out: Any = sys.stderr) -> PlayResult:
         start_ns = reader.start_time + int(round(options.start_offset_s * 1e9))
         if start_ns >= reader.end_time + 1 and options.start_offset_s > 0:
             raise PlayError(
-                f"--start-offset {options.start_offset_s:g} s is past the bag's end ({(reader.end_time - reader.start_time) / 1e9:.3f} s)"
+                f"--start-offset {options.start_offset_s:g} s is past the bag's end "
+                f"({(reader.end_time - reader.start_time) / 1e9:.3f} s)"
             )
         stop_ns = None if options.duration_s is None else start_ns + int(round(options.duration_s * 1e9))
         bag_has_clock = any(c.topic == "/clock" for c in connections)

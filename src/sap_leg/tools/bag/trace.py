@@ -95,7 +95,8 @@ def _progress(done: int, total: int) -> None:
     width = 40
     filled = int(width * done / total) if total else width
     sys.stderr.write(
-        f"\ranalysing [{'#' * filled}{'.' * (width - filled)}] {100 * done / max(total, 1):5.1f}% ({done}/{total} messages)"
+        f"\ranalysing [{'#' * filled}{'.' * (width - filled)}] {100 * done / max(total, 1):5.1f}% "
+        f"({done}/{total} messages)"
     )
     if done >= total:
         sys.stderr.write("\n")

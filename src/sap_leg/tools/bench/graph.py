@@ -395,7 +395,8 @@ def _before_variant(rev: str, work: Path) -> Variant:
 
 def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict[str, float]) -> None:
     print(
-        f"\nrealtime stage12, recorded; targets: rates within 1% of nominal, >= 99.5% answered, <= 0.5% twice, latency p99 <= 1.0 ms "
+        "\nrealtime stage12, recorded; targets: rates within 1% of nominal, >= 99.5% answered, <= 0.5% twice, "
+        "latency p99 <= 1.0 ms "
         f"(p50 <= 0.5), no all-zero currents, graph + recorder <= 0.8 core; reference run pos_rms_free "
         f"{reference['pos_rms_free_mm']:.2f} mm, force_err_last {reference['force_err_last_n']:.2f} N"
     )
@@ -408,8 +409,10 @@ def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict
         f, a, cores = row["figures"], row["analysis"], row["run"]["cores"]
         r = f.rates_hz
         print(
-            f"  {name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}{r.get('joint_states', 0):>8.1f}{r.get('valve_currents', 0):>8.1f}"
-            f"{r.get('torque_command', 0):>7.1f}{r.get('reference', 0):>7.1f}{100 * f.answered:>8.2f}%{100 * f.answered_twice:>6.2f}%"
+            f"  {name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}"
+            f"{r.get('joint_states', 0):>8.1f}{r.get('valve_currents', 0):>8.1f}"
+            f"{r.get('torque_command', 0):>7.1f}{r.get('reference', 0):>7.1f}"
+            f"{100 * f.answered:>8.2f}%{100 * f.answered_twice:>6.2f}%"
             f"{f.latency_ms[0]:>8.2f}{f.latency_ms[1]:>7.2f}{f.zero_currents:>6}{sum(cores.values()):>6.2f}{a['pos_rms_free_mm']:>7.2f}"
             f"{a['force_err_last_n']:>8.2f}  " + ", ".join(f"{n} {c:.2f}" for n, c in cores.items())
         )
@@ -457,15 +460,18 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                         p99 = statistics.median(r["figures"].latency_ms[1] for r in mine)
                         zeros = statistics.median(r["figures"].zero_currents for r in mine)
                         print(
-                            f"  {v.name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}  cores {cores:.2f}, latency p99 {p99:.2f} ms, zeros {zeros:g}"
+                            f"  {v.name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}  cores {cores:.2f}, "
+                            f"latency p99 {p99:.2f} ms, zeros {zeros:g}"
                         )
             print(
-                "\nlockstep stage12 8 s, recorded; target: launch_graph.sh <= 10 s with start-up, equal to the reference run"
+                "\nlockstep stage12 8 s, recorded; target: launch_graph.sh <= 10 s with start-up, equal to the "
+                "reference run"
             )
             for v in variants:
                 row = _lockstep_row(v, work, args, q_ref)
                 print(
-                    f"  {v.name:<24} launch_graph.sh {row['wall_s']:.1f} s, run {row['run_wall_s']:.2f} s, {row['ticks']} ticks, "
+                    f"  {v.name:<24} launch_graph.sh {row['wall_s']:.1f} s, run {row['run_wall_s']:.2f} s, "
+                    f"{row['ticks']} ticks, "
                     f"max |q - q_ref| {row['max_dq']:.3g} rad"
                 )
             # the composed graph is one process on the same transport: not measured again
@@ -480,7 +486,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         p50, p99 = _ping_pong(args.domain)
         floor = _floor(args.domain)
         print(
-            f"\nfloor: bare rclpy 1 kHz ping-pong between two processes (EventsExecutor): round trip p50 {p50:.3f} ms, p99 {p99:.3f} ms"
+            "\nfloor: bare rclpy 1 kHz ping-pong between two processes (EventsExecutor): round trip p50 "
+            f"{p50:.3f} ms, p99 {p99:.3f} ms"
         )
         print(
             f"floor: the graph's messages and wake-ups with no work, one process per node (sap_leg.tools.bench.floor): "
@@ -488,7 +495,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         )
         if not args.no_tools:
             print(
-                "\na tool joins a normal-priority realtime graph 5 times (sapleg topic echo, 2 s each): largest gap in the "
+                "\na tool joins a normal-priority realtime graph 5 times (sapleg topic echo, 2 s each): "
+                "largest gap in the "
                 "recorded joint_states within 3 s of each join"
             )
             for v, j in joined:
@@ -496,7 +504,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                     f"  {v.name:<24} joins: "
                     + ", ".join(f"{g:.1f}" for g in j["per_join_ms"])
                     + f" ms; elsewhere at most "
-                    f"{j['elsewhere_ms']:.1f} ms; valve loop safe-state periods {j['valve_stale']}, rejected {j['valve_rejected']}"
+                    f"{j['elsewhere_ms']:.1f} ms; valve loop safe-state periods {j['valve_stale']}, rejected "
+                    f"{j['valve_rejected']}"
                 )
             t = _tools_beside(args, work)
             stage12 = load_scenario("stage12")
@@ -505,7 +514,9 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             )
             print(
                 f"\ntools beside a normal-priority realtime graph (one process per node): topic hz {t['hz']:.1f} Hz "
-                f"({100 * (t['hz'] / nominal - 1):+.2f}% of its {nominal:g} Hz, target within 2%); topic echo --once {'answered' if t['echo_ok'] else 'FAILED'} "
-                f"in {t['echo_s']:.1f} s; a second bag record: {t['recorded']} messages, {t['missing']} of the plant's missing by their stamps"
+                f"({100 * (t['hz'] / nominal - 1):+.2f}% of its {nominal:g} Hz, target within 2%); topic echo "
+                f"--once {'answered' if t['echo_ok'] else 'FAILED'} "
+                f"in {t['echo_s']:.1f} s; a second bag record: {t['recorded']} messages, {t['missing']} of the "
+                "plant's missing by their stamps"
             )
     return 0

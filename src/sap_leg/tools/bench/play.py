@@ -74,12 +74,14 @@ def _bench_play(bag: Path, rate: float, domain: int) -> None:
     hz_out, _ = hz.communicate(timeout=60)
     rates = re.findall(r"average rate: ([0-9.]+)", hz_out)
     late = re.search(r"p50 ([0-9.]+) ms, p99 ([0-9.]+) ms, max ([0-9.]+) ms", played.stdout)
+    assert late is not None, played.stdout
     sent = int(re.search(r"played (\d+) messages", played.stdout).group(1))  # type: ignore[union-attr]
     print(
         f"bag play -r {rate:g}: {sent}/{total} messages in {wall:.2f} s wall (process start included): "
-        f"{sent / wall:.0f} msg/s against the recording's {total / span_s:.0f} x {rate:g} = {total / span_s * rate:.0f}; "
+        f"{sent / wall:.0f} msg/s against the recording's {total / span_s:.0f} x {rate:g} = "
+        f"{total / span_s * rate:.0f}; "
         f"joint_states received at {float(rates[-1]) if rates else float('nan'):.1f} Hz (topic hz); "
-        f"sent late by p50 {late.group(1)} ms, p99 {late.group(2)} ms, max {late.group(3)} ms; "  # type: ignore[union-attr]
+        f"sent late by p50 {late.group(1)} ms, p99 {late.group(2)} ms, max {late.group(3)} ms; "
         f"player CPU {cpu / wall:.2f} cores"
     )
 
@@ -98,8 +100,10 @@ def _bench_replay(bag: Path, work: Path, domain: int) -> None:
         wall = time.monotonic() - start
         report = json.loads((out / "replay.json").read_text())
         print(
-            f"replay --node {node} of the 8 s lockstep bag: {wall:.2f} s wall (process and node start included), feeding "
-            f"{report['wall_s']:.2f} s for {report['ticks']['runs']} runs ({1e3 * report['wall_s'] / report['ticks']['runs']:.3f} ms a run); "
+            f"replay --node {node} of the 8 s lockstep bag: {wall:.2f} s wall (process and node start "
+            "included), feeding "
+            f"{report['wall_s']:.2f} s for {report['ticks']['runs']} runs "
+            f"({1e3 * report['wall_s'] / report['ticks']['runs']:.3f} ms a run); "
             f"exit {result.returncode}, agree {report['agree']}"
         )
 
@@ -171,8 +175,10 @@ def _bench_foxglove(work: Path, domain: int, port: int) -> None:
         busy = (_cpu_of(bridge.pid) - c0) / (time.monotonic() - t0)
         per_s = {t: n / seconds for t, n in sorted(counts.items())}
         print(
-            f"foxglove beside a realtime graph: {idle:.3f} cores with no client, {busy:.3f} cores with a client subscribed to "
-            f"{len(counts)} topics ({sum(counts.values()) / seconds:.0f} frames/s; joint_states {per_s.get('/sap/leg/joint_states', 0):.0f}/s "
+            f"foxglove beside a realtime graph: {idle:.3f} cores with no client, {busy:.3f} cores with a client "
+            "subscribed to "
+            f"{len(counts)} topics ({sum(counts.values()) / seconds:.0f} frames/s; joint_states "
+            f"{per_s.get('/sap/leg/joint_states', 0):.0f}/s "
             f"over {seconds:g} s, subscription and advertisement included)"
         )
     finally:

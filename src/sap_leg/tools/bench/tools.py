@@ -81,7 +81,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         )
         analyze_s = time.perf_counter() - start
         print(
-            f"\nanalyze of the {args.realtime_duration:g} s realtime bag ({n} messages): {analyze_s:.1f} s wall (process start, figures included)"
+            f"\nanalyze of the {args.realtime_duration:g} s realtime bag ({n} messages): {analyze_s:.1f} s wall "
+            "(process start, figures included)"
         )
         print(
             f"floor: iterating its messages with rosbags {raw_s:.2f} s raw, {decode_s:.2f} s with CDR deserialization; "

@@ -33,7 +33,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     args = parser.parse_args(argv)
     summaries = read_summaries(args.log_dir)
     print(
-        f"{'node':<12}{'loops':>8}{'rate Hz':>10}{'per.err p50 ms':>15}{'p99 ms':>9}{'late %':>8}{'overruns':>9}{'stale':>7}{'rejected':>9}{'lat p50 ms':>11}{'p99 ms':>9}"
+        f"{'node':<12}{'loops':>8}{'rate Hz':>10}{'per.err p50 ms':>15}{'p99 ms':>9}{'late %':>8}"
+        f"{'overruns':>9}{'stale':>7}{'rejected':>9}{'lat p50 ms':>11}{'p99 ms':>9}"
     )
     for node in ("plant", "valve_loop", "controller", "coordinator"):
         s = summaries.get(node)
@@ -42,8 +43,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             continue
         late = s.get("late_fraction")
         print(
-            f"{node:<12}{s['loops']:>8}{(s['rate_hz'] or 0):>10.1f}{_ms(s['period_err_p50_s']):>15}{_ms(s['period_err_p99_s']):>9}"
-            f"{(100 * late if isinstance(late, (int, float)) else float('nan')):>8.2f}{s['overruns']:>9}{s['stale_inputs']:>7}"
+            f"{node:<12}{s['loops']:>8}{(s['rate_hz'] or 0):>10.1f}"
+            f"{_ms(s['period_err_p50_s']):>15}{_ms(s['period_err_p99_s']):>9}"
+            f"{(100 * late if isinstance(late, (int, float)) else float('nan')):>8.2f}"
+            f"{s['overruns']:>9}{s['stale_inputs']:>7}"
             f"{s['rejected_messages']:>9}{_ms(s['latency_p50_s']):>11}{_ms(s['latency_p99_s']):>9}"
         )
     if args.bag:

@@ -105,7 +105,8 @@ def write_report(runs: list[tuple[str, Path]], out_dir: Path) -> Path:
     page = f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8"><title>SAP leg: runs side by side</title>
 <style>body{{font-family:sans-serif;margin:2em;max-width:1100px}} table{{border-collapse:collapse}}
-td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}} th{{background:#f4f4f4}} img{{max-width:100%}}</style></head>
+td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}} th{{background:#f4f4f4}}
+img{{max-width:100%}}</style></head>
 <body><h1>SAP leg: runs side by side</h1>
 <p>Tzafestas, M'Sirdi, Manamani (1997), section 4. Runs: {html.escape(", ".join(f"{n} ({p})" for n, p in runs))}.</p>
 <h2>Metrics</h2><table><tr><th></th>{head}</tr>{"".join(body)}</table>

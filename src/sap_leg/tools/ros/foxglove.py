@@ -6,11 +6,11 @@ Live: every topic of the graph (or under ``--namespace``, with its /clock and /d
 advertised as a channel with its ros2msg schema (the concatenated .msg definitions, our own types
 included; sap_leg.tools.bag.schemas) and CDR encoding, and subscribed in ROS at once, raw (so that a
 client's subscription gets data at once, not after a new reader's discovery: measured, that lost ~0.5 s).
-Messages of a channel some client subscribes to are forwarded as the CDR bytes received, with their
-receive time as log time; the others are taken and dropped. Nothing is decoded but /clock, whose time is the server time (Capability.Time;
-without /clock, realtime graphs: the wall clock). Bag: the recorded bytes at their recorded receive times
-scaled by ``--rate``, from the first client's subscription on (once, or again and again with
-``--loop``), with the bag's time as server time; the server stays up until Ctrl-C.
+Messages of a channel some client subscribes to are forwarded as the CDR bytes received, with their receive
+time as log time; the others are taken and dropped. Nothing is decoded but /clock, whose time is the server
+time (Capability.Time; without /clock, realtime graphs: the wall clock). Bag: the recorded bytes at their
+recorded receive times scaled by ``--rate``, from the first client's subscription on (once, or again and again
+with ``--loop``), with the bag's time as server time; the server stays up until Ctrl-C.
 """
 
 from __future__ import annotations
@@ -206,7 +206,8 @@ def serve_bag(bag: Path, host: str, port: int, rate: float, loop: bool, out: Any
         server = _start(host, port, wanted, f"sap_leg bag {bag.name}")
         stop = _stop_on_signals()
         print(
-            f"[foxglove] serving {bag} on ws://{host}:{server.port} (foxglove.sdk.v1); it plays once a client subscribes",
+            f"[foxglove] serving {bag} on ws://{host}:{server.port} (foxglove.sdk.v1); it plays once a client "
+            "subscribes",
             file=out,
             flush=True,
         )

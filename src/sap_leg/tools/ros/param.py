@@ -36,7 +36,8 @@ def _run(node_name: str, action) -> int:
     try:
         if not client.wait_for_services(timeout_sec=SERVICE_WAIT_S):
             print(
-                f"sapleg param: error: node '{node_name}' not found (no parameter services within {SERVICE_WAIT_S:g} s)",
+                f"sapleg param: error: node '{node_name}' not found (no parameter services within "
+                f"{SERVICE_WAIT_S:g} s)",
                 file=sys.stderr,
             )
             return 1
@@ -70,7 +71,8 @@ def get(node_name: str, name: str) -> int:
             return 1
         shown = parameter_value_to_python(value)
         print(
-            f"{words.get(value.type, 'Value')} {'are' if isinstance(shown, list) else 'is'}: {list(shown) if not isinstance(shown, (bool, int, float, str)) else shown}"
+            f"{words.get(value.type, 'Value')} {'are' if isinstance(shown, list) else 'is'}: "
+            f"{list(shown) if not isinstance(shown, (bool, int, float, str)) else shown}"
         )
         return 0
 

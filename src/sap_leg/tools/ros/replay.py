@@ -1,10 +1,10 @@
 """``sapleg replay``: one node of the graph alone, fed the inputs a recording holds, tick by tick, its
 outputs compared with the recorded ones field by field.
 
-The node (controller, valve_loop or coordinator) runs as its own process (scripts/start_node.sh) in lockstep mode with the
-scenario's parameters (the bag's, unless given; ``--set block.key=VALUE`` changes them), in a namespace
-of its own (``/sapleg_replay_<pid>``, with its /clock and /diagnostics inside) so that a graph running on
-the same domain neither hears it nor is heard. The replay process plays the node's upstream publishers
+The node (controller, valve_loop or coordinator) runs as its own process (scripts/start_node.sh) in lockstep
+mode with the scenario's parameters (the bag's, unless given; ``--set block.key=VALUE`` changes them), in a
+namespace of its own (``/sapleg_replay_<pid>``, with its /clock and /diagnostics inside) so that a graph
+running on the same domain neither hears it nor is heard. The replay process plays the node's upstream publishers
 under their own names (``plant``, ``coordinator``, ``controller``: the node hears only the graph's own
 publisher of each input, sap_leg.core.sources) and, as the lockstep plant does, waits for the node's
 outputs of each tick before it sends the next tick's inputs: nothing depends on timing.

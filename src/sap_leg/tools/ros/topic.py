@@ -237,7 +237,8 @@ def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 
                 periods = np.diff(np.array(times))
                 print(f"average rate: {1.0 / periods.mean():.3f}")
                 print(
-                    f"\tmin: {periods.min():.3f}s max: {periods.max():.3f}s std dev: {periods.std():.5f}s window: {len(periods)}",
+                    f"\tmin: {periods.min():.3f}s max: {periods.max():.3f}s std dev: {periods.std():.5f}s "
+                    f"window: {len(periods)}",
                     flush=True,
                 )
             else:

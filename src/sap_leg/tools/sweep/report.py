@@ -158,7 +158,9 @@ def _html(frame: Any, keys: list[str], images: list[tuple[str, bytes]], spread: 
         for title, data in images
     )
     return (
-        "<!doctype html><html><head><meta charset='utf-8'><title>sweep</title><style>body{font-family:sans-serif;margin:2em;max-width:1200px}"
-        "img{max-width:100%}h2{font-size:1.05em;margin-top:1.6em}</style></head><body><h1>Sweep of the reference run</h1>"
+        "<!doctype html><html><head><meta "
+        "charset='utf-8'><title>sweep</title><style>body{font-family:sans-serif;margin:2em;max-width:1200px}"
+        "img{max-width:100%}h2{font-size:1.05em;margin-top:1.6em}</style></head><body><h1>Sweep of the "
+        "reference run</h1>"
         f"{head}{figures}</body></html>\n"
     )

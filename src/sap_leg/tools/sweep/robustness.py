@@ -84,7 +84,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
 
     rows = []
     print(
-        f"| variant | what | force_err_last (N) | < {FORCE_ERROR_LIMIT_N} N | pos_rms_free (mm) | slip | y_e_hat - y_e (mm) | K_e_hat (N/m) | K_ef true at end (N/m) |"
+        f"| variant | what | force_err_last (N) | < {FORCE_ERROR_LIMIT_N} N | pos_rms_free (mm) | slip | "
+        "y_e_hat - y_e (mm) | K_e_hat (N/m) | K_ef true at end (N/m) |"
     )
     print("|---|---|---:|:---:|---:|---:|---:|---:|---:|")
     for name, what in (*VARIANTS, *(STRESS if args.stress else ())):
@@ -116,8 +117,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         }
         rows.append(row)
         print(
-            f"| {name} | {what} | {err:+.2f} | {'yes' if row['passes'] else 'NO'} | {1e3 * row['pos_rms_free_m']:.2f} | "
-            f"{100 * row['slip_fraction']:.1f}% | {1e3 * row['y_e_hat_error_m']:+.2f} | {row['K_e_hat_n_per_m']:.0f} | {k_ef:.0f} |",
+            f"| {name} | {what} | {err:+.2f} | {'yes' if row['passes'] else 'NO'} | "
+            f"{1e3 * row['pos_rms_free_m']:.2f} | "
+            f"{100 * row['slip_fraction']:.1f}% | {1e3 * row['y_e_hat_error_m']:+.2f} | "
+            f"{row['K_e_hat_n_per_m']:.0f} | {k_ef:.0f} |",
             flush=True,
         )
     out = Path(args.out)

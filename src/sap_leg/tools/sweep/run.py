@@ -84,7 +84,8 @@ def _value_text(value: Any) -> str:
 def _draw(rng: Any, where: str, key: str, law: Any) -> float:
     if not isinstance(law, dict) or len(law) != 1 or next(iter(law)) not in DISTRIBUTIONS:
         raise SpecError(
-            f"{where}: random.{key}: expected one of {{uniform: [lo, hi]}}, {{normal: [mu, sigma]}}, {{log_uniform: [lo, hi]}}, got {law!r}"
+            f"{where}: random.{key}: expected one of {{uniform: [lo, hi]}}, {{normal: [mu, sigma]}}, "
+            f"{{log_uniform: [lo, hi]}}, got {law!r}"
         )
     ((name, args),) = law.items()
     if not (
