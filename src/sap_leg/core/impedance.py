@@ -22,7 +22,7 @@ from sap_leg.core.config import ControllerParams
 from sap_leg.core.leg import cartesian_regressor, forward_kinematics, geometry_from, jacobian, matvec2, matvec2_t
 from sap_leg.core.signals import ParameterEstimate, Reference, SensorSample, TorqueCommand
 
-__all__ = ["ImpedanceController", "impedance_step", "tare_wrench"]
+__all__ = ["ImpedanceController", "controller_state", "controller_vector", "impedance_step", "tare_wrench"]
 
 
 @njit(cache=True)
@@ -34,51 +34,78 @@ def tare_wrench(wrench_raw_n: np.ndarray, pad_mass_kg: float, gravity_m_s2: floa
     return out
 
 
+# the controller's parameters as one float64 vector for the kernel (K_*: first entry of each)
+K_MR, K_BR, K_KR, K_A = 0, 2, 4, 6  # M_r, B_r, K_r (diagonals, kg, N s/m, N/m), A (1/s): 2 entries each
+K_GAMMA, K_THETA_MIN, K_THETA_MAX = 8, 12, 16  # Gamma^-1 entries, the projection's box: 4 entries each
+K_H, K_PAD_WEIGHT, K_ADAPT, K_TRAPEZOID, K_PROJECT = 20, 21, 22, 23, 24  # h (s), M_f g (N), three switches (0/1)
+K_GEOM = 25  # 5 entries, sap_leg.core.leg's layout
+K_SIZE = 30
+# its state between control periods (Z_*): theta_hat (4), integr (2), s, e_d, e_F of the last period (2
+# each), whether there was a last period (0/1)
+Z_THETA, Z_INTEGR, Z_PREV_S, Z_PREV_E_D, Z_PREV_E_F, Z_HAS_PREV = 0, 4, 6, 8, 10, 12
+Z_SIZE = 13
+
+
+def controller_vector(params: ControllerParams, control_period_s: float) -> np.ndarray:
+    """Pack ``params`` and the control period h (s) for :func:`impedance_step`."""
+    p = params
+    c = np.zeros(K_SIZE)
+    c[K_MR : K_MR + 2] = p.target_inertia_kg
+    c[K_BR : K_BR + 2] = p.target_damping_n_s_per_m
+    c[K_KR : K_KR + 2] = p.target_stiffness_n_per_m
+    c[K_A : K_A + 2] = p.sliding_gain_per_s
+    c[K_GAMMA : K_GAMMA + 4] = (p.gamma_inertia, p.gamma_mass, p.gamma_inertia, p.gamma_mass)
+    c[K_THETA_MIN : K_THETA_MIN + 4] = p.theta_min
+    c[K_THETA_MAX : K_THETA_MAX + 4] = p.theta_max
+    c[K_H], c[K_PAD_WEIGHT] = control_period_s, p.pad_mass_kg * p.gravity_m_s2
+    c[K_ADAPT] = 1.0 if p.stage1_enabled else 0.0
+    c[K_TRAPEZOID] = 1.0 if p.s_integration == "trapezoid" else 0.0
+    c[K_PROJECT] = 1.0 if p.projection_enabled else 0.0
+    c[K_GEOM : K_GEOM + 5] = geometry_from(p.link_lengths_m, p.com_fraction, p.gravity_m_s2)
+    return c
+
+
+def controller_state(theta_hat: np.ndarray) -> np.ndarray:
+    """The state of a controller that starts from ``theta_hat`` = [I1, m1, I2, m2], s integrator at zero."""
+    z = np.zeros(Z_SIZE)
+    z[Z_THETA : Z_THETA + 4] = theta_hat
+    return z
+
+
 @njit(cache=True)
 def impedance_step(
-    q: np.ndarray,
-    qd: np.ndarray,
-    f_raw: np.ndarray,
-    f_tared: np.ndarray,
-    x_d: np.ndarray,
-    xd_d: np.ndarray,
-    xdd_d: np.ndarray,
-    f_d: np.ndarray,
-    theta_hat: np.ndarray,
-    integr: np.ndarray,
-    prev_s: np.ndarray,
-    prev_e_d: np.ndarray,
-    prev_e_f: np.ndarray,
-    has_prev: bool,
-    m_r: np.ndarray,
-    b_r: np.ndarray,
-    k_r: np.ndarray,
-    a_gain: np.ndarray,
-    gamma: np.ndarray,
-    h: float,
-    adapt: bool,
-    trapezoid: bool,
-    geom: np.ndarray,
-    project: bool,
-    theta_lo: np.ndarray,
-    theta_hi: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """One control period of the impedance law and stage I.
+    q: np.ndarray, qd: np.ndarray, f_raw: np.ndarray, ref: np.ndarray, c: np.ndarray, z: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One control period of the impedance law and stage I; advances the state ``z`` to the next period.
 
-    With ``project``, the update of (30) is projected onto the box [theta_lo, theta_hi]: Gamma is
+    With the projection on, the update of (30) is projected onto the box [theta_min, theta_max]: Gamma is
     diagonal, so the projection in the Gamma^-1-weighted norm of the Lyapunov function V = ... +
     theta_tilde^T Gamma^-1 theta_tilde is the entry-wise clip; with the true theta inside the box it never
     moves theta_hat farther from it (|theta_proj - theta| <= |theta_next - theta| entry by entry), so the
     argument for (30) holds and theta_hat cannot drift out (e.g. to a negative mass).
 
+    Args:
+        q, qd: measured joint angles (rad) and velocities (rad/s), shape (2,).
+        f_raw: the raw sensor reading (N), shape (2,): the pad's weight in it (tared here for e_F).
+        ref: x_d (m), x_d' (m/s), x_d'' (m/s^2), F_d (N), shape (4, 2).
+        c: parameters (:func:`controller_vector`).
+        z: state (:func:`controller_state`), updated in place.
+
     Returns:
-        (tau_d (N m), s(k) (m/s), integr(k+1) (m/s), theta_hat(k+1), e_d(k) (m), e_F(k) (N)).
+        (tau_d (N m), s(k) (m/s), the theta_hat tau_d was computed with).
     """
+    m_r, b_r, k_r = c[K_MR : K_MR + 2], c[K_BR : K_BR + 2], c[K_KR : K_KR + 2]
+    a_gain, h, geom = c[K_A : K_A + 2], c[K_H], c[K_GEOM : K_GEOM + 5]
+    theta_hat = z[Z_THETA : Z_THETA + 4].copy()
+    integr = z[Z_INTEGR : Z_INTEGR + 2].copy()
+    f_tared = np.empty(2)  # as tare_wrench
+    f_tared[0] = f_raw[0] + 0.0
+    f_tared[1] = f_raw[1] + c[K_PAD_WEIGHT]
     jac = jacobian(q, geom)
-    e_d = x_d - forward_kinematics(q, geom)
-    e_d_dot = xd_d - matvec2(jac, qd)
-    e_f = f_d - f_tared
-    u = xdd_d + (k_r * e_d + b_r * e_d_dot - e_f) / m_r  # (16), diagonal M_r, B_r, K_r
+    e_d = ref[0] - forward_kinematics(q, geom)
+    e_d_dot = ref[1] - matvec2(jac, qd)
+    e_f = ref[3] - f_tared
+    u = ref[2] + (k_r * e_d + b_r * e_d_dot - e_f) / m_r  # (16), diagonal M_r, B_r, K_r
     phi = cartesian_regressor(q, qd, u, geom)
     force = np.empty(2)
     for r in range(2):
@@ -87,7 +114,12 @@ def impedance_step(
         )
     tau_d = matvec2_t(jac, force - f_raw)  # (19)
     s = e_d_dot + (b_r / m_r) * e_d + integr  # (A1)
-    if trapezoid and has_prev:  # (A3)
+    if c[K_TRAPEZOID] != 0.0 and z[Z_HAS_PREV] != 0.0:  # (A3)
+        prev_s, prev_e_d, prev_e_f = (
+            z[Z_PREV_S : Z_PREV_S + 2],
+            z[Z_PREV_E_D : Z_PREV_E_D + 2],
+            z[Z_PREV_E_F : Z_PREV_E_F + 2],
+        )
         integr_next = (
             integr
             - a_gain * (s + prev_s) * (0.5 * h)
@@ -96,17 +128,20 @@ def impedance_step(
         )
     else:  # (A2)
         integr_next = integr - a_gain * s * h + (k_r * e_d - e_f) / m_r * h
-    if adapt:
-        theta_next = np.empty(4)
-        for c in range(4):
-            theta_next[c] = theta_hat[c] + h * gamma[c] * (
-                phi[0, c] * s[0] + phi[1, c] * s[1]
+    if c[K_ADAPT] != 0.0:
+        for k in range(4):
+            step = theta_hat[k] + h * c[K_GAMMA + k] * (
+                phi[0, k] * s[0] + phi[1, k] * s[1]
             )  # (30), sign of (28) corrected
-            if project:
-                theta_next[c] = min(max(theta_next[c], theta_lo[c]), theta_hi[c])
-    else:
-        theta_next = theta_hat.copy()
-    return tau_d, s, integr_next, theta_next, e_d, e_f
+            if c[K_PROJECT] != 0.0:
+                step = min(max(step, c[K_THETA_MIN + k]), c[K_THETA_MAX + k])
+            z[Z_THETA + k] = step
+    z[Z_INTEGR : Z_INTEGR + 2] = integr_next
+    z[Z_PREV_S : Z_PREV_S + 2] = s
+    z[Z_PREV_E_D : Z_PREV_E_D + 2] = e_d
+    z[Z_PREV_E_F : Z_PREV_E_F + 2] = e_f
+    z[Z_HAS_PREV] = 1.0
+    return tau_d, s, theta_hat
 
 
 class ImpedanceController:
@@ -116,63 +151,47 @@ class ImpedanceController:
         self.params = params
         self.h = control_period_s
         self.geom = geometry_from(params.link_lengths_m, params.com_fraction, params.gravity_m_s2)
-        self.m_r = np.asarray(params.target_inertia_kg)
-        self.b_r = np.asarray(params.target_damping_n_s_per_m)
-        self.k_r = np.asarray(params.target_stiffness_n_per_m)
-        self.a_gain = np.asarray(params.sliding_gain_per_s)
-        self.gamma = np.array([params.gamma_inertia, params.gamma_mass, params.gamma_inertia, params.gamma_mass])
-        self.theta_lo = np.asarray(params.theta_min, dtype=np.float64)
-        self.theta_hi = np.asarray(params.theta_max, dtype=np.float64)
+        self.vector = controller_vector(params, control_period_s)
         self.reset()
 
     def reset(self, theta_hat: np.ndarray | None = None) -> None:
         """Start from the configured initial estimate (or ``theta_hat``), s integrator at zero."""
-        self.theta_hat = np.asarray(
-            self.params.theta_hat_0 if theta_hat is None else theta_hat, dtype=np.float64
-        ).copy()
-        self._integr = np.zeros(2)
-        self._prev_s = np.zeros(2)
-        self._prev_e_d = np.zeros(2)
-        self._prev_e_f = np.zeros(2)
-        self._has_prev = False
+        self.state = controller_state(
+            np.asarray(self.params.theta_hat_0 if theta_hat is None else theta_hat, dtype=np.float64)
+        )
+
+    @property
+    def m_r(self) -> np.ndarray:
+        """M_r's diagonal (kg)."""
+        return self.vector[K_MR : K_MR + 2].copy()
+
+    @property
+    def b_r(self) -> np.ndarray:
+        """B_r's diagonal (N s/m)."""
+        return self.vector[K_BR : K_BR + 2].copy()
+
+    @property
+    def k_r(self) -> np.ndarray:
+        """K_r's diagonal (N/m)."""
+        return self.vector[K_KR : K_KR + 2].copy()
+
+    @property
+    def gamma(self) -> np.ndarray:
+        """Gamma^-1's diagonal of (30), [gamma_I, gamma_m, gamma_I, gamma_m]."""
+        return self.vector[K_GAMMA : K_GAMMA + 4].copy()
+
+    @property
+    def theta_hat(self) -> np.ndarray:
+        """theta_hat = [I1, m1, I2, m2] for the next period (kg m^2, kg)."""
+        return self.state[Z_THETA : Z_THETA + 4].copy()
 
     def step(self, sample: SensorSample, ref: Reference) -> tuple[TorqueCommand, ParameterEstimate]:
         """Compute tau_d for this control tick and advance s and theta_hat by one period h."""
-        p = self.params
-        f_tared = tare_wrench(sample.wrench_raw_n, p.pad_mass_kg, p.gravity_m_s2)
-        theta_used = self.theta_hat
-        tau_d, s, integr, theta_next, e_d, e_f = impedance_step(
-            sample.q_rad,
-            sample.qd_rad_s,
-            sample.wrench_raw_n,
-            f_tared,
-            ref.x_d_m,
-            ref.xd_d_m_s,
-            ref.xdd_d_m_s2,
-            ref.f_d_n,
-            theta_used,
-            self._integr,
-            self._prev_s,
-            self._prev_e_d,
-            self._prev_e_f,
-            self._has_prev,
-            self.m_r,
-            self.b_r,
-            self.k_r,
-            self.a_gain,
-            self.gamma,
-            self.h,
-            p.stage1_enabled,
-            p.s_integration == "trapezoid",
-            self.geom,
-            p.projection_enabled,
-            self.theta_lo,
-            self.theta_hi,
+        refs = np.empty((4, 2))
+        refs[0], refs[1], refs[2], refs[3] = ref.x_d_m, ref.xd_d_m_s, ref.xdd_d_m_s2, ref.f_d_n
+        tau_d, s, theta_used = impedance_step(
+            sample.q_rad, sample.qd_rad_s, sample.wrench_raw_n, refs, self.vector, self.state
         )
-        self._integr = integr
-        self._prev_s, self._prev_e_d, self._prev_e_f = s, e_d, e_f
-        self._has_prev = True
-        self.theta_hat = theta_next
         return (
             TorqueCommand(tick=sample.tick, tau_d_n_m=tau_d),
             ParameterEstimate(tick=sample.tick, theta_hat=theta_used, s_m_s=s),

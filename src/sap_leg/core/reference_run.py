@@ -17,7 +17,7 @@ from numba import njit
 
 from sap_leg.core.config import Scenario
 from sap_leg.core.coordinator import Coordinator, coordinator_kernel
-from sap_leg.core.impedance import ImpedanceController, impedance_step, tare_wrench
+from sap_leg.core.impedance import ImpedanceController, impedance_step
 from sap_leg.core.leg import forward_kinematics
 from sap_leg.core.plant import Plant, measure, stiffness_steps_at
 from sap_leg.core.plant_model import P_KE, plant_tick_into
@@ -72,7 +72,7 @@ def simulate(*, scenario: Scenario, duration_s: float) -> RunResult:
     """
     schedule, plant, coordinator, controller, valve, n, recorder = _blocks(scenario, duration_s)
     matrix = np.zeros((n, TRACE_WIDTH))
-    pp, cp, vp = scenario.plant, scenario.controller, scenario.valve_loop
+    pp, vp = scenario.plant, scenario.valve_loop
     start = time.perf_counter()
     done, current = _run_ticks(
         n,
@@ -90,21 +90,8 @@ def simulate(*, scenario: Scenario, duration_s: float) -> RunResult:
         pp.ground_stiffness_after_step_n_per_m,
         coordinator.vector,
         coordinator.state.copy(),
-        controller.theta_hat.copy(),
-        controller.m_r,
-        controller.b_r,
-        controller.k_r,
-        controller.a_gain,
-        controller.gamma,
-        controller.h,
-        cp.stage1_enabled,
-        cp.s_integration == "trapezoid",
-        controller.geom,
-        cp.projection_enabled,
-        controller.theta_lo,
-        controller.theta_hi,
-        cp.pad_mass_kg,
-        cp.gravity_m_s2,
+        controller.vector,
+        controller.state.copy(),
         vp.torque_gain_per_s,
         valve.b_hat,
         valve.e_hat,
@@ -173,21 +160,8 @@ def _run_ticks(  # type: ignore[no-untyped-def]  # a numba kernel: the arguments
     stiffness_after_n_per_m,
     coord_c,
     coord_state,
-    theta_hat,
-    m_r,
-    b_r,
-    k_r,
-    a_gain,
-    gamma,
-    h,
-    adapt,
-    trapezoid,
-    ctrl_geom,
-    project,
-    theta_lo,
-    theta_hi,
-    ctrl_pad_kg,
-    ctrl_g,
+    ctrl_c,
+    ctrl_state,
     valve_gain,
     b_hat,
     e_hat,
@@ -205,11 +179,9 @@ def _run_ticks(  # type: ignore[no-untyped-def]  # a numba kernel: the arguments
     """
     ref = np.empty((4, 2))
     work = np.empty((5, x.shape[0]))
-    integr, prev_s, prev_e_d, prev_e_f = np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2)
-    has_prev = False
     commands = np.zeros((n // period + 1, 2))
     tau_d = np.zeros(2)
-    theta_used, s = theta_hat, np.zeros(2)
+    theta_used, s = ctrl_state[:4].copy(), np.zeros(2)
     phase, step, start, k_now, y_now, err, active = 0, 0, 0.0, 0.0, 0.0, 0.0, False
     slipping = False
     q, qd, tau, pressure, wrench, in_contact, slip, belt = measure(
@@ -220,38 +192,7 @@ def _run_ticks(  # type: ignore[no-untyped-def]  # a numba kernel: the arguments
             phase, step, start, k_now, y_now, _, err, active = coordinator_kernel(
                 k, coord_c, coord_state, q, wrench, ref
             )
-            f_tared = tare_wrench(wrench, ctrl_pad_kg, ctrl_g)
-            theta_used = theta_hat
-            tau_d, s, integr, theta_hat, prev_e_d, prev_e_f = impedance_step(
-                q,
-                qd,
-                wrench,
-                f_tared,
-                ref[0],
-                ref[1],
-                ref[2],
-                ref[3],
-                theta_used,
-                integr,
-                prev_s,
-                prev_e_d,
-                prev_e_f,
-                has_prev,
-                m_r,
-                b_r,
-                k_r,
-                a_gain,
-                gamma,
-                h,
-                adapt,
-                trapezoid,
-                ctrl_geom,
-                project,
-                theta_lo,
-                theta_hi,
-            )
-            prev_s = s
-            has_prev = True
+            tau_d, s, theta_used = impedance_step(q, qd, wrench, ref, ctrl_c, ctrl_state)
             commands[k // period] = tau_d
         measured_tau = valve_k0sl * pressure  # the valve loop (sap_leg.core.valve_loop)
         latest = k - lag

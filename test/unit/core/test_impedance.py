@@ -8,7 +8,19 @@ import numpy as np
 import pytest
 
 from sap_leg.core.config import load_scenario
-from sap_leg.core.impedance import ImpedanceController, impedance_step
+from sap_leg.core.impedance import (
+    K_ADAPT,
+    K_PAD_WEIGHT,
+    K_PROJECT,
+    K_TRAPEZOID,
+    Z_INTEGR,
+    Z_PREV_E_D,
+    Z_PREV_E_F,
+    Z_THETA,
+    ImpedanceController,
+    controller_state,
+    impedance_step,
+)
 from sap_leg.core.leg import (
     bias_torque,
     cartesian_regressor,
@@ -43,34 +55,21 @@ def _step(
     integr=np.zeros(2),
     adapt=False,
 ):
-    c = controller
-    return impedance_step(
-        np.asarray(q, float),
-        np.asarray(qd, float),
-        np.asarray(f_e, float),
-        np.asarray(f_e, float),
-        np.asarray(x_d, float),
-        np.asarray(xd_d, float),
-        np.asarray(xdd_d, float),
-        np.asarray(f_d, float),
-        theta,
-        integr,
-        np.zeros(2),
-        np.zeros(2),
-        np.zeros(2),
-        False,
-        c.m_r,
-        c.b_r,
-        c.k_r,
-        c.a_gain,
-        c.gamma,
-        c.h,
-        adapt,
-        False,
-        c.geom,
-        False,
-        c.theta_lo,
-        c.theta_hi,
+    """One period from theta and integr, with F_e the tared force too (no pad weight): (tau_d, s,
+    integr(k+1), theta(k+1), e_d, e_F)."""
+    c = controller.vector.copy()
+    c[K_PAD_WEIGHT], c[K_ADAPT], c[K_TRAPEZOID], c[K_PROJECT] = 0.0, 1.0 if adapt else 0.0, 0.0, 0.0
+    z = controller_state(theta)
+    z[Z_INTEGR : Z_INTEGR + 2] = integr
+    ref = np.array([x_d, xd_d, xdd_d, f_d], dtype=float)
+    tau_d, s, _ = impedance_step(np.asarray(q, float), np.asarray(qd, float), np.asarray(f_e, float), ref, c, z)
+    return (
+        tau_d,
+        s,
+        z[Z_INTEGR : Z_INTEGR + 2],
+        z[Z_THETA : Z_THETA + 4],
+        z[Z_PREV_E_D : Z_PREV_E_D + 2],
+        z[Z_PREV_E_F : Z_PREV_E_F + 2],
     )
 
 
@@ -192,44 +191,18 @@ def test_a2_and_a3_as_printed_are_first_order_and_a3s_error_is_twice_a2s() -> No
         return z
 
     def discrete(h: float, trapezoid: bool) -> float:
-        params = scenario.controller
-        controller = ImpedanceController(params, h)
-        integr, prev_s, prev_e_d, prev_e_f, has_prev = np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2), False
+        controller = ImpedanceController(scenario.controller, h)
+        c = controller.vector.copy()
+        c[K_PAD_WEIGHT], c[K_ADAPT], c[K_TRAPEZOID] = 0.0, 0.0, 1.0 if trapezoid else 0.0  # e_F = 0, theta held
+        z = controller.state.copy()
         q, qd = np.array([-1.8, 1.4]), np.zeros(2)
         x = forward_kinematics(q, controller.geom)
         for i in range(int(round(1.0 / h))):
             ed, ed_dot = e(i * h)
-            x_d, xd_d = x + ed, np.full(2, ed_dot)  # q' = 0: e_d' = x_d'
-            _, s, integr, _, e_d, e_f = impedance_step(
-                q,
-                qd,
-                np.zeros(2),
-                np.zeros(2),
-                x_d,
-                xd_d,
-                np.zeros(2),
-                np.zeros(2),
-                controller.theta_hat,
-                integr,
-                prev_s,
-                prev_e_d,
-                prev_e_f,
-                has_prev,
-                controller.m_r,
-                controller.b_r,
-                controller.k_r,
-                controller.a_gain,
-                controller.gamma,
-                h,
-                False,
-                trapezoid,
-                controller.geom,
-                False,
-                controller.theta_lo,
-                controller.theta_hi,
-            )
-            prev_s, prev_e_d, prev_e_f, has_prev = s, e_d, e_f, True
-        return float(integr[0])
+            ref = np.zeros((4, 2))
+            ref[0], ref[1] = x + ed, ed_dot  # q' = 0: e_d' = x_d'
+            impedance_step(q, qd, np.zeros(2), ref, c, z)
+        return float(z[Z_INTEGR])
 
     truth = exact(1.0)
     errors = {(h, tr): abs(discrete(h, tr) - truth) for h in (0.004, 0.002) for tr in (False, True)}

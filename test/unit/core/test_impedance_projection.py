@@ -7,44 +7,43 @@ import numpy as np
 import pytest
 
 from sap_leg.core.config import ConfigError, load_scenario, with_settings
-from sap_leg.core.impedance import impedance_step
+from sap_leg.core.impedance import (
+    K_A,
+    K_ADAPT,
+    K_BR,
+    K_GAMMA,
+    K_GEOM,
+    K_H,
+    K_KR,
+    K_MR,
+    K_PROJECT,
+    K_SIZE,
+    K_THETA_MAX,
+    K_THETA_MIN,
+    Z_INTEGR,
+    Z_THETA,
+    controller_state,
+    impedance_step,
+)
 from sap_leg.core.leg import geometry_from
 
 
 def _step(
     theta: np.ndarray, s_integr: np.ndarray, qd: np.ndarray, project: bool, lo: np.ndarray, hi: np.ndarray
 ) -> np.ndarray:
-    geom = geometry_from((0.3, 0.3), (0.5, 0.5), 9.81)
-    z2 = np.zeros(2)
-    out = impedance_step(
-        np.array([-1.9, 1.3]),
-        qd,
-        z2,
-        z2,
-        np.array([-0.05, -0.45]),
-        z2,
-        z2,
-        z2,
-        theta,
-        s_integr,
-        z2,
-        z2,
-        z2,
-        False,
-        np.ones(2),
-        np.full(2, 30.0),
-        np.full(2, 225.0),
-        np.full(2, 15.0),
-        np.array([0.001, 2.0, 0.001, 2.0]) * 50,
-        0.003,
-        True,
-        False,
-        geom,
-        project,
-        lo,
-        hi,
-    )
-    return out[3]
+    """theta_hat after one period from ``theta`` (stage I on, the projection ``project`` onto [lo, hi])."""
+    c = np.zeros(K_SIZE)
+    c[K_MR : K_MR + 2], c[K_BR : K_BR + 2], c[K_KR : K_KR + 2], c[K_A : K_A + 2] = 1.0, 30.0, 225.0, 15.0
+    c[K_GAMMA : K_GAMMA + 4] = np.array([0.001, 2.0, 0.001, 2.0]) * 50
+    c[K_THETA_MIN : K_THETA_MIN + 4], c[K_THETA_MAX : K_THETA_MAX + 4] = lo, hi
+    c[K_H], c[K_ADAPT], c[K_PROJECT] = 0.003, 1.0, 1.0 if project else 0.0
+    c[K_GEOM : K_GEOM + 5] = geometry_from((0.3, 0.3), (0.5, 0.5), 9.81)
+    z = controller_state(theta)
+    z[Z_INTEGR : Z_INTEGR + 2] = s_integr
+    ref = np.zeros((4, 2))
+    ref[0] = (-0.05, -0.45)
+    impedance_step(np.array([-1.9, 1.3]), qd, np.zeros(2), ref, c, z)
+    return z[Z_THETA : Z_THETA + 4].copy()
 
 
 def test_the_projection_is_the_entrywise_clip_and_never_moves_away_from_a_theta_inside() -> None:
