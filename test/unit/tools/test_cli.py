@@ -89,3 +89,32 @@ def test_launch_output_gives_the_pids_up_to_the_connected_line() -> None:
     assert read_until_connected(lines, seen) == {"recorder": 11, "plant": 12}
     assert seen[-1].startswith("graph connected") and next(lines) == "later\n"  # nothing read past it
     assert read_until_connected(["started plant\n", "the end\n"]) == {}  # no pid: not a started line
+
+
+def test_summary_prints_the_runs_side_by_side_and_names_a_directory_without_metrics(tmp_path: Path) -> None:
+    run = tmp_path / "run_a"
+    assert (
+        sapleg("simulate", "--scenario", "fixed", "--duration", "4.5", "--out", str(run)).returncode == 0
+    )  # one contact
+    table = sapleg("summary", str(run))
+    assert table.returncode == 0, table.stderr
+    force = json.loads((run / "metrics.json").read_text())["force_err_last_N"]
+    assert any(
+        line.startswith("last contact force error (N)") and f"{force:.2f}" in line for line in table.stdout.splitlines()
+    )
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    bad = sapleg("summary", str(run), str(empty))
+    assert bad.returncode == 2
+    assert bad.stderr.strip().splitlines() == [
+        f"sapleg summary: error: {empty}: no readable metrics.json (FileNotFoundError)"
+    ]
+
+
+def test_an_unknown_benchmark_exits_2_naming_the_choices() -> None:
+    result = sapleg("bench", "nosuch")
+    assert result.returncode == 2
+    assert (
+        "invalid choice: 'nosuch' (choose from 'simulate', 'graph', 'floor', 'play', 'tools', 'checks', 'failures')"
+        in result.stderr
+    )
