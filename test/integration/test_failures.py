@@ -153,6 +153,9 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
     )
     try:
         run.controlling()
+        # kill in steady control, past the start (the first ticks' messages may arrive tens of ms late
+        # together: a command delivered late is fresh by its arrival, which the watchdog judges)
+        run.bag_holds(bag, 700_000)  # ~1 s recorded and flushed
         killed_at = time.monotonic()
         os.kill(run.pids[victim], signal.SIGKILL)
         noticed = run.wait_for_stderr(f"{victim} (pid {run.pids[victim]}) died: killed by signal KILL") - killed_at
