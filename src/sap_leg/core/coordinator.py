@@ -14,6 +14,7 @@ from numba import njit
 from sap_leg.core.config import CoordinatorParams
 from sap_leg.core.gait import cycloid_kernel, force_kernel, phase_kernel, quintic
 from sap_leg.core.ground_estimator import ground_prediction, stage2_kernel
+from sap_leg.core.impedance import tare_by_weight
 from sap_leg.core.leg import fk_scalar, geometry_from
 from sap_leg.core.signals import GroundEstimate, Phase, Reference, SensorSample
 
@@ -113,7 +114,7 @@ def coordinator_kernel(
         ref[0, 0], ref[1, 0], ref[2, 0] = quintic(c[C_X0], c[C_XS], c[C_T0], tau)
         ref[0, 1], ref[1, 1], ref[2, 1] = quintic(c[C_Y0], c[C_YB], c[C_T0], tau)
     foot_y = fk_scalar(q[0], q[1], c[C_L1], c[C_L2])[1]
-    force_y = wrench_raw_n[1] + c[C_PAD_WEIGHT]  # tared (sap_leg.core.impedance.tare_wrench)
+    force_y = tare_by_weight(wrench_raw_n, c[C_PAD_WEIGHT])[1]
     active = c[C_STAGE2] != 0.0 and phase == _CONTACT and force_y > c[C_THRESHOLD]
     k_now, y_now = state[S_STIFFNESS], state[S_HEIGHT]
     if active:

@@ -22,16 +22,29 @@ from sap_leg.core.config import ControllerParams
 from sap_leg.core.leg import cartesian_regressor, forward_kinematics, geometry_from, jacobian, matvec2, matvec2_t
 from sap_leg.core.signals import ParameterEstimate, Reference, SensorSample, TorqueCommand
 
-__all__ = ["ImpedanceController", "controller_state", "controller_vector", "impedance_step", "tare_wrench"]
+__all__ = [
+    "ImpedanceController",
+    "controller_state",
+    "controller_vector",
+    "impedance_step",
+    "tare_by_weight",
+    "tare_wrench",
+]
+
+
+@njit(cache=True)
+def tare_by_weight(wrench_raw_n: np.ndarray, pad_weight_n: float) -> np.ndarray:
+    """The raw reading (N) with the pad's weight M_f g (N) taken out: the still, airborne sensor reads zero."""
+    out = np.empty(2)
+    out[0] = wrench_raw_n[0] + 0.0
+    out[1] = wrench_raw_n[1] + pad_weight_n
+    return out
 
 
 @njit(cache=True)
 def tare_wrench(wrench_raw_n: np.ndarray, pad_mass_kg: float, gravity_m_s2: float) -> np.ndarray:
     """Remove the pad's weight from the raw reading: the still, airborne sensor then reads zero (N)."""
-    out = np.empty(2)
-    out[0] = wrench_raw_n[0] + 0.0
-    out[1] = wrench_raw_n[1] + pad_mass_kg * gravity_m_s2
-    return out
+    return tare_by_weight(wrench_raw_n, pad_mass_kg * gravity_m_s2)
 
 
 # the controller's parameters as one float64 vector for the kernel (K_*: first entry of each)
@@ -98,9 +111,7 @@ def impedance_step(
     a_gain, h, geom = c[K_A : K_A + 2], c[K_H], c[K_GEOM : K_GEOM + 5]
     theta_hat = z[Z_THETA : Z_THETA + 4].copy()
     integr = z[Z_INTEGR : Z_INTEGR + 2].copy()
-    f_tared = np.empty(2)  # as tare_wrench
-    f_tared[0] = f_raw[0] + 0.0
-    f_tared[1] = f_raw[1] + c[K_PAD_WEIGHT]
+    f_tared = tare_by_weight(f_raw, c[K_PAD_WEIGHT])
     jac = jacobian(q, geom)
     e_d = ref[0] - forward_kinematics(q, geom)
     e_d_dot = ref[1] - matvec2(jac, qd)

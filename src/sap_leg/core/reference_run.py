@@ -23,7 +23,7 @@ from sap_leg.core.plant import Plant, measure, stiffness_steps_at
 from sap_leg.core.plant_model import P_KE, plant_tick_into
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.trace import TRACE_COLUMNS, TRACE_WIDTH, TraceRecorder, trace_from_matrix
-from sap_leg.core.valve_loop import ValveLoop, _valve_kernel
+from sap_leg.core.valve_loop import ValveLoop, _valve_kernel, torque_from_pressure
 
 __all__ = ["RunResult", "simulate", "simulate_blocks", "warm_up"]
 
@@ -194,7 +194,7 @@ def _run_ticks(  # type: ignore[no-untyped-def]  # a numba kernel: the arguments
             )
             tau_d, s, theta_used = impedance_step(q, qd, wrench, ref, ctrl_c, ctrl_state)
             commands[k // period] = tau_d
-        measured_tau = valve_k0sl * pressure  # the valve loop (sap_leg.core.valve_loop)
+        measured_tau = torque_from_pressure(pressure, valve_k0sl)  # the valve loop (sap_leg.core.valve_loop)
         latest = k - lag
         command = measured_tau if latest < 0 else commands[(latest - latest % period) // period]
         current, saturated = _valve_kernel(

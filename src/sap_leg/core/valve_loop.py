@@ -15,6 +15,7 @@ from sap_leg.core.signals import SensorSample, ValveCommand
 __all__ = ["ValveLoop", "torque_from_pressure"]
 
 
+@njit(cache=True)
 def torque_from_pressure(pressure_pa: np.ndarray, torque_per_pressure_m3: np.ndarray) -> np.ndarray:
     """Eq (3): tau = k0 S l z (N m) from the differential pressures z (Pa)."""
     torque: np.ndarray = torque_per_pressure_m3 * pressure_pa

@@ -24,9 +24,13 @@ def _client(node_name: str):  # -> (rclpy node, parameter client, executor)
     return node, client, executor
 
 
-def _call(executor, future):
+def _call(executor, future, node_name: str):
+    """The service's answer, or None after saying that ``node_name`` gave none."""
     executor.spin_until_future_complete(future, timeout_sec=SERVICE_WAIT_S)
-    return future.result() if future.done() else None
+    if future.done():
+        return future.result()
+    print(f"sapleg param: error: no answer from '{node_name}'", file=sys.stderr)
+    return None
 
 
 def _run(node_name: str, action) -> int:
@@ -61,9 +65,8 @@ def get(node_name: str, name: str) -> int:
     }
 
     def action(client, executor) -> int:
-        response = _call(executor, client.get_parameters([name]))
+        response = _call(executor, client.get_parameters([name]), node_name)
         if response is None:
-            print(f"sapleg param: error: no answer from '{node_name}'", file=sys.stderr)
             return 1
         value = response.values[0]
         if value.type == ParameterType.PARAMETER_NOT_SET:
@@ -85,9 +88,10 @@ def set_(node_name: str, name: str, text: str) -> int:
     from rclpy.parameter import get_parameter_value
 
     def action(client, executor) -> int:
-        response = _call(executor, client.set_parameters([ParameterMsg(name=name, value=get_parameter_value(text))]))
+        response = _call(
+            executor, client.set_parameters([ParameterMsg(name=name, value=get_parameter_value(text))]), node_name
+        )
         if response is None:
-            print(f"sapleg param: error: no answer from '{node_name}'", file=sys.stderr)
             return 1
         result = response.results[0]
         if result.successful:
@@ -112,9 +116,8 @@ def describe(node_name: str, name: str) -> int:
     }
 
     def action(client, executor) -> int:
-        response = _call(executor, client.describe_parameters([name]))
+        response = _call(executor, client.describe_parameters([name]), node_name)
         if response is None:
-            print(f"sapleg param: error: no answer from '{node_name}'", file=sys.stderr)
             return 1
         d = response.descriptors[0]
         if d.type == ParameterType.PARAMETER_NOT_SET:
