@@ -18,3 +18,5 @@ s_integration: euler                  # -, P: Appendix A eq (A2); "trapezoid" se
 projection_enabled: false             # -, D: off, the paper's law (30); on: theta_hat kept in the box below (the standard fix of a gradient law's drift)
 theta_min: [0.0, 0.1, 0.0, 0.1]       # [kg m^2, kg, kg m^2, kg], D: no negative inertia; a 0.3 m link carrying a cylinder weighs at least 0.1 kg
 theta_max: [0.03, 3.0, 0.03, 3.0]     # [kg m^2, kg, kg m^2, kg], D: at most 3 kg a link, and m l^2/12 of that about its COM (0.0225) with margin
+torque_limit_n_m: [15.0, 15.0]        # N m, D: what the actuator delivers at the 20 mA limit, G/B x i_max = 3.3e5/440 x 0.02 (eq 2 in steady state); tau_d is saturated there (section 4's runs peak at 7.4 N m)
+adaptation_torque_mismatch_max_n_m: 3.0  # N m, D: anti-windup: no adaptation while the measured torque (eq 3, joint_states effort) differs by more from the last command: 20% of the 15 N m limit, 3x the inner loop's largest lag in section 4's runs (0.9 N m at touchdown); eq (21) holds only when the torque applied is the one commanded

@@ -21,3 +21,4 @@ believed_stiffness_n_per_m: 3.333e+4  # N/m, P: K_ef = K_e K_f / (K_e + K_f): th
 stage2_enabled: false                 # -, stage II off unless a scenario turns it on
 gamma_e: [10.0, 10.0]                 # P: gamma_e1 = gamma_e2 = 10, as entries of Gamma_e^-1 in eq (46)
 stage2_force_threshold_n: 2.0         # N, D: stage II runs only in contact; 2 N is well above the tared sensor's still reading
+recovery_error_m: 0.05                # m, D: the foot this far from its reference means the leg is not under control (limp, stalled): the coordinator plans a recovery from the measured foot; 2x the largest error of a working leg in section 4's runs (2.3 cm, the 2 cm ground error); its height error does not count while the ground holds the foot above the reference (a high ground is stage II's job, 5 cm off gives 5.7 cm)

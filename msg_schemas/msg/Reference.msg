@@ -8,6 +8,7 @@ float64[2] force          # N, force reference F_d = (F_dx, F_dy): force of the 
 uint8 PHASE_INITIAL=0
 uint8 PHASE_SWING=1
 uint8 PHASE_CONTACT=2
+uint8 PHASE_RECOVERY=3    # off the gait: the foot brought from where it was measured back to the next lift-off
 uint8 phase               # gait phase, one of PHASE_*
 uint32 step_index         # which swing/contact pair (0 for the first)
 float64 phase_start       # s, graph time at which the current phase began

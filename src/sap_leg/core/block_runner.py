@@ -15,8 +15,10 @@ Realtime mode (the plant ticks on the wall clock) adds two things on the same pa
   never received at all, is skipped (counted in ``skipped``). So every sample is answered once, in
   order, and no answer waits for one that would come too late to matter.
 - The watchdog (sap_leg.core.watchdog) judges the watched inputs by the arrival times of their accepted
-  messages: a tick run while one is stale carries it in :attr:`Due.stale` (the node publishes its safe
-  output instead), and :meth:`next_check_s` tells the node when to look again if no message wakes it.
+  messages and by their stamps against the newest sample's (a torque command of a sample older than
+  its timeout is stale even if it arrived just now): a tick run while one is stale carries it in
+  :attr:`Due.stale` (the node publishes its safe output instead), and :meth:`next_check_s` tells the
+  node when to look again if no message wakes it.
 
 :meth:`wait_topics` tells the node which subscriptions can complete the pending tick: the last missing
 input in the order of production (its arrival implies the earlier ones', which the node takes in the same
@@ -196,7 +198,17 @@ class BlockRunner:
         gives {} unless ``arm`` (a run arms the watchdog)."""
         if not self.realtime or (self.watchdog.armed_s is None and not arm):
             return {}
-        return self.watchdog.check(now_s, self.arrival_s)
+        newest = self.newest_sample_tick
+        stamp_ages = (
+            {}
+            if newest is None
+            else {
+                topic: (newest - self.latest[topic][0]) * self.schedule.tick_s
+                for topic in self.watchdog.timeouts_s
+                if topic in self.latest
+            }
+        )
+        return self.watchdog.check(now_s, self.arrival_s, stamp_ages)
 
     def next_check_s(self, now_s: float, idle_s: float) -> float:
         """Realtime: how long (s) the node may wait for a message before it looks at the watchdog again:

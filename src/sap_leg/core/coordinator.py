@@ -4,9 +4,25 @@ At each control tick it publishes the references for that tick, computed from th
 holds, then (in planned contact, with the tared normal force above a threshold, stage II enabled)
 advances the estimate by eq (46) from the measured foot height and force of that tick. The swing's base
 height is the y_e_hat held at lift-off; the initial phase ends at y_e_hat(0).
+
+It also brings the leg back onto the gait when the leg has not been under control (DESIGN.md section 9).
+It re-enters from the measured foot (a recovery step, sap_leg.core.recovery, phase RECOVERY, to the
+next lift-off, then the gait's next swing) when
+
+- the foot is farther than ``recovery_error_m`` from its reference: a limp leg (a stalled valve loop or
+  controller) falls and is dragged by the belt; the height error does not count while the ground holds
+  the foot above its reference (contact force over the stage II threshold): a ground higher than
+  believed is stage II's job, not a fault. During a recovery the same test re-anchors the step on the
+  foot while the leg still does not follow;
+- its own runs have a gap longer than its input's timeout (it was stopped, or its samples were);
+- it first runs later than that in the run (a restarted coordinator).
+
+In a nominal run none of these happens and the references are the gait's, bit for bit.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
@@ -16,9 +32,18 @@ from sap_leg.core.gait import cycloid_kernel, force_kernel, phase_kernel, quinti
 from sap_leg.core.ground_estimator import ground_prediction, stage2_kernel
 from sap_leg.core.impedance import tare_by_weight
 from sap_leg.core.leg import fk_scalar, geometry_from
+from sap_leg.core.recovery import recovery_duration_s, recovery_point
 from sap_leg.core.signals import GroundEstimate, Phase, Reference, SensorSample
 
-__all__ = ["Coordinator", "coordinator_kernel", "coordinator_vector"]
+__all__ = [
+    "REENTRY_GAP",
+    "REENTRY_RESTART",
+    "REENTRY_TRACKING",
+    "Coordinator",
+    "coordinator_kernel",
+    "coordinator_state",
+    "coordinator_vector",
+]
 
 # the coordinator's parameters as one float64 vector for the kernel (C_*: entries)
 C_T0, C_SWING, C_CONTACT, C_X0, C_Y0, C_XS, C_YB, C_STEP = 0, 1, 2, 3, 4, 5, 6, 7
@@ -34,14 +59,37 @@ C_PAD_WEIGHT, C_STAGE2, C_THRESHOLD, C_GAMMA_E1, C_GAMMA_E2, C_H, C_TICK, C_L1, 
     21,
     22,
 )
-C_SIZE = 23
+# recovery: the tracking error that triggers it (m), the gap in the runs that does (s), the step's speed
+# (m/s) and acceleration (m/s^2) limits and lift (m), all from the gait, and its shortest duration (s)
+C_RECOVERY_ERROR, C_GAP, C_SPEED_MAX, C_ACCEL_MAX, C_LIFT, C_RECOVERY_FLOOR = 23, 24, 25, 26, 27, 28
+C_SIZE = 29
 # its state: K_e_hat (N/m), y_e_hat (m), the swing's base height (m), the step whose base that is (-1: none)
 S_STIFFNESS, S_HEIGHT, S_SWING_BASE, S_SWING_STEP = 0, 1, 2, 3
-_SWING, _CONTACT = Phase.SWING, Phase.CONTACT
+# the recovery: in one (0/1), its start and end (s), its hold point and target (m), the last tick run
+# (-1: none), how many recoveries were planned, why the last one (REENTRY_*)
+S_RECOVERING, S_REC_START, S_REC_END, S_REC_P0, S_REC_P1, S_LAST_TICK, S_RECOVERIES, S_REASON = (
+    4,
+    5,
+    6,
+    7,
+    9,
+    11,
+    12,
+    13,
+)
+S_SIZE = 14
+REENTRY_TRACKING, REENTRY_GAP, REENTRY_RESTART = 1, 2, 3
+"""Why a recovery was planned: the foot off its reference, a gap in the coordinator's runs, a late first run."""
+RECOVERY_FLOOR_S = 0.2
+"""The shortest recovery step (s): even a foot next to its target is brought there at rest, not snapped."""
+_SWING, _CONTACT, _RECOVERY = Phase.SWING, Phase.CONTACT, Phase.RECOVERY
 
 
-def coordinator_vector(params: CoordinatorParams, control_period_s: float, tick_s: float) -> np.ndarray:
-    """Pack ``params`` (and the periods, s) for :func:`coordinator_kernel`."""
+def coordinator_vector(
+    params: CoordinatorParams, control_period_s: float, tick_s: float, reentry_gap_s: float
+) -> np.ndarray:
+    """Pack ``params`` (and the periods, s; the gap in its runs after which it re-enters, s) for
+    :func:`coordinator_kernel`."""
     p = params
     c = np.zeros(C_SIZE)
     c[C_T0], c[C_SWING], c[C_CONTACT] = p.initial_phase_s, p.swing_s, p.contact_s
@@ -54,7 +102,58 @@ def coordinator_vector(params: CoordinatorParams, control_period_s: float, tick_
     c[C_THRESHOLD], c[C_GAMMA_E1], c[C_GAMMA_E2] = p.stage2_force_threshold_n, p.gamma_e[0], p.gamma_e[1]
     c[C_H], c[C_TICK] = control_period_s, tick_s
     c[C_L1], c[C_L2] = p.link_lengths_m
+    c[C_RECOVERY_ERROR], c[C_GAP] = p.recovery_error_m, reentry_gap_s
+    # the swing's cycloid (sap_leg.core.gait): r = L / (2 pi), w = 2 pi / T_sw; peak speed 2 r w, peak
+    # acceleration r w^2, height 2 r
+    c[C_SPEED_MAX] = 2.0 * p.step_length_m / p.swing_s
+    c[C_ACCEL_MAX] = 2.0 * np.pi * p.step_length_m / p.swing_s**2
+    c[C_LIFT] = p.step_length_m / np.pi
+    c[C_RECOVERY_FLOOR] = RECOVERY_FLOOR_S
     return c
+
+
+def coordinator_state(params: CoordinatorParams) -> np.ndarray:
+    """The state of a coordinator starting on the believed ground, on the gait, before its first run."""
+    z = np.zeros(S_SIZE)
+    z[S_STIFFNESS] = params.believed_stiffness_n_per_m
+    z[S_HEIGHT] = z[S_SWING_BASE] = params.believed_ground_height_m
+    z[S_SWING_STEP] = -1.0
+    z[S_LAST_TICK] = -1.0
+    return z
+
+
+@njit(cache=True)
+def _plan_recovery(t: float, foot_x: float, foot_y: float, c: np.ndarray, state: np.ndarray, reason: int) -> None:
+    """Start a recovery at ``t`` (s) from the measured foot (m): hold there, then step to the next
+    lift-off point, arriving at rest when the first swing that leaves time for the step begins."""
+    target_x, target_y = c[C_XS], state[S_HEIGHT]
+    duration = recovery_duration_s(
+        foot_x, foot_y, target_x, target_y, c[C_LIFT], c[C_SPEED_MAX], c[C_ACCEL_MAX], c[C_RECOVERY_FLOOR]
+    )
+    cycle = c[C_SWING] + c[C_CONTACT]
+    first = max(0.0, math.ceil((t + duration - c[C_T0]) / cycle - 1e-9))
+    state[S_RECOVERING] = 1.0
+    state[S_REC_START], state[S_REC_END] = t, c[C_T0] + first * cycle
+    state[S_REC_P0], state[S_REC_P0 + 1] = foot_x, foot_y
+    state[S_REC_P1], state[S_REC_P1 + 1] = target_x, target_y
+    state[S_RECOVERIES] += 1.0
+    state[S_REASON] = reason
+
+
+@njit(cache=True)
+def _recovery_reference(t: float, c: np.ndarray, state: np.ndarray, ref: np.ndarray) -> None:
+    recovery_point(
+        state[S_REC_P0],
+        state[S_REC_P0 + 1],
+        state[S_REC_P1],
+        state[S_REC_P1 + 1],
+        c[C_LIFT],
+        state[S_REC_END] - state[S_REC_START],
+        t - state[S_REC_START],
+        ref,
+    )
+    ref[3, 0] = 0.0
+    ref[3, 1] = 0.0
 
 
 @njit(cache=True)
@@ -66,12 +165,13 @@ def coordinator_kernel(
     wrench_raw_n: np.ndarray,
     ref: np.ndarray,
 ) -> tuple[int, int, float, float, float, float, float, bool]:
-    """One control tick: the references of ``tick`` from the estimate held, then one stage II update.
+    """One control tick: the references of ``tick`` from the estimate held (or the recovery step), then one
+    stage II update.
 
     Args:
         tick: the control tick.
         c: parameters (:func:`coordinator_vector`).
-        state: K_e_hat, y_e_hat, swing base, swing step (S_*); updated in place.
+        state: :func:`coordinator_state` (S_*); updated in place.
         q: measured joint angles (rad), shape (2,).
         wrench_raw_n: raw sensor reading (N), shape (2,).
         ref: out, shape (4, 2): x_d (m), x_d' (m/s), x_d'' (m/s^2), F_d (N).
@@ -81,7 +181,50 @@ def coordinator_kernel(
         F_e_hat (N), F_e_hat - F_e (N), stage II active).
     """
     t = tick * c[C_TICK]
+    foot_x, foot_y = fk_scalar(q[0], q[1], c[C_L1], c[C_L2])
+    last = state[S_LAST_TICK]
+    if last >= 0.0:
+        if (tick - last) * c[C_TICK] > c[C_GAP] + 1e-9:
+            _plan_recovery(t, foot_x, foot_y, c, state, REENTRY_GAP)
+    elif t > c[C_GAP] + 1e-9:
+        _plan_recovery(t, foot_x, foot_y, c, state, REENTRY_RESTART)
+    state[S_LAST_TICK] = tick
+    if state[S_RECOVERING] != 0.0 and t >= state[S_REC_END] - 1e-9:
+        state[S_RECOVERING] = 0.0
+    phase, step, start = _gait_reference(t, c, state, ref)
+    force_y = tare_by_weight(wrench_raw_n, c[C_PAD_WEIGHT])[1]
+    error_x, error_y = ref[0, 0] - foot_x, ref[0, 1] - foot_y
+    if force_y > c[C_THRESHOLD] and error_y < 0.0:
+        error_y = 0.0  # the ground holds the foot above its reference: stage II's business, not a fault
+    if math.hypot(error_x, error_y) > c[C_RECOVERY_ERROR]:
+        _plan_recovery(t, foot_x, foot_y, c, state, REENTRY_TRACKING)
+        phase, step, start = _gait_reference(t, c, state, ref)
+    active = c[C_STAGE2] != 0.0 and phase == _CONTACT and force_y > c[C_THRESHOLD]
+    k_now, y_now = state[S_STIFFNESS], state[S_HEIGHT]
+    if active:
+        state[S_STIFFNESS], state[S_HEIGHT], f_hat, err = stage2_kernel(
+            k_now,
+            y_now,
+            foot_y,
+            force_y,
+            c[C_GAMMA_E1],
+            c[C_GAMMA_E2],
+            c[C_H],
+        )
+    else:
+        f_hat = ground_prediction(k_now, y_now, foot_y)
+        err = f_hat - force_y
+    return phase, step, start, k_now, y_now, f_hat, err, active
+
+
+@njit(cache=True)
+def _gait_reference(t: float, c: np.ndarray, state: np.ndarray, ref: np.ndarray) -> tuple[int, int, float]:
+    """The references of graph time ``t`` into ``ref``: the recovery step while one runs, else the gait's
+    (section 4.1, eqs 33, 36); (phase, step index, phase start (s))."""
     phase, step, start = phase_kernel(t, c[C_T0], c[C_SWING], c[C_CONTACT])
+    if state[S_RECOVERING] != 0.0:
+        _recovery_reference(t, c, state, ref)
+        return _RECOVERY, step, state[S_REC_START]
     tau = t - start
     ref[3, 0] = 0.0
     ref[3, 1] = 0.0
@@ -113,44 +256,53 @@ def coordinator_kernel(
     else:
         ref[0, 0], ref[1, 0], ref[2, 0] = quintic(c[C_X0], c[C_XS], c[C_T0], tau)
         ref[0, 1], ref[1, 1], ref[2, 1] = quintic(c[C_Y0], c[C_YB], c[C_T0], tau)
-    foot_y = fk_scalar(q[0], q[1], c[C_L1], c[C_L2])[1]
-    force_y = tare_by_weight(wrench_raw_n, c[C_PAD_WEIGHT])[1]
-    active = c[C_STAGE2] != 0.0 and phase == _CONTACT and force_y > c[C_THRESHOLD]
-    k_now, y_now = state[S_STIFFNESS], state[S_HEIGHT]
-    if active:
-        state[S_STIFFNESS], state[S_HEIGHT], f_hat, err = stage2_kernel(
-            k_now,
-            y_now,
-            foot_y,
-            force_y,
-            c[C_GAMMA_E1],
-            c[C_GAMMA_E2],
-            c[C_H],
-        )
-    else:
-        f_hat = ground_prediction(k_now, y_now, foot_y)
-        err = f_hat - force_y
-    return phase, step, start, k_now, y_now, f_hat, err, active
+    return phase, step, start
 
 
 class Coordinator:
     """``step(sample) -> (Reference, GroundEstimate)`` once per control period h."""
 
-    def __init__(self, params: CoordinatorParams, control_period_s: float, tick_s: float) -> None:
+    def __init__(
+        self, params: CoordinatorParams, control_period_s: float, tick_s: float, reentry_gap_s: float = math.inf
+    ) -> None:
+        """``reentry_gap_s``: a gap in its runs longer than this (s; its input's watchdog timeout,
+        sap_leg.core.wiring.reentry_gap_s) means it was stopped: it re-enters from the measured foot
+        (infinite: never, a block stepped by hand at any ticks)."""
         self.params = params
         self.h = control_period_s
         self.tick_s = tick_s
         # the COM positions do not enter the foot position: any fraction will do
         self.geom = geometry_from(params.link_lengths_m, (0.5, 0.5), params.gravity_m_s2)
-        self.vector = coordinator_vector(params, control_period_s, tick_s)
+        self.vector = coordinator_vector(params, control_period_s, tick_s, reentry_gap_s)
         self.reset()
 
     def reset(self) -> None:
-        """Start from the believed ground."""
-        p = self.params
-        self.state = np.array(
-            [p.believed_stiffness_n_per_m, p.believed_ground_height_m, p.believed_ground_height_m, -1.0]
-        )
+        """Start from the believed ground, on the gait, as a coordinator that has not run yet."""
+        self.state = coordinator_state(self.params)
+
+    @property
+    def recovering(self) -> bool:
+        """Is a recovery step running (phase RECOVERY)?"""
+        return bool(self.state[S_RECOVERING])
+
+    @property
+    def recovery_window_s(self) -> tuple[float, float]:
+        """Start and end (graph time, s) of the last recovery step planned."""
+        return float(self.state[S_REC_START]), float(self.state[S_REC_END])
+
+    @property
+    def recoveries(self) -> int:
+        """Recoveries planned so far (each re-anchoring on the foot counts)."""
+        return int(self.state[S_RECOVERIES])
+
+    @property
+    def recovery_reason(self) -> str:
+        """Why the last recovery was planned (empty: none yet)."""
+        return {
+            REENTRY_TRACKING: "foot off its reference",
+            REENTRY_GAP: "a gap in its runs",
+            REENTRY_RESTART: "a late first run",
+        }.get(int(self.state[S_REASON]), "")
 
     @property
     def stiffness_hat(self) -> float:

@@ -15,7 +15,7 @@ import numpy as np
 
 from sap_leg.core.signals import Phase
 
-__all__ = ["FREE_SETTLE_S", "compute_metrics", "contact_phases", "scenario_metrics"]
+__all__ = ["FREE_SETTLE_S", "compute_metrics", "contact_phases", "fault_windows", "scenario_metrics"]
 
 FREE_SETTLE_S = 0.2
 """Samples this soon after a planned lift-off are left out of the free-motion error (s)."""
@@ -45,6 +45,20 @@ def contact_phases(trace: dict[str, np.ndarray], *, contact_s: float, after_s: f
             continue  # a recording with holes there: too few samples to judge the phase
         out.append((float(start), mask))
     return out
+
+
+def fault_windows(trace: dict[str, np.ndarray]) -> list[tuple[str, float, float]]:
+    """The stretches of a run off its normal control, in time order: ``("safe_state", start, end)`` where
+    the plant applied the safe zero current, ``("recovery", start, end)`` where the coordinator ran a
+    recovery step (phase RECOVERY); times in s, the end one tick after the last sample of the window."""
+    t = trace["t"]
+    tick = _tick(t)
+    out: list[tuple[str, float, float]] = []
+    for kind, mask in (("safe_state", trace["safe_state"]), ("recovery", trace["phase"] == Phase.RECOVERY)):
+        edges = np.diff(np.concatenate(([0], np.asarray(mask, dtype=np.int8), [0])))
+        for first, after in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+            out.append((kind, float(t[first]), float(t[after - 1] + tick)))
+    return sorted(out, key=lambda w: (w[1], w[0]))
 
 
 def _tick(t: np.ndarray) -> float:
@@ -95,6 +109,11 @@ def compute_metrics(
     ]
     saturated = np.any(trace["saturated"], axis=1)
     final = -1 if t.size else None
+    windows = fault_windows(trace)
+    back = max(end for _, _, end in windows) if windows else None  # on the gait again from here
+    contacts = contact_phases(trace, contact_s=contact_s, after_s=initial_phase_s if back is None else back)
+    after_recovery = [float(np.mean(trace["F_e"][mask, 1] - trace["F_d"][mask, 1])) for _, mask in contacts]
+    free_after = free & (t >= (back if back is not None else math.inf) - 1e-9)
     metrics: dict[str, Any] = {
         "scenario": scenario,
         "duration_s": float(duration_s),
@@ -121,6 +140,19 @@ def compute_metrics(
             else {}
         ),
         "ground_true": {k: float(v) for k, v in ground_true.items()},
+        "safe_state_s": float(np.count_nonzero(trace["safe_state"]) * _tick(t)),
+        "safe_state_periods": sum(1 for kind, _, _ in windows if kind == "safe_state"),
+        "recovery_s": float(np.count_nonzero(phase == Phase.RECOVERY) * _tick(t)),
+        "recoveries": int(np.unique(trace["phase_start"][phase == Phase.RECOVERY]).size),
+        "fault_windows": [[kind, start, end] for kind, start, end in windows],
+        "back_on_gait_s": back if back is not None else float("nan"),
+        "pos_rms_free_after_recovery_m": (
+            float(np.sqrt(np.mean(pos_err[free_after] ** 2))) if np.any(free_after) else float("nan")
+        ),
+        "force_err_contact_after_recovery_N": after_recovery if back is not None else [],
+        "force_err_last_after_recovery_N": (
+            abs(after_recovery[-1]) if back is not None and after_recovery else float("nan")
+        ),
     }
     return {k: _json_safe(v) for k, v in metrics.items()}
 

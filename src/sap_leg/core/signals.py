@@ -28,6 +28,8 @@ class Phase:
     INITIAL = 0
     SWING = 1
     CONTACT = 2
+    RECOVERY = 3
+    """Off the gait: from the measured foot back to the next lift-off (sap_leg.core.recovery)."""
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,8 @@ analysis of a recorded bag, so metrics and figures have one source. Fields (SI u
 (m); ``F_e`` tared and ``F_raw`` raw sensor force, ``F_d`` (N, N x 2); ``saturated`` (N x 2 bool);
 ``contact``, ``slip``, ``ground_active`` (N bool); ``phase``, ``step_index`` (N int); ``phase_start``,
 ``belt`` (N); ``theta_hat`` (N x 4); ``s`` (N x 2, m/s); ``ground_hat`` (N x 2: K_e_hat, y_e_hat);
-``prediction_error`` (N, N).
+``prediction_error`` (N, N); ``safe_state`` (N bool): the plant applied the safe zero current at that tick
+(the valve loop silent beyond the plant's current_timeout_s, or sending its own safe zero currents).
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ TRACE_FIELDS: dict[str, tuple[tuple[int, ...], type]] = {
     "ground_hat": ((2,), float),
     "ground_active": ((), bool),
     "prediction_error": ((), float),
+    "safe_state": ((), bool),
 }
 
 
@@ -108,8 +110,10 @@ class TraceRecorder:
         command: TorqueCommand | None,
         estimate: ParameterEstimate,
         valve: ValveCommand,
+        safe_state: bool = False,
     ) -> None:
-        """Record one tick: the plant's sample and the latest value of every other signal."""
+        """Record one tick: the plant's sample and the latest value of every other signal (``safe_state``:
+        the plant applied the safe zero current)."""
         k = self.count
         d = self.data
         d["t"][k] = sample.tick * self.tick_s
@@ -137,6 +141,7 @@ class TraceRecorder:
         d["ground_hat"][k] = (ground.stiffness_hat_n_per_m, ground.height_hat_m)
         d["ground_active"][k] = ground.active
         d["prediction_error"][k] = ground.prediction_error_n
+        d["safe_state"][k] = safe_state
         self.count += 1
 
     def arrays(self) -> dict[str, np.ndarray]:

@@ -1,9 +1,11 @@
-"""Freshness of a realtime node's inputs, judged by when each last arrived (wall clock).
+"""Freshness of a realtime node's inputs, judged by when each last arrived (wall clock) and by its stamp.
 
-An input is stale once its newest message is older than its timeout. An input that has not arrived
-yet counts from the moment the watchdog was armed (the node's first complete set of inputs), so a
-node starting up is not in error before its peers had a chance to speak. The node goes to its safe
-state while any input is stale and leaves it as soon as every input is fresh again.
+An input is stale once its newest message is older than its timeout: by its arrival, or by its stamp
+against the graph's time the node's samples tell (a command stamped 30 ms before the newest sample is
+30 ms old even if it arrived just now, in a burst after a stall). An input that has not arrived yet
+counts from the moment the watchdog was armed (the node's first complete set of inputs), so a node
+starting up is not in error before its peers had a chance to speak. The node goes to its safe state
+while any input is stale and leaves it as soon as every input is fresh again.
 """
 
 from __future__ import annotations
@@ -33,8 +35,11 @@ class Watchdog:
     trips: int = 0
     stale_checks: int = 0
 
-    def check(self, now_s: float, arrivals_s: Mapping[str, float | None]) -> dict[str, float]:
-        """Stale inputs at ``now_s`` (name -> age in s) given each input's last arrival (None: never).
+    def check(
+        self, now_s: float, arrivals_s: Mapping[str, float | None], stamp_ages_s: Mapping[str, float] | None = None
+    ) -> dict[str, float]:
+        """Stale inputs at ``now_s`` (name -> age in s) given each input's last arrival (None: never) and,
+        where known, the age of its newest stamp against the graph's time (s).
 
         Arms the watchdog at the first call.
         """
@@ -44,7 +49,9 @@ class Watchdog:
         for name, timeout in self.timeouts_s.items():
             arrived = arrivals_s.get(name)
             age = now_s - (self.armed_s if arrived is None else arrived)
-            if age > timeout:
+            if stamp_ages_s is not None and name in stamp_ages_s:
+                age = max(age, stamp_ages_s[name])
+            if age > timeout + 1e-9:
                 stale[name] = age
         if stale and not self.stale:
             self.trips += 1

@@ -14,7 +14,17 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["DIAGNOSTICS", "NODES", "TOPICS", "Topic", "inputs_of", "published_by", "topic", "watched_of"]
+__all__ = [
+    "DIAGNOSTICS",
+    "NODES",
+    "TOPICS",
+    "Topic",
+    "inputs_of",
+    "published_by",
+    "reentry_gap_s",
+    "topic",
+    "watched_of",
+]
 
 NODES = ("plant", "coordinator", "controller", "valve_loop")
 """The leg's nodes (each runs the block of its name)."""
@@ -135,3 +145,10 @@ def published_by(node: str) -> tuple[str, ...]:
 def watched_of(node: str) -> dict[str, str]:
     """``node``'s watched inputs: topic -> the SafetyParams field of its timeout."""
     return {t.name: t.watchdog for t in TOPICS if node in t.subscribers and t.watchdog is not None}
+
+
+def reentry_gap_s(node: str, safety: object) -> float:
+    """The gap in ``node``'s runs (s) after which it re-enters from the measured state: the longest
+    watchdog timeout of its inputs (``safety``: a SafetyParams). Its runs stop for longer only when it
+    was stopped, or its inputs were (its safe state)."""
+    return max(float(getattr(safety, key)) for key in watched_of(node).values())

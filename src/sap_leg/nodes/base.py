@@ -102,6 +102,13 @@ class LegNode(Node, abc.ABC):
         """A fault that ends the run (reported as ERROR until the node exits)."""
         self.status_message = "starting"
         self._in_safe_state = False
+        self._safe_since_s = 0.0
+        self.safe_state_periods = 0
+        """Times the node entered its safe state (an input stale)."""
+        self.safe_state_exits = 0
+        """Times it left it (every input fresh again)."""
+        self._recovery_note = ""
+        """The last safe-state exit, shown as RECOVERING in the next /diagnostics."""
         self._shut_down = False
         self.defer_tool_outputs = False
         """Hold the outputs only tools read until :meth:`flush_tool_outputs` (sap_leg.nodes.composed sends
@@ -219,10 +226,21 @@ class LegNode(Node, abc.ABC):
             if not self._in_safe_state:
                 self.get_logger().error(f"stale input: {self.watchdog_state()[1]}; safe state: {self.safe_state()}")
                 entered = True
+                self.safe_state_periods += 1
+                self._safe_since_s = self.clock_s()
         elif self._in_safe_state:
-            self.get_logger().info("inputs fresh again: resuming")
+            self.safe_state_exits += 1
+            self._recovery_note = (
+                f"left its safe state after {self.clock_s() - self._safe_since_s:.3f} s (tick {self.graph_tick})"
+            )
+            self.get_logger().info(f"inputs fresh again: resuming; {self._recovery_note}")
         self._in_safe_state = bool(stale)
         return entered
+
+    def recovering(self) -> str:
+        """What the node is recovering from, while it is not yet back on the gait ("" when it is); the
+        base: nothing beyond the safe-state exit itself (a stateless block is back at its next tick)."""
+        return ""
 
     @abc.abstractmethod
     def safe_state(self) -> str:
@@ -275,6 +293,8 @@ class LegNode(Node, abc.ABC):
         s["intruder_messages"] = self.sources.dropped
         s["unnamed_messages"] = self.sources.unnamed
         s["provisional_messages"] = self.sources.provisional
+        s["safe_state_periods"] = self.safe_state_periods
+        s["safe_state_exits"] = self.safe_state_exits
         s["intruders"] = [
             {"topic": i.topic, "publisher": i.name, "dropped": i.count} for i in self.sources.intrusions.values()
         ]
@@ -293,8 +313,9 @@ class LegNode(Node, abc.ABC):
 
     # --- /diagnostics ----------------------------------------------------------------------------
     def diagnostic_state(self, rejected_since: int) -> tuple[bytes, str]:
-        """Level and message: ERROR on a fault or a stale input (safe state), WARN when messages were
-        rejected since the last report, OK otherwise."""
+        """Level and message: ERROR on a fault or a stale input (safe state), WARN "RECOVERING" between a
+        safe state and the first tick back on the gait (and in the period it left the safe state), WARN
+        when messages were rejected since the last report, OK otherwise."""
         if self.fault:
             return DiagnosticStatus.ERROR, self.fault
         stale, describe = self.watchdog_state()
@@ -305,6 +326,10 @@ class LegNode(Node, abc.ABC):
             return DiagnosticStatus.ERROR, "intruder: " + "; ".join(
                 f"{i.name} publishes on {i.topic} ({i.count} messages dropped)" for i in intruders
             )
+        recovering = self.recovering() or self._recovery_note
+        self._recovery_note = ""
+        if recovering:
+            return DiagnosticStatus.WARN, f"RECOVERING: {recovering}"
         if rejected_since:
             return DiagnosticStatus.WARN, f"rejected {rejected_since} messages; last: {self.last_rejection}"
         return DiagnosticStatus.OK, self.status_message
@@ -327,6 +352,8 @@ class LegNode(Node, abc.ABC):
             "stale_inputs": str(self.stats.stale_inputs),
             "rejected_messages": str(self.stats.rejected_messages),
             "output_faults": str(self.output_faults),
+            "safe_state_periods": str(self.safe_state_periods),
+            "safe_state_exits": str(self.safe_state_exits),
             "mode": self.graph.mode,
         }
         values.update({f"rejected_{topic}": str(n) for topic, n in sorted(self.rejected_by_topic.items())})

@@ -5,7 +5,9 @@ Both modes: each control tick runs once that tick's sample and reference have ar
 comes last, so the node is woken once per control tick: sap_leg.core.block_runner); in realtime a late
 reference is replaced by the freshest one held once the next sample is in, and with a stale sample
 (sensor_timeout_s) or reference (reference_timeout_s) it commands zero torque and does not adapt, until
-fresh inputs come back. Started again mid-run, it begins from the configured theta_hat_0.
+fresh inputs come back, then re-enters from the measured state (sap_leg.core.impedance: the s integrator
+starts again; so it does at each recovery step of the coordinator). Started again mid-run, it begins
+from the configured theta_hat_0.
 """
 
 from __future__ import annotations
@@ -19,7 +21,9 @@ import numpy as np
 from sap_leg.core.config import ControllerParams
 from sap_leg.core.impedance import ImpedanceController
 from sap_leg.core.leg import inverse_kinematics
+from sap_leg.core.signals import Phase
 from sap_leg.core.signals import Reference as ReferenceSignal
+from sap_leg.core.wiring import reentry_gap_s
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import raw_sender, resting_sample
 from sap_leg.nodes.runner import run_node
@@ -40,13 +44,22 @@ class ControllerNode(SampleDrivenNode):
             cli_args=cli_args,
         )
         (self.params,) = self.blocks
-        self.core = ImpedanceController(self.params, self.schedule.control_period_s)
+        self.core = ImpedanceController(
+            self.params,
+            self.schedule.control_period_s,
+            self.schedule.tick_s,
+            reentry_gap_s("controller", self.safety),
+        )
         self._warm_up()
         self.pub_tau = self.advertise("torque_command")
         self.pub_theta = self.advertise("parameter_estimate")
         self.send_tau, self.send_theta = raw_sender(self.pub_tau), raw_sender(self.pub_theta)
         self.published_theta: np.ndarray | None = None
         """theta_hat of the last parameter_estimate published (kg m^2, kg)."""
+        self.limit = np.asarray(self.params.torque_limit_n_m)
+        self.saturated_commands = 0
+        self._recovery_from_s: float | None = None
+        """Graph time (s) of the coordinator's recovery step the references follow now (None: on the gait)."""
         self.status_message = "running"
 
     def _warm_up(self) -> None:
@@ -66,7 +79,10 @@ class ControllerNode(SampleDrivenNode):
 
     def process(self, tick: int, values: dict[str, Any]) -> None:
         sample = wire.sample_of(tick, values["joint_states"], fw=values["foot_wrench"])
-        command, estimate = self.core.step(sample, wire.reference_of(tick, values["reference"]))
+        reference = wire.reference_of(tick, values["reference"])
+        command, estimate = self.core.step(sample, reference)
+        self._recovery_from_s = reference.phase_start_s if reference.phase == Phase.RECOVERY else None
+        self.saturated_commands += int(np.any(np.abs(command.tau_d_n_m) >= self.limit))
         self.send_tau(wire.encode_torque_command(tick, self.finite_or_zero(command.tau_d_n_m.tolist()), self.tick_ns))
         if self.published_theta is None:  # a restarted controller's log shows where its estimates started
             print(
@@ -83,8 +99,27 @@ class ControllerNode(SampleDrivenNode):
     def safe_output(self, tick: int) -> None:
         self.send_tau(wire.encode_torque_command(tick, (0.0, 0.0), self.tick_ns))
 
+    def recovering(self) -> str:
+        if self._recovery_from_s is None:
+            return ""
+        return f"following the coordinator's recovery step since t = {self._recovery_from_s:.3f} s"
+
+    def extra_summary(self) -> dict[str, Any]:
+        return {
+            **super().extra_summary(),
+            "reentries": self.core.reentries,
+            "adaptation_paused_periods": self.core.adaptation_paused,
+            "saturated_commands": self.saturated_commands,
+        }
+
     def extra_diagnostics(self) -> dict[str, str]:
-        return {**super().extra_diagnostics(), "theta_hat": " ".join(f"{v:.4f}" for v in self.core.theta_hat)}
+        return {
+            **super().extra_diagnostics(),
+            "theta_hat": " ".join(f"{v:.4f}" for v in self.core.theta_hat),
+            "reentries": str(self.core.reentries),
+            "adaptation_paused_periods": str(self.core.adaptation_paused),
+            "saturated_commands": str(self.saturated_commands),
+        }
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -3,7 +3,9 @@
 Consumes joint_states and foot_wrench; publishes reference and ground_estimate. Both modes: each control
 tick runs once that tick's joint_states and foot_wrench have arrived (sap_leg.core.block_runner); in
 realtime, with a stale sample (sensor_timeout_s) it publishes nothing and does not adapt (the controller,
-its reference growing old, commands zero torque).
+its reference growing old, commands zero torque). It brings the leg back onto the gait from the measured
+foot after it was off its reference, after a gap in its own runs and when started again mid-run (a
+recovery step, phase RECOVERY: sap_leg.core.coordinator).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 from sap_leg.core.config import CoordinatorParams
 from sap_leg.core.coordinator import Coordinator
 from sap_leg.core.leg import inverse_kinematics
+from sap_leg.core.wiring import reentry_gap_s
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import raw_sender, resting_sample
 from sap_leg.nodes.runner import run_node
@@ -36,7 +39,12 @@ class CoordinatorNode(SampleDrivenNode):
             cli_args=cli_args,
         )
         (self.params,) = self.blocks
-        self.core = Coordinator(self.params, self.schedule.control_period_s, self.schedule.tick_s)
+        self.core = Coordinator(
+            self.params,
+            self.schedule.control_period_s,
+            self.schedule.tick_s,
+            reentry_gap_s("coordinator", self.safety),
+        )
         copy.deepcopy(self.core).step(
             resting_sample(inverse_kinematics(np.array(self.params.initial_foot_position_m), self.core.geom))
         )
@@ -56,9 +64,21 @@ class CoordinatorNode(SampleDrivenNode):
     def safe_output(self, tick: int) -> None:
         return
 
+    def recovering(self) -> str:
+        if not self.core.recovering:
+            return ""
+        start, end = self.core.recovery_window_s
+        return (
+            f"recovery step since t = {start:.3f} s ({self.core.recovery_reason}); back on the gait at t = {end:.3f} s"
+        )
+
+    def extra_summary(self) -> dict[str, Any]:
+        return {**super().extra_summary(), "recovery_steps": self.core.recoveries}
+
     def extra_diagnostics(self) -> dict[str, str]:
         return {
             **super().extra_diagnostics(),
+            "recovery_steps": str(self.core.recoveries),
             "K_e_hat_n_per_m": f"{self.core.stiffness_hat:.1f}",
             "y_e_hat_m": f"{self.core.height_hat:.5f}",
         }

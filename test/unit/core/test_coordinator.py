@@ -34,9 +34,15 @@ def _sample(tick: int, foot_m, force_y_tared_n: float, coordinator: Coordinator)
     )
 
 
+def _gait_only(params):
+    """The gait's references alone: no recovery however far the test's foot is (the recovery has its own
+    tests, test_recovery.py)."""
+    return dataclasses.replace(params, recovery_error_m=1.0)
+
+
 @pytest.fixture
 def coordinator(stage12) -> Coordinator:
-    return Coordinator(stage12.coordinator, H_S, TICK_S)
+    return Coordinator(_gait_only(stage12.coordinator), H_S, TICK_S)
 
 
 def test_the_initial_phase_ends_at_the_believed_ground_at_rest(coordinator: Coordinator) -> None:
@@ -51,7 +57,7 @@ def test_the_initial_phase_ends_at_the_believed_ground_at_rest(coordinator: Coor
 
 
 def test_in_contact_the_reference_is_eq33_and_eq36(stage12) -> None:
-    params = dataclasses.replace(stage12.coordinator, stage2_enabled=False)
+    params = _gait_only(dataclasses.replace(stage12.coordinator, stage2_enabled=False))
     coordinator = Coordinator(params, H_S, TICK_S)
     k_hat, y_hat = 2.5e4, -0.48
     coordinator.state[S_STIFFNESS], coordinator.state[S_HEIGHT] = k_hat, y_hat
@@ -80,7 +86,7 @@ def test_in_contact_the_reference_is_eq33_and_eq36(stage12) -> None:
 
 
 def test_stage2_runs_in_contact_only_above_the_force_threshold(stage12) -> None:
-    params = dataclasses.replace(stage12.coordinator, stage2_enabled=True)
+    params = _gait_only(dataclasses.replace(stage12.coordinator, stage2_enabled=True))
     touchdown_tick = int(round((params.initial_phase_s + params.swing_s) / TICK_S)) + 30
     for force, active in (
         (params.stage2_force_threshold_n + 1.0, True),
@@ -97,7 +103,7 @@ def test_stage2_runs_in_contact_only_above_the_force_threshold(stage12) -> None:
 
 
 def test_the_swing_base_is_the_estimate_held_at_lift_off(stage12) -> None:
-    params = dataclasses.replace(stage12.coordinator, stage2_enabled=False)
+    params = _gait_only(dataclasses.replace(stage12.coordinator, stage2_enabled=False))
     coordinator = Coordinator(params, H_S, TICK_S)
     lift_off = params.initial_phase_s + params.swing_s + params.contact_s  # the second swing
     first = int(round(lift_off / TICK_S))

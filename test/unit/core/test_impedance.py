@@ -13,6 +13,7 @@ from sap_leg.core.impedance import (
     K_PAD_WEIGHT,
     K_PROJECT,
     K_TRAPEZOID,
+    K_TAU_MAX,
     Z_INTEGR,
     Z_PREV_E_D,
     Z_PREV_E_F,
@@ -59,10 +60,13 @@ def _step(
     integr(k+1), theta(k+1), e_d, e_F)."""
     c = controller.vector.copy()
     c[K_PAD_WEIGHT], c[K_ADAPT], c[K_TRAPEZOID], c[K_PROJECT] = 0.0, 1.0 if adapt else 0.0, 0.0, 0.0
+    c[K_TAU_MAX : K_TAU_MAX + 2] = np.inf  # the paper's law, unsaturated (the limit has its own tests)
     z = controller_state(theta)
     z[Z_INTEGR : Z_INTEGR + 2] = integr
     ref = np.array([x_d, xd_d, xdd_d, f_d], dtype=float)
-    tau_d, s, _ = impedance_step(np.asarray(q, float), np.asarray(qd, float), np.asarray(f_e, float), ref, c, z)
+    tau_d, s, _ = impedance_step(
+        np.asarray(q, float), np.asarray(qd, float), np.zeros(2), np.asarray(f_e, float), ref, c, z
+    )
     return (
         tau_d,
         s,
@@ -201,7 +205,7 @@ def test_a2_and_a3_as_printed_are_first_order_and_a3s_error_is_twice_a2s() -> No
             ed, ed_dot = e(i * h)
             ref = np.zeros((4, 2))
             ref[0], ref[1] = x + ed, ed_dot  # q' = 0: e_d' = x_d'
-            impedance_step(q, qd, np.zeros(2), ref, c, z)
+            impedance_step(q, qd, np.zeros(2), np.zeros(2), ref, c, z)
         return float(z[Z_INTEGR])
 
     truth = exact(1.0)

@@ -18,6 +18,7 @@ from sap_leg.core.impedance import (
     K_MR,
     K_PROJECT,
     K_SIZE,
+    K_TAU_MAX,
     K_THETA_MAX,
     K_THETA_MIN,
     Z_INTEGR,
@@ -38,11 +39,12 @@ def _step(
     c[K_THETA_MIN : K_THETA_MIN + 4], c[K_THETA_MAX : K_THETA_MAX + 4] = lo, hi
     c[K_H], c[K_ADAPT], c[K_PROJECT] = 0.003, 1.0, 1.0 if project else 0.0
     c[K_GEOM : K_GEOM + 5] = geometry_from((0.3, 0.3), (0.5, 0.5), 9.81)
+    c[K_TAU_MAX : K_TAU_MAX + 2] = np.inf  # unsaturated: the update of (30) alone
     z = controller_state(theta)
     z[Z_INTEGR : Z_INTEGR + 2] = s_integr
     ref = np.zeros((4, 2))
     ref[0] = (-0.05, -0.45)
-    impedance_step(np.array([-1.9, 1.3]), qd, np.zeros(2), ref, c, z)
+    impedance_step(np.array([-1.9, 1.3]), qd, np.zeros(2), np.zeros(2), ref, c, z)
     return z[Z_THETA : Z_THETA + 4].copy()
 
 

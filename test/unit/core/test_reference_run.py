@@ -37,7 +37,11 @@ def test_compiled_loop_equals_the_blocks_stepped_as_the_nodes_step_them(
 
 
 def test_a_diverging_run_fails_alike_in_both() -> None:
-    scenario = with_settings(load_scenario("stage12"), ["plant.integration_substeps=1"])  # RK4 at 1 ms: unstable
+    # RK4 at 1 ms on a 1e7 N/m sensor (omega dt ~ 6, beyond RK4's ~2.8): the plant's state blows up (with RK4
+    # at 1 ms alone the run stays finite since tau_d is saturated: the limp-in-thrashing leg is bounded)
+    scenario = with_settings(
+        load_scenario("stage12"), ["plant.integration_substeps=1", "plant.sensor_stiffness_n_per_m=1.0e+7"]
+    )
     for run in (simulate, simulate_blocks):
         with pytest.raises(ValueError, match=r"valve currents must be finite, got \[nan nan\]"):
             run(scenario=scenario, duration_s=2.0)

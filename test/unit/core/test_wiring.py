@@ -17,7 +17,12 @@ from sap_leg.resources import msg_dir
 def test_the_message_constants_of_the_phases_are_cores() -> None:
     text = (msg_dir() / "Reference.msg").read_text()
     constants = {name: int(value) for name, value in re.findall(r"^uint8 PHASE_(\w+)=(\d+)", text, flags=re.M)}
-    assert constants == {"INITIAL": Phase.INITIAL, "SWING": Phase.SWING, "CONTACT": Phase.CONTACT}
+    assert constants == {
+        "INITIAL": Phase.INITIAL,
+        "SWING": Phase.SWING,
+        "CONTACT": Phase.CONTACT,
+        "RECOVERY": Phase.RECOVERY,
+    }
 
 
 def test_every_type_of_ours_has_its_msg_file() -> None:

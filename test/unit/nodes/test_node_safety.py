@@ -132,7 +132,10 @@ def test_valve_loop_goes_limp_after_10_ms_without_torque_command_and_resumes(nod
     node.step()
     assert _tick(sent[-1]) == 3
     np.testing.assert_allclose(np.array(sent[-1][2:4]), expected, rtol=1e-12)
-    status, _ = _diagnostics(node, monkeypatch)
+    status, values = _diagnostics(node, monkeypatch)  # the period it left the safe state in
+    assert status.level == DiagnosticStatus.WARN and status.message.startswith("RECOVERING: left its safe state")
+    assert (values["safe_state_periods"], values["safe_state_exits"]) == ("1", "1")
+    status, _ = _diagnostics(node, monkeypatch)  # a stateless block is back at once
     assert status.level == DiagnosticStatus.OK
 
 

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 from sap_leg.core.config.blocks import (
     BLOCKS,
+    FAULT_BLOCKS,
     ControllerParams,
+    Fault,
     CoordinatorParams,
     GraphParams,
     PlantParams,
@@ -33,9 +35,11 @@ from sap_leg.core.config.schema import ConfigError, block_from_mapping, describe
 
 __all__ = [
     "BLOCKS",
+    "FAULT_BLOCKS",
     "ConfigError",
     "ControllerParams",
     "CoordinatorParams",
+    "Fault",
     "GraphParams",
     "PlantParams",
     "SafetyParams",

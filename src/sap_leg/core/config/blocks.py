@@ -20,6 +20,8 @@ __all__ = [
     "Scenario",
     "ScheduleParams",
     "ValveLoopParams",
+    "Fault",
+    "FAULT_BLOCKS",
 ]
 
 
@@ -161,6 +163,22 @@ class ControllerParams(_Block):
         high=100.0,
         length=4,
     )
+    torque_limit_n_m: tuple[float, float] = _spec(
+        unit="N m",
+        doc="largest |tau_d| commanded per joint (tau_d is saturated there): what the actuator can deliver",
+        low=0.0,
+        low_open=True,
+        high=1.0e3,
+        length=2,
+    )
+    adaptation_torque_mismatch_max_n_m: float = _spec(
+        unit="N m",
+        doc="stage I adapts only while the measured actuator torque (eq 3) is within this of the last command "
+        "(anti-windup: eq (21) needs the torque applied to be the one commanded)",
+        low=0.0,
+        low_open=True,
+        high=1.0e3,
+    )
 
     def check(self) -> tuple[str, Any, str] | None:
         for i in range(4):
@@ -215,6 +233,14 @@ class CoordinatorParams(_Block):
     )
     stage2_force_threshold_n: float = _spec(
         unit="N", doc="stage II runs in planned contact while tared F_y exceeds this", low=0.0, high=1.0e4
+    )
+    recovery_error_m: float = _spec(
+        unit="m",
+        doc="foot this far from its reference (the height not counted while the ground holds the foot above it): "
+        "the coordinator plans a recovery from the measured foot position",
+        low=0.0,
+        low_open=True,
+        high=1.0,
     )
 
 
@@ -407,6 +433,25 @@ class SafetyParams(_Block):
         return None
 
 
+FAULT_BLOCKS = ("coordinator", "controller", "valve_loop")
+"""The blocks a scenario's fault can stop (the plant is the hardware: its clock never stops)."""
+
+
+@dataclass(frozen=True)
+class Fault(_Block):
+    """A block of the reference run stopped for a window, as a stalled or killed node is on the graph:
+    it runs no tick and publishes nothing from ``from_s`` for ``for_s``; its consumers' watchdogs then put
+    them in their safe states. ``freeze`` keeps the block's state (SIGSTOP ... SIGCONT), ``restart``
+    starts it again from its configured start (kill -9, then a new process)."""
+
+    block: str = _spec(unit="-", doc="the block that stops", choices=FAULT_BLOCKS)
+    from_s: float = _spec(
+        unit="s", doc="graph time at which it stops (after its first run)", low=0.0, low_open=True, high=86400.0
+    )
+    for_s: float = _spec(unit="s", doc="how long it stays stopped", low=0.0, low_open=True, high=86400.0)
+    kind: str = _spec(unit="-", doc="freeze (state kept) or restart (state reset)", choices=("freeze", "restart"))
+
+
 BLOCKS: dict[str, type[Any]] = {
     "plant": PlantParams,
     "controller": ControllerParams,
@@ -432,9 +477,28 @@ class Scenario:
     schedule: ScheduleParams
     graph: GraphParams
     safety: SafetyParams
+    faults: tuple[Fault, ...] = ()
+    """Blocks stopped for a window in the reference run (in process only; a graph's faults are real)."""
 
-    SCENARIO_KEYS: ClassVar[tuple[str, ...]] = ("description", *BLOCKS)
+    SCENARIO_KEYS: ClassVar[tuple[str, ...]] = ("description", *BLOCKS, "faults")
 
     def block(self, name: str) -> Any:
         """The parameter dataclass of block ``name``."""
         return getattr(self, name)
+
+    def check(self) -> tuple[str, Any, str] | None:
+        """Checks across blocks: (block.key, value, allowed) or None."""
+        v = self.valve_loop
+        for j in range(2):
+            # eq (2) in steady state: tau = G i / B; the valve loop's beliefs of G and B at the current limit
+            if v.actuator_B_hat_per_s[j] <= 0.0:
+                continue
+            deliverable = v.actuator_G_n_m_per_a_s[j] / v.actuator_B_hat_per_s[j] * v.current_limit_a
+            if self.controller.torque_limit_n_m[j] > deliverable * (1.0 + 1e-9):
+                return (
+                    "controller.torque_limit_n_m",
+                    list(self.controller.torque_limit_n_m),
+                    f"at most what the actuator delivers at the current limit, G/B_hat x i_max = {deliverable:.4g} N m "
+                    f"(joint {j + 1}; the valve loop's actuator_G_n_m_per_a_s, actuator_B_hat_per_s, current_limit_a)",
+                )
+        return None

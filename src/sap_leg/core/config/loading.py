@@ -9,10 +9,18 @@ from typing import Any
 
 import yaml
 
-from sap_leg.core.config.blocks import BLOCKS, Scenario
+from sap_leg.core.config.blocks import BLOCKS, Fault, Scenario
 from sap_leg.core.config.schema import ConfigError, block_from_mapping
 
-__all__ = ["config_dir", "load_scenario", "read_yaml_mapping", "resolve_scenario_path", "with_settings"]
+__all__ = [
+    "checked",
+    "config_dir",
+    "faults_from",
+    "load_scenario",
+    "read_yaml_mapping",
+    "resolve_scenario_path",
+    "with_settings",
+]
 
 
 class _UniqueKeyLoader(yaml.SafeLoader):
@@ -108,7 +116,45 @@ def load_scenario(name_or_path: str, *, base: Path | None = None) -> Scenario:
             values = {**values, **section}
             where = f"{path} ({block})"
         blocks[block] = block_from_mapping(cls, values, where)
-    return Scenario(name=path.stem, description=description, source=str(path), **blocks)
+    faults = faults_from(overrides.get("faults", []), str(path))
+    return checked(
+        Scenario(name=path.stem, description=description, source=str(path), faults=faults, **blocks), str(path)
+    )
+
+
+def faults_from(entries: Any, where: str) -> tuple[Fault, ...]:
+    """The ``faults`` list of a scenario: each a mapping of :class:`Fault`'s keys (``kind`` defaults to freeze).
+
+    Raises:
+        ConfigError: not a list of mappings, or an entry with an unknown, missing or bad key.
+    """
+    if entries is None:
+        return ()
+    if not isinstance(entries, list):
+        raise ConfigError(
+            f"{where}: key 'faults': expected a list of {{block, from_s, for_s[, kind]}} mappings, got {entries!r}"
+        )
+    faults = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise ConfigError(
+                f"{where}: key 'faults[{i}]': expected a mapping {{block, from_s, for_s[, kind]}}, got {entry!r}"
+            )
+        faults.append(block_from_mapping(Fault, {"kind": "freeze", **entry}, f"{where} (faults[{i}])"))
+    return tuple(faults)
+
+
+def checked(scenario: Scenario, where: str) -> Scenario:
+    """``scenario`` once its checks across blocks pass.
+
+    Raises:
+        ConfigError: naming the block's key, its value and what is allowed.
+    """
+    problem = scenario.check()
+    if problem is not None:
+        key, value, allowed = problem
+        raise ConfigError(f"{where}: key '{key}': value {value!r} is not allowed; expected {allowed}")
+    return scenario
 
 
 def with_settings(scenario: Scenario, settings: list[str], where: str = "--set") -> Scenario:
@@ -119,9 +165,13 @@ def with_settings(scenario: Scenario, settings: list[str], where: str = "--set")
         ConfigError: a malformed setting, an unknown block or key, or a value the block refuses.
     """
     blocks: dict[str, dict[str, Any]] = {}
+    faults: list[dict[str, Any]] = [dataclasses.asdict(f) for f in scenario.faults]
     for item in settings:
         key, sep, text = item.partition("=")
         block, dot, name = key.partition(".")
+        if sep and block == "faults":
+            faults = _fault_setting(faults, item, name if dot else None, text, where)
+            continue
         if not sep or not dot or not block or not name:
             raise ConfigError(f"{where} {item!r}: expected block.key=VALUE, e.g. controller.gamma_mass=4.0")
         if block not in BLOCKS:
@@ -136,7 +186,33 @@ def with_settings(scenario: Scenario, settings: list[str], where: str = "--set")
         except yaml.YAMLError:
             value = text
         blocks.setdefault(block, dataclasses.asdict(scenario.block(block)))[name] = value
-    changed = {
+    changed: dict[str, Any] = {
         block: block_from_mapping(BLOCKS[block], values, f"{where} ({block})") for block, values in blocks.items()
     }
-    return dataclasses.replace(scenario, **changed)
+    changed["faults"] = faults_from(faults, f"{where} faults")
+    return checked(dataclasses.replace(scenario, **changed), where)
+
+
+def _fault_setting(
+    faults: list[dict[str, Any]], item: str, path: str | None, text: str, where: str
+) -> list[dict[str, Any]]:
+    """``faults=[...]`` replaces the list; ``faults.N.key=VALUE`` sets one key of entry N (validated later)."""
+    try:
+        value = yaml.safe_load(text)
+    except yaml.YAMLError:
+        value = text
+    if path is None:
+        if not isinstance(value, list):
+            raise ConfigError(f"{where} {item!r}: expected faults=[{{block: ..., from_s: ..., for_s: ...}}, ...]")
+        return [dict(entry) if isinstance(entry, dict) else entry for entry in value]
+    index, dot, name = path.partition(".")
+    if not index.isdigit() or not dot or not name:
+        raise ConfigError(f"{where} {item!r}: expected faults.N.key=VALUE, e.g. faults.0.for_s=2.0")
+    if int(index) >= len(faults):
+        raise ConfigError(
+            f"{where} {item!r}: the scenario has {len(faults)} faults; faults.{index} does not exist "
+            "(give the list with faults=[...])"
+        )
+    out = [dict(entry) for entry in faults]
+    out[int(index)][name] = value
+    return out

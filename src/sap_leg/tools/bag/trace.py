@@ -3,7 +3,10 @@ uses, fed tick by tick from the decoded messages, so metrics and figures have on
 
 Ticks come from the header stamps (graph time). The plant's four sensor topics share each tick's
 stamp; the other topics are held from their latest message at or before the tick (in lockstep every
-one of them exists for its tick, so the trace equals the reference run's).
+one of them exists for its tick, so the trace equals the reference run's). A tick is in the safe state
+(trace ``safe_state``) when the valve currents held for it are the valve loop's safe zero currents, or
+older than the plant's current_timeout_s (the plant then applied zero current): the reference run's
+rule (sap_leg.core.reference_run).
 """
 
 from __future__ import annotations
@@ -159,6 +162,7 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
         raise BagError(f"{bag}: no tick has all of {', '.join(SENSOR_TOPICS)}")
     recorder = TraceRecorder.for_plant(len(ticks), scenario.schedule.tick_s, scenario.plant)
     held = {name: _held(msgs[name], ticks) for name in HELD_TOPICS}
+    timeout_ticks = scenario.safety.current_timeout_s / scenario.schedule.tick_s
     for i, tick in enumerate(ticks):
         if any(
             held[name][i] is None for name in ("reference", "ground_estimate", "parameter_estimate", "valve_currents")
@@ -173,12 +177,17 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
             tick_ns=tick_ns,
         )
         command = held["torque_command"][i]
+        currents = held["valve_currents"][i]
+        safe = (k - tick_of_stamp(currents.header.stamp, tick_ns)) > timeout_ticks + 1e-9 or all(
+            float(v) == 0.0 for v in currents.current
+        )
         recorder.add(
             sample,
             reference_from_msg(held["reference"][i], tick_ns),
             ground_estimate_from_msg(held["ground_estimate"][i], tick_ns),
             None if command is None else torque_command_from_msg(command, tick_ns),
             parameter_estimate_from_msg(held["parameter_estimate"][i], tick_ns),
-            valve_command_from_msg(held["valve_currents"][i], tick_ns),
+            valve_command_from_msg(currents, tick_ns),
+            safe_state=safe,
         )
     return BagTrace(trace=recorder.arrays(), wall_s=wall_s)
