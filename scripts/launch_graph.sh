@@ -2,7 +2,7 @@
 # Bring up the whole graph: coordinator, controller, valve_loop, plant (and a recorder with --record).
 #   scripts/launch_graph.sh --scenario NAME [--mode lockstep|realtime] --duration S [--record DIR]
 #                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
-#                           [--wait-for-recorders N] [--composed] [--network]
+#                           [--wait-for-recorders N] [--composed] [--network] [--respawn [DELAY_S]]
 # --mode: lockstep (the default) or realtime. Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
 # prints a summary. A node that dies is reported at once (exit status or signal); the rest are stopped
@@ -13,11 +13,15 @@
 # --composed: the four nodes in one process ("graph", sap_leg.nodes.composed) instead of one each.
 # --network: discoverable from the network (SUBNET); default: this machine only (LOCALHOST), or the
 # ROS_AUTOMATIC_DISCOVERY_RANGE you set.
+# --respawn [DELAY_S]: a coordinator, controller or valve_loop that dies is started again after DELAY_S
+# (default 0.5 s) with the same params files, priority and namespace (log NAME.restartN.log), reported and
+# counted in the summary; the run's exit status stays 0. The plant (the hardware, the clock), the composed
+# graph and the recorder are not respawned: their death ends the run as without the flag.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
-scenario="" mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0
+scenario="" mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
@@ -31,6 +35,12 @@ while [ $# -gt 0 ]; do
     --keep-going) keep_going=1; shift;;
     --composed) composed=1; shift;;
     --network) network=1; shift;;
+    --respawn)
+      respawn=0.5; shift
+      if [ $# -gt 0 ] && [[ "$1" != -* ]]; then
+        [[ "$1" =~ ^[0-9]+([.][0-9]+)?$ ]] || { echo "launch_graph.sh: --respawn takes a delay in seconds >= 0, got '$1'" >&2; exit 2; }
+        respawn=$1; shift
+      fi;;
     -h|--help) usage;;
     *) echo "launch_graph.sh: unknown argument '$1'" >&2; usage;;
   esac
@@ -60,13 +70,17 @@ recorders=$external_recorders; [ -n "$record" ] && recorders=$((recorders + 1))
 "$root/.venv/bin/sapleg" params --scenario "$scenario" --out-dir "$run_dir/params" --mode "$mode" \
   --duration "$duration" --expected-recorders "$recorders" > /dev/null || exit 2
 
-declare -A pid_of name_of
+declare -A pid_of name_of restarts
 order=()
-start() {  # name, command...
-  local name=$1; shift
-  "$@" > "$run_dir/logs/$name.log" 2>&1 &
-  pid_of[$name]=$!; name_of[$!]=$name; order+=("$name")
+start() {  # name, log name, command...
+  local name=$1 log=$2; shift 2
+  "$@" > "$run_dir/logs/$log.log" 2>&1 &
+  pid_of[$name]=$!; name_of[$!]=$name
+  [[ " ${order[*]} " == *" $name "* ]] || order+=("$name")
   echo "started $name pid $!"
+}
+start_node() {  # node, log name
+  start "$1" "$2" "$root/scripts/start_node.sh" "$1" --namespace "$namespace" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
 }
 alive() { kill -0 "$1" 2> /dev/null; }
 stop_one() {  # pid: SIGINT, then SIGTERM, then SIGKILL, bounded waits
@@ -104,12 +118,12 @@ if [ -n "$record" ]; then
   if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
   topics="^(${namespace}/|/clock\$|/diagnostics\$)"
   [ "$namespace" != /sap/leg ] && topics="^${namespace}/"  # its clock and diagnostics are in the namespace (start_node.sh)
-  start recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "$topics" \
+  start recorder recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "$topics" \
     --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace"
 fi
 nodes=(coordinator controller valve_loop plant); [ "$composed" = 1 ] && nodes=(graph)
 for node in "${nodes[@]}"; do
-  start "$node" "$root/scripts/start_node.sh" "$node" --namespace "$namespace" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
+  start_node "$node" "$node"
 done
 log_of_plant="$run_dir/logs/plant.log"; [ "$composed" = 1 ] && log_of_plant="$run_dir/logs/graph.log"
 
@@ -151,8 +165,17 @@ while true; do
   name=${name_of[$done_pid]}
   running=(); for p in "${pid_of[@]}"; do [ "$p" != "$done_pid" ] && alive "$p" && running+=("$p"); done
   if { [ "$name" = plant ] || [ "$name" = graph ]; } && [ "$status" = 0 ]; then break; fi
-  echo "launch_graph.sh: $name (pid $done_pid) died: $(describe "$status"); log: $run_dir/logs/$name.log" >&2
-  tail -n 2 "$run_dir/logs/$name.log" | sed 's/^/    /' >&2
+  log="$name"; [ -n "${restarts[$name]:-}" ] && log="$name.restart${restarts[$name]}"
+  echo "launch_graph.sh: $name (pid $done_pid) died: $(describe "$status"); log: $run_dir/logs/$log.log" >&2
+  tail -n 2 "$run_dir/logs/$log.log" | sed 's/^/    /' >&2
+  if [ -n "$respawn" ] && [[ " coordinator controller valve_loop " == *" $name "* ]] && [ "$interrupted" != 1 ]; then
+    sleep "$respawn"
+    restarts[$name]=$(( ${restarts[$name]:-0} + 1 ))
+    start_node "$name" "$name.restart${restarts[$name]}"
+    echo "launch_graph.sh: --respawn: $name started again after ${respawn} s (pid ${pid_of[$name]}, restart ${restarts[$name]}); log: $run_dir/logs/$name.restart${restarts[$name]}.log" >&2
+    running=(); for p in "${pid_of[@]}"; do alive "$p" && running+=("$p"); done
+    continue
+  fi
   if [ "$keep_going" = 1 ]; then
     rt_hint=""; [ "$rt_priority" -gt 0 ] && rt_hint=" --rt-priority $rt_priority"
     [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = SUBNET ] && rt_hint+=" --network"
@@ -167,5 +190,6 @@ while true; do
 done
 stop_all
 [ "$died_during_run" = 1 ] && [ "$status_all" = 0 ] && status_all=1  # a node died (--keep-going): not a clean run
-"$root/.venv/bin/sapleg" graph-summary "$run_dir/logs" ${record:+--bag "$record"}
+respawned=(); for name in "${!restarts[@]}"; do respawned+=(--restarts "$name=${restarts[$name]}"); done
+"$root/.venv/bin/sapleg" graph-summary "$run_dir/logs" ${record:+--bag "$record"} "${respawned[@]}"
 exit "$status_all"

@@ -81,6 +81,7 @@ def compute_metrics(
     contact_s: float,
     theta_true: np.ndarray,
     ground_true: dict[str, float],
+    fault_end_s: float | None = None,
 ) -> dict[str, Any]:
     """The metrics of a run (the keys of issue 2; NaN where a window holds no sample).
 
@@ -93,6 +94,7 @@ def compute_metrics(
         contact_s: planned contact duration (s).
         theta_true: the plant's [I1, m1, I2, m2].
         ground_true: {"K_e", "K_e_eff", "y_e"} of the plant (N/m, N/m, m).
+        fault_end_s: when the run's last known fault ended (s; a scenario's faults), for recovery_time_s.
     """
     t = trace["t"]
     after = t >= initial_phase_s - 1e-9
@@ -146,6 +148,9 @@ def compute_metrics(
         "recoveries": int(np.unique(trace["phase_start"][phase == Phase.RECOVERY]).size),
         "fault_windows": [[kind, start, end] for kind, start, end in windows],
         "back_on_gait_s": back if back is not None else float("nan"),
+        "recovery_time_s": (
+            max(0.0, back - fault_end_s) if back is not None and fault_end_s is not None else float("nan")
+        ),
         "pos_rms_free_after_recovery_m": (
             float(np.sqrt(np.mean(pos_err[free_after] ** 2))) if np.any(free_after) else float("nan")
         ),
@@ -185,4 +190,5 @@ def scenario_metrics(
         contact_s=scenario.coordinator.contact_s,
         theta_true=theta_true(p),
         ground_true={"K_e": k_e, "K_e_eff": k_e * k_f / (k_e + k_f), "y_e": p.ground_height_m},
+        fault_end_s=max((f.from_s + f.for_s for f in scenario.faults), default=None),
     )

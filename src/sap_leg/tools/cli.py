@@ -14,7 +14,7 @@ Sub-commands:
     report    several runs side by side in one HTML page; summary: their metrics as one table.
     robustness  stage12 against noise, delay, ground stiffness and offset: the README's table.
     graph-summary  the table launch_graph.sh prints at the end of a run, from its logs.
-    bench     the benchmarks (simulate, graph, floor, play, tools, checks, failures; scripts/bench_*.sh).
+    bench     the benchmarks (simulate, graph, floor, play, tools, checks, failures, recovery; scripts/bench_*.sh).
 """
 
 from __future__ import annotations
@@ -784,7 +784,7 @@ PROGRAMS = {
     "graph-summary": "the end-of-run table of launch_graph.sh, from a run's logs (and bag)",
 }
 _PROGRAM_MODULES = {"summary": "outputs.summary", "robustness": "sweep.robustness", "graph-summary": "graph.summary"}
-BENCHMARKS = ("simulate", "graph", "floor", "play", "tools", "checks", "failures")
+BENCHMARKS = ("simulate", "graph", "floor", "play", "tools", "checks", "failures", "recovery")
 
 
 def _run_module(module: str, prog: str, argv: list[str]) -> int:

@@ -163,6 +163,37 @@ def test_the_watchdog_judges_each_run_by_the_inputs_arrival_times() -> None:
     assert runner.watchdog.trips == 1
 
 
+def test_a_command_is_stale_by_its_stamp_even_when_it_arrived_just_now() -> None:
+    """A burst after a stall: the command of tick 0 arrives with the samples of ticks 0..12 at once; by
+    arrival it is fresh, by its stamp against the newest sample it is 12 ms old (the start-up burst hole)."""
+    timeout = 0.010
+    runner = BlockRunner(
+        SCHEDULE, "valve_loop", realtime=True, watchdog=Watchdog({"torque_command": timeout, "joint_states": timeout})
+    )
+    now = 100.0
+    _offer(runner, "torque_command", 0, arrival=now)
+    for tick in range(13):
+        _offer(runner, "joint_states", tick, arrival=now)
+        _offer(runner, "actuator_state", tick, arrival=now)
+    runs = runner.due(now)
+    assert [r.tick for r in runs] == list(range(12))  # tick 12 waits for its own command
+    # every run is judged with the newest sample seen (tick 12): 12 ms > 10 ms, whatever the arrival
+    assert all(set(r.stale) == {"torque_command"} for r in runs)
+    assert runner.watchdog.stale["torque_command"] == pytest.approx(0.012)
+    _offer(runner, "torque_command", 12, arrival=now)  # the command of the newest sample: fresh again
+    (run,) = runner.due(now)
+    assert run.tick == 12 and run.stale == {}
+
+
+def test_a_command_as_old_by_its_stamp_as_the_timeout_is_still_fresh() -> None:
+    runner = BlockRunner(SCHEDULE, "valve_loop", realtime=True, watchdog=Watchdog({"torque_command": 0.010}))
+    _offer(runner, "torque_command", 0, arrival=1.0)
+    for tick in range(11):
+        _offer(runner, "joint_states", tick, arrival=1.0)
+        _offer(runner, "actuator_state", tick, arrival=1.0)
+    assert all(r.stale == {} for r in runner.due(1.0))  # 10 ms: at the limit, not beyond
+
+
 def test_the_watchdog_is_armed_by_the_first_run_not_before() -> None:
     runner = BlockRunner(SCHEDULE, "controller", realtime=True, watchdog=Watchdog({"reference": 0.010}))
     assert runner.check(5.0) == {} and runner.watchdog.armed_s is None

@@ -1,6 +1,7 @@
 """The compiled reference run against the block objects stepped one call at a time, as the nodes step
 them: the same trace bit for bit, on every path of the loop (noise, command lag, a stiffness step, the
-fixed law, the trapezoidal s, the projection), and the same errors."""
+fixed law, the trapezoidal s, the projection, a frozen, a restarted block and the recovery they lead
+to), and the same errors."""
 
 from __future__ import annotations
 
@@ -21,6 +22,9 @@ from sap_leg.core.reference_run import simulate, simulate_blocks
         ("fixed", [], 2.0),
         ("stage12", ["controller.s_integration=trapezoid"], 2.0),
         ("stage12_noise", ["controller.projection_enabled=true", "plant.velocity_noise_rad_s=0.5"], 3.0),
+        ("stage12", ["faults=[{block: valve_loop, from_s: 2.3, for_s: 0.5}]"], 4.2),
+        ("stage12", ["faults=[{block: controller, from_s: 2.3, for_s: 0.4, kind: restart}]"], 4.2),
+        ("stage12_lag", ["faults=[{block: coordinator, from_s: 2.3, for_s: 0.3}]"], 4.2),
     ],
 )
 def test_compiled_loop_equals_the_blocks_stepped_as_the_nodes_step_them(

@@ -61,6 +61,33 @@ def test_bad_scenario_file_exits_2_with_one_line(tmp_path: Path) -> None:
     assert not (tmp_path / "out").exists()
 
 
+def test_an_invalid_fault_entry_exits_2_naming_it(tmp_path: Path) -> None:
+    bad = tmp_path / "bad_fault.yaml"
+    bad.write_text("faults:\n  - {block: valve_loop, from_s: 5.0, for_s: 0.0}\n")
+    result = sapleg("simulate", "--scenario", str(bad), "--out", str(tmp_path / "out"))
+    assert result.returncode == 2
+    (line,) = result.stderr.strip().splitlines()
+    assert f"{bad} (faults[0]): key 'for_s': value 0.0 is not allowed" in line and "(s)" in line
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_fault_scenario_writes_its_fault_windows_and_the_metrics_after_recovery(tmp_path: Path) -> None:
+    scenario = tmp_path / "stall.yaml"
+    scenario.write_text(
+        "description: stage12 with its valve loop stalled 1 s\ncontroller: {theta_hat_0: [0.0, 0.5, 0.0, 0.5]}\n"
+        "coordinator: {stage2_enabled: true}\nfaults: [{block: valve_loop, from_s: 4.3, for_s: 1.0}]\n"
+    )
+    result = sapleg("simulate", "--scenario", str(scenario), "--duration", "12", "--out", str(tmp_path / "out"))
+    assert result.returncode == 0, result.stderr
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    kinds = [kind for kind, _, _ in metrics["fault_windows"]]
+    assert kinds[0] == "safe_state" and "recovery" in kinds
+    safe = metrics["fault_windows"][0]
+    assert safe[1] == pytest.approx(4.31, abs=2e-3) and safe[2] == pytest.approx(5.3, abs=2e-3)
+    assert metrics["back_on_gait_s"] == pytest.approx(max(w[2] for w in metrics["fault_windows"]))
+    assert metrics["force_err_last_after_recovery_N"] == metrics["force_err_last_N"] < 0.5
+
+
 def test_missing_scenario_exits_2() -> None:
     result = sapleg("simulate", "--scenario", "no_such_scenario")
     assert result.returncode == 2
@@ -112,9 +139,9 @@ def test_summary_prints_the_runs_side_by_side_and_names_a_directory_without_metr
 
 
 def test_an_unknown_benchmark_exits_2_naming_the_choices() -> None:
+    from sap_leg.tools.cli import BENCHMARKS
+
     result = sapleg("bench", "nosuch")
     assert result.returncode == 2
-    assert (
-        "invalid choice: 'nosuch' (choose from 'simulate', 'graph', 'floor', 'play', 'tools', 'checks', 'failures')"
-        in result.stderr
-    )
+    assert "recovery" in BENCHMARKS
+    assert f"invalid choice: 'nosuch' (choose from {', '.join(repr(b) for b in BENCHMARKS)})" in result.stderr

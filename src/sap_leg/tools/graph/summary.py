@@ -30,11 +30,16 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser = argparse.ArgumentParser(prog=prog, description=__doc__)
     parser.add_argument("log_dir", type=Path)
     parser.add_argument("--bag")
+    parser.add_argument(
+        "--restarts", action="append", default=[], metavar="NODE=N", help="times launch_graph --respawn restarted NODE"
+    )
     args = parser.parse_args(argv)
     summaries = read_summaries(args.log_dir)
+    restarts = dict(item.split("=", 1) for item in args.restarts if "=" in item)
     print(
         f"{'node':<12}{'loops':>8}{'rate Hz':>10}{'per.err p50 ms':>15}{'p99 ms':>9}{'late %':>8}"
         f"{'overruns':>9}{'stale':>7}{'rejected':>9}{'lat p50 ms':>11}{'p99 ms':>9}"
+        f"{'safe st.':>9}{'left':>6}{'recov.':>7}{'restarts':>9}"
     )
     for node in ("plant", "valve_loop", "controller", "coordinator"):
         s = summaries.get(node)
@@ -48,7 +53,14 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             f"{(100 * late if isinstance(late, (int, float)) else float('nan')):>8.2f}"
             f"{s['overruns']:>9}{s['stale_inputs']:>7}"
             f"{s['rejected_messages']:>9}{_ms(s['latency_p50_s']):>11}{_ms(s['latency_p99_s']):>9}"
+            f"{s.get('safe_state_periods', 0):>9}{s.get('safe_state_exits', 0):>6}"
+            f"{s.get('recovery_steps', s.get('reentries', 0)):>7}{restarts.get(node, '0'):>9}"
         )
+    print(
+        "safe st.: times the node entered its safe state; left: times it left it; recov.: recovery steps "
+        "planned (coordinator), re-entries from the measured state (controller); restarts: by --respawn "
+        "(the summary is the last process's)"
+    )
     if args.bag:
         print(f"bag: {args.bag}")
     return 0

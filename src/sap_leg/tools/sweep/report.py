@@ -2,7 +2,8 @@
 
 - For every pair of varied keys (grid keys with two or more values, and drawn keys, binned): heat maps of
   force_err_last_N and pos_rms_free_m, the mean over seeds (and over the other keys), with the 1.5 N
-  contour on the force map;
+  contour on the force map, and, for runs with faults, of recovery_time_s (from the fault's end to the
+  first tick back on the gait);
 - the failure share per value of each key (a run fails with an error, or with |force_err_last| >= 1.5 N);
 - the spread over seeds (standard deviation of force_err_last of the runs that differ only by seed);
 - PNGs and ``DIR/report.html`` (self-contained, in the style of ``sapleg report``).
@@ -32,7 +33,8 @@ def _varied(frame: Any) -> list[str]:
         for c in frame.columns
         if "." in c
         and not c.startswith("theta_hat_final")
-        and c.split(".")[0] in ("plant", "controller", "coordinator", "valve_loop", "schedule", "graph", "safety")
+        and c.split(".")[0]
+        in ("plant", "controller", "coordinator", "valve_loop", "schedule", "graph", "safety", "faults")
     ]
     return [k for k in keys if frame[k].nunique() > 1]
 
@@ -78,11 +80,11 @@ def write_sweep_report(out: Path) -> Path:
     for a, b in itertools.combinations(keys, 2):
         ia, la = _levels(ok, a)
         ib, lb = _levels(ok, b)
-        fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
-        for ax, metric, scale, unit in (
-            (axes[0], "force_err_last_N", 1.0, "N"),
-            (axes[1], "pos_rms_free_m", 1e3, "mm"),
-        ):
+        panels = [("force_err_last_N", 1.0, "N"), ("pos_rms_free_m", 1e3, "mm")]
+        if "recovery_time_s" in ok and np.isfinite(ok["recovery_time_s"].to_numpy(dtype=float)).any():
+            panels.append(("recovery_time_s", 1.0, "s"))
+        fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.6))
+        for ax, (metric, scale, unit) in zip(axes, panels):
             grid = np.full((len(lb), len(la)), np.nan)
             means = ok.assign(_a=ia, _b=ib).groupby(["_b", "_a"])[metric].mean()
             for (j, i), value in means.items():

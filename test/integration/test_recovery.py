@@ -1,0 +1,132 @@
+"""Recovery on a live realtime graph: a valve loop stalled for a second comes back and the leg with it; a
+valve loop killed with kill -9 is started again by ``launch_graph.sh --respawn`` and the leg comes back
+too. The full table (each node stalled 0.3, 1, 2 s; the controller and the valve loop killed and
+restarted, five runs each) and the recovery times are the benchmark's (scripts/bench_recovery.sh).
+At SCHED_FIFO 20, as the other realtime failure tests (test_failures.py)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+from bagread import stamps_ns, topic_messages
+from conftest import ROOT, fresh_domain, graph_env
+from test_failures import NS, Launch
+
+from sap_leg.core.config import load_scenario
+from sap_leg.core.metrics import scenario_metrics
+from sap_leg.tools.bag.trace import trace_from_bag
+
+STALL_S = 1.0
+"""The valve loop's stall (SIGSTOP ... SIGCONT): the fault's length, a stimulus, not a wait on the graph."""
+LIMP_SHARE = 0.01
+"""A leg back under control: fewer than this share of zero (safe-state) currents in the run's last 4 s (a
+limp leg: all of them; a normal-priority machine sees a watchdog trip now and then)."""
+
+
+def _metrics(bag: Path) -> dict:
+    scenario = load_scenario("stage12")
+    trace = trace_from_bag(bag, scenario).trace
+    return scenario_metrics(trace, scenario, duration_s=float(trace["t"][-1]), wall_s=0.0)
+
+
+def _zero_share_at_the_end(bag: Path, last_s: float = 4.0) -> tuple[float, int]:
+    msgs = topic_messages(bag, f"{NS}/valve_currents")
+    stamps = stamps_ns(msgs) / 1e9
+    current = np.array([m.current for _, m in msgs], dtype=float)
+    end = stamps.max()
+    window = stamps > end - last_s
+    return float(np.mean(np.all(current[window] == 0.0, axis=1))), int(window.sum())
+
+
+def _launch(tmp_path: Path, *extra: str) -> tuple[Launch, Path]:
+    bag = tmp_path / "bag"
+    run = Launch(
+        tmp_path / "run",
+        "--scenario",
+        "stage12",
+        "--mode",
+        "realtime",
+        "--duration",
+        "12",
+        "--rt-priority",
+        "20",
+        "--record",
+        str(bag),
+        *extra,
+    )
+    return run, bag
+
+
+def test_a_valve_loop_stalled_for_a_second_comes_back_and_the_leg_with_it(tmp_path: Path) -> None:
+    run, bag = _launch(tmp_path, "--keep-going")
+    try:
+        run.controlling()
+        run.bag_holds(bag, 2_500_000)  # ~3.5 s recorded: the stall comes in the gait, not in its start
+        os.kill(run.pids["valve_loop"], signal.SIGSTOP)
+        time.sleep(STALL_S)
+        os.kill(run.pids["valve_loop"], signal.SIGCONT)
+        code = run.finish()
+    except BaseException:
+        os.kill(run.pids["valve_loop"], signal.SIGCONT)
+        run.finish(interrupt=True)
+        raise
+    assert code == 0, run.err()  # no node died
+    metrics = _metrics(bag)
+    stalls = [
+        (start, end) for kind, start, end in metrics["fault_windows"] if kind == "safe_state" and end - start > 0.5
+    ]
+    assert len(stalls) == 1 and abs(stalls[0][1] - stalls[0][0] - STALL_S) < 0.15, metrics["fault_windows"]
+    assert metrics["force_err_last_N"] < 0.5, metrics["force_err_contact_N"]
+    share, samples = _zero_share_at_the_end(bag)
+    assert samples > 3900 and share < LIMP_SHARE, share  # before this issue: limp to the end (34 N, all zero)
+    assert "inputs fresh again" in run.log("plant")  # the plant left its safe state
+
+
+def test_launch_graph_respawns_a_killed_valve_loop_and_the_leg_comes_back(tmp_path: Path) -> None:
+    run, bag = _launch(tmp_path, "--respawn", "0.3")
+    try:
+        run.controlling()
+        run.bag_holds(bag, 700_000)  # ~1 s recorded
+        victim = run.pids["valve_loop"]
+        os.kill(victim, signal.SIGKILL)
+        run.wait_for_stderr(f"valve_loop (pid {victim}) died: killed by signal KILL")
+        run.wait_for_stderr("--respawn: valve_loop started again after 0.3 s")
+        code = run.finish()
+    except BaseException:
+        run.finish(interrupt=True)
+        raise
+    assert code == 0, run.err()  # a respawned node's death is reported, not a failed run
+    restarted = (tmp_path / "run" / "logs" / "valve_loop.restart1.log").read_text()
+    assert "first inputs at" in restarted and "summary valve_loop" in restarted
+    row = next(line for line in run.stdout if line.startswith("valve_loop "))
+    assert row.split()[-1] == "1"  # the summary's restarts column
+    share, samples = _zero_share_at_the_end(bag)
+    assert samples > 3900 and share < LIMP_SHARE, share
+    assert _metrics(bag)["force_err_last_N"] < 0.5
+
+
+def test_respawn_takes_a_delay_in_seconds(tmp_path: Path) -> None:
+    result = subprocess.run(
+        [
+            "bash",
+            str(ROOT / "scripts" / "launch_graph.sh"),
+            "--scenario",
+            "stage12",
+            "--duration",
+            "1",
+            "--respawn",
+            "soon",
+        ],
+        capture_output=True,
+        text=True,
+        env=graph_env(fresh_domain()),
+        timeout=60,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert result.stderr.strip() == "launch_graph.sh: --respawn takes a delay in seconds >= 0, got 'soon'"
