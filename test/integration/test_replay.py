@@ -58,8 +58,11 @@ def test_each_node_reproduces_its_lockstep_outputs_exactly(lockstep_run: GraphRu
 
 def test_a_changed_mass_gain_moves_the_mass_estimates_and_torques_only(lockstep_run: GraphRun, tmp_path: Path) -> None:
     """gamma_mass 2 -> 4 (gamma_2 = gamma_4 of law (30)): the mass estimates m1, m2 (theta_hat[1], [3])
-    and the torques differ from the first adaptation on; the inertias (own gain gamma_inertia) and the
-    impedance error s (a function of the recorded inputs alone) stay exactly as recorded."""
+    and the torques differ from the first adaptation on; the impedance error s (a function of the recorded
+    inputs alone) stays exactly as recorded. The inertias (their own gain gamma_inertia) stay so too until
+    the replayed torques are more than the anti-windup's mismatch bound (3 N m) from the torques the
+    recording measured: an open-loop replay's actuators do not deliver the new commands, and stage I
+    pauses there (with the bound out of reach they stay exactly as recorded to the end)."""
     assert lockstep_run.bag is not None
     result = _replay(lockstep_run.bag, tmp_path, "--node", "controller", "--set", "controller.gamma_mass=4.0")
     assert result.returncode == 1, result.stdout + result.stderr
@@ -71,10 +74,26 @@ def test_a_changed_mass_gain_moves_the_mass_estimates_and_torques_only(lockstep_
         # kg; tick 0's estimate is one step of (30) from theta_hat_0 with a still leg: the gain shows from
         # the first or second update after it
         assert theta[name]["max_abs_diff"] > 0.1 and 0 < theta[name]["first_differing_tick"] <= 6
-    for name in ("theta_hat0", "theta_hat2", "impedance_error0", "impedance_error1", "sec", "nanosec"):
+    for name in ("impedance_error0", "impedance_error1", "sec", "nanosec"):
         assert theta[name]["max_abs_diff"] == 0.0 and theta[name]["first_differing_tick"] is None, name
+    for name in ("theta_hat0", "theta_hat2"):  # kg m^2: a pause of stage I late in the run, no drift
+        assert theta[name]["first_differing_tick"] > 1000 and theta[name]["max_abs_diff"] < 1e-4, name
     tau = report["topics"]["torque_command"]
-    assert tau["fields"]["torque0"]["max_abs_diff"] > 0.1 and tau["matched"] < tau["expected"] == 2667
+    assert tau["fields"]["torque0"]["max_abs_diff"] > 3.0 and tau["matched"] < tau["expected"] == 2667
+    unbounded = _replay(
+        lockstep_run.bag,
+        tmp_path / "unbounded",
+        "--node",
+        "controller",
+        "--set",
+        "controller.gamma_mass=4.0",
+        "--set",
+        "controller.adaptation_torque_mismatch_max_n_m=1000.0",
+    )
+    assert unbounded.returncode == 1
+    fields = json.loads((tmp_path / "unbounded" / "replay.json").read_text())["topics"]["parameter_estimate"]["fields"]
+    for name in ("theta_hat0", "theta_hat2"):
+        assert fields[name]["max_abs_diff"] == 0.0 and fields[name]["first_differing_tick"] is None, name
 
 
 def test_a_tolerance_accepts_differences_below_it(lockstep_run: GraphRun, tmp_path: Path) -> None:

@@ -835,6 +835,10 @@ def _extra_of(module: str) -> tuple[str, str] | None:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``sapleg`` console script."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in PROGRAMS:  # its own parser takes every argument, options first too (--stress,
+        # --help): argparse's REMAINDER does not take an option that comes first
+        return _run_module(_PROGRAM_MODULES[argv[0]], f"sapleg {argv[0]}", argv[1:])
     args = build_parser().parse_args(argv)
     if hasattr(args, "network"):
         command = " ".join(

@@ -145,3 +145,11 @@ def test_an_unknown_benchmark_exits_2_naming_the_choices() -> None:
     assert result.returncode == 2
     assert "recovery" in BENCHMARKS
     assert f"invalid choice: 'nosuch' (choose from {', '.join(repr(b) for b in BENCHMARKS)})" in result.stderr
+
+
+@pytest.mark.parametrize("program", ["summary", "robustness", "graph-summary"])
+def test_a_program_takes_its_own_options_first(program: str) -> None:
+    """``sapleg robustness --stress`` (scripts/robustness.sh --stress) and ``--help``: argparse's REMAINDER
+    does not take an option that comes first, so the program's own parser gets the arguments."""
+    result = sapleg(program, "--help")
+    assert result.returncode == 0 and result.stdout.startswith(f"usage: sapleg {program} ")
