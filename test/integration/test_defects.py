@@ -34,6 +34,8 @@ def test_analyze_of_a_directory_that_is_not_a_bag_says_so(tmp_path: Path) -> Non
 
 @pytest.mark.parametrize("command", [["topic", "echo", "/sapleg_nothing"], ["topic", "hz", "/sapleg_nothing"]])
 def test_sigterm_ends_a_topic_command_cleanly(command: list[str]) -> None:
+    """SIGTERM while it waits for a publisher: the user's stop, exit 0, no traceback (the timeout of the
+    wait, not reached here, is status 1: test_tools.py)."""
     proc = subprocess.Popen(
         [SAPLEG, *command], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=graph_env(fresh_domain())
     )
@@ -45,4 +47,4 @@ def test_sigterm_ends_a_topic_command_cleanly(command: list[str]) -> None:
     os.kill(proc.pid, signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
     assert "Traceback" not in err, err
-    assert proc.returncode in (0, 1), err  # hz: no publisher is status 1; echo: stopped is 0
+    assert proc.returncode == 0, err

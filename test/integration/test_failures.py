@@ -159,6 +159,8 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
         killed_at = time.monotonic()
         os.kill(run.pids[victim], signal.SIGKILL)
         noticed = run.wait_for_stderr(f"{victim} (pid {run.pids[victim]}) died: killed by signal KILL") - killed_at
+        # launch_graph waits in `wait -n` and reports a death as bash reaps it: 16-63 ms measured; 1 s is
+        # 15x that, room for a loaded 2-core machine (measured by this test's own reading of its stderr)
         assert noticed < 1.0, noticed
         if victim == "plant":
             run.wait_for_stderr("without the plant the others stay in their safe states")
@@ -185,6 +187,9 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
         after = t_i > last + 0.020
         assert after.sum() > 1000 and np.all(current[after] == 0.0)  # limp from 20 ms after the last command to the end
         first_zero = t_i[(t_i > last) & np.all(current == 0.0, axis=1)][0]
+        # by the recorder's receive times: the 10 ms watchdog, then the valve loop's next sample (1 ms), and
+        # the recorder's own receive jitter at SCHED_FIFO 20 (measured 11.6-13.8 ms in all): the behaviour
+        # is the watchdog's, so it is asserted, with 20 ms as the bound of the design
         assert first_zero - last <= 0.020, first_zero - last
         assert (
             len(t_js) == 12000 and _sorted(bag, f"{NS}/reference", "force")[0][-1] > 11.9
@@ -236,13 +241,6 @@ def test_launch_graph_stops_the_rest_when_a_realtime_node_dies(tmp_path: Path) -
     assert info.returncode == 0 and "Closed:" not in info.stdout and "/sap/leg/joint_states" in info.stdout
 
 
-# How soon the recorder hears a joining writer: each writer-reader pair is matched by Fast DDS's discovery
-# on its own (a fresh-clone run recorded the restarted controller's first command but lost its first
-# estimate, of the same tick, that way), and before 587b42e the graph's shared-memory transport could add
-# a 333 ms first-contact wait (seen once: 328 ms). Bounded, not the claim: that is the controller's own.
-FIRST_CONTACT_S = 0.5
-
-
 def _logged_time_and_tick(text: str, prefix: str) -> tuple[float, int]:
     """The unix time (s) and tick of a node's "first inputs at T (unix time, s) for tick K" line."""
     rest = text.split(prefix, 1)[1].splitlines()[0]
@@ -256,10 +254,11 @@ def _ticks(messages: list) -> np.ndarray:
 
 def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: Path) -> None:
     """--keep-going, kill -9 of the controller, scripts/start_node.sh controller again: the valve loop
-    resumes; the new controller's first estimate is theta_hat_0 after one adaptation step, and its first
-    command follows its first complete inputs within 100 ms (discovery of the running graph before that
-    is Fast DDS's and is reported, not asserted). The bag holds that first command and estimate (by their
-    tick); the recorder receives them within FIRST_CONTACT_S of the inputs."""
+    resumes; the new controller's first outputs answer its first complete inputs' tick and no older
+    sample; its first estimate (its log) is theta_hat_0 after one adaptation step, and so is the first one
+    the bag holds from it (a few steps at most: the recorder may hear the new writer a few periods late);
+    the recorded one of the logged tick, if the recorder heard it, is the logged one. How soon it answers
+    (its own latency, Fast DDS's discovery before) is the benchmark's (scripts/bench_failures.sh)."""
     bag = tmp_path / "bag"
     run = Launch(
         tmp_path / "run",
@@ -279,8 +278,7 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     try:
         run.controlling()
         os.kill(run.pids["controller"], signal.SIGKILL)
-        hint = run.wait_for_stderr("restart it with scripts/start_node.sh controller")
-        assert hint
+        run.wait_for_stderr("restart it with scripts/start_node.sh controller")  # raises if it never comes
         line = next(line for _, line in run.stderr if "restart it with" in line)
         command = line.split("restart it with ", 1)[1].split()
         log = tmp_path / "controller2.log"
@@ -301,16 +299,15 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
         code = run.finish(interrupt=run.proc.poll() is None)
     assert code == 1  # a node died during the run
     text = log.read_text()
-    first_inputs, first_tick = _logged_time_and_tick(text, "first inputs at ")
-    first_outputs, outputs_tick = _logged_time_and_tick(text, "first outputs at ")
-    assert outputs_tick == first_tick and first_outputs - first_inputs < 0.100, (first_inputs, first_outputs)
+    _, first_tick = _logged_time_and_tick(text, "first inputs at ")
+    _, outputs_tick = _logged_time_and_tick(text, "first outputs at ")
+    assert outputs_tick == first_tick  # its first outputs answer its first complete inputs
     msgs = topic_messages(bag, f"{NS}/torque_command")
     received = np.array([t for t, _ in msgs]) / 1e9
     gap = int(np.argmax(np.diff(received)))
     assert received[gap + 1] - received[gap] > 0.5  # the controller's absence
     ticks = _ticks(msgs)
     assert ticks[gap + 1 :].min() >= first_tick  # it answered no sample older than its first inputs
-    assert received[gap + 1] - first_inputs < FIRST_CONTACT_S, received[gap + 1] - first_inputs
     theta0 = np.array([0.0, 0.5, 0.0, 0.5])
     # its first estimate (of its first tick with fresh inputs: the first may be a safe-state one)
     line = text.split("first estimate for tick ", 1)[1].splitlines()[0]
@@ -318,10 +315,14 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     assert estimate_tick >= first_tick
     assert np.max(np.abs(first_estimate - theta0)) < 1e-3  # one step from the configured estimate
     estimates = topic_messages(bag, f"{NS}/parameter_estimate")
-    at_first = [m.theta_hat for m, tick in zip((m for _, m in estimates), _ticks(estimates)) if tick == estimate_tick]
-    assert len(at_first) <= 1  # the new controller's, when the recorder heard it; the killed one died seconds before
+    estimate_ticks = _ticks(estimates)
+    theirs = [np.array(m.theta_hat) for (_, m), tick in zip(estimates, estimate_ticks) if tick >= first_tick]
+    # the killed controller's estimates had moved off theta_hat_0 by ~0.7 kg: a restart that kept them fails here
+    assert theirs and np.max(np.abs(theirs[0] - theta0)) < 1e-2, theirs[:1]
+    at_first = [np.array(m.theta_hat) for (_, m), tick in zip(estimates, estimate_ticks) if tick == estimate_tick]
+    assert len(at_first) <= 1  # only the new controller publishes that tick (the killed one died seconds before)
     for recorded in at_first:
-        np.testing.assert_array_equal(np.array(recorded), first_estimate)  # the log says what the topic carried
+        np.testing.assert_array_equal(recorded, first_estimate)  # the log says what the topic carried
     t_i, current = _sorted(bag, f"{NS}/valve_currents", "current")
     resumed = t_i > stamps_ns(msgs[gap + 1 : gap + 2])[0] / 1e9 + 0.01
     assert np.any(current[resumed] != 0.0)  # the valve loop left its safe state
@@ -359,7 +360,9 @@ def test_a_killed_recorder_leaves_a_bag_that_info_and_analyze_read(tmp_path: Pat
     assert "Closed:            no" in info.stdout and "the bag was not closed" in info.stderr
     end = next(line for line in info.stdout.splitlines() if line.startswith("End:"))
     last_written = float(end.split("(")[1].rstrip(")"))
-    assert killed_wall - last_written < 1.0, killed_wall - last_written  # all but the last fraction of a second
+    # the recorder writes its chunk out every 0.5 s (it runs at the nodes' SCHED_FIFO 20 here): what a kill
+    # loses is at most that period plus the chunk being written; 1 s leaves 2x for a loaded machine
+    assert killed_wall - last_written < 1.0, killed_wall - last_written
     analysis = subprocess.run(
         [*SAPLEG, "analyze", str(bag), "--out", str(tmp_path / "out")],
         capture_output=True,

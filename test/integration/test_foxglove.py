@@ -47,6 +47,31 @@ def _stop(proc: subprocess.Popen[str]) -> tuple[int, str]:
     return proc.returncode, out
 
 
+def _decodes_an_instance_of_its_type(session, channel: dict) -> None:
+    """The advertised schema decodes a message of the channel's type serialized by rclpy (a stamp and
+    every field set) to the same field values: the schema is the type's, not only text that parses."""
+    import importlib
+
+    from rclpy.serialization import serialize_message
+
+    package, _, name = channel["schemaName"].split("/")
+    cls = getattr(importlib.import_module(f"{package}.msg"), name)
+    msg = cls()
+    stamp = msg.header.stamp if hasattr(msg, "header") else getattr(msg, "stamp", getattr(msg, "clock", None))
+    if stamp is not None:
+        stamp.sec, stamp.nanosec = 7, 123
+    decoded = session.decoder(channel["topic"])(serialize_message(msg))
+    for field in cls.get_fields_and_field_types():
+        assert hasattr(decoded, field), (channel["topic"], field)
+    if stamp is not None:
+        got = (
+            decoded.header.stamp
+            if hasattr(msg, "header")
+            else getattr(decoded, "stamp", getattr(decoded, "clock", None))
+        )
+        assert (got.sec, got.nanosec) == (7, 123), channel["topic"]
+
+
 def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(tmp_path: Path) -> None:
     env = graph_env(fresh_domain())
     launch_cmd = [
@@ -78,9 +103,8 @@ def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(t
     assert session.server_info is not None and "time" in session.server_info["capabilities"]
     for channel in session.channels.values():  # every schema parses with an independent ROS 2 decoder
         assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg", channel["topic"]
-        assert session.decoder(channel["topic"]) is not None, channel["topic"]
+        _decodes_an_instance_of_its_type(session, channel)
     frames = session.frames["/sap/leg/joint_states"]
-    assert len(frames) >= 4750, len(frames)  # 95% of 5 s at 1 kHz
     decode = session.decoder("/sap/leg/joint_states")
     stamps = []
     for _, payload in frames:
@@ -89,6 +113,10 @@ def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(t
         stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
     steps = np.diff(np.array(stamps))
     assert np.all(steps > 0) and np.median(steps) == 1_000_000  # in order, one tick (1 ms) apart
+    # every sample the plant published while the client listened reached it: judged by the stamps (ticks
+    # from the first frame to the last), not by how many the wall clock's 5 s held on a busy machine
+    span_ticks = (stamps[-1] - stamps[0]) // 1_000_000 + 1
+    assert span_ticks > 1000 and len(frames) >= 0.999 * span_ticks, (len(frames), span_ticks)
     assert len(session.times) > 0  # server time (the wall clock: a realtime graph has no /clock)
     assert code == 0 and "[foxglove] stopped" in out
 

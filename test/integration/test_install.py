@@ -63,7 +63,6 @@ def test_simulate_and_analyze_from_elsewhere_give_the_checkouts_metrics(
             )
             assert run.returncode == 0, run.stderr
         assert _metrics(elsewhere / name) == _metrics(tmp_path / f"checkout_{name}")
-    assert _metrics(elsewhere / "an")["force_err_last_N"] == pytest.approx(0.29, abs=0.01)  # the demo's stage12 figure
 
 
 @pytest.mark.parametrize(

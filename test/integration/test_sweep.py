@@ -65,9 +65,9 @@ def test_the_nominal_row_is_simulates_metrics_and_the_maps_are_written(tmp_path:
         capture_output=True,
         text=True,
         timeout=300,
-        check=True,
+        check=False,
     )
-    assert simulated.returncode == 0
+    assert simulated.returncode == 0, simulated.stderr
     metrics = json.loads((tmp_path / "sim" / "metrics.json").read_text())
     nominal = rows[(rows["plant.velocity_noise_rad_s"] == 0.0) & (rows["plant.force_noise_n"] == 0.0)].iloc[0]
     for name in ("pos_rms_free_m", "force_err_last_N", "slip_fraction", "current_peak_A", "no_contact_fraction"):
@@ -81,26 +81,37 @@ def test_the_nominal_row_is_simulates_metrics_and_the_maps_are_written(tmp_path:
 
 
 def test_a_worker_killed_mid_sweep_loses_no_run_and_writes_none_twice(tmp_path: Path) -> None:
+    """kill -9 of a worker while runs are left: the sweep names the worker and the runs it had in flight, Dask
+    runs those again on another worker, and every run is in the results once."""
     spec = _spec(
-        tmp_path, "scenario: stage12\nduration_s: 3\nseeds: 8\ngrid:\n  plant.force_noise_n: [0.0, 0.3, 0.6]\n"
+        tmp_path, "scenario: stage12\nduration_s: 20\nseeds: 8\ngrid:\n  plant.force_noise_n: [0.0, 0.3, 0.6]\n"
     )
     killed = None
+    lines: list[str] = []
     with background([SAPLEG, "sweep", str(spec), "--out", str(tmp_path / "out"), "--workers", "2"]) as proc:
         assert proc.stderr is not None
-        for line in proc.stderr:
+        pids: list[int] = []
+        for line in proc.stderr:  # to the end: the sweep's report of the lost worker comes after the kill
+            lines.append(line)
             match = re.search(r"worker pids (\d+) (\d+)", line)
             if match:
-                killed = int(match.group(1))
-            if killed and re.search(r"\b([1-9]|1\d)/24\b", line):  # some runs done, most still to come
+                pids = [int(match.group(1)), int(match.group(2))]
+            if pids and killed is None and re.search(r"\b([1-9]|1\d)/24\b", line):  # some done, most to come
+                killed = pids[0]
                 os.kill(killed, signal.SIGKILL)
-                break
-        out, err = proc.communicate(timeout=600)
-    assert killed is not None
+        proc.wait(timeout=600)
+    err = "".join(lines)
+    assert killed is not None, err  # the kill happened
     assert proc.returncode == 0, err
+    lost = re.search(rf"worker \S+ \(pid {killed}\) left the cluster with (\d+) runs in flight: ([^;]*);", err)
+    assert lost is not None, err
+    in_flight = [key.removeprefix("run-") for key in lost.group(2).split()]
+    assert int(lost.group(1)) == len(in_flight) >= 1
     rows = _rows(tmp_path / "out")
     assert len(rows) == 24 and rows["run_id"].is_unique and (rows["error"] == "").all()
-    with pytest.raises(ProcessLookupError):  # the kill landed: that worker is gone, its runs were redone elsewhere
-        os.kill(killed, 0)
+    redone = rows[rows["run_id"].isin(in_flight)]
+    # run again elsewhere (a run the worker finished as it died may be in the list with its own row)
+    assert len(redone) == len(in_flight) and (redone["worker_pid"] != killed).any(), redone[["run_id", "worker_pid"]]
 
 
 def test_resume_runs_only_what_is_missing(tmp_path: Path) -> None:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bagread import raw_by_stamp, topic_messages
+from bagread import topic_messages
 from conftest import ROOT, default_sigint, fresh_domain, graph_env, orphans
 from test_graph import DESIGN_TOPICS, NS
 
@@ -127,6 +127,7 @@ def test_topic_echo_prints_what_the_bag_holds(live_graph) -> None:
         for _, m in topic_messages(live_graph["bag"], f"{NS}/joint_states")
     }
     positions = {tuple(float(v) for v in m.position) for m in js.values()}
+    assert len(field.stdout.splitlines()) == 3 and len(stamped.stdout.splitlines()) == 3  # --count 3: three lines
     for line in field.stdout.splitlines():
         assert tuple(float(v) for v in line.strip("[]").split(",")) in positions
     for line in stamped.stdout.splitlines():
@@ -164,7 +165,8 @@ def test_recorded_mcap_decodes_with_the_independent_readers(tmp_path: Path) -> N
                 topic_messages(run.bag, topic), key=lambda x: x[1].header.stamp.sec * 10**9 + x[1].header.stamp.nanosec
             )
         ]
-        assert len(theirs) == len(ours) == len(raw_by_stamp(run.bag, topic))
+        # 1 s of lockstep: one sample a tick (1000), one reference and estimate a control tick (334)
+        assert len(theirs) == len(ours) == (1000 if topic.endswith(("valve_currents", "joint_states")) else 334)
         for (_, a), b in zip(theirs, ours):
             for name in ("current", "position", "force", "stiffness", "height", "velocity"):
                 if hasattr(b, name):

@@ -93,5 +93,5 @@ def test_settings_change_only_their_keys() -> None:
     assert changed.plant.ground_height_m == -0.45
     assert changed.controller.gamma_inertia == base.controller.gamma_inertia and changed.valve_loop == base.valve_loop
     assert with_settings(base, []) == base
-    with pytest.raises(ConfigError, match="length|entries|2"):
+    with pytest.raises(ConfigError, match=r"key 'gamma_e': value \[1, 2, 3\] is not allowed; expected a list of 2 "):
         with_settings(base, ["coordinator.gamma_e=[1, 2, 3]"])

@@ -30,6 +30,7 @@ def test_the_valve_loop_gets_each_tick_s_sample_and_each_command_once_when_first
     schedule = Schedule(tick_s=1e-3, control_period_ticks=3, torque_command_lag_ticks=lag)
     plan, substituted = feed_plan(schedule, "valve_loop", list(range(lag, 30)), recorded, TICK_NS)
     assert substituted == {}
+    assert [t for t, _ in plan] == list(range(lag, 30))  # every tick asked for, in order
     for tick, messages in plan:
         expected = [
             ("joint_states", recorded["joint_states"][tick]),

@@ -220,6 +220,24 @@ def run_one(scenario_name: str, duration_s: float, run: Run) -> dict[str, Any]:
     return row
 
 
+def _note_lost_workers(
+    client: Any, before: dict[str, set[str]], pid_of: dict[str, int], log: Any
+) -> dict[str, set[str]]:
+    """The runs each worker is processing now; a worker gone since ``before`` is reported on ``log`` with the
+    runs it had in flight, which Dask runs again on another worker (the results hold each id once)."""
+    now = {address: set(keys) for address, keys in client.processing().items()}
+    for address in sorted(set(before) - set(now)):
+        runs = sorted(before[address])
+        pid = pid_of.get(address)
+        print(
+            f"[sweep] worker {address}{f' (pid {pid})' if pid else ''} left the cluster with "
+            f"{len(runs)} runs in flight: {' '.join(runs) or '-'}; Dask runs them again on another worker",
+            file=log,
+            flush=True,
+        )
+    return now
+
+
 def done_ids(results: Path) -> set[str]:
     """run_ids already in ``results`` (a directory of parquet parts)."""
     import pyarrow.parquet as pq
@@ -299,7 +317,8 @@ def sweep(
         )
         client = Client(cluster)
     try:
-        pids = sorted(client.run(os.getpid).values())
+        pid_of = client.run(os.getpid)
+        pids = sorted(pid_of.values())
         print(
             f"[sweep] {len(spec.runs)} runs ({len(done)} done already, {len(todo)} to run) on {len(pids)} workers "
             f"({'scheduler ' + scheduler if scheduler else 'a LocalCluster'}; worker pids {' '.join(map(str, pids))})",
@@ -312,8 +331,10 @@ def sweep(
         ]
         written: set[str] = set()
         bar = tqdm(total=len(todo), unit="run", disable=not progress, file=log, mininterval=0.5)
+        in_flight: dict[str, set[str]] = {}
         try:
             for future in as_completed(futures):
+                in_flight = _note_lost_workers(client, in_flight, pid_of, log)
                 row = future.result()
                 if row["run_id"] in written:
                     continue
