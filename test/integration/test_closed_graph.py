@@ -210,7 +210,9 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
     assert summary["intruder_messages"] == intrusion["dropped"] and 0.98 * sent <= intrusion["dropped"] <= sent
     reports = [s for _, m in topic_messages(bag, "/diagnostics") for s in m.status if s.name == f"{NS}/{victim}"]
     flagged = [s for s in reports if s.level == 2 and f"intruder: /intruder publishes on {topic}" in s.message]
-    assert 1 <= len(flagged) <= 4, [s.message for s in reports]  # reported while it publishes (1 Hz diagnostics, 2 s)
+    # reported while it publishes: its 2 s of wall time overlap 2-3 of the victim's 1 Hz diagnostics periods
+    # (also wall time, the behaviour's own clock), +-1 for where they fall; judged from the recorded reports
+    assert 1 <= len(flagged) <= 4, [s.message for s in reports]
 
 
 @pytest.mark.parametrize(

@@ -104,6 +104,9 @@ def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: f
     )
     assert player.returncode == 130, player.stderr
     assert "interrupted: played" in player.stdout and "on 10 topics" in player.stdout
+    # the rate is the behaviour: measured from a listener's receive times (topic hz); the player sends at the
+    # recorded times scaled, on absolute deadlines (a late wake-up does not shift the rest): the mean over the
+    # window is off by 2% only if its last message is ~80 ms late (measured p99 lateness 3.1 ms, max 33 ms)
     assert _average_rate(measured) == pytest.approx(1000.0 * rate, rel=0.02)
 
 

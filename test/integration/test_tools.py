@@ -99,6 +99,9 @@ def test_topic_hz_reports_about_1_khz(live_graph) -> None:
     result = sapleg(live_graph["env"], "topic", "hz", f"{NS}/joint_states", "--duration", "5", "--window", "2000")
     assert result.returncode == 0, result.stderr
     rates = [float(line.split(":")[1]) for line in result.stdout.splitlines() if line.startswith("average rate:")]
+    # the plant publishes on a fixed 1 kHz grid (absolute deadlines): the mean period of 2000 arrivals is 5%
+    # off only if the last one is 100 ms late, which a loaded 2-core machine at normal priority does not do to
+    # a tool reading one topic (measured +0.00%, scripts/bench_tools.sh); the rate itself is the benchmark's
     assert rates and rates[-1] == pytest.approx(1000.0, rel=0.05)
 
 
@@ -244,6 +247,8 @@ def test_a_realtime_stage12_run_analyses_close_to_the_reference(tmp_path: Path) 
     assert result.returncode == 0, result.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert len(metrics["force_err_contact_N"]) == 5
+    # section 4.2's claim on the realtime graph; the one run in nine that failed it (32.8 N, a leg left limp
+    # after a watchdog trip) is what issue 19's recovery mends: a trip now costs a few ticks, not the run
     assert metrics["force_err_last_N"] < 1.5
     assert metrics["ground_hat_final"]["y_e"] == pytest.approx(-0.48, abs=2e-3)
 
