@@ -12,26 +12,14 @@ import pytest
 
 from sap_leg.core.coordinator import S_HEIGHT, S_STIFFNESS, Coordinator
 from sap_leg.core.gait import contact_force_reference
-from sap_leg.core.leg import inverse_kinematics
 from sap_leg.core.signals import Phase, SensorSample
+from foot_samples import foot_sample
 
 TICK_S, H_S = 1e-3, 3e-3
 
 
 def _sample(tick: int, foot_m, force_y_tared_n: float, coordinator: Coordinator) -> SensorSample:
-    q = inverse_kinematics(np.asarray(foot_m, float), coordinator.geom)
-    weight = coordinator.params.pad_mass_kg * coordinator.params.gravity_m_s2
-    return SensorSample(
-        tick=tick,
-        q_rad=q,
-        qd_rad_s=np.zeros(2),
-        tau_n_m=np.zeros(2),
-        pressure_pa=np.zeros(2),
-        wrench_raw_n=np.array([0.0, force_y_tared_n - weight]),
-        in_contact=False,
-        slipping=False,
-        belt_position_m=0.0,
-    )
+    return foot_sample(tick, foot_m, coordinator, force_y_tared_n)
 
 
 def _gait_only(params):

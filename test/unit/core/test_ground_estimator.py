@@ -12,13 +12,12 @@ from __future__ import annotations
 import dataclasses
 import math
 
-import numpy as np
 import pytest
 
 from sap_leg.core.coordinator import Coordinator
 from sap_leg.core.ground_estimator import ground_prediction, stage2_update
-from sap_leg.core.leg import inverse_kinematics
-from sap_leg.core.signals import Phase, SensorSample
+from sap_leg.core.signals import Phase
+from foot_samples import foot_sample
 
 M_R, B_R, K_R = 1.0, 30.0, 225.0
 K_E, Y_E = 3.333e4, -0.48
@@ -50,7 +49,6 @@ def run_one_dof(
         (F_e (N), the last y_d (m), y_e_hat (m), K_e_hat (N/m)).
     """
     coordinator = _coordinator(stage12, f_d=f_d, y_e_hat=y_e_hat, k_e_hat=k_e_hat, stage2=stage2)
-    weight = coordinator.params.pad_mass_kg * coordinator.params.gravity_m_s2
     y, v = Y_E, 0.0
     dt, steps_per_h = 1e-4, 30
     first_tick = 3001  # the first control tick of the contact (t = 3 s is its start)
@@ -60,17 +58,7 @@ def run_one_dof(
         if k % steps_per_h == 0:
             tick = first_tick + 3 * (k // steps_per_h)
             x_d = -0.05 + 0.1 - 0.1 / 60.0 * (tick * TICK - 3.0)  # eq (33): the foot on the belt's reference
-            sample = SensorSample(
-                tick=tick,
-                q_rad=inverse_kinematics(np.array([x_d, y]), coordinator.geom),
-                qd_rad_s=np.zeros(2),
-                tau_n_m=np.zeros(2),
-                pressure_pa=np.zeros(2),
-                wrench_raw_n=np.array([0.0, f_e - weight]),
-                in_contact=True,
-                slipping=False,
-                belt_position_m=0.0,
-            )
+            sample = foot_sample(tick, (x_d, y), coordinator, f_e)
             ref, _ = coordinator.step(sample)
             assert ref.phase == Phase.CONTACT and ref.f_d_n[1] == f_d
             y_d = float(ref.x_d_m[1])

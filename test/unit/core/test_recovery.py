@@ -30,9 +30,10 @@ from sap_leg.core.impedance import (
     controller_kernel,
     impedance_step,
 )
-from sap_leg.core.leg import forward_kinematics, inverse_kinematics
+from sap_leg.core.leg import forward_kinematics
 from sap_leg.core.recovery import recovery_duration_s, recovery_point
-from sap_leg.core.signals import Phase, SensorSample
+from sap_leg.core.signals import Phase
+from foot_samples import foot_sample
 from sap_leg.core.wiring import reentry_gap_s
 
 TICK_S, H_S = 1e-3, 3e-3
@@ -159,19 +160,7 @@ def test_the_controller_re_enters_at_each_recovery_step_once(stage12) -> None:
 
 
 # --- the coordinator's recovery step -------------------------------------------------------------------
-def _sample(tick: int, foot_m, coordinator: Coordinator, force_y_tared_n: float = 0.0) -> SensorSample:
-    weight = coordinator.params.pad_mass_kg * coordinator.params.gravity_m_s2
-    return SensorSample(
-        tick=tick,
-        q_rad=inverse_kinematics(np.asarray(foot_m, float), coordinator.geom),
-        qd_rad_s=np.zeros(2),
-        tau_n_m=np.zeros(2),
-        pressure_pa=np.zeros(2),
-        wrench_raw_n=np.array([0.0, force_y_tared_n - weight]),
-        in_contact=False,
-        slipping=False,
-        belt_position_m=0.0,
-    )
+_sample = foot_sample
 
 
 def _coordinator(stage12) -> Coordinator:
