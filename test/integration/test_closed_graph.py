@@ -206,7 +206,10 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
     (intrusion,) = summary["intruders"]
     assert intrusion["topic"] == topic and intrusion["publisher"] == "/intruder"
     # the nodes' readers are best effort in realtime: a few may be lost on the way (or sent before the
-    # victim's reader matched the writer); every one that arrived was dropped, and none used (below)
+    # victim's reader matched the writer); every one that arrived was dropped, and none used (below). 98%:
+    # at SCHED_FIFO 20 the victim drains its socket every period, so only the intruder's first messages,
+    # sent before the victim's reader matched its writer (a few ms of 2 s), can be lost
+    # (0-0.5% measured)
     assert summary["intruder_messages"] == intrusion["dropped"] and 0.98 * sent <= intrusion["dropped"] <= sent
     reports = [s for _, m in topic_messages(bag, "/diagnostics") for s in m.status if s.name == f"{NS}/{victim}"]
     flagged = [s for s in reports if s.level == 2 and f"intruder: /intruder publishes on {topic}" in s.message]
