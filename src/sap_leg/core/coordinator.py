@@ -34,6 +34,7 @@ from sap_leg.core.impedance import tare_by_weight
 from sap_leg.core.leg import fk_scalar, geometry_from
 from sap_leg.core.recovery import recovery_duration_s, recovery_point
 from sap_leg.core.signals import GroundEstimate, Phase, Reference, SensorSample
+from sap_leg.core.watchdog import older_than
 
 __all__ = [
     "REENTRY_GAP",
@@ -184,9 +185,9 @@ def coordinator_kernel(
     foot_x, foot_y = fk_scalar(q[0], q[1], c[C_L1], c[C_L2])
     last = state[S_LAST_TICK]
     if last >= 0.0:
-        if (tick - last) * c[C_TICK] > c[C_GAP] + 1e-9:
+        if older_than((tick - last) * c[C_TICK], c[C_GAP]):
             _plan_recovery(t, foot_x, foot_y, c, state, REENTRY_GAP)
-    elif t > c[C_GAP] + 1e-9:
+    elif older_than(t, c[C_GAP]):
         _plan_recovery(t, foot_x, foot_y, c, state, REENTRY_RESTART)
     state[S_LAST_TICK] = tick
     if state[S_RECOVERING] != 0.0 and t >= state[S_REC_END] - 1e-9:

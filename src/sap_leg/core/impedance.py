@@ -40,6 +40,7 @@ from numba import njit
 from sap_leg.core.config import ControllerParams
 from sap_leg.core.leg import cartesian_regressor, forward_kinematics, geometry_from, jacobian, matvec2, matvec2_t
 from sap_leg.core.signals import ParameterEstimate, Phase, Reference, SensorSample, TorqueCommand
+from sap_leg.core.watchdog import older_than
 
 __all__ = [
     "ImpedanceController",
@@ -78,11 +79,11 @@ K_TAU_MAX, K_MISMATCH_MAX, K_TICK, K_GAP = 30, 32, 33, 34
 K_SIZE = 35
 # its state between control periods (Z_*): theta_hat (4), integr (2), s, e_d, e_F of the last period (2
 # each), whether there was a last period (0/1); the last command (2, N m), the last tick run (-1: none),
-# the start of the coordinator's recovery step it last re-entered at (s; -1: none), re-entries and
-# periods with stage I paused by the anti-windup (counts)
+# the start of the coordinator's recovery step it last re-entered at (s; -1: none), re-entries,
+# periods with stage I paused by the anti-windup and periods with tau_d saturated (counts)
 Z_THETA, Z_INTEGR, Z_PREV_S, Z_PREV_E_D, Z_PREV_E_F, Z_HAS_PREV = 0, 4, 6, 8, 10, 12
-Z_PREV_TAU, Z_LAST_TICK, Z_SEGMENT, Z_REENTRIES, Z_PAUSED = 13, 15, 16, 17, 18
-Z_SIZE = 19
+Z_PREV_TAU, Z_LAST_TICK, Z_SEGMENT, Z_REENTRIES, Z_PAUSED, Z_SATURATED = 13, 15, 16, 17, 18, 19
+Z_SIZE = 20
 _RECOVERY = Phase.RECOVERY
 
 
@@ -143,7 +144,7 @@ def controller_kernel(
         q, qd, tau_n_m, f_raw, ref, c, z: as :func:`impedance_step`.
     """
     last = z[Z_LAST_TICK]
-    reenter = last >= 0.0 and (tick - last) * c[K_TICK] > c[K_GAP] + 1e-9
+    reenter = last >= 0.0 and older_than((tick - last) * c[K_TICK], c[K_GAP])
     if phase == _RECOVERY and phase_start_s != z[Z_SEGMENT]:
         z[Z_SEGMENT] = phase_start_s
         reenter = True
@@ -209,6 +210,8 @@ def impedance_step(
             tau_d[j], saturated = limit, True
         elif tau_d[j] < -limit:
             tau_d[j], saturated = -limit, True
+    if saturated:
+        z[Z_SATURATED] += 1.0
     s = e_d_dot + (b_r / m_r) * e_d + integr  # (A1)
     if c[K_TRAPEZOID] != 0.0 and z[Z_HAS_PREV] != 0.0:  # (A3)
         prev_s, prev_e_d, prev_e_f = (
@@ -303,6 +306,11 @@ class ImpedanceController:
     def adaptation_paused(self) -> int:
         """Control periods in which the anti-windup held stage I."""
         return int(self.state[Z_PAUSED])
+
+    @property
+    def saturated_periods(self) -> int:
+        """Control periods whose tau_d was saturated at the torque limit."""
+        return int(self.state[Z_SATURATED])
 
     def step(self, sample: SensorSample, ref: Reference) -> tuple[TorqueCommand, ParameterEstimate]:
         """Compute tau_d for this control tick and advance s and theta_hat by one period h."""

@@ -15,7 +15,15 @@ import numpy as np
 
 from sap_leg.core.signals import Phase
 
-__all__ = ["FREE_SETTLE_S", "compute_metrics", "contact_phases", "fault_windows", "scenario_metrics"]
+__all__ = [
+    "FREE_SETTLE_S",
+    "RECOVERY_FOLLOW_S",
+    "compute_metrics",
+    "contact_phases",
+    "fault_windows",
+    "recovery_end_s",
+    "scenario_metrics",
+]
 
 FREE_SETTLE_S = 0.2
 """Samples this soon after a planned lift-off are left out of the free-motion error (s)."""
@@ -61,6 +69,30 @@ def fault_windows(trace: dict[str, np.ndarray]) -> list[tuple[str, float, float]
     return sorted(out, key=lambda w: (w[1], w[0]))
 
 
+RECOVERY_FOLLOW_S = 1.0
+"""A fault window that begins this soon after a fault's end (s) is still the fault's (a recovery step the
+leg needs once its loop closes again); one later is another event (a watchdog trip of a busy machine)."""
+
+
+def recovery_end_s(windows: list[tuple[str, float, float]], start_s: float, end_s: float) -> float:
+    """When the leg is back on the gait after a fault from ``start_s`` to ``end_s`` (s): the end of the
+    fault windows (:func:`fault_windows`) the fault caused, those that overlap it or begin within
+    RECOVERY_FOLLOW_S of its end, each chained to the next one it reaches; ``end_s`` when none goes beyond."""
+    back = end_s
+    for _, first, after in sorted(windows, key=lambda w: w[1]):
+        if first <= max(back, end_s + RECOVERY_FOLLOW_S) and after >= start_s:
+            back = max(back, after)
+    return back
+
+
+def _contact_force_errors(trace: dict[str, np.ndarray], *, contact_s: float, after_s: float) -> list[float]:
+    """Mean tared F_ey - F_dy (N) over the middle 60% of each planned contact from ``after_s`` (s) on."""
+    return [
+        float(np.mean(trace["F_e"][mask, 1] - trace["F_d"][mask, 1]))
+        for _, mask in contact_phases(trace, contact_s=contact_s, after_s=after_s)
+    ]
+
+
 def _tick(t: np.ndarray) -> float:
     """The sample period of a trace (s): the median spacing."""
     return float(np.median(np.diff(t))) if t.size > 1 else 0.0
@@ -81,7 +113,7 @@ def compute_metrics(
     contact_s: float,
     theta_true: np.ndarray,
     ground_true: dict[str, float],
-    fault_end_s: float | None = None,
+    fault_s: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
     """The metrics of a run (the keys of issue 2; NaN where a window holds no sample).
 
@@ -94,7 +126,7 @@ def compute_metrics(
         contact_s: planned contact duration (s).
         theta_true: the plant's [I1, m1, I2, m2].
         ground_true: {"K_e", "K_e_eff", "y_e"} of the plant (N/m, N/m, m).
-        fault_end_s: when the run's last known fault ended (s; a scenario's faults), for recovery_time_s.
+        fault_s: start and end of the run's last known fault (s; a scenario's faults), for recovery_time_s.
     """
     t = trace["t"]
     after = t >= initial_phase_s - 1e-9
@@ -105,16 +137,12 @@ def compute_metrics(
     settled = (t - trace["phase_start"]) >= FREE_SETTLE_S - 1e-9
     free = swing & ~contact & settled
     pos_err = np.linalg.norm(trace["x_d"] - trace["x"], axis=1)
-    force_err = [
-        float(np.mean(trace["F_e"][mask, 1] - trace["F_d"][mask, 1]))
-        for _, mask in contact_phases(trace, contact_s=contact_s, after_s=initial_phase_s)
-    ]
+    force_err = _contact_force_errors(trace, contact_s=contact_s, after_s=initial_phase_s)
     saturated = np.any(trace["saturated"], axis=1)
     final = -1 if t.size else None
     windows = fault_windows(trace)
     back = max(end for _, _, end in windows) if windows else None  # on the gait again from here
-    contacts = contact_phases(trace, contact_s=contact_s, after_s=initial_phase_s if back is None else back)
-    after_recovery = [float(np.mean(trace["F_e"][mask, 1] - trace["F_d"][mask, 1])) for _, mask in contacts]
+    after_recovery = [] if back is None else _contact_force_errors(trace, contact_s=contact_s, after_s=back)
     free_after = free & (t >= (back if back is not None else math.inf) - 1e-9)
     metrics: dict[str, Any] = {
         "scenario": scenario,
@@ -149,15 +177,13 @@ def compute_metrics(
         "fault_windows": [[kind, start, end] for kind, start, end in windows],
         "back_on_gait_s": back if back is not None else float("nan"),
         "recovery_time_s": (
-            max(0.0, back - fault_end_s) if back is not None and fault_end_s is not None else float("nan")
+            recovery_end_s(windows, *fault_s) - fault_s[1] if fault_s is not None and windows else float("nan")
         ),
         "pos_rms_free_after_recovery_m": (
             float(np.sqrt(np.mean(pos_err[free_after] ** 2))) if np.any(free_after) else float("nan")
         ),
-        "force_err_contact_after_recovery_N": after_recovery if back is not None else [],
-        "force_err_last_after_recovery_N": (
-            abs(after_recovery[-1]) if back is not None and after_recovery else float("nan")
-        ),
+        "force_err_contact_after_recovery_N": after_recovery,
+        "force_err_last_after_recovery_N": abs(after_recovery[-1]) if after_recovery else float("nan"),
     }
     return {k: _json_safe(v) for k, v in metrics.items()}
 
@@ -190,5 +216,13 @@ def scenario_metrics(
         contact_s=scenario.coordinator.contact_s,
         theta_true=theta_true(p),
         ground_true={"K_e": k_e, "K_e_eff": k_e * k_f / (k_e + k_f), "y_e": p.ground_height_m},
-        fault_end_s=max((f.from_s + f.for_s for f in scenario.faults), default=None),
+        fault_s=_last_fault_s(scenario),
     )
+
+
+def _last_fault_s(scenario: Any) -> tuple[float, float] | None:
+    """Start and end (s) of the scenario's fault that ends last (None: no fault)."""
+    if not scenario.faults:
+        return None
+    last = max(scenario.faults, key=lambda f: f.from_s + f.for_s)
+    return last.from_s, last.from_s + last.for_s

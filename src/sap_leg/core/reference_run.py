@@ -34,6 +34,7 @@ from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import TorqueCommand, ValveCommand
 from sap_leg.core.trace import TRACE_COLUMNS, TRACE_WIDTH, TraceRecorder, trace_from_matrix
 from sap_leg.core.valve_loop import ValveLoop, _valve_kernel, torque_from_pressure
+from sap_leg.core.watchdog import older_than
 from sap_leg.core.wiring import reentry_gap_s
 
 __all__ = ["FaultWindows", "RunResult", "simulate", "simulate_blocks", "warm_up"]
@@ -72,30 +73,26 @@ class FaultWindows:
         )
 
 
+_RUNNING, _FROZEN, _RESTARTING = 0, 1, 2
+"""What a fault window makes of a block at a tick: nothing, stopped, stopped to start again from its start."""
+
+
 @njit(cache=True)
-def _stopped(block: int, tick: int, fault_block: np.ndarray, first: np.ndarray, after: np.ndarray) -> bool:
-    """Is ``block`` stopped at ``tick`` by one of the fault windows?"""
+def _fault_at(
+    block: int, tick: int, fault_block: np.ndarray, first: np.ndarray, after: np.ndarray, restart: np.ndarray
+) -> int:
+    """_RUNNING, _FROZEN or _RESTARTING: ``block`` at ``tick`` under the fault windows."""
+    state = _RUNNING
     for i in range(fault_block.shape[0]):
         if fault_block[i] == block and first[i] <= tick < after[i]:
-            return True
-    return False
-
-
-@njit(cache=True)
-def _restarting(
-    block: int, tick: int, fault_block: np.ndarray, first: np.ndarray, after: np.ndarray, restart: np.ndarray
-) -> bool:
-    """Is ``block`` stopped at ``tick`` by a window after which it starts again from its start?"""
-    for i in range(fault_block.shape[0]):
-        if fault_block[i] == block and restart[i] != 0 and first[i] <= tick < after[i]:
-            return True
-    return False
+            state = max(state, _RESTARTING if restart[i] != 0 else _FROZEN)
+    return state
 
 
 @njit(cache=True)
 def _stale(age_ticks: int, tick_s: float, timeout_s: float) -> bool:
     """A consumer's watchdog: is an input whose newest message is ``age_ticks`` old older than its timeout?"""
-    return age_ticks * tick_s > timeout_s + 1e-9
+    return older_than(age_ticks * tick_s, timeout_s)
 
 
 def warm_up(scenario: Scenario) -> None:
@@ -197,8 +194,9 @@ def simulate_blocks(*, scenario: Scenario, duration_s: float) -> RunResult:
 
     def runs(block: int, k: int) -> bool:
         """Not stopped at ``k``; a restarted block starts from its configured start at its first run."""
-        if _stopped(block, k, f.block, f.first, f.after):
-            restart_due[block] = restart_due[block] or _restarting(block, k, f.block, f.first, f.after, f.restart)
+        fault = _fault_at(block, k, f.block, f.first, f.after, f.restart)
+        if fault != _RUNNING:
+            restart_due[block] = restart_due[block] or fault == _RESTARTING
             return False
         if restart_due[block]:
             restart_due[block] = False
@@ -312,11 +310,10 @@ def _run_ticks(  # type: ignore[no-untyped-def]  # a numba kernel: the arguments
     for k in range(n):
         runs = np.ones(3, dtype=np.bool_)
         for b in range(3):  # stopped blocks; a restarted one starts from its start at its first run
-            if _stopped(b, k, fault_block, fault_first, fault_after):
+            fault = _fault_at(b, k, fault_block, fault_first, fault_after, fault_restart)
+            if fault != _RUNNING:
                 runs[b] = False
-                restart_due[b] = restart_due[b] or _restarting(
-                    b, k, fault_block, fault_first, fault_after, fault_restart
-                )
+                restart_due[b] = restart_due[b] or fault == _RESTARTING
         if k % period == 0:  # coordinator, then controller (sap_leg.core.coordinator, .impedance)
             if runs[_COORDINATOR]:
                 if restart_due[_COORDINATOR]:

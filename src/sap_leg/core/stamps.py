@@ -22,6 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sap_leg.core.watchdog import older_than
+
 __all__ = ["AHEAD_TICKS", "SampleClock", "realtime_stamp_problem"]
 
 AHEAD_TICKS = 1
@@ -39,7 +41,7 @@ def realtime_stamp_problem(
     if ahead > AHEAD_TICKS:
         return f"stamped {ahead:.1f} ticks ahead of the graph's time"
     age_s = (graph_tick - tick) * tick_s
-    if timeout_s is not None and age_s > timeout_s + 1e-9:
+    if timeout_s is not None and older_than(age_s, timeout_s):
         return f"stamped {age_s * 1e3:.1f} ms before the graph's time (its timeout: {timeout_s * 1e3:g} ms)"
     return None
 

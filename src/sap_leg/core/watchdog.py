@@ -14,7 +14,16 @@ from collections.abc import Mapping
 
 from dataclasses import dataclass, field
 
-__all__ = ["Watchdog"]
+from numba import njit
+
+__all__ = ["Watchdog", "older_than"]
+
+
+@njit(cache=True)
+def older_than(age_s: float, limit_s: float) -> bool:
+    """The one rule for "too old" (an input past its watchdog timeout, a gap in a block's runs): strictly
+    more than ``limit_s`` (s), beyond a nanosecond of float rounding (ten 1 ms ticks are 10 ms, not stale)."""
+    return age_s > limit_s + 1e-9
 
 
 @dataclass
@@ -51,7 +60,7 @@ class Watchdog:
             age = now_s - (self.armed_s if arrived is None else arrived)
             if stamp_ages_s is not None and name in stamp_ages_s:
                 age = max(age, stamp_ages_s[name])
-            if age > timeout + 1e-9:
+            if older_than(age, timeout):
                 stale[name] = age
         if stale and not self.stale:
             self.trips += 1

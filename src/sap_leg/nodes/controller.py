@@ -56,8 +56,6 @@ class ControllerNode(SampleDrivenNode):
         self.send_tau, self.send_theta = raw_sender(self.pub_tau), raw_sender(self.pub_theta)
         self.published_theta: np.ndarray | None = None
         """theta_hat of the last parameter_estimate published (kg m^2, kg)."""
-        self.limit = np.asarray(self.params.torque_limit_n_m)
-        self.saturated_commands = 0
         self._recovery_from_s: float | None = None
         """Graph time (s) of the coordinator's recovery step the references follow now (None: on the gait)."""
         self.status_message = "running"
@@ -82,7 +80,6 @@ class ControllerNode(SampleDrivenNode):
         reference = wire.reference_of(tick, values["reference"])
         command, estimate = self.core.step(sample, reference)
         self._recovery_from_s = reference.phase_start_s if reference.phase == Phase.RECOVERY else None
-        self.saturated_commands += int(np.any(np.abs(command.tau_d_n_m) >= self.limit))
         self.send_tau(wire.encode_torque_command(tick, self.finite_or_zero(command.tau_d_n_m.tolist()), self.tick_ns))
         if self.published_theta is None:  # a restarted controller's log shows where its estimates started
             print(
@@ -109,7 +106,7 @@ class ControllerNode(SampleDrivenNode):
             **super().extra_summary(),
             "reentries": self.core.reentries,
             "adaptation_paused_periods": self.core.adaptation_paused,
-            "saturated_commands": self.saturated_commands,
+            "saturated_commands": self.core.saturated_periods,
         }
 
     def extra_diagnostics(self) -> dict[str, str]:
@@ -118,7 +115,7 @@ class ControllerNode(SampleDrivenNode):
             "theta_hat": " ".join(f"{v:.4f}" for v in self.core.theta_hat),
             "reentries": str(self.core.reentries),
             "adaptation_paused_periods": str(self.core.adaptation_paused),
-            "saturated_commands": str(self.saturated_commands),
+            "saturated_commands": str(self.core.saturated_periods),
         }
 
 

@@ -97,3 +97,13 @@ def test_a_contact_phase_with_a_hole_in_the_recording_is_not_judged() -> None:
     import json
 
     json.dumps(m, allow_nan=False)  # nothing NaN left in the file
+
+
+def test_recovery_ends_with_the_windows_the_fault_caused_not_a_later_one() -> None:
+    from sap_leg.core.metrics import RECOVERY_FOLLOW_S, recovery_end_s
+
+    windows = [("safe_state", 4.3, 5.3), ("recovery", 5.1, 8.0), ("safe_state", 12.0, 12.01)]
+    assert recovery_end_s(windows, 4.3, 5.3) == 8.0  # the step the stall led to, not the trip at 12 s
+    assert recovery_end_s([("recovery", 5.3 + RECOVERY_FOLLOW_S - 0.1, 8.0)], 4.3, 5.3) == 8.0
+    assert recovery_end_s([("recovery", 5.3 + RECOVERY_FOLLOW_S + 0.1, 8.0)], 4.3, 5.3) == 5.3
+    assert recovery_end_s([], 4.3, 5.3) == 5.3

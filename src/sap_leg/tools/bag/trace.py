@@ -19,6 +19,7 @@ import numpy as np
 
 from sap_leg.core.config import Scenario
 from sap_leg.core.trace import TraceRecorder
+from sap_leg.core.watchdog import older_than
 from sap_leg.core.wiring import TOPICS, published_by, topic
 
 __all__ = ["BagError", "BagTrace", "bag_custom_data", "open_bag", "read_error", "trace_from_bag"]
@@ -162,7 +163,7 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
         raise BagError(f"{bag}: no tick has all of {', '.join(SENSOR_TOPICS)}")
     recorder = TraceRecorder.for_plant(len(ticks), scenario.schedule.tick_s, scenario.plant)
     held = {name: _held(msgs[name], ticks) for name in HELD_TOPICS}
-    timeout_ticks = scenario.safety.current_timeout_s / scenario.schedule.tick_s
+    tick_s, current_timeout_s = scenario.schedule.tick_s, scenario.safety.current_timeout_s
     for i, tick in enumerate(ticks):
         if any(
             held[name][i] is None for name in ("reference", "ground_estimate", "parameter_estimate", "valve_currents")
@@ -178,9 +179,8 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
         )
         command = held["torque_command"][i]
         currents = held["valve_currents"][i]
-        safe = (k - tick_of_stamp(currents.header.stamp, tick_ns)) > timeout_ticks + 1e-9 or all(
-            float(v) == 0.0 for v in currents.current
-        )
+        age_s = (k - tick_of_stamp(currents.header.stamp, tick_ns)) * tick_s
+        safe = older_than(age_s, current_timeout_s) or all(float(v) == 0.0 for v in currents.current)
         recorder.add(
             sample,
             reference_from_msg(held["reference"][i], tick_ns),

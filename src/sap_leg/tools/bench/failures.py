@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sap_leg.tools.graph.launch_output import read_until_connected
 from sap_leg.resources import checkout_root
-from sap_leg.tools.bench.common import launch_graph_command
+from sap_leg.tools.bench.common import launch_graph_command, read_topic, start_graph
+
 
 __all__ = ["main"]
 
@@ -33,32 +33,11 @@ ROOT = checkout_root()
 
 def _launch(
     run_dir: Path, bag: Path, env: dict[str, str], duration_s: float
-) -> tuple[subprocess.Popen, dict[str, int]]:
-    proc = subprocess.Popen(
+) -> tuple[subprocess.Popen[str], dict[str, int]]:
+    return start_graph(
         launch_graph_command(ROOT, "realtime", duration_s, run_dir, bag=bag, rt_priority=20, extra=["--keep-going"]),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        start_new_session=True,
+        env,
     )
-    assert proc.stdout is not None and proc.stderr is not None
-    return proc, read_until_connected(proc.stdout)
-
-
-def _messages(bag: Path, topic: str) -> tuple[np.ndarray, np.ndarray, list]:
-    """Receive times (s), stamps (s) and decoded messages of ``topic``."""
-    from rosbags.rosbag2 import Reader
-
-    from sap_leg.tools.bag.schemas import typestore
-
-    store = typestore()
-    with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        rows = [(t, store.deserialize_cdr(raw, c.msgtype)) for c, t, raw in reader.messages(connections=conns)]
-    received = np.array([t for t, _ in rows]) / 1e9
-    stamps = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in rows])
-    return received, stamps, [m for _, m in rows]
 
 
 def _controller_run(work: Path, env: dict[str, str]) -> dict[str, float]:
@@ -98,9 +77,9 @@ def _controller_run(work: Path, env: dict[str, str]) -> dict[str, float]:
     text = log.read_text()
     up = float(text.split("endpoints up at ")[1].split()[0])
     first_inputs = float(text.split("first inputs at ")[1].split()[0])
-    received, stamps, _ = _messages(bag, "/sap/leg/torque_command")
+    received, stamps, _ = read_topic(bag, "/sap/leg/torque_command")
     gap = int(np.argmax(np.diff(received)))
-    i_received, i_stamps, currents = _messages(bag, "/sap/leg/valve_currents")
+    i_received, i_stamps, currents = read_topic(bag, "/sap/leg/valve_currents")
     current = np.array([m.current for m in currents])
     zero = (i_stamps > stamps[gap]) & np.all(current == 0.0, axis=1)
     return {

@@ -33,8 +33,7 @@ from typing import Any
 import numpy as np
 
 from sap_leg.resources import checkout_root
-from sap_leg.tools.bench.common import graph_env, launch_graph_command
-from sap_leg.tools.graph.launch_output import read_until_connected
+from sap_leg.tools.bench.common import graph_env, launch_graph_command, read_topic, start_graph
 
 __all__ = ["CASES", "main"]
 
@@ -46,8 +45,6 @@ RESTART_DELAY_S = 0.5
 SETTLED_S = 5.0
 """Safe-state currents count from this long after the fault's end (s of graph time)."""
 FORCE_LIMIT_N = 0.5
-OUTPUT_OF = {"valve_loop": "valve_currents", "controller": "torque_command", "coordinator": "reference"}
-"""The topic whose silence marks the node's fault window."""
 
 
 @dataclass(frozen=True)
@@ -71,20 +68,9 @@ CASES = tuple(
 
 def _launch(work: Path, env: dict[str, str], case: Case) -> tuple[subprocess.Popen[str], dict[str, int]]:
     extra = ["--respawn", str(RESTART_DELAY_S)] if case.kind == "respawn" else ["--keep-going"]
-    proc = subprocess.Popen(
-        launch_graph_command(ROOT, "realtime", DURATION_S, work / "run", bag=work / "bag", extra=extra),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        start_new_session=True,
+    return start_graph(
+        launch_graph_command(ROOT, "realtime", DURATION_S, work / "run", bag=work / "bag", extra=extra), env
     )
-    assert proc.stdout is not None
-    pids = read_until_connected(proc.stdout)
-    if "plant" not in pids:
-        proc.kill()
-        raise RuntimeError(f"launch_graph.sh did not connect; see {work / 'run' / 'logs'}")
-    return proc, pids
 
 
 def _run_graph(work: Path, env: dict[str, str], case: Case) -> None:
@@ -124,32 +110,15 @@ def _run_graph(work: Path, env: dict[str, str], case: Case) -> None:
         restarted.wait(timeout=30)
 
 
-def _received(reader: Any, store: Any, topic: str) -> tuple[np.ndarray, np.ndarray, list[Any]]:
-    """Receive times (s), stamps (s) and messages of ``topic``."""
-    conns = [c for c in reader.connections if c.topic == topic]
-    rows = [(t, store.deserialize_cdr(raw, c.msgtype)) for c, t, raw in reader.messages(connections=conns)]
-    return (
-        np.array([t for t, _ in rows]) / 1e9,
-        np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in rows]),
-        [m for _, m in rows],
-    )
-
-
 def fault_window(bag: Path, node: str, namespace: str = "/sap/leg") -> tuple[float, float, list[float]]:
     """The node's silent window in graph time (s), from the largest gap in the receive times of its output,
     and the stamps (s) of the all-zero valve_currents from SETTLED_S after its end to the last sample (the
     valve loop's answer to the plant's stop at the end of the run is not counted)."""
-    from sap_leg.tools.bag.schemas import typestore
-    from sap_leg.tools.bag.trace import open_bag
+    from sap_leg.core.wiring import published_by
 
-    store = typestore()
-    reader = open_bag(bag)
-    try:
-        out_t, _, _ = _received(reader, store, f"{namespace}/{OUTPUT_OF[node]}")
-        js_t, js_stamp, _ = _received(reader, store, f"{namespace}/joint_states")
-        _, i_stamp, currents = _received(reader, store, f"{namespace}/valve_currents")
-    finally:
-        reader.close()
+    out_t, _, _ = read_topic(bag, f"{namespace}/{published_by(node)[0]}")  # its first output: what it drives
+    js_t, js_stamp, _ = read_topic(bag, f"{namespace}/joint_states")
+    _, i_stamp, currents = read_topic(bag, f"{namespace}/valve_currents")
     gap = int(np.argmax(np.diff(out_t)))
 
     def graph_time(wall: float) -> float:
@@ -185,14 +154,11 @@ def in_process(case: Case, start_s: float, end_s: float, duration_s: float) -> d
 
 
 def recovery_s(windows: list[list[Any]], start_s: float, end_s: float) -> float:
-    """From the end of the fault (s) to the first tick back on the gait: the end of the fault windows
-    (metrics.json ``fault_windows``) that overlap the fault or follow it within a second, each chained
-    to the next one it overlaps (0 when there is none beyond the fault's end: no recovery step needed)."""
-    back = end_s
-    for _, first, after in sorted(windows, key=lambda w: w[1]):
-        if first <= max(back, end_s + 1.0) and after >= start_s:
-            back = max(back, after)
-    return back - end_s
+    """From the end of the fault (s) to the first tick back on the gait (sap_leg.core.metrics.recovery_end_s
+    over metrics.json's ``fault_windows``; 0 when no recovery step was needed)."""
+    from sap_leg.core.metrics import recovery_end_s
+
+    return recovery_end_s([(kind, first, after) for kind, first, after in windows], start_s, end_s) - end_s
 
 
 def run_case(case: Case, work: Path, env: dict[str, str]) -> dict[str, Any]:

@@ -40,17 +40,19 @@ FAULT_COLOURS = {"safe_state": "tab:red", "recovery": "tab:orange"}
 """How the fault windows are marked: the plant in its safe state (zero current), a recovery step."""
 
 
-def _shade(ax: plt.Axes, trace: dict[str, np.ndarray], *, contact: bool = True) -> None:
+def _shade(
+    ax: plt.Axes, trace: dict[str, np.ndarray], windows: list[tuple[str, float, float]], *, contact: bool = True
+) -> None:
     """Grey planned contacts, and the run's fault windows (sap_leg.core.metrics.fault_windows)."""
     if contact:
         _shade_contact_phases(ax, trace)
-    for kind, start, end in fault_windows(trace):
+    for kind, start, end in windows:
         ax.axvspan(start, end, color=FAULT_COLOURS[kind], alpha=0.18, zorder=0, lw=0)
 
 
-def _time_label(trace: dict[str, np.ndarray], text: str) -> str:
+def _time_label(windows: list[tuple[str, float, float]], text: str) -> str:
     """The time axis' label, with the fault windows' colours when there are any."""
-    if fault_windows(trace):
+    if windows:
         text += "; red: safe state (zero current), orange: recovery step"
     return text
 
@@ -65,6 +67,7 @@ def write_figures(trace: dict[str, np.ndarray], out_dir: Path, *, title: str, tr
         truth: {"theta": [I1, m1, I2, m2], "K_e_eff": N/m, "y_e": m, "current_limit_A": A}.
     """
     t = trace["t"]
+    windows = fault_windows(trace)
     paths = []
 
     def save(fig: plt.Figure, name: str) -> None:
@@ -77,33 +80,33 @@ def write_figures(trace: dict[str, np.ndarray], out_dir: Path, *, title: str, tr
 
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for j, (ax, label) in enumerate(zip(axes, ("x", "y"))):
-        _shade(ax, trace)
+        _shade(ax, trace, windows)
         ax.plot(t, trace["x_d"][:, j], "k--", lw=1, label=f"{label}_d")
         ax.plot(t, trace["x"][:, j], lw=1.2, label=label)
         ax.set_ylabel(f"{label} (m)")
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel(_time_label(trace, "t (s); grey: planned contact"))
+    axes[-1].set_xlabel(_time_label(windows, "t (s); grey: planned contact"))
     save(fig, "position")
 
     fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     for j, (ax, label) in enumerate(zip(axes, ("F_ex", "F_ey"))):
-        _shade(ax, trace)
+        _shade(ax, trace, windows)
         ax.plot(t, trace["F_d"][:, j], "k--", lw=1, label=label.replace("e", "d", 1))
         ax.plot(t, trace["F_e"][:, j], lw=1.0, label=f"{label} (tared)")
         ax.set_ylabel(f"{label} (N)")
         ax.legend(loc="upper right", fontsize=8)
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel(_time_label(trace, "t (s)"))
+    axes[-1].set_xlabel(_time_label(windows, "t (s)"))
     save(fig, "force")
 
     fig, ax = plt.subplots(figsize=(9, 3))
-    _shade(ax, trace)
+    _shade(ax, trace, windows)
     ax.fill_between(t, 0, trace["contact"].astype(float), step="post", alpha=0.3, label="in contact")
     ax.plot(t, trace["slip"].astype(float), "r", lw=0.8, drawstyle="steps-post", label="slip")
     ax.set_ylim(-0.05, 1.15)
     ax.set_yticks([0, 1])
-    ax.set_xlabel(_time_label(trace, "t (s)"))
+    ax.set_xlabel(_time_label(windows, "t (s)"))
     ax.set_ylabel("flag (1 = yes)")
     ax.legend(loc="upper right", fontsize=8)
     save(fig, "slip")
@@ -118,9 +121,9 @@ def write_figures(trace: dict[str, np.ndarray], out_dir: Path, *, title: str, tr
         axes[1].axhline(sign * 1e3 * limit, color="r", lw=0.8, ls=":")
     axes[0].set_ylabel("torque (N m)")
     axes[1].set_ylabel("current (mA); red: limit")
-    axes[1].set_xlabel(_time_label(trace, "t (s)"))
+    axes[1].set_xlabel(_time_label(windows, "t (s)"))
     for ax in axes:
-        _shade(ax, trace, contact=False)
+        _shade(ax, trace, windows, contact=False)
         ax.legend(loc="upper right", fontsize=8, ncol=2)
         ax.grid(alpha=0.3)
     save(fig, "actuators")
@@ -136,9 +139,9 @@ def write_figures(trace: dict[str, np.ndarray], out_dir: Path, *, title: str, tr
         axes[1].axhline(theta[j], color=line.get_color(), ls=":", lw=0.8, label=f"{names[j]} true")
     axes[0].set_ylabel("mass (kg)")
     axes[1].set_ylabel("inertia (kg m^2)")
-    axes[1].set_xlabel(_time_label(trace, "t (s)"))
+    axes[1].set_xlabel(_time_label(windows, "t (s)"))
     for ax in axes:
-        _shade(ax, trace, contact=False)
+        _shade(ax, trace, windows, contact=False)
         ax.legend(loc="lower right", fontsize=8, ncol=2)
         ax.grid(alpha=0.3)
     save(fig, "robot_parameters")
@@ -150,9 +153,9 @@ def write_figures(trace: dict[str, np.ndarray], out_dir: Path, *, title: str, tr
     axes[1].axhline(float(truth["y_e"]), color="k", ls=":", lw=0.8, label="y_e true")  # type: ignore[arg-type]
     axes[0].set_ylabel("stiffness (N/m)")
     axes[1].set_ylabel("ground height (m)")
-    axes[1].set_xlabel(_time_label(trace, "t (s)"))
+    axes[1].set_xlabel(_time_label(windows, "t (s)"))
     for ax in axes:
-        _shade(ax, trace, contact=False)
+        _shade(ax, trace, windows, contact=False)
         ax.legend(loc="lower right", fontsize=8)
         ax.grid(alpha=0.3)
     save(fig, "ground_parameters")

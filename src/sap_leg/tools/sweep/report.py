@@ -27,14 +27,13 @@ BINS = 6
 
 
 def _varied(frame: Any) -> list[str]:
-    """The scenario keys (block.key columns) that take more than one value."""
+    """The scenario keys (block.key and faults.N.key columns) that take more than one value."""
+    from sap_leg.core.config import Scenario
+
     keys = [
         c
         for c in frame.columns
-        if "." in c
-        and not c.startswith("theta_hat_final")
-        and c.split(".")[0]
-        in ("plant", "controller", "coordinator", "valve_loop", "schedule", "graph", "safety", "faults")
+        if "." in c and not c.startswith("theta_hat_final") and c.split(".")[0] in Scenario.SCENARIO_KEYS
     ]
     return [k for k in keys if frame[k].nunique() > 1]
 
