@@ -106,10 +106,10 @@ def _or_nan(value: float | None) -> float:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from sap_leg.core.config import ConfigError, load_scenario
+    from sap_leg.core.config import ConfigError, load_scenario, with_settings
 
     try:
-        scenario = load_scenario(args.scenario)
+        scenario = with_settings(load_scenario(args.scenario), args.set)
     except ConfigError as exc:
         print(f"sapleg simulate: error: {exc}", file=sys.stderr)
         return 2
@@ -125,7 +125,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         scenario,
         duration_s=args.duration,
         wall_s=result.wall_s,
-        title=f"{scenario.name} (reference run)",
+        title=f"{scenario.name} (reference run{''.join(', ' + item for item in args.set)})",
     )
     print(
         f"{scenario.name}: {args.duration:g} s simulated in {result.wall_s:.3f} s wall "
@@ -570,6 +570,17 @@ def _cmd_bag_info(args: argparse.Namespace) -> int:
         return 2
 
 
+def _add_set(parser: argparse.ArgumentParser) -> None:
+    """``--set BLOCK.KEY=VALUE`` (repeatable): a scenario value changed, validated as the YAML is."""
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="BLOCK.KEY=VALUE",
+        help="change a scenario value (VALUE as YAML; repeatable), e.g. controller.gamma_mass=4.0",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every sub-command."""
     from sap_leg.core.schedule import BLOCKS
@@ -587,6 +598,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--scenario", required=True, help="a name in config/scenarios/ or a path to a scenario YAML")
     sim.add_argument("--duration", type=_duration, default=8.0, help="simulated time in s (default 8)")
     sim.add_argument("--out", help="output directory (default out/simulate/NAME/)")
+    _add_set(sim)
     sim.set_defaults(func=_cmd_simulate)
     par = sub.add_parser("params", help="write the nodes' ROS 2 params files for a scenario")
     par.add_argument("--scenario", required=True, help="a name in config/scenarios/ or a path to a scenario YAML")
@@ -687,13 +699,7 @@ def build_parser() -> argparse.ArgumentParser:
     rpl.add_argument("--node", required=True, choices=BLOCKS)
     rpl.add_argument("--out", help="output directory (default out/replay/BAG-NODE/)")
     rpl.add_argument("--scenario", help="scenario of the node's parameters (default: the one the recorder stored)")
-    rpl.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="BLOCK.KEY=VALUE",
-        help="change a parameter (VALUE as YAML), e.g. controller.gamma_mass=4.0",
-    )
+    _add_set(rpl)
     rpl.add_argument(
         "--tolerance", type=float, default=0.0, help="largest |difference| that agrees (default 0: exactly)"
     )

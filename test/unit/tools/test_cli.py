@@ -153,3 +153,69 @@ def test_a_program_takes_its_own_options_first(program: str) -> None:
     does not take an option that comes first, so the program's own parser gets the arguments."""
     result = sapleg(program, "--help")
     assert result.returncode == 0 and result.stdout.startswith(f"usage: sapleg {program} ")
+
+
+def _command_paths() -> list[list[str]]:
+    """Every command and sub-command of ``sapleg`` (the parser's tree, the programs, the benchmarks)."""
+    import argparse
+
+    from sap_leg.tools.cli import BENCHMARKS, build_parser
+
+    def walk(parser: argparse.ArgumentParser, prefix: list[str]) -> list[list[str]]:
+        out = []
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for name, child in action.choices.items():
+                    out += [[*prefix, name], *walk(child, [*prefix, name])]
+        return out
+
+    return walk(build_parser(), []) + [["bench", name] for name in BENCHMARKS]
+
+
+@pytest.mark.parametrize("path", _command_paths(), ids=" ".join)
+def test_every_command_answers_help_with_its_usage(path: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    from sap_leg.tools.cli import main
+
+    with pytest.raises(SystemExit) as stop:
+        main([*path, "--help"])
+    out = capsys.readouterr()
+    assert stop.value.code == 0, out.err
+    assert out.out.startswith("usage: sapleg " + " ".join(path)), out.out[:200]
+
+
+def test_simulate_set_changes_the_scenario_as_the_yaml_would(tmp_path: Path) -> None:
+    """``simulate --set`` gives the trace of a scenario file holding the same value."""
+    import yaml
+
+    from sap_leg.resources import config_dir
+
+    body = yaml.safe_load((config_dir() / "scenarios" / "stage12.yaml").read_text())
+    body.setdefault("controller", {})["gamma_mass"] = 4.0
+    variant = tmp_path / "stage12.yaml"
+    variant.write_text(yaml.safe_dump(body))
+    by_set = sapleg(
+        "simulate", "--scenario", "stage12", "--duration", "1.5", "--set", "controller.gamma_mass=4.0",
+        "--out", str(tmp_path / "set"),
+    )
+    by_file = sapleg("simulate", "--scenario", str(variant), "--duration", "1.5", "--out", str(tmp_path / "file"))
+    plain = sapleg("simulate", "--scenario", "stage12", "--duration", "1.5", "--out", str(tmp_path / "plain"))
+    assert by_set.returncode == by_file.returncode == plain.returncode == 0, by_set.stderr + by_file.stderr
+    a, b, c = (np.load(tmp_path / d / "trace.npz") for d in ("set", "file", "plain"))
+    assert np.array_equal(a["theta_hat"], b["theta_hat"]) and np.array_equal(a["q"], b["q"])
+    assert not np.array_equal(a["theta_hat"], c["theta_hat"])  # the setting took effect
+
+
+@pytest.mark.parametrize(
+    ("setting", "words"),
+    [
+        ("controller.gamma_mass=-1.0", ["gamma_mass", "-1.0", "[0, 1000]"]),
+        ("controller.nosuch=1.0", ["unknown key 'controller.nosuch'"]),
+        ("gamma_mass=1.0", ["expected block.key=VALUE"]),
+    ],
+)
+def test_simulate_bad_set_exits_2_with_one_line(setting: str, words: list[str], tmp_path: Path) -> None:
+    result = sapleg("simulate", "--scenario", "stage12", "--set", setting, "--out", str(tmp_path))
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and all(w in lines[0] for w in words), lines
+    assert not (tmp_path / "metrics.json").exists()

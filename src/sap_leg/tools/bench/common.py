@@ -11,7 +11,18 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["graph_env", "launch_graph_command", "read_topic", "start_graph"]
+__all__ = ["cpu_s", "graph_env", "launch_graph_command", "read_topic", "start_graph"]
+
+TCK = os.sysconf("SC_CLK_TCK")
+
+
+def cpu_s(pid: int) -> float | None:
+    """CPU time (user + system, s) process ``pid`` has used so far (/proc), or None when it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / TCK
 
 
 def launch_graph_command(

@@ -1,6 +1,7 @@
 """The messaging floor of the graph: its processes, topics, message sizes, QoS and wake-up pattern with no
-work in them (``sapleg bench floor ROLE SECONDS``; sap_leg.tools.bench.graph runs all
-five and reads their CPU from /proc).
+work in them. ``sapleg bench floor [--seconds S] [--domain N]`` runs all five roles, each as its own
+process (``--role ROLE``, the helper's entry), and prints the steady CPU of each from /proc
+(sap_leg.tools.bench.graph prints the same figure beside the graph's).
 
 - plant: sleeps to absolute 1 kHz deadlines, takes what valve_currents holds, publishes joint_states,
   foot_wrench, actuator_state, contact (pre-serialized bytes, only the stamp rewritten);
@@ -15,7 +16,9 @@ the first line of the graph's own code runs.
 
 from __future__ import annotations
 
+import argparse
 import struct
+import subprocess
 import sys
 import time
 from typing import Any
@@ -91,15 +94,76 @@ def _tick(data: bytes) -> int:
     return sec * 1000 + nanosec // 1_000_000
 
 
+def measure(domain: int, seconds: float = 10.0) -> dict[str, float]:
+    """Steady CPU (cores) of the five roles, each its own process on ``domain``, between 2.5 s after
+    they matched and 1.5 s before they stop."""
+    from sap_leg.resources import checkout_root
+    from sap_leg.tools.bench.common import cpu_s, graph_env
+
+    # the graph's transport (scripts/discovery.sh for LOCALHOST): UDP on 127.0.0.1, no shared memory
+    env = graph_env(
+        domain,
+        {
+            "FASTRTPS_DEFAULT_PROFILES_FILE": str(checkout_root() / "config" / "fastdds_loopback.xml"),
+            "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT",
+        },
+    )
+    procs = {
+        role: subprocess.Popen(
+            [sys.executable, "-m", "sap_leg.tools.bench.floor", "--role", role, "--seconds", str(seconds)],
+            env=env,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for role in ROLES
+    }
+    try:
+        for proc in procs.values():
+            assert proc.stdout is not None
+            proc.stdout.readline()  # "[role] matched"
+        time.sleep(2.5)
+        first, t0 = {r: cpu_s(p.pid) for r, p in procs.items()}, time.monotonic()
+        time.sleep(seconds - 4.0)
+        last, t1 = {r: cpu_s(p.pid) for r, p in procs.items()}, time.monotonic()
+    finally:
+        for proc in procs.values():
+            proc.wait(timeout=seconds + 30)
+    return {r: (b - a) / (t1 - t0) for r in ROLES if (a := first[r]) is not None and (b := last[r]) is not None}
+
+
+def _seconds(text: str) -> float:
+    value = float(text)
+    if not value >= 5.0:
+        raise argparse.ArgumentTypeError(f"{text} is not allowed; expected a number of seconds >= 5")
+    return value
+
+
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
-    """Run one role for SECONDS after its peers are matched."""
+    """``sapleg bench floor``: the five roles' CPU; with ``--role``, run that one role (the helper)."""
+    parser = argparse.ArgumentParser(prog=prog or "sapleg bench floor", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--seconds", type=_seconds, default=10.0, help="how long each role runs (s, >= 5; default 10)")
+    parser.add_argument("--domain", type=int, default=78, help="ROS_DOMAIN_ID of the measurement (default 78)")
+    parser.add_argument(
+        "--role", choices=ROLES, help="run only this role until --seconds after its peers matched (the helper process)"
+    )
+    args = parser.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.role is None:
+        cores = measure(args.domain, args.seconds)
+        print(
+            f"floor: the graph's messages and wake-ups with no work, one process per role: {sum(cores.values()):.2f} "
+            "cores (" + ", ".join(f"{role} {c:.2f}" for role, c in cores.items()) + ")"
+        )
+        return 0
+    return _run_role(args.role, args.seconds)
+
+
+def _run_role(role: str, seconds: float) -> int:
+    """Run one role for ``seconds`` after its peers are matched."""
     import rclpy
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
     from sap_leg.nodes.topics import qos_for
 
-    args = sys.argv[1:] if argv is None else argv
-    role, seconds = args[0], float(args[1])
     rclpy.init()
     node = rclpy.create_node(role, namespace="/sap/leg")
     types = _types()
@@ -154,3 +218,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     node.destroy_node()
     rclpy.shutdown()
     return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -42,12 +42,11 @@ import numpy as np
 from sap_leg.resources import checkout_root
 from sap_leg.core.config import load_scenario
 from sap_leg.core.wiring import topic
-from sap_leg.tools.bench.common import graph_env, launch_graph_command
+from sap_leg.tools.bench.common import cpu_s as _cpu_s, graph_env, launch_graph_command
 
 __all__ = ["graph_env", "main"]
 
 ROOT = checkout_root()
-TCK = os.sysconf("SC_CLK_TCK")
 PING_PONG = r"""
 import sys, time, rclpy
 from rclpy.experimental import EventsExecutor
@@ -91,14 +90,6 @@ class Variant:
     root: Path
     args: list[str] = field(default_factory=list)
     pythonpath: str | None = None
-
-
-def _cpu_s(pid: int) -> float | None:
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return None
-    return (int(fields[11]) + int(fields[12])) / TCK
 
 
 def _launch(
@@ -215,41 +206,6 @@ def _ping_pong(domain: int, n: int = 5000) -> tuple[float, float]:
         echo.wait()
     _, p50, p99 = out.stdout.split()
     return float(p50), float(p99)
-
-
-def _floor(domain: int, seconds: float = 10.0) -> dict[str, float]:
-    """Steady CPU (cores) of the messaging floor's five processes (sap_leg.tools.bench.floor)."""
-    from sap_leg.tools.bench.floor import ROLES
-
-    # the graph's transport (scripts/discovery.sh for LOCALHOST): UDP on 127.0.0.1, no shared memory
-    env = graph_env(
-        domain,
-        {
-            "FASTRTPS_DEFAULT_PROFILES_FILE": str(ROOT / "config" / "fastdds_loopback.xml"),
-            "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT",
-        },
-    )
-    procs = {
-        role: subprocess.Popen(
-            [sys.executable, "-m", "sap_leg.tools.cli", "bench", "floor", role, str(seconds)],
-            env=env,
-            stdout=subprocess.PIPE,
-            text=True,
-        )
-        for role in ROLES
-    }
-    try:
-        for proc in procs.values():
-            assert proc.stdout is not None
-            proc.stdout.readline()  # "[role] matched"
-        time.sleep(2.5)
-        first, t0 = {r: _cpu_s(p.pid) for r, p in procs.items()}, time.monotonic()
-        time.sleep(seconds - 4.0)
-        last, t1 = {r: _cpu_s(p.pid) for r, p in procs.items()}, time.monotonic()
-    finally:
-        for proc in procs.values():
-            proc.wait(timeout=seconds + 30)
-    return {r: (b - a) / (t1 - t0) for r in ROLES if (a := first[r]) is not None and (b := last[r]) is not None}
 
 
 def _tools_beside(args: argparse.Namespace, work: Path) -> dict[str, Any]:
@@ -484,7 +440,9 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                     capture_output=True,
                 )
         p50, p99 = _ping_pong(args.domain)
-        floor = _floor(args.domain)
+        from sap_leg.tools.bench.floor import measure as floor_of
+
+        floor = floor_of(args.domain)
         print(
             "\nfloor: bare rclpy 1 kHz ping-pong between two processes (EventsExecutor): round trip p50 "
             f"{p50:.3f} ms, p99 {p99:.3f} ms"
