@@ -143,6 +143,23 @@ def test_topic_echo_times_out_on_a_silent_topic(live_graph) -> None:
     assert result.returncode == 1 and "no publisher on /no/such/topic within 1 s" in result.stderr
 
 
+def test_bag_record_duration_records_that_many_seconds_of_data(live_graph, tmp_path: Path) -> None:
+    """``bag record -a --duration 4`` beside the realtime graph: 4.0 +- 0.1 s of data by receive time
+    (the closing drain used to go on writing while the graph published: 6.45 s), every topic in it."""
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "four"
+    result = sapleg(live_graph["env"], "bag", "record", "-a", "--duration", "4", "-o", str(bag))
+    assert result.returncode == 0, result.stderr
+    with Reader(bag) as reader:
+        times = np.array([t for _, t, _ in reader.messages()], dtype=np.int64)
+        topics = {c.topic for c in reader.connections}
+    span_s = (times.max() - times.min()) / 1e9
+    assert 3.9 <= span_s <= 4.0, span_s
+    assert set(REALTIME_TOPICS) <= topics
+    assert "received after the stop were not written" in result.stdout  # the graph went on publishing
+
+
 def test_recorded_mcap_decodes_with_the_independent_readers(tmp_path: Path) -> None:
     """Every message of a recorded bag, custom types included, decodes with mcap-ros2-support to the
     same values rosbags reads."""

@@ -617,7 +617,12 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("-e", "--regex", help="record topics matching this regular expression")
     rec.add_argument("-x", "--exclude", help="leave out topics matching this regular expression")
     rec.add_argument("-s", "--storage", choices=("mcap", "sqlite3"), default="mcap")
-    rec.add_argument("--duration", type=_duration, help="stop after this many seconds (wall)")
+    rec.add_argument(
+        "--duration",
+        type=_duration,
+        help="record S seconds of data: from the first message received, by receive time (nothing received: stop "
+        "after S s)",
+    )
     rec.add_argument(
         "-d", "--max-bag-duration", dest="split", type=_duration, help="start a new storage file every SPLIT_S seconds"
     )

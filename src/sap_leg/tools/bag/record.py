@@ -1,6 +1,9 @@
 """``sapleg bag record``: record topics of a live ROS 2 graph into a rosbag2 directory (MCAP by default,
 split into several storage files with ``-d``).
 
+``--duration S`` writes what was received in S seconds from the first message; on any stop, what the
+middleware received before it is still written and what it received after is not.
+
 Messages are taken as serialized bytes (raw subscriptions, drained every DRAIN_PERIOD_S without an
 executor) and written straight into a rosbags Writer with the middleware's receive time as log time;
 each topic is subscribed with the reliability and durability its publishers offer, and topics that
@@ -222,9 +225,14 @@ def record(options: RecordOptions) -> int:
     skipped: set[str] = set()
     held: list[tuple[int, str, bytes]] = []
     stop = {"flag": False}
+    first: dict[str, int | None] = {"ns": None}
+    """Receive time (ns) of the first message written."""
+
+    stop_ns = {"at": None}
 
     def on_signal(signum: int, _frame: Any) -> None:
         stop["flag"] = True
+        stop_ns["at"] = time.time_ns()  # what was received before the signal is written, nothing after
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
@@ -256,6 +264,8 @@ def record(options: RecordOptions) -> int:
                 held.append((taken[1]["received_timestamp"], topic, taken[0]))
         held.sort(key=lambda item: item[0])
         n = len(held) if cutoff_ns is None else bisect.bisect_right(held, cutoff_ns, key=lambda item: item[0])
+        if n and first["ns"] is None:
+            first["ns"] = held[0][0]
         for received_ns, topic, data in held[:n]:
             writer.write(topic, received_ns, data)
             counts[topic] += 1
@@ -264,6 +274,13 @@ def record(options: RecordOptions) -> int:
                 stamps[topic].append(sec * 1_000_000_000 + nanosec)
         del held[:n]
         return n
+
+    margin_ns = int(ORDER_MARGIN_S * 1e9)
+    span_ns = None if options.duration_s is None else int(round(options.duration_s * 1e9))
+
+    def end_ns() -> int | None:
+        """--duration: the receive time after which nothing is written (first message + S), or None."""
+        return None if span_ns is None or first["ns"] is None else first["ns"] + span_ns
 
     started = time.monotonic()
     next_discovery = started
@@ -274,26 +291,36 @@ def record(options: RecordOptions) -> int:
             if now >= next_discovery:
                 subscribe_new()
                 next_discovery = now + DISCOVERY_PERIOD_S
-            drain(time.time_ns() - int(ORDER_MARGIN_S * 1e9))
+            end = end_ns()
+            cutoff = time.time_ns() - margin_ns
+            drain(cutoff if end is None else min(cutoff, end))
             if time.monotonic() - writer.flushed >= writer.flush_period_s:
                 writer.flush()
-            if options.duration_s is not None and time.monotonic() - started >= options.duration_s:
+            end = end_ns()
+            if end is not None and time.time_ns() - margin_ns >= end:
                 break
+            if span_ns is not None and first["ns"] is None and time.monotonic() - started >= options.duration_s:
+                break  # nothing received in S seconds
             time.sleep(DRAIN_PERIOD_S)
-        # drain: write what DDS has already delivered before closing (bounded)
+        # the stop: --duration's end, or the signal's time; what the middleware received before it is still
+        # written (bounded), what it received after is not
+        last_ns = end_ns() or stop_ns["at"] or time.time_ns()
         deadline = time.monotonic() + DRAIN_MAX_S
         quiet_since = time.monotonic()
         while time.monotonic() < deadline and time.monotonic() - quiet_since < DRAIN_QUIET_S:
-            if drain(time.time_ns() - int(ORDER_MARGIN_S * 1e9)):
+            if drain(min(time.time_ns() - margin_ns, last_ns)):
                 quiet_since = time.monotonic()
             time.sleep(DRAIN_PERIOD_S)
-        drain(None)
+        drain(last_ns)
+        after = len(held)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
         writer.close()
     total = sum(counts.values())
     print(f"[record] closed {options.output}: {total} messages on {len(counts)} topics", flush=True)
+    if after:
+        print(f"[record] {after} messages received after the stop were not written", flush=True)
     for topic in sorted(counts):
         gaps = stamp_gaps(stamps.get(topic, []))
         note = f" ({gaps} missing by their stamps: lost, or never published)" if gaps else ""
