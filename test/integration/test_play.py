@@ -51,6 +51,29 @@ while len(got) < n:
 print("\n".join(got), flush=True)
 """
 
+LISTENER_OF = r"""
+import importlib, sys, rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+topic, type_name, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+package, _, name = type_name.split("/")
+cls = getattr(importlib.import_module(package + ".msg"), name)
+rclpy.init()
+node = rclpy.create_node("listener")
+got = []
+def on(m):
+    got.append(f"{m.header.stamp.sec}.{m.header.stamp.nanosec:09d}" if hasattr(m, "header") else m.data)
+node.create_subscription(cls, topic, on, QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE))
+print("listening", flush=True)
+import select
+while len(got) < n:  # until every message came, or the test closed stdin (the player acked and exited)
+    rclpy.spin_once(node, timeout_sec=0.1)
+    if select.select([sys.stdin], [], [], 0)[0] and sys.stdin.read() == "":
+        for _ in range(n - len(got)):  # what the player's acked sends left in the reader
+            rclpy.spin_once(node, timeout_sec=0.05)
+        break
+print("\n".join(got), flush=True)
+"""
+
 SIM_TIME = r"""
 import rclpy
 from rclpy.parameter import Parameter
@@ -64,6 +87,14 @@ print("now", node.get_clock().now().nanoseconds, flush=True)
 
 def _env(domain: int) -> dict[str, str]:
     return graph_env(domain)
+
+
+def _on_graph_profile(env: dict[str, str]) -> dict[str, str]:
+    """``env`` for a listener on the graph's discovery profile (as scripts/discovery.sh runs a node): it
+    announces itself every second, so the player's 1.5 s wait has discovered it (Fast DDS's default
+    profile announces every 3 s: bag play's --wait-for-matching-timeout says so)."""
+    profile = str(ROOT / "config" / "fastdds_loopback.xml")
+    return {**env, "FASTRTPS_DEFAULT_PROFILES_FILE": profile, "ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +167,8 @@ def test_a_bag_that_holds_clock_plays_its_recorded_clock_not_one_of_its_own(lock
 
 def test_a_bag_of_a_plain_rclpy_talker_plays_every_message_to_a_plain_listener(tmp_path: Path) -> None:
     """std_msgs/String, recorded into sqlite3 by our recorder from a plain rclpy talker, played back
-    to a plain rclpy listener: every message, in order, with its text."""
+    to a plain rclpy listener started first: every message, in order, with its text (the player waits
+    until its publisher has matched the listener; rosbag2's way lost the first ~70 ms)."""
     n = 300
     env = _env(fresh_domain())
     bag = tmp_path / "chatter"
@@ -149,11 +181,11 @@ def test_a_bag_of_a_plain_rclpy_talker_plays_every_message_to_a_plain_listener(t
         rec_out, rec_err = recorder.communicate(timeout=30)
     assert recorder.returncode == 0, rec_err
     assert f"/chatter: {n}" in rec_out
-    with background([PY, "-c", LISTENER, str(n)], env) as listener:
+    with background([PY, "-c", LISTENER, str(n)], _on_graph_profile(env)) as listener:
         assert listener.stdout is not None
         assert listener.stdout.readline().strip() == "listening"
         played = subprocess.run(
-            [SAPLEG, "bag", "play", str(bag), "--wait-for-subscribers"],
+            [SAPLEG, "bag", "play", str(bag)],  # no --wait-for-subscribers: the player waits for the matching
             capture_output=True,
             text=True,
             env=env,
@@ -164,6 +196,97 @@ def test_a_bag_of_a_plain_rclpy_talker_plays_every_message_to_a_plain_listener(t
     assert played.returncode == 0, played.stderr
     assert f"played {n} messages on 1 topics" in played.stdout
     assert out.split("\n")[:n] == [f"hello {i}" for i in range(n)]
+
+
+def _play_to_a_listener_started_first(bag: Path, topic: str, type_name: str, expected: list[str], *args: str) -> str:
+    """Start a plain rclpy listener of ``topic``, then ``bag play`` (``args``) once it listens; the
+    listener's messages (stamps, or the text of a String) in order, and the player's stderr."""
+    env = _env(fresh_domain())
+    with background(
+        [PY, "-c", LISTENER_OF, topic, type_name, str(len(expected))], _on_graph_profile(env), stdin=subprocess.PIPE
+    ) as listener:
+        assert listener.stdout is not None
+        assert listener.stdout.readline().strip() == "listening"
+        played = subprocess.run(
+            [SAPLEG, "bag", "play", str(bag), "--topics", topic, *args],
+            capture_output=True, text=True, env=env, timeout=120, check=False,
+        )
+        assert played.returncode == 0, played.stderr
+        out, _ = listener.communicate(timeout=60)  # closes its stdin: it stops once the reader is empty
+    got = out.split("\n")[: len(expected)]
+    assert got == expected, f"{len(got)} of {len(expected)} received, first {got[:1]}; player: {played.stderr[-400:]}"
+    return played.stderr
+
+
+def test_our_mcap_recording_plays_every_message_to_a_listener_started_first(lockstep_run: GraphRun) -> None:
+    """The graph's own recording (MCAP): every /sap/leg/reference message of 8 s, played at 4x, reaches
+    a listener that was there before the player, stamp for stamp."""
+    from bagread import stamps_ns, topic_messages
+
+    topic = "/sap/leg/reference"
+    assert lockstep_run.bag is not None
+    stamps = stamps_ns(topic_messages(lockstep_run.bag, topic))
+    assert len(stamps) == 2667
+    expected = [f"{s // 1_000_000_000}.{s % 1_000_000_000:09d}" for s in stamps]
+    err = _play_to_a_listener_started_first(lockstep_run.bag, topic, "sap_leg_interfaces/msg/Reference", expected, "-r", "4")
+    assert "still unmatched" not in err
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_a_foreign_bag_plays_every_message_to_a_listener_started_first(tmp_path: Path, storage: str) -> None:
+    """A bag no tool of ours wrote (the rosbags writer, std_msgs/String at 1 kHz, no QoS offers in its
+    metadata), in MCAP and in sqlite3: every message, in order."""
+    from rclpy.serialization import serialize_message
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    from std_msgs.msg import String
+
+    n = 400
+    bag = tmp_path / f"foreign-{storage}"
+    writer = Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3)
+    writer.open()
+    connection = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=get_typestore(Stores.ROS2_JAZZY))
+    for i in range(n):
+        writer.write(connection, 1_700_000_000_000_000_000 + i * 1_000_000, serialize_message(String(data=f"m{i}")))
+    writer.close()
+    _play_to_a_listener_started_first(bag, "/chatter", "std_msgs/msg/String", [f"m{i}" for i in range(n)])
+
+
+def test_no_wait_for_matching_and_the_bound_are_options_of_bag_play(tmp_path: Path) -> None:
+    """A subscription that can never match (a reliable reader, the topic played best effort): the player
+    says after the bound which topic stayed unmatched and plays on; with --no-wait-for-matching it does
+    not wait and says nothing."""
+    from rclpy.serialization import serialize_message
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    from std_msgs.msg import String
+
+    bag = tmp_path / "few"
+    writer = Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    connection = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=get_typestore(Stores.ROS2_JAZZY))
+    for i in range(5):
+        writer.write(connection, 1_700_000_000_000_000_000 + i * 1_000_000, serialize_message(String(data=f"m{i}")))
+    writer.close()
+    overrides = tmp_path / "qos.yaml"
+    overrides.write_text("/chatter: {reliability: best_effort, depth: 10}\n")
+    env = _env(fresh_domain())
+    listener_cmd = [PY, "-c", LISTENER_OF, "/chatter", "std_msgs/msg/String", "5"]
+    with background(listener_cmd, _on_graph_profile(env), stdin=subprocess.PIPE) as listener:
+        assert listener.stdout is not None
+        assert listener.stdout.readline().strip() == "listening"
+        runs = [
+            subprocess.run(
+                [SAPLEG, "bag", "play", str(bag), "--qos-profile-overrides-path", str(overrides), *extra],
+                capture_output=True, text=True, env=env, timeout=120, check=False,
+            )
+            for extra in (["--wait-for-matching-timeout", "3"], ["--no-wait-for-matching"])
+        ]
+        listener.kill()
+    bounded, at_once = runs
+    assert bounded.returncode == 0 and at_once.returncode == 0, bounded.stderr + at_once.stderr
+    assert "after 3 s still unmatched (matched of the graph's subscriptions): /chatter (0 of 1)" in bounded.stderr
+    assert "unmatched" not in at_once.stderr
 
 
 if __name__ == "__main__":

@@ -282,6 +282,7 @@ def _cmd_bag_play(args: argparse.Namespace) -> int:
                     if args.qos_profile_overrides_path
                     else None,
                     wait_for_subscribers=args.wait_for_subscribers,
+                    wait_for_matching_s=0.0 if args.no_wait_for_matching else args.wait_for_matching_timeout,
                     delay_s=args.delay,
                     start_paused=args.start_paused,
                 )
@@ -665,6 +666,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ply.add_argument(
         "--wait-for-subscribers", action="store_true", help="start once every topic played has a subscriber"
+    )
+    matching = ply.add_mutually_exclusive_group()
+    matching.add_argument(
+        "--wait-for-matching-timeout",
+        type=_positive("matching timeout"),
+        default=2.0,
+        metavar="S",
+        help="before the first message, wait up to S s (default 2) until every subscription already in the graph "
+        "on a played topic is matched",
+    )
+    matching.add_argument(
+        "--no-wait-for-matching",
+        action="store_true",
+        help="publish at once, as ros2 bag play does (a listener started first misses the first messages)",
     )
     ply.add_argument(
         "--delay",

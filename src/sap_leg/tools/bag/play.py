@@ -8,6 +8,13 @@ it per topic). ``--clock HZ`` publishes /clock with the bag's time at HZ, unless
 then the recorded clock plays and none is made (never both). Pause, resume and step: the space bar and
 ``s`` on a terminal, or the player node's std_srvs/Trigger services ``~/pause``, ``~/resume``,
 ``~/toggle_paused``, ``~/play_next`` (``/sapleg_player/...``). Ctrl-C stops cleanly (exit 130).
+
+Before its first message the player waits (bounded: ``--wait-for-matching-timeout``, default 2 s) until
+each played topic's publisher has matched every subscription the graph lists on it, so that a listener
+started first gets every message (rosbag2 publishes at once and loses the first ~70 ms to it here;
+``--no-wait-for-matching`` does that). The graph it waits for is the one discovered DISCOVERY_S after the
+player's node was created (or the bound, if shorter): a participant of the graph announces itself every
+second (the profiles' leaseAnnouncement); this machine's discovery of a listener took 0-1.01 s (24 joins).
 """
 
 from __future__ import annotations
@@ -36,6 +43,15 @@ DEFAULT_DEPTH = 1000
 topic, so that a reliable reader that falls behind for a moment loses nothing. DDS discovery reports no
 depth for a remote writer (0), so the recorded offers rarely carry one."""
 NODE_NAME = "sapleg_player"
+DISCOVERY_S = 1.5
+"""How long after the player's node was created its view of the graph counts as complete (s): a
+participant already there makes itself known at its next announcement, every leaseAnnouncement (1 s in
+config/fastdds*.xml; measured here: 0-1.01 s in 24 joins), and the endpoints' exchange follows. A
+participant on Fast DDS's default profile announces every 3 s: give it --wait-for-matching-timeout 4."""
+MATCHING_SETTLE_S = 0.1
+"""...and no subscription appeared or matched in the last this long (s)."""
+MATCHING_POLL_S = 0.01
+"""How often the player looks at the matches while it waits (s)."""
 
 
 class PlayError(Exception):
@@ -57,6 +73,8 @@ class PlayOptions:
     remap: dict[str, str] = field(default_factory=dict)
     qos_overrides_path: Path | None = None
     wait_for_subscribers: bool = False
+    wait_for_matching_s: float = 2.0
+    """Longest wait for the matching of the graph's subscriptions before the first message (s; 0: none)."""
     delay_s: float = 0.0
     start_paused: bool = False
     progress: bool = True
@@ -321,6 +339,7 @@ def _play(
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     node = rclpy.create_node(NODE_NAME, start_parameter_services=False)
+    created = time.monotonic()
     publishers: dict[str, Any] = {}
     for connection in connections:
         name = options.remap.get(connection.topic, connection.topic)
@@ -379,6 +398,15 @@ def _play(
     total_s = max(0.0, span_ns / 1e9)
     started = time.monotonic()
     try:
+        if options.wait_for_matching_s > 0:
+            unmatched = _wait_for_matching(node, publishers, created, options.wait_for_matching_s, controls)
+            if unmatched:
+                print(
+                    f"[play] after {options.wait_for_matching_s:g} s still unmatched (matched of the graph's "
+                    "subscriptions): " + ", ".join(f"{name} ({m} of {n})" for name, (m, n) in unmatched.items()),
+                    file=out,
+                    flush=True,
+                )
         if options.wait_for_subscribers:
             print(f"[play] waiting for a subscriber on each of {len(publishers)} topics", file=out, flush=True)
             while not controls.stop and not all(p.get_subscription_count() > 0 for p in publishers.values()):
@@ -422,6 +450,30 @@ def _play(
         lateness_s=lateness,
         interrupted=interrupted["flag"],
     )
+
+
+def _wait_for_matching(
+    node: Any, publishers: dict[str, Any], created: float, timeout_s: float, controls: _Controls
+) -> dict[str, tuple[int, int]]:
+    """Wait until each publisher matched every subscription the graph lists on its topic (the graph as
+    discovered DISCOVERY_S after ``created``, unchanged for MATCHING_SETTLE_S), at most ``timeout_s``
+    after ``created``; returns the topics still unmatched: name -> (matched, listed)."""
+    deadline = created + timeout_s
+    last: dict[str, tuple[int, int]] = {}
+    changed = created
+    while True:
+        now = time.monotonic()
+        state = {
+            name: (pub.get_subscription_count(), len(node.get_subscriptions_info_by_topic(name)))
+            for name, pub in publishers.items()
+        }
+        if state != last:
+            last, changed = state, now
+        unmatched = {name: (m, n) for name, (m, n) in state.items() if m < n}
+        settled = now - created >= DISCOVERY_S and now - changed >= MATCHING_SETTLE_S
+        if (settled and not unmatched) or now >= deadline or controls.stop:
+            return unmatched
+        time.sleep(min(MATCHING_POLL_S, max(0.0, deadline - now)))
 
 
 @dataclass
