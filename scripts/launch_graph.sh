@@ -3,6 +3,7 @@
 #   scripts/launch_graph.sh --scenario NAME [--mode lockstep|realtime] --duration S [--record DIR]
 #                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
 #                           [--wait-for-recorders N] [--composed] [--network] [--respawn [DELAY_S]]
+#                           [--params-file FILE]...
 # --mode: lockstep (the default) or realtime. Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
 # prints a summary. A node that dies is reported at once (exit status or signal); the rest are stopped
@@ -17,11 +18,14 @@
 # (default 0.5 s) with the same params files, priority and namespace (log NAME.restartN.log), reported and
 # counted in the summary; the run's exit status stays 0. The plant (the hardware, the clock), the composed
 # graph and the recorder are not respawned: their death ends the run as without the flag.
+# --params-file FILE (repeatable): a ROS 2 params file (`sapleg param dump`'s YAML, sections /NS/NODE or
+# /**) whose values replace the scenario's, validated as a scenario's; --mode, --duration and the
+# recorders of this command line still win.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
-scenario="" mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn=""
+scenario="" mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
@@ -41,6 +45,10 @@ while [ $# -gt 0 ]; do
         [[ "$1" =~ ^[0-9]+([.][0-9]+)?$ ]] || { echo "launch_graph.sh: --respawn takes a delay in seconds >= 0, got '$1'" >&2; exit 2; }
         respawn=$1; shift
       fi;;
+    --params-file)
+      [ -n "${2:-}" ] || usage
+      [ -r "$2" ] || { echo "launch_graph.sh: --params-file $2: no such readable file" >&2; exit 2; }
+      params_files+=(--params-file "$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"); shift 2;;
     -h|--help) usage;;
     *) echo "launch_graph.sh: unknown argument '$1'" >&2; usage;;
   esac
@@ -68,7 +76,7 @@ py="$root/.venv/bin/python"
 mkdir -p "$run_dir/logs"
 recorders=$external_recorders; [ -n "$record" ] && recorders=$((recorders + 1))
 "$root/.venv/bin/sapleg" params --scenario "$scenario" --out-dir "$run_dir/params" --mode "$mode" \
-  --duration "$duration" --expected-recorders "$recorders" > /dev/null || exit 2
+  --duration "$duration" --expected-recorders "$recorders" --namespace "$namespace" "${params_files[@]}" > /dev/null || exit 2
 
 declare -A pid_of name_of restarts
 order=()

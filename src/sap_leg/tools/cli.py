@@ -150,7 +150,8 @@ def _cmd_params(args: argparse.Namespace) -> int:
         overrides["expected_recorders"] = args.expected_recorders
     try:
         scenario = load_scenario(args.scenario)
-        paths = write_params_files(scenario, Path(args.out_dir), overrides)
+        files = [Path(f) for f in args.params_file]
+        paths = write_params_files(scenario, Path(args.out_dir), overrides, files, args.namespace)
     except ConfigError as exc:
         print(f"sapleg params: error: {exc}", file=sys.stderr)
         return 2
@@ -524,7 +525,21 @@ def _cmd_param(args: argparse.Namespace) -> int:
         return param.get(args.node, args.name)
     if args.param_command == "describe":
         return param.describe(args.node, args.name)
+    if args.param_command == "list":
+        return param.list_(args.node)
+    if args.param_command == "dump":
+        return param.dump(args.node, args.output)
+    if args.param_command == "load":
+        return param.load(args.node, args.file)
     return param.set_(args.node, args.name, args.value)
+
+
+def _cmd_node(args: argparse.Namespace) -> int:
+    from sap_leg.tools.ros import node
+
+    if args.node_command == "list":
+        return node.list_nodes()
+    return node.info(args.node)
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
@@ -607,6 +622,15 @@ def build_parser() -> argparse.ArgumentParser:
     par.add_argument("--mode", choices=("lockstep", "realtime"))
     par.add_argument("--duration", type=float, help="graph time after which the plant stops (s); 0: until stopped")
     par.add_argument("--expected-recorders", type=int, help="recorders the plant waits for before the first tick")
+    par.add_argument(
+        "--params-file",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="ROS 2 params file (sapleg param dump's YAML) whose values replace the scenario's (repeatable; the "
+        "run's --mode, --duration and --expected-recorders still win)",
+    )
+    par.add_argument("--namespace", default="/sap/leg", help="the graph's namespace: which sections of the files apply")
     par.set_defaults(func=_cmd_params)
     bag = sub.add_parser("bag", help="rosbag2 recordings").add_subparsers(
         dest="bag_command", required=True, parser_class=_Parser
@@ -787,8 +811,24 @@ def build_parser() -> argparse.ArgumentParser:
     pd = prm.add_parser("describe", help="a parameter's descriptor: type, unit, range, read-only", parents=[ros])
     pd.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
     pd.add_argument("name")
-    for p in (pg, ps, pd):
+    pl = prm.add_parser("list", help="the parameter names of a node", parents=[ros])
+    pl.add_argument("node", help="fully qualified node name, e.g. /sap/leg/controller")
+    pdu = prm.add_parser("dump", help="every parameter of a node, as ros2 param dump's YAML", parents=[ros])
+    pdu.add_argument("node", help="fully qualified node name, e.g. /sap/leg/controller")
+    pdu.add_argument("-o", "--output", metavar="FILE", help="write the YAML here (default: standard output)")
+    plo = prm.add_parser("load", help="set a node's parameters from a param dump file", parents=[ros])
+    plo.add_argument("node", help="fully qualified node name, e.g. /sap/leg/controller")
+    plo.add_argument("file", help="a ros2 param dump YAML file (its NODE or /** section)")
+    for p in (pg, ps, pd, pl, pdu, plo):
         p.set_defaults(func=_cmd_param)
+    nod = sub.add_parser("node", help="ros2 node commands").add_subparsers(
+        dest="node_command", required=True, parser_class=_Parser
+    )
+    nl = nod.add_parser("list", help="the nodes of the graph", parents=[ros])
+    ni = nod.add_parser("info", help="a node's publishers, subscribers, services and actions with types", parents=[ros])
+    ni.add_argument("node", help="fully qualified node name, e.g. /sap/leg/controller")
+    for p in (nl, ni):
+        p.set_defaults(func=_cmd_node)
     rep = sub.add_parser("report", help="several runs side by side in one HTML page")
     rep.add_argument("runs", nargs="+", help="simulate/analyze output directories or bags")
     rep.add_argument("--out", required=True, help="output directory (report.html)")
@@ -869,7 +909,7 @@ def main(argv: list[str] | None = None) -> int:
     if hasattr(args, "network"):
         command = " ".join(
             str(getattr(args, key))
-            for key in ("command", "topic_command", "param_command", "bag_command")
+            for key in ("command", "topic_command", "param_command", "node_command", "bag_command")
             if getattr(args, key, None)
         )
         problem = discovery(f"sapleg {command}", args.network)

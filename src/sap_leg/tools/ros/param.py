@@ -1,12 +1,17 @@
-"""``sapleg param get|set|describe NODE NAME [VALUE]``: the ros2 param commands, over the nodes' parameter
-services (rclpy's AsyncParameterClient), with ros2's wording. A value is read as YAML, as ``ros2 param
-set`` does (``2.0`` a double, ``2`` an integer, ``[1.0, 2.0]`` a double array)."""
+"""``sapleg param get|set|describe NODE NAME [VALUE]``, ``param list NODE``, ``param dump NODE [-o FILE]``
+and ``param load NODE FILE``: the ros2 param commands, over the nodes' parameter services (rclpy's
+AsyncParameterClient), with ros2's wording. A value is read as YAML, as ``ros2 param set`` does (``2.0`` a
+double, ``2`` an integer, ``[1.0, 2.0]`` a double array). A dump is ros2 param dump's YAML
+(``/ns/node: ros__parameters: {name: value}``): ``param load`` reads it back, and
+``scripts/launch_graph.sh --params-file FILE`` starts a run with it."""
 
 from __future__ import annotations
 
 import sys
+from pathlib import Path
+from typing import Any
 
-__all__ = ["describe", "get", "set_"]
+__all__ = ["describe", "dump", "get", "list_", "load", "set_"]
 
 SERVICE_WAIT_S = 10.0
 
@@ -139,3 +144,128 @@ def describe(node_name: str, name: str) -> int:
         return 0
 
     return _run(node_name, action)
+
+
+def _names(client, executor, node_name: str) -> list[str] | None:  # noqa: ANN001 - rclpy objects
+    response = _call(executor, client.list_parameters([], 0), node_name)
+    return None if response is None else sorted(response.result.names)
+
+
+def list_(node_name: str) -> int:
+    """Print the node's parameter names as ``ros2 param list NODE`` does (indented, sorted)."""
+
+    def action(client, executor) -> int:
+        names = _names(client, executor, node_name)
+        if names is None:
+            return 1
+        for name in names:
+            print(f"  {name}")
+        return 0
+
+    return _run(node_name, action)
+
+
+def dump(node_name: str, output: str | None) -> int:
+    """Write every parameter of the node as ``ros2 param dump`` does (to stdout, or ``output``)."""
+    from rclpy.parameter import parameter_value_to_python
+
+    def action(client, executor) -> int:
+        names = _names(client, executor, node_name)
+        if names is None:
+            return 1
+        response = _call(executor, client.get_parameters(names), node_name)
+        if response is None:
+            return 1
+        values = {}
+        for name, value in zip(names, response.values):
+            v = parameter_value_to_python(value)
+            values[name] = v.tolist() if hasattr(v, "tolist") else (list(v) if isinstance(v, tuple) else v)
+        text = _yaml_dump({node_name: {"ros__parameters": values}})
+        if output is None:
+            print(text, end="")
+        else:
+            Path(output).write_text(text, encoding="utf-8")
+            print(f"Saved parameters of {node_name} to {output}")
+        return 0
+
+    return _run(node_name, action)
+
+
+def load(node_name: str, path: str) -> int:
+    """Set the node's parameters from a ``param dump`` file (its section ``node_name`` or ``/**``), each
+    as ``ros2 param load`` does, one line per parameter; a read-only one (its descriptor says so) is
+    skipped and said (it takes a restart: ``launch_graph.sh --params-file``). Exit 1 when a set was
+    refused."""
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rclpy.parameter import get_parameter_value
+
+    try:
+        section = params_section(Path(path), node_name)
+    except ValueError as exc:
+        print(f"sapleg param load: error: {exc}", file=sys.stderr)
+        return 2
+
+    def action(client, executor) -> int:
+        import yaml
+
+        failed = 0
+        described = _call(executor, client.describe_parameters(list(section)), node_name)
+        if described is None:
+            return 1
+        read_only = {d.name for d in described.descriptors if d.read_only}
+        for name, value in section.items():
+            if name in read_only:
+                print(f"Set parameter {name} skipped: read-only (a new run takes it: launch_graph.sh --params-file)")
+                continue
+            text = yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+            msg = ParameterMsg(name=name, value=get_parameter_value(text))
+            response = _call(executor, client.set_parameters([msg]), node_name)
+            if response is None:
+                return 1
+            result = response.results[0]
+            if result.successful:
+                print(f"Set parameter {name} successful")
+            else:
+                failed += 1
+                print(f"Set parameter {name} failed: {result.reason}")
+        return 1 if failed else 0
+
+    return _run(node_name, action)
+
+
+def params_section(path: Path, node_name: str) -> dict[str, Any]:
+    """The ``ros__parameters`` of ``node_name`` (its full name, else ``/**``) in a ROS 2 params file
+    (:func:`params_entry` without the section's name)."""
+    return params_entry(path, node_name)[1]
+
+
+def params_entry(path: Path, node_name: str) -> tuple[str, dict[str, Any]]:
+    """(section name, its ``ros__parameters``) of ``node_name`` (its full name, else ``/**``) in a ROS 2
+    params file.
+
+    Raises:
+        ValueError: an unreadable file, or one without a section for the node (one line).
+    """
+    import yaml
+
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise ValueError(f"{path}: not a YAML file: {getattr(exc, 'problem', exc)}") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: expected 'NODE: ros__parameters: ...' (ros2 param dump's format)")
+    for key in (node_name, node_name.lstrip("/"), "/**"):
+        entry = data.get(key)
+        if isinstance(entry, dict) and isinstance(entry.get("ros__parameters"), dict):
+            return key, dict(entry["ros__parameters"])
+    raise ValueError(
+        f"{path}: no 'ros__parameters' for {node_name} (sections: {', '.join(map(str, data)) or 'none'})"
+    )
+
+
+def _yaml_dump(data: dict[str, Any]) -> str:
+    import yaml
+
+    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)

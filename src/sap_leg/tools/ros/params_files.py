@@ -14,7 +14,7 @@ from typing import Any
 
 import yaml
 
-from sap_leg.core.config import ConfigError, GraphParams, Scenario, block_from_mapping
+from sap_leg.core.config import ConfigError, Scenario, block_from_mapping
 
 __all__ = ["NODES", "node_parameters", "write_params_files"]
 
@@ -22,37 +22,80 @@ NODES = ("plant", "controller", "coordinator", "valve_loop")
 """The leg's nodes; each takes the scenario block of its name."""
 
 
+RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
+"""Parameters rclpy declares on every node (a dump holds them; the run keeps its own)."""
+
+
 def _plain(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
-def node_parameters(scenario: Scenario, node: str, graph_overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The parameters of ``node`` for ``scenario``, with the graph block's ``graph_overrides`` applied.
+def node_parameters(
+    scenario: Scenario,
+    node: str,
+    graph_overrides: dict[str, Any] | None = None,
+    files: tuple[Path, ...] | list[Path] = (),
+    namespace: str = "/sap/leg",
+) -> dict[str, Any]:
+    """The parameters of ``node`` for ``scenario``; then the values of ``files`` (ROS 2 params files, as
+    ``sapleg param dump`` writes them: their section for ``namespace/node`` or ``/**``), in order; then the
+    graph block's ``graph_overrides`` (the run's mode, duration, recorders: the command line's). Every
+    value is validated as a scenario's is.
 
     Raises:
-        ConfigError: unknown node or a bad override value.
+        ConfigError: unknown node, a file that cannot be read, an unknown key or a bad value (one line).
     """
+    from sap_leg.core.config import BLOCKS
+    from sap_leg.tools.ros.param import params_entry
+
     if node not in NODES:
         raise ConfigError(f"unknown node '{node}'; expected one of {', '.join(NODES)}")
-    graph = scenario.graph
+    blocks = [scenario.block(node), scenario.schedule, scenario.graph, scenario.safety]
+    values = [dataclasses.asdict(b) for b in blocks]
+    wheres = ["the scenario"] * len(blocks)
+    full = f"{namespace.rstrip('/')}/{node}"
+    for path in files:
+        try:
+            section_name, section = params_entry(Path(path), full)
+        except ValueError as exc:
+            if "no 'ros__parameters' for" in str(exc):
+                continue  # a file of other nodes
+            raise ConfigError(str(exc)) from None
+        for key, value in section.items():
+            if key in RCLPY_PARAMETERS:
+                continue  # rclpy's own (use_sim_time: false, see the module's docstring)
+            owner = next((i for i, v in enumerate(values) if key in v), None)
+            if owner is None and section_name == "/**" and any(key in f.__dataclass_fields__ for f in BLOCKS.values()):
+                continue  # a /** section holds every node's keys: another node takes this one
+            if owner is None:
+                raise ConfigError(f"{path}: unknown parameter '{key}' for {full}")
+            values[owner][key] = value
+            wheres[owner] = f"{path} ({full})"
     if graph_overrides:
-        graph = block_from_mapping(GraphParams, {**dataclasses.asdict(graph), **graph_overrides}, "the command line")
+        values[2].update(graph_overrides)
+        wheres[2] = "the command line"
     params: dict[str, Any] = {}
-    for block in (scenario.block(node), scenario.schedule, graph, scenario.safety):
-        params.update({k: _plain(v) for k, v in dataclasses.asdict(block).items()})
+    for block, mapping, where in zip(blocks, values, wheres):
+        checked_block = block_from_mapping(type(block), mapping, where)
+        params.update({k: _plain(v) for k, v in dataclasses.asdict(checked_block).items()})
     params["use_sim_time"] = False
     return params
 
 
 def write_params_files(
-    scenario: Scenario, out_dir: Path, graph_overrides: dict[str, Any] | None = None
+    scenario: Scenario,
+    out_dir: Path,
+    graph_overrides: dict[str, Any] | None = None,
+    files: tuple[Path, ...] | list[Path] = (),
+    namespace: str = "/sap/leg",
 ) -> dict[str, Path]:
-    """Write ``<node>.yaml`` for every node into ``out_dir``; returns node -> path."""
+    """Write ``<node>.yaml`` for every node into ``out_dir`` (values: :func:`node_parameters`); returns
+    node -> path."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {}
     for node in NODES:
         path = out_dir / f"{node}.yaml"
-        body = {"/**": {"ros__parameters": node_parameters(scenario, node, graph_overrides)}}
+        body = {"/**": {"ros__parameters": node_parameters(scenario, node, graph_overrides, files, namespace)}}
         header = f"# {node} parameters of scenario '{scenario.name}' ({scenario.source}); written by sapleg params\n"
         path.write_text(header + yaml.safe_dump(body, sort_keys=False, default_flow_style=None), encoding="utf-8")
         paths[node] = path

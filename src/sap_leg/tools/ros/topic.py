@@ -86,19 +86,21 @@ class _Session:
             self.executor.spin_once(timeout_sec=min(0.05, left))
 
     def settle(self) -> list[tuple[str, list[str]]]:
-        """Topics once discovery has stopped finding new topics or endpoints (or after DISCOVERY_MAX_S)."""
+        """Topics once discovery has stopped finding new nodes, topics or endpoints (or after DISCOVERY_MAX_S)."""
         start, last, seen = time.monotonic(), time.monotonic(), None
+        topics: list[Any] = []
         while time.monotonic() - start < DISCOVERY_MAX_S and self.running():
             self.spin_for(0.05)
-            now = sorted(
+            topics = sorted(
                 (n, tuple(t), self.node.count_publishers(n), self.node.count_subscribers(n))
                 for n, t in self.node.get_topic_names_and_types()
             )
+            now = (topics, sorted(self.node.get_node_names_and_namespaces()))
             if now != seen:
                 seen, last = now, time.monotonic()
             elif time.monotonic() - last >= DISCOVERY_SETTLE_S and time.monotonic() - start >= DISCOVERY_MIN_S:
                 break
-        return [(n, list(t)) for n, t, _, _ in (seen or [])]
+        return [(n, list(t)) for n, t, _, _ in topics]
 
     def wait_for_publisher(self, topic: str, timeout_s: float, who: str = "sapleg topic") -> str | None:
         """The topic's type once it has a publisher, or None after ``timeout_s`` (or a stop); says on
