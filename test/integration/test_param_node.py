@@ -50,8 +50,15 @@ def test_dump_of_every_node_starts_a_run_identical_to_the_one_it_was_dumped_from
     bag_a = tmp_path / "dumped_from"
     cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", str(variant), "--duration", "3"]
     cmd += ["--wait-for-recorders", "1", "--run-dir", str(tmp_path / "run_a")]
-    graph = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                             start_new_session=True, preexec_fn=default_sigint)
+    graph = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+        preexec_fn=default_sigint,
+    )
     try:
         with background([sys.executable, "-c", FOREIGN], env) as foreign:
             assert foreign.stdout is not None and foreign.stdout.readline().strip() == "up"
@@ -59,7 +66,9 @@ def test_dump_of_every_node_starts_a_run_identical_to_the_one_it_was_dumped_from
             assert listed.returncode == 0, listed.stderr
             assert listed.stdout.split() == ["/elsewhere/foreign", *sorted(f"{NS}/{n}" for n in NODES)]
             ours = sapleg(env, "node", "info", f"{NS}/controller").stdout
-            assert ours.startswith(f"{NS}/controller\n  Subscribers:\n    {NS}/foot_wrench: geometry_msgs/msg/WrenchStamped\n")
+            assert ours.startswith(
+                f"{NS}/controller\n  Subscribers:\n    {NS}/foot_wrench: geometry_msgs/msg/WrenchStamped\n"
+            )
             assert f"    {NS}/torque_command: sap_leg_interfaces/msg/TorqueCommand\n" in ours
             assert f"    {NS}/controller/set_parameters: rcl_interfaces/srv/SetParameters\n" in ours
             theirs = sapleg(env, "node", "info", "/elsewhere/foreign").stdout
@@ -92,7 +101,9 @@ def test_dump_of_every_node_starts_a_run_identical_to_the_one_it_was_dumped_from
         assert yaml.safe_load(dumps[1].read_text())[f"{NS}/controller"]["ros__parameters"]["gamma_mass"] == 4.0
         skipped = sapleg(env, "param", "load", f"{NS}/controller", str(dumps[1]))
         assert skipped.returncode == 0 and "Set parameter gamma_mass skipped: read-only" in skipped.stdout
-        with background([sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", "-a", "-o", str(bag_a)], env) as rec:
+        with background(
+            [sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", "-a", "-o", str(bag_a)], env
+        ) as rec:
             assert rec.stdout is not None and rec.stdout.readline().startswith("[record] recording into")
             _, err = graph.communicate(timeout=240)
             assert graph.returncode == 0, err
@@ -119,12 +130,27 @@ def test_bad_params_files_exit_2_with_one_line(tmp_path: Path) -> None:
     bad_value = tmp_path / "bad.yaml"
     bad_value.write_text("/**:\n  ros__parameters:\n    gamma_mass: -1.0\n")
     env = graph_env(fresh_domain())
-    for path, words in ((unknown, ["unknown parameter 'nosuch_gain'", f"{NS}/controller"]),
-                        (bad_value, ["gamma_mass", "-1.0", "[0, 1000]"])):
+    for path, words in (
+        (unknown, ["unknown parameter 'nosuch_gain'", f"{NS}/controller"]),
+        (bad_value, ["gamma_mass", "-1.0", "[0, 1000]"]),
+    ):
         result = subprocess.run(
-            ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--duration", "1",
-             "--params-file", str(path), "--run-dir", str(tmp_path / path.stem)],
-            capture_output=True, text=True, env=env, timeout=120,
+            [
+                "bash",
+                str(ROOT / "scripts" / "launch_graph.sh"),
+                "--scenario",
+                "stage12",
+                "--duration",
+                "1",
+                "--params-file",
+                str(path),
+                "--run-dir",
+                str(tmp_path / path.stem),
+            ],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
         )
         assert result.returncode == 2
         errors = [line for line in result.stderr.splitlines() if "error" in line]

@@ -209,7 +209,11 @@ def _play_to_a_listener_started_first(bag: Path, topic: str, type_name: str, exp
         assert listener.stdout.readline().strip() == "listening"
         played = subprocess.run(
             [SAPLEG, "bag", "play", str(bag), "--topics", topic, *args],
-            capture_output=True, text=True, env=env, timeout=120, check=False,
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=120,
+            check=False,
         )
         assert played.returncode == 0, played.stderr
         out, _ = listener.communicate(timeout=60)  # closes its stdin: it stops once the reader is empty
@@ -228,7 +232,9 @@ def test_our_mcap_recording_plays_every_message_to_a_listener_started_first(lock
     stamps = stamps_ns(topic_messages(lockstep_run.bag, topic))
     assert len(stamps) == 2667
     expected = [f"{s // 1_000_000_000}.{s % 1_000_000_000:09d}" for s in stamps]
-    err = _play_to_a_listener_started_first(lockstep_run.bag, topic, "sap_leg_interfaces/msg/Reference", expected, "-r", "4")
+    err = _play_to_a_listener_started_first(
+        lockstep_run.bag, topic, "sap_leg_interfaces/msg/Reference", expected, "-r", "4"
+    )
     assert "still unmatched" not in err
 
 
@@ -278,7 +284,11 @@ def test_no_wait_for_matching_and_the_bound_are_options_of_bag_play(tmp_path: Pa
         runs = [
             subprocess.run(
                 [SAPLEG, "bag", "play", str(bag), "--qos-profile-overrides-path", str(overrides), *extra],
-                capture_output=True, text=True, env=env, timeout=120, check=False,
+                capture_output=True,
+                text=True,
+                env=env,
+                timeout=120,
+                check=False,
             )
             for extra in (["--wait-for-matching-timeout", "3"], ["--no-wait-for-matching"])
         ]

@@ -194,8 +194,15 @@ def test_simulate_set_changes_the_scenario_as_the_yaml_would(tmp_path: Path) -> 
     variant = tmp_path / "stage12.yaml"
     variant.write_text(yaml.safe_dump(body))
     by_set = sapleg(
-        "simulate", "--scenario", "stage12", "--duration", "1.5", "--set", "controller.gamma_mass=4.0",
-        "--out", str(tmp_path / "set"),
+        "simulate",
+        "--scenario",
+        "stage12",
+        "--duration",
+        "1.5",
+        "--set",
+        "controller.gamma_mass=4.0",
+        "--out",
+        str(tmp_path / "set"),
     )
     by_file = sapleg("simulate", "--scenario", str(variant), "--duration", "1.5", "--out", str(tmp_path / "file"))
     plain = sapleg("simulate", "--scenario", "stage12", "--duration", "1.5", "--out", str(tmp_path / "plain"))

@@ -228,7 +228,7 @@ def record(options: RecordOptions) -> int:
     first: dict[str, int | None] = {"ns": None}
     """Receive time (ns) of the first message written."""
 
-    stop_ns = {"at": None}
+    stop_ns: dict[str, int | None] = {"at": None}
 
     def on_signal(signum: int, _frame: Any) -> None:
         stop["flag"] = True
@@ -299,7 +299,7 @@ def record(options: RecordOptions) -> int:
             end = end_ns()
             if end is not None and time.time_ns() - margin_ns >= end:
                 break
-            if span_ns is not None and first["ns"] is None and time.monotonic() - started >= options.duration_s:
+            if span_ns is not None and first["ns"] is None and time.monotonic() - started >= span_ns / 1e9:
                 break  # nothing received in S seconds
             time.sleep(DRAIN_PERIOD_S)
         # the stop: --duration's end, or the signal's time; what the middleware received before it is still

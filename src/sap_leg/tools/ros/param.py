@@ -260,9 +260,7 @@ def params_entry(path: Path, node_name: str) -> tuple[str, dict[str, Any]]:
         entry = data.get(key)
         if isinstance(entry, dict) and isinstance(entry.get("ros__parameters"), dict):
             return key, dict(entry["ros__parameters"])
-    raise ValueError(
-        f"{path}: no 'ros__parameters' for {node_name} (sections: {', '.join(map(str, data)) or 'none'})"
-    )
+    raise ValueError(f"{path}: no 'ros__parameters' for {node_name} (sections: {', '.join(map(str, data)) or 'none'})")
 
 
 def _yaml_dump(data: dict[str, Any]) -> str:
