@@ -105,6 +105,25 @@ def test_topic_hz_reports_about_1_khz(live_graph) -> None:
     assert rates and rates[-1] == pytest.approx(1000.0, rel=0.05)
 
 
+def test_bag_record_duration_records_that_many_seconds_of_data(live_graph, tmp_path: Path) -> None:
+    """``bag record -a --duration 4`` beside the realtime graph: 4.0 +- 0.1 s of data by receive time
+    (the closing drain used to go on writing while the graph published: 6.45 s), every topic in it."""
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "four"
+    result = sapleg(live_graph["env"], "bag", "record", "-a", "--duration", "4", "-o", str(bag))
+    assert result.returncode == 0, result.stderr
+    assert live_graph["proc"].poll() is None, "the live graph ended before this test (the echo test ends it)"
+    with Reader(bag) as reader:
+        times = np.array([t for _, t, _ in reader.messages()], dtype=np.int64)
+        topics = {c.topic for c in reader.connections}
+    assert times.size > 0, result.stdout + result.stderr
+    span_s = (times.max() - times.min()) / 1e9
+    assert 3.9 <= span_s <= 4.0, span_s
+    assert set(REALTIME_TOPICS) <= topics
+    assert "received after the stop were not written" in result.stdout  # the graph went on publishing
+
+
 def test_topic_echo_prints_what_the_bag_holds(live_graph) -> None:
     once = sapleg(live_graph["env"], "topic", "echo", f"{NS}/reference", "--once")
     field = sapleg(live_graph["env"], "topic", "echo", f"{NS}/joint_states", "--field", "position", "--count", "3")
@@ -141,23 +160,6 @@ def test_topic_echo_prints_what_the_bag_holds(live_graph) -> None:
 def test_topic_echo_times_out_on_a_silent_topic(live_graph) -> None:
     result = sapleg(live_graph["env"], "topic", "echo", "/no/such/topic", "--timeout", "1")
     assert result.returncode == 1 and "no publisher on /no/such/topic within 1 s" in result.stderr
-
-
-def test_bag_record_duration_records_that_many_seconds_of_data(live_graph, tmp_path: Path) -> None:
-    """``bag record -a --duration 4`` beside the realtime graph: 4.0 +- 0.1 s of data by receive time
-    (the closing drain used to go on writing while the graph published: 6.45 s), every topic in it."""
-    from rosbags.rosbag2 import Reader
-
-    bag = tmp_path / "four"
-    result = sapleg(live_graph["env"], "bag", "record", "-a", "--duration", "4", "-o", str(bag))
-    assert result.returncode == 0, result.stderr
-    with Reader(bag) as reader:
-        times = np.array([t for _, t, _ in reader.messages()], dtype=np.int64)
-        topics = {c.topic for c in reader.connections}
-    span_s = (times.max() - times.min()) / 1e9
-    assert 3.9 <= span_s <= 4.0, span_s
-    assert set(REALTIME_TOPICS) <= topics
-    assert "received after the stop were not written" in result.stdout  # the graph went on publishing
 
 
 def test_recorded_mcap_decodes_with_the_independent_readers(tmp_path: Path) -> None:
