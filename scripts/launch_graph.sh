@@ -124,7 +124,7 @@ if [ -n "$record" ]; then
   # with --rt-priority the recorder runs at the nodes' priority: one step below, it was starved on two
   # cores, fell behind the writers' histories (1000 deep then) and lost messages
   if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
-  topics="^(${namespace}/|/clock\$|/diagnostics\$)"
+  topics="^(${namespace}/|/clock\$|/diagnostics\$|/parameter_events\$)"  # parameter events: live gain changes
   [ "$namespace" != /sap/leg ] && topics="^${namespace}/"  # its clock and diagnostics are in the namespace (start_node.sh)
   start recorder recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "$topics" \
     --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace"

@@ -563,8 +563,10 @@ def test_launch_graph_refuses_an_unstable_valve_gain_before_anything_starts(tmp_
     assert not (tmp_path / "run" / "logs").exists() or not any((tmp_path / "run" / "logs").iterdir())
 
 
-def test_a_parameter_set_over_the_wire_is_refused_and_changes_nothing(tmp_path: Path) -> None:
-    """`sapleg param set` (rclpy's parameter client, what ros2 param set uses) on a running node."""
+def test_a_parameter_set_over_the_wire_is_validated_as_at_start(tmp_path: Path) -> None:
+    """`sapleg param set` (rclpy's parameter client, what ros2 param set uses) on a running node: a live
+    gain beyond its stability bound is refused with the start-up check's reason and changes nothing, a
+    plausible one is taken, a read-only parameter is refused as such."""
     run = Launch(tmp_path / "run", "--scenario", "stage12", "--mode", "lockstep", "--duration", "120")
     try:
 
@@ -582,13 +584,17 @@ def test_a_parameter_set_over_the_wire_is_refused_and_changes_nothing(tmp_path: 
     finally:
         code = run.finish(interrupt=True)
     assert code == 130
-    for refused, name in (
-        (unstable, "torque_gain_per_s"),
-        (plausible, "torque_gain_per_s"),
-        (negative, "ground_stiffness_n_per_m"),
-    ):
-        assert refused.returncode == 1
-        assert refused.stdout.strip() == f"Setting parameter failed: Trying to set a read-only parameter: {name}."
-    assert described.returncode == 0 and "Read only: true" in described.stdout
-    assert after.returncode == 0 and after.stdout.strip() == "Double value is: 300.0"
+    assert unstable.returncode == 1
+    assert unstable.stdout.strip() == (
+        f"Setting parameter failed: param set on {NS}/valve_loop: key 'torque_gain_per_s': value 3000.0 is not "
+        "allowed; expected a gain below 2472 1/s (the sampled torque loop at 1 ms is unstable above); nothing changed"
+    )
+    assert plausible.returncode == 0 and plausible.stdout.strip() == "Set parameter successful"
+    assert negative.returncode == 1
+    assert negative.stdout.strip() == (
+        "Setting parameter failed: Trying to set a read-only parameter: ground_stiffness_n_per_m."
+    )
+    assert described.returncode == 0 and "Read only: true" not in described.stdout
+    assert "live: a change applies from the node's next run" in described.stdout
+    assert after.returncode == 0 and after.stdout.strip() == "Double value is: 800.0"
     assert missing.returncode == 1 and "node '/no/such_node' not found" in missing.stderr

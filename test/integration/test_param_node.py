@@ -99,8 +99,10 @@ def test_dump_of_every_node_starts_a_run_identical_to_the_one_it_was_dumped_from
             assert result.returncode == 0, result.stderr
             dumps.append(path)
         assert yaml.safe_load(dumps[1].read_text())[f"{NS}/controller"]["ros__parameters"]["gamma_mass"] == 4.0
-        skipped = sapleg(env, "param", "load", f"{NS}/controller", str(dumps[1]))
-        assert skipped.returncode == 0 and "Set parameter gamma_mass skipped: read-only" in skipped.stdout
+        loaded = sapleg(env, "param", "load", f"{NS}/controller", str(dumps[1]))  # its own values back
+        assert loaded.returncode == 0, loaded.stdout
+        assert "Set parameter gamma_mass successful" in loaded.stdout  # a live gain (the same value)
+        assert "Set parameter theta_hat_0 skipped: read-only" in loaded.stdout
         with background(
             [sys.executable, "-m", "sap_leg.tools.cli", "bag", "record", "-a", "-o", str(bag_a)], env
         ) as rec:

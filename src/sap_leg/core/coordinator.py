@@ -274,8 +274,15 @@ class Coordinator:
         self.tick_s = tick_s
         # the COM positions do not enter the foot position: any fraction will do
         self.geom = geometry_from(params.link_lengths_m, (0.5, 0.5), params.gravity_m_s2)
+        self._reentry_gap_s = reentry_gap_s
         self.vector = coordinator_vector(params, control_period_s, tick_s, reentry_gap_s)
         self.reset()
+
+    def retune(self, params: CoordinatorParams) -> None:
+        """Run on with ``params`` from the next step (a live gain change: Gamma_e of eq (46)); the ground
+        estimate, the gait and any recovery go on from where they are."""
+        self.params = params
+        self.vector = coordinator_vector(params, self.h, self.tick_s, self._reentry_gap_s)
 
     def reset(self) -> None:
         """Start from the believed ground, on the gait, as a coordinator that has not run yet."""

@@ -262,9 +262,16 @@ class ImpedanceController:
         was stopped or in its safe state: it re-enters from the measured state."""
         self.params = params
         self.h = control_period_s
+        self._tick_s, self._reentry_gap_s = tick_s, reentry_gap_s
         self.geom = geometry_from(params.link_lengths_m, params.com_fraction, params.gravity_m_s2)
         self.vector = controller_vector(params, control_period_s, tick_s, reentry_gap_s)
         self.reset()
+
+    def retune(self, params: ControllerParams) -> None:
+        """Run on with ``params`` from the next step (a live gain change: M_r, B_r, K_r, Gamma, A); theta_hat
+        and the s integrator go on from where they are."""
+        self.params = params
+        self.vector = controller_vector(params, self.h, self._tick_s, self._reentry_gap_s)
 
     def reset(self, theta_hat: np.ndarray | None = None) -> None:
         """Start from the configured initial estimate (or ``theta_hat``), s integrator at zero."""

@@ -52,6 +52,10 @@ class ValveLoop:
     """The valve loop block: ``step(tau_d, sample) -> ValveCommand``; it has no state of its own."""
 
     def __init__(self, params: ValveLoopParams) -> None:
+        self.retune(params)
+
+    def retune(self, params: ValveLoopParams) -> None:
+        """Run on with ``params`` from the next step (a live gain change: K_tau; the block has no state)."""
         self.params = params
         self.k0sl = np.asarray(params.torque_per_pressure_m3)
         self.b_hat = np.asarray(params.actuator_B_hat_per_s)

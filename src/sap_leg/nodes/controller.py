@@ -90,6 +90,10 @@ class ControllerNode(SampleDrivenNode):
         self.published_theta = estimate.theta_hat
         self.publish_for_tools(self.send_theta, wire.encode_parameter_estimate(estimate, self.tick_ns))
 
+    def retune(self, block: ControllerParams) -> None:
+        self.params = block
+        self.core.retune(block)
+
     def safe_state(self) -> str:
         return "zero torque command, no adaptation"
 

@@ -58,6 +58,10 @@ class CoordinatorNode(SampleDrivenNode):
         self.send_ref(wire.encode_reference(ref, self.tick_ns))
         self.publish_for_tools(self.send_ground, wire.encode_ground_estimate(ground, self.tick_ns))
 
+    def retune(self, block: CoordinatorParams) -> None:
+        self.params = block
+        self.core.retune(block)
+
     def safe_state(self) -> str:
         return "no reference published, no stage II adaptation"
 

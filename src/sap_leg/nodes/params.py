@@ -14,6 +14,18 @@ from rclpy.parameter import Parameter
 
 from sap_leg.core.config import ConfigError, block_from_mapping, describe_allowed, field_kinds, kind_word
 
+READ_ONLY_WHY = {
+    "ScheduleParams": "read only: it shapes the graph (ticks, periods, lags); a new run takes a new value",
+    "GraphParams": "read only: it shapes the graph (mode, topics, QoS, timeouts); a new run takes a new value",
+    "SafetyParams": "read only: the nodes' input bounds and watchdogs; a new run takes a new value",
+}
+"""Why a block's parameters cannot change on the running node (their descriptors say it)."""
+READ_ONLY_BLOCK_WHY = (
+    "read only: a belief or the structure of the block, read at start; a new run takes a new value "
+    "(launch_graph.sh --params-file)"
+)
+LIVE_WHY = "live: a change applies from the node's next run (the tick stamped on /parameter_events)"
+
 __all__ = ["declare_blocks", "params_source"]
 
 _TYPES = {
@@ -38,18 +50,22 @@ def _param_types(kind: str) -> tuple[Parameter.Type, int]:
     return _TYPES[kind]
 
 
-def _descriptor(f: dataclasses.Field[Any], kind: str) -> ParameterDescriptor:
+def _descriptor(f: dataclasses.Field[Any], kind: str, block: str) -> ParameterDescriptor:
     meta = f.metadata
     _, type_id = _param_types(kind)
+    live = bool(meta.get("live", False))
+    why = LIVE_WHY if live else READ_ONLY_WHY.get(block, READ_ONLY_BLOCK_WHY)
     descriptor = ParameterDescriptor(
         name=f.name,
         type=type_id,
-        description=f"{meta['doc']} [{meta['unit']}]",
+        description=f"{meta['doc']} [{meta['unit']}]; {why}",
         additional_constraints=describe_allowed(meta, kind_word(kind)),
-        read_only=True,  # the node reads its parameters once at start: rclpy refuses every set
+        read_only=not live,  # rclpy refuses a set of a read-only one ("Trying to set a read-only parameter")
     )
     low, high = meta["low"], meta["high"]
-    if low is not None and high is not None and meta["choices"] is None:
+    # a live parameter is range-checked by the block's own validator (the same one-line reason as at
+    # start); rclpy's range check would answer first, in its own words
+    if low is not None and high is not None and meta["choices"] is None and not live:
         if type_id == ParameterType.PARAMETER_DOUBLE:
             descriptor.floating_point_range = [
                 FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)
@@ -92,8 +108,9 @@ def declare_blocks(node: Node, classes: list[type[Any]], argv: list[str] | None 
     """Declare every field of ``classes`` as a parameter and build the validated dataclasses
     (``argv``: the node's own arguments when it has them, for error messages; else the process's).
 
-    Every parameter is read-only (its descriptor says so): the node reads them once at start, and rclpy
-    refuses a set at run time ("Trying to set a read-only parameter"); a new value takes a restart.
+    The gains marked live (sap_leg.core.config.schema.spec) are writable: the node validates and applies
+    a change itself (sap_leg.nodes.base.LegNode). Every other parameter is read-only (its descriptor says
+    why): rclpy refuses a set at run time ("Trying to set a read-only parameter").
 
     Raises:
         ConfigError: a missing, unknown-typed or out-of-range value (one line: file, key, value, allowed).
@@ -104,5 +121,5 @@ def declare_blocks(node: Node, classes: list[type[Any]], argv: list[str] | None 
     for cls in classes:
         for f in dataclasses.fields(cls):
             kind = field_kinds(cls)[f.name]
-            node.declare_parameter(f.name, _param_types(kind)[0], _descriptor(f, kind))
+            node.declare_parameter(f.name, _param_types(kind)[0], _descriptor(f, kind, cls.__name__))
     return blocks

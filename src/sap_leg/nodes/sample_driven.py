@@ -90,8 +90,17 @@ class SampleDrivenNode(LegNode):
         self.reject(topic, problem)
         return False
 
+    def next_tick(self) -> int:
+        """The block's next tick to run (0 before its first sample: it applies at the first run)."""
+        return 0 if self.runner.pending is None else self.runner.pending
+
     def step(self, now_s: float | None = None) -> None:
-        """Run every tick that is due; in realtime, enter the safe state when an input stopped."""
+        """Run every tick that is due; in realtime, enter the safe state when an input stopped. A live
+        parameter change waits for the ticks in progress (:attr:`tick_lock`) and applies from the next."""
+        with self.tick_lock:
+            self._step(now_s)
+
+    def _step(self, now_s: float | None) -> None:
         now = self.clock_s() if now_s is None else now_s
         ran = False
         for due in self.runner.due(now):
@@ -109,6 +118,7 @@ class SampleDrivenNode(LegNode):
                 flush=True,
             )
         self.stats.loop(now)
+        self.apply_retune(due.tick)
         self.graph_tick = due.tick
         self.note_stale(due.stale)
         if due.stale:

@@ -55,6 +55,10 @@ class ValveLoopNode(SampleDrivenNode):
             wire.encode_valve_currents(tick, self.finite_or_zero(out.current_a.tolist()), saturated, self.tick_ns)
         )
 
+    def retune(self, block: ValveLoopParams) -> None:
+        self.params = block
+        self.core.retune(block)
+
     def safe_state(self) -> str:
         return "zero valve currents (the leg goes limp)"
 

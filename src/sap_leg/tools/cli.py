@@ -328,17 +328,28 @@ def _cmd_bag_reindex(args: argparse.Namespace) -> int:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario
     from sap_leg.tools.bag.repair import BagRepairError
-    from sap_leg.tools.bag.trace import BagError, trace_from_bag
+    from sap_leg.tools.bag.trace import BagError, parameter_changes, trace_from_bag
     from sap_leg.tools.outputs.run import write_run_outputs
 
     found = _graph_bag(args.bag, args.scenario, "sapleg analyze")
     if found is None:
         return 2
     bag, custom, name = found
+    namespace = args.namespace or custom.get("namespace", "/sap/leg")
     try:
         scenario = load_scenario(name)
         with _readable(bag, "sapleg analyze") as readable:
-            result = trace_from_bag(readable, scenario, namespace=args.namespace or custom.get("namespace", "/sap/leg"))
+            result = trace_from_bag(readable, scenario, namespace=namespace)
+            tick_ns = int(round(scenario.schedule.tick_s * 1e9))
+            changes = [
+                {
+                    "t_s": round(tick * scenario.schedule.tick_s, 9),
+                    "tick": tick,
+                    "node": node,
+                    "parameters": dict(values),
+                }
+                for tick, node, values in parameter_changes(readable, namespace, tick_ns, BagError)
+            ]
     except (ConfigError, BagError, BagRepairError) as exc:
         print(f"sapleg analyze: error: {exc}", file=sys.stderr)
         return 2
@@ -352,6 +363,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         duration_s=duration,
         wall_s=result.wall_s,
         title=f"{scenario.name} ({custom.get('mode', 'graph')} bag)",
+        gain_changes=changes,
     )
     print(
         f"{bag}: {trace['t'].size} ticks ({duration:g} s of graph time, {result.wall_s:.2f} s recorded); "
@@ -803,7 +815,9 @@ def build_parser() -> argparse.ArgumentParser:
     pg.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
     pg.add_argument("name")
     ps = prm.add_parser(
-        "set", help="set a parameter (the leg's nodes refuse: they read their parameters once)", parents=[ros]
+        "set",
+        help="set a parameter (the leg's live gains; the rest is read-only: param describe says which)",
+        parents=[ros],
     )
     ps.add_argument("node", help="fully qualified node name, e.g. /sap/leg/valve_loop")
     ps.add_argument("name")

@@ -1,5 +1,6 @@
 """Node parameters: declared from the config dataclasses with descriptors, loaded from a params file
-written by `sapleg params`, validated with the same one-line errors, read-only (every set at run time refused)."""
+written by `sapleg params`, validated with the same one-line errors; the gains marked live writable (each
+set validated as at start, applied from the node's next run), every other parameter read-only."""
 
 from __future__ import annotations
 
@@ -40,8 +41,10 @@ def test_controller_node_declares_and_loads_its_parameters(ros, params_dir: Path
         assert node.params == load_scenario("stage12").controller
         d = node.describe_parameter("target_stiffness_n_per_m")
         assert "N/m" in d.description and "list of 2 numbers" in d.additional_constraints
-        gamma = node.describe_parameter("gamma_mass")
-        assert gamma.floating_point_range[0].from_value == 0.0 and gamma.floating_point_range[0].to_value == 1000.0
+        link = node.describe_parameter("gravity_m_s2")  # read-only: rclpy checks its range too
+        assert link.floating_point_range[0].from_value == 0.0 and link.floating_point_range[0].to_value == 20.0
+        gamma = node.describe_parameter("gamma_mass")  # live: the block's validator checks it
+        assert not gamma.floating_point_range and "a number in [0, 1000]" in gamma.additional_constraints
         topics = {p.topic_name for p in node.publishers}
         assert {"/sap/leg/torque_command", "/sap/leg/parameter_estimate", "/diagnostics"} <= topics
         assert _subscribed(node) >= {"/sap/leg/joint_states", "/sap/leg/foot_wrench", "/sap/leg/reference"}
@@ -49,25 +52,54 @@ def test_controller_node_declares_and_loads_its_parameters(ros, params_dir: Path
         node.destroy_node()
 
 
-def test_every_parameter_is_read_only_and_every_set_is_refused(ros, params_dir: Path) -> None:
-    """The nodes read their parameters once at start: the descriptors say read-only, and rclpy refuses
-    a set at run time whatever the value (in range, out of range, an array)."""
+def test_only_the_live_gains_are_writable_and_a_set_is_validated_as_at_start(ros, params_dir: Path) -> None:
+    """The descriptors: the gains a user tunes (M, B, K, Gamma, A) writable, every other parameter
+    read-only with the reason. A bad value is refused with the start-up validator's line and changes
+    nothing; a good one is held until the next tick the block runs, then applied to the core."""
+    from sap_leg.core.config import live_fields
+
     ros("--params-file", str(params_dir / "controller.yaml"))
     from sap_leg.nodes.controller import ControllerNode
 
     node = ControllerNode()
     try:
         names = [f.name for f in dataclasses.fields(node.params)]
-        assert names and all(node.describe_parameter(name).read_only for name in names)
-        for parameter in (
-            Parameter("gamma_mass", Parameter.Type.DOUBLE, -1.0),
-            Parameter("gamma_mass", Parameter.Type.DOUBLE, 1.0),
-            Parameter("target_inertia_kg", Parameter.Type.DOUBLE_ARRAY, [0.0, 1.0]),
+        writable = [name for name in names if not node.describe_parameter(name).read_only]
+        assert (
+            writable
+            == list(live_fields(ControllerParams))
+            == [
+                "target_inertia_kg",
+                "target_damping_n_s_per_m",
+                "target_stiffness_n_per_m",
+                "gamma_inertia",
+                "gamma_mass",
+                "sliding_gain_per_s",
+            ]
+        )
+        assert "read only: a belief or the structure" in node.describe_parameter("theta_hat_0").description
+        assert "read only: it shapes the graph" in node.describe_parameter("control_period_ticks").description
+        for parameter, reason in (
+            (
+                Parameter("gamma_mass", Parameter.Type.DOUBLE, -1.0),
+                "key 'gamma_mass': value -1.0 is not allowed; expected a number in [0, 1000] (kg s^2/m^2)",
+            ),
+            (
+                Parameter("target_inertia_kg", Parameter.Type.DOUBLE_ARRAY, [0.0, 1.0]),
+                "key 'target_inertia_kg': value [0.0, 1.0] is not allowed; expected a list of 2 numbers in (0, 1000]",
+            ),
+            (Parameter("theta_hat_0", Parameter.Type.DOUBLE_ARRAY, [0.0] * 4), "read-only parameter: theta_hat_0"),
         ):
             result = node.set_parameters([parameter])[0]
-            assert not result.successful and result.reason == f"Trying to set a read-only parameter: {parameter.name}."
+            assert not result.successful and reason in result.reason, result.reason
         assert node.get_parameter("gamma_mass").value == 2.0 and node.params.gamma_mass == 2.0
         np.testing.assert_array_equal(node.get_parameter("target_inertia_kg").value, node.params.target_inertia_kg)
+        vector = node.core.vector.copy()
+        assert node.set_parameters([Parameter("gamma_mass", Parameter.Type.DOUBLE, 4.0)])[0].successful
+        assert node.params.gamma_mass == 2.0 and np.array_equal(node.core.vector, vector)  # held for the next tick
+        node.apply_retune(node.next_tick())
+        assert node.params.gamma_mass == 4.0 and node.core.params.gamma_mass == 4.0 and node.gain_changes == 1
+        assert node.get_parameter("gamma_mass").value == 4.0
     finally:
         node.destroy_node()
 

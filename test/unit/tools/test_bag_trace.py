@@ -132,3 +132,64 @@ def test_report_refuses_a_directory_that_is_no_run(tmp_path: Path) -> None:
 )
 def test_stamp_gaps_counts_missing_periods(stamps: list[int], missing: int) -> None:
     assert stamp_gaps(stamps) == missing
+
+
+def test_parameter_changes_are_the_namespace_nodes_changed_parameters_at_their_stamped_ticks(tmp_path) -> None:
+    """/parameter_events of a recording: a change of a leg node (stamped with the tick it applied from),
+    a node's own start-up declarations (new, not changed) and another namespace's change; only the first
+    is a live gain change. A bag without the topic has none."""
+    import numpy as np
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from sap_leg.tools.bag.trace import parameter_changes
+
+    store = get_typestore(Stores.ROS2_JAZZY)  # its serializer writes what DDS delivers (rclpy's pads the end)
+    t = store.types
+
+    def event(node: str, tick: int, changed: bool) -> bytes:
+        value = t["rcl_interfaces/msg/ParameterValue"](
+            type=8,  # PARAMETER_DOUBLE_ARRAY
+            bool_value=False,
+            integer_value=0,
+            double_value=0.0,
+            string_value="",
+            byte_array_value=np.zeros(0, np.uint8),
+            bool_array_value=np.zeros(0, np.bool_),
+            integer_array_value=np.zeros(0, np.int64),
+            double_array_value=np.array([2000.0, 1500.0]),
+            string_array_value=[],
+        )
+        parameters = [t["rcl_interfaces/msg/Parameter"](name="target_stiffness_n_per_m", value=value)]
+        sec, nanosec = divmod(tick * 1_000_000, 1_000_000_000)
+        msg = t["rcl_interfaces/msg/ParameterEvent"](
+            stamp=t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec),
+            node=node,
+            new_parameters=[] if changed else parameters,
+            changed_parameters=parameters if changed else [],
+            deleted_parameters=[],
+        )
+        return bytes(store.serialize_cdr(msg, "rcl_interfaces/msg/ParameterEvent"))
+
+    bag = tmp_path / "events"
+    writer = Writer(bag, version=8, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    events = writer.add_connection("/parameter_events", "rcl_interfaces/msg/ParameterEvent", typestore=store)
+    for i, (node, tick, changed) in enumerate(
+        [("/sap/leg/controller", 0, False), ("/sap/leg/controller", 4353, True), ("/other/controller", 99, True)]
+    ):
+        writer.write(events, i, event(node, tick, changed))
+    writer.close()
+    assert parameter_changes(bag, "/sap/leg", 1_000_000, ValueError) == [
+        (4353, "/sap/leg/controller", [("target_stiffness_n_per_m", [2000.0, 1500.0])])
+    ]
+    empty = tmp_path / "none"
+    writer = Writer(empty, version=8, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    writer.write(
+        writer.add_connection("/chatter", "std_msgs/msg/String", typestore=store),
+        0,
+        b"\x00\x01\x00\x00\x01\x00\x00\x00\x00",
+    )
+    writer.close()
+    assert parameter_changes(empty, "/sap/leg", 1_000_000, ValueError) == []

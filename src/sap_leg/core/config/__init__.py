@@ -31,7 +31,14 @@ from sap_leg.core.config.loading import (
     resolve_scenario_path,
     with_settings,
 )
-from sap_leg.core.config.schema import ConfigError, block_from_mapping, describe_allowed, field_kinds, kind_word
+from sap_leg.core.config.schema import (
+    ConfigError,
+    block_from_mapping,
+    describe_allowed,
+    field_kinds,
+    kind_word,
+    live_fields,
+)
 
 __all__ = [
     "BLOCKS",
@@ -51,6 +58,7 @@ __all__ = [
     "describe_allowed",
     "field_kinds",
     "kind_word",
+    "live_fields",
     "load_scenario",
     "read_yaml_mapping",
     "resolve_scenario_path",

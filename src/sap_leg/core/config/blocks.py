@@ -129,19 +129,23 @@ class ControllerParams(_Block):
         unit="kg m^2, kg, kg m^2, kg", doc="initial estimate [I1, m1, I2, m2]", low=0.0, high=100.0, length=4
     )
     target_inertia_kg: tuple[float, float] = _spec(
-        unit="kg", doc="M_r = diag(M_x, M_y)", low=0.0, low_open=True, high=1.0e3, length=2
+        unit="kg", doc="M_r = diag(M_x, M_y)", low=0.0, low_open=True, high=1.0e3, length=2, live=True
     )
     target_damping_n_s_per_m: tuple[float, float] = _spec(
-        unit="N s/m", doc="B_r = diag(B_x, B_y)", low=0.0, high=1.0e5, length=2
+        unit="N s/m", doc="B_r = diag(B_x, B_y)", low=0.0, high=1.0e5, length=2, live=True
     )
     target_stiffness_n_per_m: tuple[float, float] = _spec(
-        unit="N/m", doc="K_r = diag(K_x, K_y)", low=0.0, high=1.0e6, length=2
+        unit="N/m", doc="K_r = diag(K_x, K_y)", low=0.0, high=1.0e6, length=2, live=True
     )
     stage1_enabled: bool = _spec(unit="-", doc="adapt theta_hat by eq (30)")
-    gamma_inertia: float = _spec(unit="kg m^2 s^2", doc="gamma_I: entries 1 and 3 of Gamma^-1", low=0.0, high=1.0e3)
-    gamma_mass: float = _spec(unit="kg s^2/m^2", doc="gamma_m: entries 2 and 4 of Gamma^-1", low=0.0, high=1.0e3)
+    gamma_inertia: float = _spec(
+        unit="kg m^2 s^2", doc="gamma_I: entries 1 and 3 of Gamma^-1", low=0.0, high=1.0e3, live=True
+    )
+    gamma_mass: float = _spec(
+        unit="kg s^2/m^2", doc="gamma_m: entries 2 and 4 of Gamma^-1", low=0.0, high=1.0e3, live=True
+    )
     sliding_gain_per_s: tuple[float, float] = _spec(
-        unit="1/s", doc="A = diag(a1, a2) of eq (24)", low=0.0, low_open=True, high=1.0e4, length=2
+        unit="1/s", doc="A = diag(a1, a2) of eq (24)", low=0.0, low_open=True, high=1.0e4, length=2, live=True
     )
     s_integration: str = _spec(
         unit="-", doc="Appendix A rule for s: A2 (rectangle) or A3 (trapezoid)", choices=("euler", "trapezoid")
@@ -229,7 +233,12 @@ class CoordinatorParams(_Block):
     )
     stage2_enabled: bool = _spec(unit="-", doc="adapt the ground estimate by eq (46)")
     gamma_e: tuple[float, float] = _spec(
-        unit="m/(N s), 1/s", doc="gamma_e1, gamma_e2: diagonal of Gamma_e^-1 in eq (46)", low=0.0, high=1.0e6, length=2
+        unit="m/(N s), 1/s",
+        doc="gamma_e1, gamma_e2: diagonal of Gamma_e^-1 in eq (46)",
+        low=0.0,
+        high=1.0e6,
+        length=2,
+        live=True,
     )
     stage2_force_threshold_n: float = _spec(
         unit="N", doc="stage II runs in planned contact while tared F_y exceeds this", low=0.0, high=1.0e4
@@ -248,7 +257,7 @@ class CoordinatorParams(_Block):
 class ValveLoopParams(_Block):
     """The servovalve loop, eq (7): i = G^-1 [K_tau (tau_d - tau) + B_hat tau + E_hat q'], saturated."""
 
-    torque_gain_per_s: float = _spec(unit="1/s", doc="K_tau", low=0.0, low_open=True, high=1.0e5)
+    torque_gain_per_s: float = _spec(unit="1/s", doc="K_tau", low=0.0, low_open=True, high=1.0e5, live=True)
     actuator_B_hat_per_s: tuple[float, float] = _spec(unit="1/s", doc="B_hat", low=0.0, high=1.0e5, length=2)
     actuator_E_hat_n_m_per_rad: tuple[float, float] = _spec(unit="N m/rad", doc="E_hat", low=0.0, high=1.0e5, length=2)
     actuator_G_n_m_per_a_s: tuple[float, float] = _spec(

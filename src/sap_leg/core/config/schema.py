@@ -11,7 +11,15 @@ from collections.abc import Mapping
 from dataclasses import field
 from typing import Any
 
-__all__ = ["ConfigError", "block_from_mapping", "describe_allowed", "field_kinds", "kind_word", "spec"]
+__all__ = [
+    "ConfigError",
+    "block_from_mapping",
+    "describe_allowed",
+    "field_kinds",
+    "kind_word",
+    "live_fields",
+    "spec",
+]
 
 _KINDS = {bool: "bool", int: "int", float: "float", str: "str"}
 
@@ -35,6 +43,11 @@ def field_kinds(cls: type[Any]) -> dict[str, str]:
     return kinds
 
 
+def live_fields(cls: type[Any]) -> tuple[str, ...]:
+    """The fields of block ``cls`` a user may change on the running node (``spec(live=True)``)."""
+    return tuple(f.name for f in dataclasses.fields(cls) if f.metadata.get("live", False))
+
+
 class ConfigError(Exception):
     """A configuration file or value that cannot be used; the message is one line for the user."""
 
@@ -48,9 +61,13 @@ def spec(
     low_open: bool = False,
     length: int | None = None,
     choices: tuple[Any, ...] | None = None,
+    live: bool = False,
 ) -> Any:
+    """A block's field: its unit, meaning and allowed values; ``live``: a gain a user may change on the
+    running node (a ROS parameter set, applied at the node's next run: sap_leg.nodes.params)."""
     return field(
         metadata={
+            "live": live,
             "unit": unit,
             "doc": doc,
             "low": low,

@@ -22,7 +22,7 @@ from sap_leg.core.trace import TraceRecorder
 from sap_leg.core.watchdog import older_than
 from sap_leg.core.wiring import TOPICS, published_by, topic
 
-__all__ = ["BagError", "BagTrace", "bag_custom_data", "open_bag", "read_error", "trace_from_bag"]
+__all__ = ["BagError", "BagTrace", "bag_custom_data", "open_bag", "parameter_changes", "read_error", "trace_from_bag"]
 
 SENSOR_TOPICS = tuple(name for name in published_by("plant") if not topic(name).lockstep_only)
 """The plant's sample, one message each per tick (the wiring table, sap_leg.core.wiring)."""
@@ -191,3 +191,47 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
             safe_state=safe,
         )
     return BagTrace(trace=recorder.arrays(), wall_s=wall_s)
+
+
+PARAMETER_EVENTS = "/parameter_events"
+OWN = ("use_sim_time", "start_type_description_service")
+"""rclpy's own parameters of every node: a set of them (a dump loaded back) is no gain change."""
+
+
+def parameter_changes(
+    bag: Path, namespace: str, tick_ns: int, error: type[Exception]
+) -> list[tuple[int, str, list[tuple[str, Any]]]]:
+    """The live parameter changes of the nodes in ``namespace`` that the bag's /parameter_events hold:
+    [(the tick it applied from (the event's stamp, sap_leg.nodes.base), node's full name, [(name,
+    value), ...])], in order; [] when the bag has none. ``error``: raised for a value of a type no leg
+    node has."""
+    import contextlib
+
+    from sap_leg.tools.bag.schemas import typestore
+
+    store = typestore()
+    prefix = namespace.rstrip("/") + "/"
+    out: list[tuple[int, str, list[tuple[str, Any]]]] = []
+    with contextlib.closing(open_bag(bag, error)) as reader:
+        connections = [c for c in reader.connections if c.topic == PARAMETER_EVENTS]
+        if not connections:  # (rosbags reads every topic for an empty list)
+            return out
+        for connection, _, raw in reader.messages(connections=connections):
+            event = store.deserialize_cdr(raw, connection.msgtype)
+            if not event.node.startswith(prefix) or not event.changed_parameters:
+                continue
+            stamp_ns = event.stamp.sec * 1_000_000_000 + event.stamp.nanosec
+            values = [(p.name, _parameter_value(p.value, error)) for p in event.changed_parameters if p.name not in OWN]
+            if not values:
+                continue
+            out.append((int(round(stamp_ns / tick_ns)), event.node, values))
+    return out
+
+
+def _parameter_value(value: Any, error: type[Exception]) -> Any:
+    """A recorded rcl_interfaces/ParameterValue as Python (the types a leg node's parameters have)."""
+    fields = {1: "bool_value", 2: "integer_value", 3: "double_value", 4: "string_value", 8: "double_array_value"}
+    if value.type not in fields:
+        raise error(f"a recorded parameter change of type {value.type}, which no leg node has")
+    v = getattr(value, fields[value.type])
+    return [float(x) for x in v] if value.type == 8 else v

@@ -57,8 +57,16 @@ def _time_label(windows: list[tuple[str, float, float]], text: str) -> str:
     return text
 
 
-def write_figures(trace: dict[str, np.ndarray], out_dir: Path, *, title: str, truth: dict[str, object]) -> list[Path]:
-    """Write the figures of FIGURES into ``out_dir`` as PNG; returns their paths.
+def write_figures(
+    trace: dict[str, np.ndarray],
+    out_dir: Path,
+    *,
+    title: str,
+    truth: dict[str, object],
+    marks: list[tuple[float, str]] | None = None,
+) -> list[Path]:
+    """Write the figures of FIGURES into ``out_dir`` as PNG; returns their paths; ``marks``: (graph time,
+    label) of live gain changes, a dotted magenta line in every panel, labelled in the top one.
 
     Args:
         trace: the run's trace.
@@ -71,6 +79,20 @@ def write_figures(trace: dict[str, np.ndarray], out_dir: Path, *, title: str, tr
     paths = []
 
     def save(fig: plt.Figure, name: str) -> None:
+        for i, ax in enumerate(fig.axes):
+            for t_s, label in marks or []:
+                ax.axvline(t_s, color="m", ls=":", lw=1.2, zorder=3)
+                if i == 0:
+                    ax.annotate(
+                        label,
+                        (t_s, 1.0),
+                        xycoords=("data", "axes fraction"),
+                        fontsize=7,
+                        color="m",
+                        rotation=90,
+                        va="top",
+                        ha="right",
+                    )
         fig.suptitle(f"{title}: {FIGURES[name]}", fontsize=10)
         fig.tight_layout()
         path = out_dir / f"{name}.png"

@@ -17,11 +17,21 @@ __all__ = ["write_run_outputs"]
 
 
 def write_run_outputs(
-    out_dir: Path, trace: dict[str, np.ndarray], scenario: Scenario, *, duration_s: float, wall_s: float, title: str
+    out_dir: Path,
+    trace: dict[str, np.ndarray],
+    scenario: Scenario,
+    *,
+    duration_s: float,
+    wall_s: float,
+    title: str,
+    gain_changes: list[dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    """Write metrics.json, trace.npz and the PNG figures into ``out_dir``; returns the metrics."""
+    """Write metrics.json, trace.npz and the PNG figures into ``out_dir``; returns the metrics.
+    ``gain_changes``: live parameter changes of a recorded run ({t_s, node, parameters}), listed in the
+    metrics and marked in the figures."""
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = scenario_metrics(trace, scenario, duration_s=duration_s, wall_s=wall_s)
+    metrics["gain_changes"] = list(gain_changes or [])  # the reference run: none
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
     np.savez_compressed(out_dir / "trace.npz", **trace)  # type: ignore[arg-type]  # numpy's stub reads **kwds as allow_pickle
     p = scenario.plant
@@ -35,5 +45,8 @@ def write_run_outputs(
             "y_e": p.ground_height_m,
             "current_limit_A": scenario.valve_loop.current_limit_a,
         },
+        marks=[
+            (c["t_s"], f"{c['node'].rsplit('/', 1)[-1]}: " + ", ".join(c["parameters"])) for c in gain_changes or []
+        ],
     )
     return metrics

@@ -9,6 +9,10 @@ under their own names (``plant``, ``coordinator``, ``controller``: the node hear
 publisher of each input, sap_leg.core.sources) and, as the lockstep plant does, waits for the node's
 outputs of each tick before it sends the next tick's inputs: nothing depends on timing.
 
+Live gain changes of the node in the recording (its /parameter_events, stamped with the tick each applied
+from: sap_leg.nodes.base) are set on the replayed node, through its parameter services, before it is fed
+that tick: the replay applies them at the same ticks as the graph did.
+
 The node runs from the first tick the recording holds an output of it for (a lockstep graph's: tick 0; a
 realtime controller's first run may be later) to the last sample. Per run tick it is sent exactly the
 inputs the schedule names for it (sap_leg.core.schedule), the
@@ -41,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from sap_leg.core.schedule import BLOCKS
+from sap_leg.tools.bag.trace import parameter_changes
 from sap_leg.resources import checkout_root
 
 __all__ = ["REPLAYABLE", "NodeFailure", "ReplayError", "ReplayResult", "feed_plan", "replay"]
@@ -195,10 +200,14 @@ def replay(
         k for k in range(min(answered), samples[-1] + 1) if schedule.runs_at(node, k)
     ]  # from its first answer on
     plan, substituted = feed_plan(schedule, node, run_ticks, recorded, tick_ns)
+    full = f"{namespace.rstrip('/')}/{node}"
+    changes = [
+        (tick, values) for tick, who, values in parameter_changes(bag, namespace, tick_ns, ReplayError) if who == full
+    ]
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="sapleg-replay-") as tmp:
         replayed, wall_s, log = _drive(
-            node, scenario, Path(tmp), out_dir, tick_ns, inputs, outputs, specs, plan, progress
+            node, scenario, Path(tmp), out_dir, tick_ns, inputs, outputs, specs, plan, progress, changes
         )
     report, agree, rec_values, rep_values = _compare(outputs, specs, recorded, replayed, run_ticks, tolerance)
     report = {
@@ -211,6 +220,7 @@ def replay(
         "agree": agree,
         "ticks": {"first": run_ticks[0], "last": run_ticks[-1], "runs": len(run_ticks)},
         "substituted_inputs": substituted,
+        "gain_changes": [{"tick": tick, "parameters": dict(values)} for tick, values in changes],
         "wall_s": round(wall_s, 3),
         "node_log": str(log),
         **report,
@@ -234,9 +244,11 @@ def _drive(
     specs: dict[str, Any],
     plan: list[tuple[int, list[tuple[str, bytes]]]],
     progress: bool,
+    changes: list[tuple[int, list[tuple[str, Any]]]] | None = None,
 ) -> tuple[dict[str, dict[int, bytes]], float, Path]:
     """Start the node (scripts/start_node.sh), send it each tick's inputs of ``plan`` and wait for that
-    tick's outputs; returns (outputs by topic and tick, wall time of the feeding, the node's log)."""
+    tick's outputs; before the first tick at or after a change's, set the change on the node (its
+    parameter services). Returns (outputs by topic and tick, wall time of the feeding, the node's log)."""
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -295,9 +307,16 @@ def _drive(
                     )
                 io.wait(outputs, 0.05)
             send = {t: raw_sender(p) for t, p in publishers.items()}
+            setter = _ParameterSetter(namespace, node, proc, log) if changes else None
+            if setter is not None:
+                nodes.append(setter.node)
+            pending = list(changes or [])
             started = time.monotonic()
             shown = started
             for i, (tick, messages) in enumerate(plan):
+                while pending and pending[0][0] <= tick:
+                    assert setter is not None
+                    setter.set(pending.pop(0)[1])
                 for topic, data in messages:
                     send[topic](data)
                 _await(io, got, outputs, tick, tick_ns, proc, log, node)
@@ -320,6 +339,40 @@ def _drive(
                 n.destroy_node()
             rclpy.try_shutdown()
     return got, wall_s, log
+
+
+class _ParameterSetter:
+    """Sets recorded live changes on the replayed node, through its parameter services."""
+
+    def __init__(self, namespace: str, node: str, proc: subprocess.Popen[bytes], log: Path) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter_client import AsyncParameterClient
+
+        self.node = rclpy.create_node("sapleg_replay_params", namespace=namespace, start_parameter_services=False)
+        self.target = f"{namespace}/{node}"
+        self.client = AsyncParameterClient(self.node, self.target)
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.proc, self.log = proc, log
+        if not self.client.wait_for_services(timeout_sec=START_TIMEOUT_S):
+            raise NodeFailure(f"the replayed node's parameter services did not appear; log: {self.log}")
+
+    def set(self, values: list[tuple[str, Any]]) -> None:
+        from rcl_interfaces.msg import Parameter as ParameterMsg
+        from rclpy.parameter import Parameter
+
+        msgs = [
+            ParameterMsg(name=name, value=Parameter(name, value=value).get_parameter_value()) for name, value in values
+        ]
+        future = self.client.set_parameters(msgs)
+        self.executor.spin_until_future_complete(future, timeout_sec=ANSWER_TIMEOUT_S)
+        _alive(self.proc, self.log)
+        if not future.done():
+            raise NodeFailure(f"the replayed node did not answer a parameter set within {ANSWER_TIMEOUT_S:g} s")
+        refused = [r.reason for r in future.result().results if not r.successful]
+        if refused:
+            raise ReplayError(f"the replayed node refused a recorded change: {refused[0]}")
 
 
 def _write_outputs(
