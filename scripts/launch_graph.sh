@@ -91,21 +91,30 @@ start_node() {  # node, log name
   start "$1" "$2" "$root/scripts/start_node.sh" "$1" --namespace "$namespace" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
 }
 alive() { kill -0 "$1" 2> /dev/null; }
-stop_one() {  # pid: SIGINT, then SIGTERM, then SIGKILL, bounded waits
-  local pid=$1 waits
-  alive "$pid" || return 0
-  for sig_wait in INT:50 TERM:30 KILL:30; do
-    kill -s "${sig_wait%%:*}" "$pid" 2> /dev/null || return 0
-    waits=${sig_wait##*:}
-    while [ "$waits" -gt 0 ] && alive "$pid"; do sleep 0.1; waits=$((waits - 1)); done
-    alive "$pid" || { wait "$pid" 2> /dev/null; return 0; }
+stop_group() {  # pids: SIGINT to all at once, then SIGTERM, then SIGKILL to those left, bounded waits (5, 3, 3 s)
+  local left sig_wait polls pid
+  for sig_wait in INT:250 TERM:150 KILL:150; do
+    left=(); for pid in "$@"; do alive "$pid" && left+=("$pid"); done
+    [ ${#left[@]} -gt 0 ] || break
+    kill -s "${sig_wait%%:*}" "${left[@]}" 2> /dev/null
+    polls=${sig_wait##*:}
+    while [ "$polls" -gt 0 ]; do
+      left=(); for pid in "$@"; do alive "$pid" && left+=("$pid"); done
+      [ ${#left[@]} -gt 0 ] || break
+      sleep 0.02; polls=$((polls - 1))
+    done
   done
+  for pid in "$@"; do wait "$pid" 2> /dev/null; done
+  return 0
 }
-stop_all() {
-  local name
-  for name in graph plant valve_loop controller coordinator recorder; do
-    [ -n "${pid_of[$name]:-}" ] && stop_one "${pid_of[$name]}"
+stop_all() {  # the nodes together, then the recorder (it writes what they sent until they are gone)
+  local name pids=()
+  for name in graph plant valve_loop controller coordinator; do
+    [ -n "${pid_of[$name]:-}" ] && pids+=("${pid_of[$name]}")
   done
+  [ ${#pids[@]} -gt 0 ] && stop_group "${pids[@]}"
+  [ -n "${pid_of[recorder]:-}" ] && stop_group "${pid_of[recorder]}"
+  return 0
 }
 describe() {  # status -> text
   local status=$1

@@ -4,7 +4,8 @@
 #                         [--duration S] [--params-dir DIR] [--rt-priority N] [--network] [-- extra ros args]
 # NODE: plant | controller | coordinator | valve_loop, or graph: the four nodes in one process
 # (sap_leg.nodes.composed). Defaults: stage12, lockstep, /sap/leg.
-# Outside /sap/leg the graph's /clock and /diagnostics are NS/clock and NS/diagnostics.
+# Outside /sap/leg the graph's /clock, /diagnostics and /parameter_events are NS/clock, NS/diagnostics
+# and NS/parameter_events.
 # The process started is the node itself (exec): its PID is the one a kill reaches.
 # --rt-priority N (1-99) runs it under SCHED_FIFO priority N (chrt; root or CAP_SYS_NICE), as the
 # hardware's control processes would run; without permission it warns and runs at normal priority.
@@ -52,7 +53,7 @@ fi
 # a graph outside the default namespace is self-contained: its clock and diagnostics live in it too,
 # so two graphs can share one ROS domain without a message crossing
 own=()
-[ "$namespace" != /sap/leg ] && own=(-r "/clock:=$namespace/clock" -r "/diagnostics:=$namespace/diagnostics")
+[ "$namespace" != /sap/leg ] && own=(-r "/clock:=$namespace/clock" -r "/diagnostics:=$namespace/diagnostics" -r "/parameter_events:=$namespace/parameter_events")
 if [ "$node" = graph ]; then
   exec "${prefix[@]}" "$root/.venv/bin/sapleg-graph" --params-dir "$params_dir" \
     --ros-args -r "__ns:=$namespace" "${own[@]}" "${extra[@]}"

@@ -436,7 +436,8 @@ def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, refere
             if namespace == "/sap/leg"
             else {f"{namespace}/clock", f"{namespace}/diagnostics"}
         )
-        assert shared <= topics and all(t.startswith(namespace + "/") or t in shared for t in topics), (key, topics)
+        allowed = shared | ({"/parameter_events"} if namespace == "/sap/leg" else set())  # live gain changes
+        assert shared <= topics and all(t.startswith(namespace + "/") or t in allowed for t in topics), (key, topics)
         clock = topic_messages(bag, "/clock" if namespace == "/sap/leg" else f"{namespace}/clock")
         clock_ns = np.array([m.clock.sec * 1_000_000_000 + m.clock.nanosec for _, m in clock])
         np.testing.assert_array_equal(np.sort(clock_ns), np.arange(ticks) * 1_000_000, err_msg=key)

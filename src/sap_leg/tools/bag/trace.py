@@ -213,7 +213,9 @@ def parameter_changes(
     prefix = namespace.rstrip("/") + "/"
     out: list[tuple[int, str, list[tuple[str, Any]]]] = []
     with contextlib.closing(open_bag(bag, error)) as reader:
-        connections = [c for c in reader.connections if c.topic == PARAMETER_EVENTS]
+        # a graph outside /sap/leg has its own (scripts/start_node.sh remaps it into the namespace)
+        names = {PARAMETER_EVENTS, f"{namespace.rstrip('/')}{PARAMETER_EVENTS}"}
+        connections = [c for c in reader.connections if c.topic in names]
         if not connections:  # (rosbags reads every topic for an empty list)
             return out
         for connection, _, raw in reader.messages(connections=connections):

@@ -374,6 +374,45 @@ def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict
         )
 
 
+def _lockstep_only(args: argparse.Namespace) -> int:
+    """``--lockstep-only``: the whole launch_graph.sh of 8 s of stage12 lockstep, recorded, --runs times per
+    variant (interleaved, so that the machine's drift falls on all alike), each with its run's wall, and
+    the medians."""
+    q_ref = _reference_metrics(8.0)["q"]
+    print(f"lockstep stage12 8 s, recorded, {args.runs} runs a variant; target: launch_graph.sh <= 10 s with start-up")
+    with tempfile.TemporaryDirectory(prefix="sapleg-bench-") as tmp:
+        work = Path(tmp)
+        variants = [Variant("one process per node", ROOT), Variant("composed (--composed)", ROOT, ["--composed"])]
+        if args.before:
+            variants.insert(0, _before_variant(args.before, work))
+        rows: dict[str, list[dict[str, Any]]] = {v.name: [] for v in variants}
+        try:
+            for _ in range(args.runs):
+                for v in variants:
+                    row = _lockstep_row(v, work, args, q_ref)
+                    rows[v.name].append(row)
+                    print(
+                        f"  {v.name:<24} launch_graph.sh {row['wall_s']:.2f} s, run {row['run_wall_s']:.2f} s, "
+                        f"{row['ticks']} ticks, max |q - q_ref| {row['max_dq']:.3g} rad",
+                        flush=True,
+                    )
+        finally:
+            if args.before:
+                subprocess.run(
+                    ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(work / "before")],
+                    check=False,
+                    capture_output=True,
+                )
+    print("  medians:")
+    for name, mine in rows.items():
+        print(
+            f"  {name:<24} launch_graph.sh {statistics.median(r['wall_s'] for r in mine):.2f} s, run "
+            f"{statistics.median(r['run_wall_s'] for r in mine):.2f} s, max |q - q_ref| "
+            f"{max(r['max_dq'] for r in mine):.3g} rad"
+        )
+    return 0
+
+
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(prog=prog, description=__doc__.split("\n\n")[0])
@@ -388,8 +427,15 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     )
     parser.add_argument("--runs", type=int, default=1, help="realtime runs of each variant and priority")
     parser.add_argument("--no-tools", action="store_true", help="skip the tools-beside-the-graph measurement")
+    parser.add_argument(
+        "--lockstep-only",
+        action="store_true",
+        help="only the lockstep launches, --runs times each variant, with their medians (about 10 s a launch)",
+    )
     parser.add_argument("--domain", type=int, default=77)
     args = parser.parse_args(argv)
+    if args.lockstep_only:
+        return _lockstep_only(args)
     priorities = [int(p) for p in args.priorities.split(",")]
     print(f"graph benchmark on {os.cpu_count()} cores, scenario stage12")
     reference = _reference_metrics(args.duration)
