@@ -387,9 +387,10 @@ def _lockstep_only(args: argparse.Namespace) -> int:
             variants.insert(0, _before_variant(args.before, work))
         rows: dict[str, list[dict[str, Any]]] = {v.name: [] for v in variants}
         try:
-            for _ in range(args.runs):
+            for i in range(args.runs):
                 for v in variants:
-                    row = _lockstep_row(v, work, args, q_ref)
+                    (work / f"run{i}").mkdir(exist_ok=True)
+                    row = _lockstep_row(v, work / f"run{i}", args, q_ref)  # each run its own bag
                     rows[v.name].append(row)
                     print(
                         f"  {v.name:<24} launch_graph.sh {row['wall_s']:.2f} s, run {row['run_wall_s']:.2f} s, "
