@@ -131,10 +131,16 @@ def test_bad_params_files_exit_2_with_one_line(tmp_path: Path) -> None:
     unknown.write_text(f"{NS}/controller:\n  ros__parameters:\n    nosuch_gain: 1.0\n")
     bad_value = tmp_path / "bad.yaml"
     bad_value.write_text("/**:\n  ros__parameters:\n    gamma_mass: -1.0\n")
+    bad_graph = tmp_path / "bad_graph.yaml"  # a graph-block value: the file's, though the launch sets the mode
+    bad_graph.write_text(f"{NS}/plant:\n  ros__parameters:\n    connect_timeout_s: -1.0\n")
+    other = tmp_path / "other.yaml"
+    other.write_text("/x/y:\n  ros__parameters:\n    gain: 1.0\n")
     env = graph_env(fresh_domain())
     for path, words in (
         (unknown, ["unknown parameter 'nosuch_gain'", f"{NS}/controller"]),
         (bad_value, ["gamma_mass", "-1.0", "[0, 1000]"]),
+        (bad_graph, ["connect_timeout_s", "-1.0", f"({NS}/plant)"]),
+        (other, [f"no 'ros__parameters' for any node of {NS}"]),
     ):
         result = subprocess.run(
             [
@@ -157,8 +163,6 @@ def test_bad_params_files_exit_2_with_one_line(tmp_path: Path) -> None:
         assert result.returncode == 2
         errors = [line for line in result.stderr.splitlines() if "error" in line]
         assert len(errors) == 1 and all(w in errors[0] for w in words) and str(path) in errors[0], result.stderr
-    other = tmp_path / "other.yaml"
-    other.write_text("/x/y:\n  ros__parameters:\n    gain: 1.0\n")
     no_section = sapleg(env, "param", "load", f"{NS}/controller", str(other))
     assert no_section.returncode == 2
     assert no_section.stderr.strip().splitlines()[-1] == (

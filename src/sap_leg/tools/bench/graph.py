@@ -374,6 +374,15 @@ def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict
         )
 
 
+def _remove_worktree(work: Path) -> None:
+    """Remove the ``--before`` revision's temporary worktree."""
+    subprocess.run(
+        ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(work / "before")],
+        check=False,
+        capture_output=True,
+    )
+
+
 def _lockstep_only(args: argparse.Namespace) -> int:
     """``--lockstep-only``: the whole launch_graph.sh of 8 s of stage12 lockstep, recorded, --runs times per
     variant (interleaved, so that the machine's drift falls on all alike), each with its run's wall, and
@@ -399,11 +408,7 @@ def _lockstep_only(args: argparse.Namespace) -> int:
                     )
         finally:
             if args.before:
-                subprocess.run(
-                    ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(work / "before")],
-                    check=False,
-                    capture_output=True,
-                )
+                _remove_worktree(work)
     print("  medians:")
     for name, mine in rows.items():
         print(
@@ -481,11 +486,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             joined = [] if args.no_tools else [(v, _joins(v, args, work)) for v in variants if not v.args]
         finally:
             if args.before:
-                subprocess.run(
-                    ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(work / "before")],
-                    check=False,
-                    capture_output=True,
-                )
+                _remove_worktree(work)
         p50, p99 = _ping_pong(args.domain)
         from sap_leg.tools.bench.floor import measure as floor_of
 

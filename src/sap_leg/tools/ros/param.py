@@ -246,16 +246,13 @@ def params_entry(path: Path, node_name: str) -> tuple[str, dict[str, Any]]:
     Raises:
         ValueError: an unreadable file, or one without a section for the node (one line).
     """
-    import yaml
+    from sap_leg.core.config import ConfigError
+    from sap_leg.core.config.loading import read_yaml_mapping
 
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ValueError(f"{path}: cannot read: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not a YAML file: {getattr(exc, 'problem', exc)}") from None
-    if not isinstance(data, dict):
-        raise ValueError(f"{path}: expected 'NODE: ros__parameters: ...' (ros2 param dump's format)")
+        data = read_yaml_mapping(path)
+    except ConfigError as exc:
+        raise ValueError(str(exc)) from None
     for key in (node_name, node_name.lstrip("/"), "/**"):
         entry = data.get(key)
         if isinstance(entry, dict) and isinstance(entry.get("ros__parameters"), dict):

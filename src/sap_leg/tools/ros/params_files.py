@@ -72,6 +72,7 @@ def node_parameters(
             values[owner][key] = value
             wheres[owner] = f"{path} ({full})"
     if graph_overrides:
+        block_from_mapping(type(blocks[2]), values[2], wheres[2])  # a bad value of a file is the file's
         values[2].update(graph_overrides)
         wheres[2] = "the command line"
     params: dict[str, Any] = {}
@@ -91,6 +92,19 @@ def write_params_files(
 ) -> dict[str, Path]:
     """Write ``<node>.yaml`` for every node into ``out_dir`` (values: :func:`node_parameters`); returns
     node -> path."""
+    from sap_leg.tools.ros.param import params_entry
+
+    for path in files:  # a file meant for another graph (or namespace) is a mistake, not nothing
+        fulls = [f"{namespace.rstrip('/')}/{node}" for node in NODES]
+        found = []
+        for full in fulls:
+            try:
+                found.append(params_entry(Path(path), full))
+            except ValueError as exc:
+                if "no 'ros__parameters' for" not in str(exc):
+                    raise ConfigError(str(exc)) from None
+        if not found:
+            raise ConfigError(f"{path}: no 'ros__parameters' for any node of {namespace} ({', '.join(NODES)}) or /**")
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {}
     for node in NODES:
