@@ -142,8 +142,6 @@ class LegNode(Node, abc.ABC):
         self._last_diag = (time.monotonic(), 0, 0)
         self.create_timer(self.graph.diagnostics_period_s, self._publish_diagnostics, clock=self.steady)
         _warm_up_statistics()
-        # rclpy's logger finds its caller with inspect, which reads the source files of the stack the first
-        # time: 43 ms here, holding the GIL. Log once now, not first in a safe-state transition at 1 kHz.
         self.tick_lock = threading.Lock()
         """Held by the data thread while it runs ticks and by a parameter set while it decides its tick."""
         self._retuned: tuple[int, Any] | None = None
@@ -157,6 +155,8 @@ class LegNode(Node, abc.ABC):
             # the tick it applies at (the node does not use this clock for anything else)
             self._clock._set_ros_time_is_active(True)
             self.add_on_set_parameters_callback(self._on_set_parameters)
+        # rclpy's logger finds its caller with inspect, which reads the source files of the stack the first
+        # time: 43 ms here, holding the GIL. Log once now, not first in a safe-state transition at 1 kHz.
         self.get_logger().info(f"parameters loaded; {self.graph.mode} mode")
 
     # --- live gains ------------------------------------------------------------------------------
