@@ -70,17 +70,20 @@ def orphans(run_dir: Path) -> list[str]:
     return [line for line in out.splitlines() if "pgrep" not in line]
 
 
+def launch_command(run_dir: Path, *args: str, bag: Path | None = None) -> list[str]:
+    """scripts/launch_graph.sh with ``args``, its logs in ``run_dir``, recording ``bag`` when given."""
+    cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(run_dir)]
+    return cmd if bag is None else [*cmd, "--record", str(bag)]
+
+
 def launch(
     tmp_path: Path, *args: str, record: bool = True, domain: int | None = None, timeout: float = 240.0
 ) -> GraphRun:
     """Run scripts/launch_graph.sh to completion; kill its process group on any failure."""
     run_dir = tmp_path / "run"
     bag = tmp_path / "bag" if record else None
-    cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(run_dir)]
-    if bag is not None:
-        cmd += ["--record", str(bag)]
     proc = subprocess.Popen(
-        cmd,
+        launch_command(run_dir, *args, bag=bag),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from bagread import raw_by_stamp, stamps_ns, topic_messages
-from conftest import ROOT, default_sigint, fresh_domain, graph_env
+from conftest import background, default_sigint, fresh_domain, graph_env, launch_command
 
 from sap_leg.tools.bag.trace import parameter_changes
 from sap_leg.tools.graph.launch_output import read_until_connected
@@ -32,12 +32,8 @@ def _run_with_a_change(tmp_path: Path, mode: str, duration: str) -> dict:
     """A recorded stage12 graph in ``mode``; once it runs: a bad K_r (refused), a good one, a get."""
     env = graph_env(fresh_domain())
     bag = tmp_path / "bag"
-    cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", mode]
-    cmd += ["--duration", duration, "--record", str(bag), "--run-dir", str(tmp_path / "run")]
-    graph = subprocess.Popen(
-        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, preexec_fn=default_sigint
-    )
-    try:
+    cmd = launch_command(tmp_path / "run", "--scenario", "stage12", "--mode", mode, "--duration", duration, bag=bag)
+    with background(cmd, env, preexec_fn=default_sigint) as graph:
         read_until_connected(graph.stdout)
         bad = sapleg(env, "param", "set", f"{NS}/controller", STIFFNESS, "[-5.0, 1000.0]")
         t0 = time.time_ns()
@@ -45,10 +41,6 @@ def _run_with_a_change(tmp_path: Path, mode: str, duration: str) -> dict:
         t1 = time.time_ns()
         got = sapleg(env, "param", "get", f"{NS}/controller", STIFFNESS)
         _, err = graph.communicate(timeout=300)
-    finally:
-        if graph.poll() is None:
-            graph.kill()
-            graph.wait()
     assert graph.returncode == 0, err
     return {"env": env, "bag": bag, "bad": bad, "good": good, "got": got, "set_window_ns": (t0, t1)}
 

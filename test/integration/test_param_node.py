@@ -4,7 +4,6 @@ bit for bit (lockstep). Every wait is on a line or a process's end."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -12,7 +11,7 @@ from pathlib import Path
 
 import yaml
 from bagread import raw_by_stamp
-from conftest import ROOT, background, default_sigint, fresh_domain, graph_env, launch
+from conftest import ROOT, background, default_sigint, fresh_domain, graph_env, launch, launch_command
 
 NS = "/sap/leg"
 NODES = ("plant", "controller", "coordinator", "valve_loop")
@@ -48,18 +47,10 @@ def test_dump_of_every_node_starts_a_run_identical_to_the_one_it_was_dumped_from
     domain = fresh_domain()
     env = graph_env(domain)
     bag_a = tmp_path / "dumped_from"
-    cmd = ["bash", str(ROOT / "scripts" / "launch_graph.sh"), "--scenario", str(variant), "--duration", "3"]
-    cmd += ["--wait-for-recorders", "1", "--run-dir", str(tmp_path / "run_a")]
-    graph = subprocess.Popen(
-        cmd,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-        start_new_session=True,
-        preexec_fn=default_sigint,
+    held = launch_command(
+        tmp_path / "run_a", "--scenario", str(variant), "--duration", "3", "--wait-for-recorders", "1"
     )
-    try:
+    with background(held, env, preexec_fn=default_sigint) as graph:
         with background([sys.executable, "-c", FOREIGN], env) as foreign:
             assert foreign.stdout is not None and foreign.stdout.readline().strip() == "up"
             listed = sapleg(env, "node", "list")
@@ -111,10 +102,6 @@ def test_dump_of_every_node_starts_a_run_identical_to_the_one_it_was_dumped_from
             assert graph.returncode == 0, err
             rec.send_signal(signal.SIGINT)
             rec.communicate(timeout=60)
-    finally:
-        if graph.poll() is None:
-            os.killpg(graph.pid, signal.SIGKILL)
-            graph.wait()
     files = [arg for path in dumps for arg in ("--params-file", str(path))]
     again = launch(tmp_path / "again", "--scenario", "stage12", "--duration", "3", *files)
     plain = launch(tmp_path / "plain", "--scenario", "stage12", "--duration", "3")
@@ -142,23 +129,16 @@ def test_bad_params_files_exit_2_with_one_line(tmp_path: Path) -> None:
         (bad_graph, ["connect_timeout_s", "-1.0", f"({NS}/plant)"]),
         (other, [f"no 'ros__parameters' for any node of {NS}"]),
     ):
-        result = subprocess.run(
-            [
-                "bash",
-                str(ROOT / "scripts" / "launch_graph.sh"),
-                "--scenario",
-                "stage12",
-                "--duration",
-                "1",
-                "--params-file",
-                str(path),
-                "--run-dir",
-                str(tmp_path / path.stem),
-            ],
-            capture_output=True,
-            text=True,
-            env=env,
-            timeout=120,
+        result = launch(
+            tmp_path / path.stem,
+            "--scenario",
+            "stage12",
+            "--duration",
+            "1",
+            "--params-file",
+            str(path),
+            record=False,
+            domain=int(env["ROS_DOMAIN_ID"]),
         )
         assert result.returncode == 2
         errors = [line for line in result.stderr.splitlines() if "error" in line]

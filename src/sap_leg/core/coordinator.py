@@ -269,13 +269,12 @@ class Coordinator:
         """``reentry_gap_s``: a gap in its runs longer than this (s; its input's watchdog timeout,
         sap_leg.core.wiring.reentry_gap_s) means it was stopped: it re-enters from the measured foot
         (infinite: never, a block stepped by hand at any ticks)."""
-        self.params = params
         self.h = control_period_s
         self.tick_s = tick_s
         # the COM positions do not enter the foot position: any fraction will do
         self.geom = geometry_from(params.link_lengths_m, (0.5, 0.5), params.gravity_m_s2)
         self._reentry_gap_s = reentry_gap_s
-        self.vector = coordinator_vector(params, control_period_s, tick_s, reentry_gap_s)
+        self.retune(params)
         self.reset()
 
     def retune(self, params: CoordinatorParams) -> None:

@@ -260,11 +260,10 @@ class ImpedanceController:
     ) -> None:
         """``reentry_gap_s``: a gap in its runs longer than this (s; its inputs' watchdog timeout) means it
         was stopped or in its safe state: it re-enters from the measured state."""
-        self.params = params
         self.h = control_period_s
         self._tick_s, self._reentry_gap_s = tick_s, reentry_gap_s
         self.geom = geometry_from(params.link_lengths_m, params.com_fraction, params.gravity_m_s2)
-        self.vector = controller_vector(params, control_period_s, tick_s, reentry_gap_s)
+        self.retune(params)
         self.reset()
 
     def retune(self, params: ControllerParams) -> None:

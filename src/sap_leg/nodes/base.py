@@ -18,10 +18,8 @@ older than its timeout.
 from __future__ import annotations
 
 import abc
-import dataclasses
 import json
 import math
-import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -31,14 +29,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from sap_leg.core.config import (
-    ConfigError,
-    GraphParams,
-    SafetyParams,
-    ScheduleParams,
-    block_from_mapping,
-    live_fields,
-)
+from sap_leg.core.config import GraphParams, SafetyParams, ScheduleParams
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.sources import SourceFilter
@@ -142,84 +133,9 @@ class LegNode(Node, abc.ABC):
         self._last_diag = (time.monotonic(), 0, 0)
         self.create_timer(self.graph.diagnostics_period_s, self._publish_diagnostics, clock=self.steady)
         _warm_up_statistics()
-        self.tick_lock = threading.Lock()
-        """Held by the data thread while it runs ticks and by a parameter set while it decides its tick."""
-        self._retuned: tuple[int, Any] | None = None
-        """A live change accepted but not applied yet: (the first tick it applies at, the new block)."""
-        self.gain_changes = 0
-        """Live changes applied so far."""
-        self.live = live_fields(type(self.blocks[0])) if self.blocks else ()
-        """The node's parameters a user may change while it runs (sap_leg.core.config.schema.spec)."""
-        if self.live:
-            # the node's ROS clock tells graph time, so that rclpy stamps each change's ParameterEvent with
-            # the tick it applies at (the node does not use this clock for anything else)
-            self._clock._set_ros_time_is_active(True)
-            self.add_on_set_parameters_callback(self._on_set_parameters)
         # rclpy's logger finds its caller with inspect, which reads the source files of the stack the first
         # time: 43 ms here, holding the GIL. Log once now, not first in a safe-state transition at 1 kHz.
         self.get_logger().info(f"parameters loaded; {self.graph.mode} mode")
-
-    # --- live gains ------------------------------------------------------------------------------
-    def next_tick(self) -> int:
-        """The first tick the node's block has not yet run (a live change applies from it)."""
-        return self.graph_tick + 1
-
-    def _on_set_parameters(self, parameters: list[Any]) -> Any:
-        """rclpy's on-set callback (the executor thread): validate the change as at start, hold it for
-        the next tick, and stamp its /parameter_events message with that tick's graph time. It never
-        raises (an exception here would end the node's parameter services)."""
-        from rcl_interfaces.msg import SetParametersResult
-
-        try:
-            reason = self._take_change(parameters)
-        except Exception as exc:  # noqa: BLE001 - reported to the caller, the services go on
-            reason = f"internal error: {exc!r}; nothing changed"
-        return SetParametersResult(successful=not reason, reason=reason)
-
-    def _take_change(self, parameters: list[Any]) -> str:
-        """Hold a validated live change for the next tick; why not ("" when taken)."""
-        from rclpy.time import Time
-
-        with self.tick_lock:
-            block = self._retuned[1] if self._retuned is not None else self.blocks[0]
-            values = dataclasses.asdict(block)
-            live = []
-            for parameter in parameters:
-                if parameter.name not in self.live:  # rclpy's own (use_sim_time): rclpy refused ours before
-                    if self.get_parameter(parameter.name).value == parameter.value:
-                        continue  # its own value again (a param dump loaded back): nothing changes
-                    return f"'{parameter.name}' cannot change at run time"
-                value = parameter.value
-                values[parameter.name] = (
-                    list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
-                )
-                live.append(parameter.name)
-            if not live:
-                return ""
-            try:
-                changed = block_from_mapping(type(block), values, f"param set on {self.get_fully_qualified_name()}")
-            except ConfigError as exc:
-                return f"{exc}; nothing changed"
-            tick = self.next_tick()
-            self._retuned = (tick, changed)
-            self._clock.set_ros_time_override(Time(nanoseconds=tick * self.tick_ns))
-        names = ", ".join(f"{name} = {values[name]!r}" for name in live)
-        print(f"[{self.get_name()}] set {names}: applies from tick {tick}", flush=True)
-        return ""
-
-    def apply_retune(self, tick: int) -> None:
-        """Before running ``tick`` (the data thread, holding :attr:`tick_lock`): take a live change due."""
-        if self._retuned is None or tick < self._retuned[0]:
-            return
-        _, block = self._retuned
-        self._retuned = None
-        self.blocks[0] = block
-        self.retune(block)
-        self.gain_changes += 1
-
-    def retune(self, block: Any) -> None:
-        """Run on with the node's new block (a node with live parameters overrides it)."""
-        raise NotImplementedError
 
     # --- inputs --------------------------------------------------------------------------------
     def advertise(self, topic: str) -> Any:
@@ -379,7 +295,6 @@ class LegNode(Node, abc.ABC):
         s["provisional_messages"] = self.sources.provisional
         s["safe_state_periods"] = self.safe_state_periods
         s["safe_state_exits"] = self.safe_state_exits
-        s["gain_changes"] = self.gain_changes
         s["intruders"] = [
             {"topic": i.topic, "publisher": i.name, "dropped": i.count} for i in self.sources.intrusions.values()
         ]

@@ -26,7 +26,7 @@ READ_ONLY_BLOCK_WHY = (
 )
 LIVE_WHY = "live: a change applies from the node's next run (the tick stamped on /parameter_events)"
 
-__all__ = ["declare_blocks", "params_source"]
+__all__ = ["changed_block", "declare_blocks", "params_source", "plain_value"]
 
 _TYPES = {
     "bool": (Parameter.Type.BOOL, ParameterType.PARAMETER_BOOL),
@@ -75,6 +75,23 @@ def _descriptor(f: dataclasses.Field[Any], kind: str, block: str) -> ParameterDe
     return descriptor
 
 
+def plain_value(value: Any) -> Any:
+    """A ROS parameter's value as a block field takes it (an array as a list)."""
+    return list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
+
+
+def changed_block(block: Any, changes: dict[str, Any], where: str) -> Any:
+    """``block`` with ``changes`` (field -> ROS parameter value), validated as at start (range, length,
+    cross-field and stability checks: sap_leg.core.config.block_from_mapping).
+
+    Raises:
+        ConfigError: a value the block refuses (one line).
+    """
+    values = dataclasses.asdict(block)
+    values.update({name: plain_value(value) for name, value in changes.items()})
+    return block_from_mapping(type(block), values, where)
+
+
 def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[dict[str, Any]]:
     # rclpy keeps the --params-file / -p values in Node._parameter_overrides; read them before declaring
     # so that a bad value is reported by our validator (file, key, value, what is allowed)
@@ -99,7 +116,7 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
                     f"{describe_allowed(f.metadata, 'a number')} "
                     "written with a dot (ROS reads it as an integer)"
                 )
-            values[f.name] = list(value) if isinstance(value, (list, tuple)) or hasattr(value, "tolist") else value
+            values[f.name] = plain_value(value)
         out.append(values)
     return out
 

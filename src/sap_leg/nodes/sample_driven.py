@@ -1,19 +1,29 @@
 """The nodes that run on the plant's samples (coordinator, controller, valve loop): their ticks come from
 sap_leg.core.block_runner in both modes (lockstep: each tick once all its inputs are in; realtime: with
-late inputs substituted and the watchdog judging freshness). A subclass provides :meth:`process` and
-:meth:`safe_output`."""
+late inputs substituted and the watchdog judging freshness). A subclass provides :meth:`process`,
+:meth:`safe_output`, and :meth:`retune` when its block has live fields.
+
+Live gains (the block's fields marked live, sap_leg.core.config.schema.spec) take a ROS parameter set: the
+change is validated as at start (sap_leg.nodes.params.changed_block), held until the block's next tick and
+applied at its start, never mid-tick (the data thread runs its ticks holding :attr:`tick_lock`). rclpy's
+/parameter_events message of the change is stamped with the graph time of that tick: the node's ROS clock
+is set to it while the change is taken (the node reads that clock for nothing else), so a recording tells
+the tick each change applied from and ``sapleg replay`` applies it there."""
 
 from __future__ import annotations
 
 import abc
+import threading
 import time
 from typing import Any
 
 from sap_leg.core.block_runner import BlockRunner, Due
+from sap_leg.core.config import ConfigError, live_fields
 from sap_leg.core.stamps import SampleClock
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import IDLE_WAIT_S, PRIME_PERIOD_S, LegNode
+from sap_leg.nodes.params import changed_block
 
 __all__ = ["SampleDrivenNode"]
 
@@ -46,6 +56,17 @@ class SampleDrivenNode(LegNode):
         self._primed = False
         self.sample_clock = SampleClock(self.schedule.tick_s)
         """Realtime: the graph's time as the samples tell it (stamp checks, sap_leg.core.stamps)."""
+        self.tick_lock = threading.Lock()
+        """Held by the data thread while it runs ticks and by a parameter set while it decides its tick."""
+        self._retuned: tuple[int, Any] | None = None
+        """A live change accepted but not applied yet: (the first tick it applies at, the new block)."""
+        self.gain_changes = 0
+        """Live changes applied so far."""
+        self.live = live_fields(type(self.blocks[0]))
+        """The block's parameters a user may change while the node runs."""
+        if self.live:
+            self._clock._set_ros_time_is_active(True)  # graph time: see the module's docstring
+            self.add_on_set_parameters_callback(self._on_set_parameters)
 
     @abc.abstractmethod
     def process(self, tick: int, values: dict[str, Any]) -> None:
@@ -54,6 +75,62 @@ class SampleDrivenNode(LegNode):
     @abc.abstractmethod
     def safe_output(self, tick: int) -> None:
         """Publish the safe state's output for ``tick`` (realtime, an input stale)."""
+
+    def retune(self, block: Any) -> None:
+        """Run on with the node's block changed by a live parameter set (the core block's ``retune``);
+        every node whose block has live fields overrides it."""
+        raise NotImplementedError
+
+    # --- live gains ------------------------------------------------------------------------------
+    def next_tick(self) -> int:
+        """The block's next tick to run (0 before its first sample: a change applies at the first run)."""
+        return 0 if self.runner.pending is None else self.runner.pending
+
+    def _on_set_parameters(self, parameters: list[Any]) -> Any:
+        """rclpy's on-set callback (the executor thread). It never raises: an exception here would end
+        the node's parameter services."""
+        from rcl_interfaces.msg import SetParametersResult
+
+        try:
+            reason = self._take_change(parameters)
+        except Exception as exc:  # noqa: BLE001 - reported to the caller, the services go on
+            reason = f"internal error: {exc!r}; nothing changed"
+        return SetParametersResult(successful=not reason, reason=reason)
+
+    def _take_change(self, parameters: list[Any]) -> str:
+        """Hold a validated live change for the next tick and stamp its event; why not ("" when taken)."""
+        from rclpy.time import Time
+
+        changes = {}
+        for parameter in parameters:
+            if parameter.name in self.live:
+                changes[parameter.name] = parameter.value
+            elif self.get_parameter(parameter.name).value != parameter.value:  # rclpy's own: use_sim_time
+                return f"'{parameter.name}' cannot change at run time"  # (rclpy refused our read-only ones)
+        if not changes:
+            return ""  # its own values again (a param dump loaded back): nothing changes
+        with self.tick_lock:
+            block = self._retuned[1] if self._retuned is not None else self.blocks[0]
+            try:
+                changed = changed_block(block, changes, f"param set on {self.get_fully_qualified_name()}")
+            except ConfigError as exc:
+                return f"{exc}; nothing changed"
+            tick = self.next_tick()
+            self._retuned = (tick, changed)
+            self._clock.set_ros_time_override(Time(nanoseconds=tick * self.tick_ns))
+        shown = ", ".join(f"{name} = {getattr(changed, name)!r}" for name in changes)
+        print(f"[{self.get_name()}] set {shown}: applies from tick {tick}", flush=True)
+        return ""
+
+    def apply_retune(self, tick: int) -> None:
+        """Before running ``tick`` (the data thread, holding :attr:`tick_lock`): take a live change due."""
+        if self._retuned is None or tick < self._retuned[0]:
+            return
+        _, block = self._retuned
+        self._retuned = None
+        self.blocks[0] = block
+        self.retune(block)
+        self.gain_changes += 1
 
     def watchdog_state(self) -> tuple[dict[str, float], str]:
         return self.runner.watchdog.stale, self.runner.watchdog.describe()
@@ -89,10 +166,6 @@ class SampleDrivenNode(LegNode):
             return True
         self.reject(topic, problem)
         return False
-
-    def next_tick(self) -> int:
-        """The block's next tick to run (0 before its first sample: it applies at the first run)."""
-        return 0 if self.runner.pending is None else self.runner.pending
 
     def step(self, now_s: float | None = None) -> None:
         """Run every tick that is due; in realtime, enter the safe state when an input stopped. A live
@@ -159,6 +232,7 @@ class SampleDrivenNode(LegNode):
 
     def extra_summary(self) -> dict[str, Any]:
         return {
+            "gain_changes": self.gain_changes,
             "watchdog_trips": self.runner.watchdog.trips,
             "substituted_ticks": self.runner.substituted,
             "skipped_ticks": self.runner.skipped,

@@ -194,8 +194,6 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
 
 
 PARAMETER_EVENTS = "/parameter_events"
-OWN = ("use_sim_time", "start_type_description_service")
-"""rclpy's own parameters of every node: a set of them (a dump loaded back) is no gain change."""
 
 
 def parameter_changes(
@@ -208,6 +206,7 @@ def parameter_changes(
     import contextlib
 
     from sap_leg.tools.bag.schemas import typestore
+    from sap_leg.tools.ros.params_files import RCLPY_PARAMETERS
 
     store = typestore()
     prefix = namespace.rstrip("/") + "/"
@@ -223,7 +222,11 @@ def parameter_changes(
             if not event.node.startswith(prefix) or not event.changed_parameters:
                 continue
             stamp_ns = event.stamp.sec * 1_000_000_000 + event.stamp.nanosec
-            values = [(p.name, _parameter_value(p.value, error)) for p in event.changed_parameters if p.name not in OWN]
+            values = [
+                (p.name, _parameter_value(p.value, error))
+                for p in event.changed_parameters
+                if p.name not in RCLPY_PARAMETERS
+            ]
             if not values:
                 continue
             out.append((int(round(stamp_ns / tick_ns)), event.node, values))

@@ -374,6 +374,21 @@ def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict
         )
 
 
+def _variants(args: argparse.Namespace, work: Path) -> list[Variant]:
+    """The graphs measured: one process per node, composed, and with ``--before`` that revision's first."""
+    variants = [Variant("one process per node", ROOT), Variant("composed (--composed)", ROOT, ["--composed"])]
+    if args.before:
+        variants.insert(0, _before_variant(args.before, work))
+    return variants
+
+
+def _lockstep_line(name: str, row: dict[str, Any]) -> str:
+    return (
+        f"  {name:<24} launch_graph.sh {row['wall_s']:.2f} s, run {row['run_wall_s']:.2f} s, {row['ticks']} ticks, "
+        f"max |q - q_ref| {row['max_dq']:.3g} rad"
+    )
+
+
 def _remove_worktree(work: Path) -> None:
     """Remove the ``--before`` revision's temporary worktree."""
     subprocess.run(
@@ -391,9 +406,7 @@ def _lockstep_only(args: argparse.Namespace) -> int:
     print(f"lockstep stage12 8 s, recorded, {args.runs} runs a variant; target: launch_graph.sh <= 10 s with start-up")
     with tempfile.TemporaryDirectory(prefix="sapleg-bench-") as tmp:
         work = Path(tmp)
-        variants = [Variant("one process per node", ROOT), Variant("composed (--composed)", ROOT, ["--composed"])]
-        if args.before:
-            variants.insert(0, _before_variant(args.before, work))
+        variants = _variants(args, work)
         rows: dict[str, list[dict[str, Any]]] = {v.name: [] for v in variants}
         try:
             for i in range(args.runs):
@@ -401,11 +414,7 @@ def _lockstep_only(args: argparse.Namespace) -> int:
                     (work / f"run{i}").mkdir(exist_ok=True)
                     row = _lockstep_row(v, work / f"run{i}", args, q_ref)  # each run its own bag
                     rows[v.name].append(row)
-                    print(
-                        f"  {v.name:<24} launch_graph.sh {row['wall_s']:.2f} s, run {row['run_wall_s']:.2f} s, "
-                        f"{row['ticks']} ticks, max |q - q_ref| {row['max_dq']:.3g} rad",
-                        flush=True,
-                    )
+                    print(_lockstep_line(v.name, row), flush=True)
         finally:
             if args.before:
                 _remove_worktree(work)
@@ -448,9 +457,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     q_ref = _reference_metrics(8.0)["q"]
     with tempfile.TemporaryDirectory(prefix="sapleg-bench-") as tmp:
         work = Path(tmp)
-        variants = [Variant("one process per node", ROOT), Variant("composed (--composed)", ROOT, ["--composed"])]
-        if args.before:
-            variants.insert(0, _before_variant(args.before, work))
+        variants = _variants(args, work)
         try:
             rows = [
                 (v.name, rt, _realtime_row(v, rt, args, work))
@@ -477,11 +484,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             )
             for v in variants:
                 row = _lockstep_row(v, work, args, q_ref)
-                print(
-                    f"  {v.name:<24} launch_graph.sh {row['wall_s']:.1f} s, run {row['run_wall_s']:.2f} s, "
-                    f"{row['ticks']} ticks, "
-                    f"max |q - q_ref| {row['max_dq']:.3g} rad"
-                )
+                print(_lockstep_line(v.name, row))
             # the composed graph is one process on the same transport: not measured again
             joined = [] if args.no_tools else [(v, _joins(v, args, work)) for v in variants if not v.args]
         finally:

@@ -20,16 +20,12 @@ def list_nodes() -> int:
     session = _Session()
     try:
         session.settle()
-        names = sorted({_full(ns, n) for n, ns in session.node.get_node_names_and_namespaces()} - {_own(session)})
-        for name in names:
+        own = session.node.get_fully_qualified_name()
+        for name in sorted({_full(ns, n) for n, ns in session.node.get_node_names_and_namespaces()} - {own}):
             print(name)
     finally:
         session.close()
     return 0
-
-
-def _own(session) -> str:  # noqa: ANN001 - topic._Session
-    return session.node.get_fully_qualified_name()
 
 
 def info(full_name: str) -> int:

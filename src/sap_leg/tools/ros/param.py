@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-__all__ = ["describe", "dump", "get", "list_", "load", "set_"]
+__all__ = ["describe", "dump", "get", "list_", "load", "parameter_msg", "set_"]
 
 SERVICE_WAIT_S = 10.0
 
@@ -180,7 +180,9 @@ def dump(node_name: str, output: str | None) -> int:
         for name, value in zip(names, response.values):
             v = parameter_value_to_python(value)
             values[name] = v.tolist() if hasattr(v, "tolist") else (list(v) if isinstance(v, tuple) else v)
-        text = _yaml_dump({node_name: {"ros__parameters": values}})
+        import yaml
+
+        text = yaml.safe_dump({node_name: {"ros__parameters": values}}, sort_keys=False, default_flow_style=None)
         if output is None:
             print(text, end="")
         else:
@@ -196,18 +198,16 @@ def load(node_name: str, path: str) -> int:
     as ``ros2 param load`` does, one line per parameter; a read-only one (its descriptor says so) is
     skipped and said (it takes a restart: ``launch_graph.sh --params-file``). Exit 1 when a set was
     refused."""
-    from rcl_interfaces.msg import Parameter as ParameterMsg
-    from rclpy.parameter import get_parameter_value
+    from sap_leg.core.config import ConfigError
+    from sap_leg.tools.ros.params_files import params_entry
 
     try:
-        section = params_section(Path(path), node_name)
-    except ValueError as exc:
+        _, section = params_entry(Path(path), node_name)
+    except ConfigError as exc:  # unreadable, or no section for the node
         print(f"sapleg param load: error: {exc}", file=sys.stderr)
         return 2
 
     def action(client, executor) -> int:
-        import yaml
-
         failed = 0
         described = _call(executor, client.describe_parameters(list(section)), node_name)
         if described is None:
@@ -217,9 +217,7 @@ def load(node_name: str, path: str) -> int:
             if name in read_only:
                 print(f"Set parameter {name} skipped: read-only (a new run takes it: launch_graph.sh --params-file)")
                 continue
-            text = yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
-            msg = ParameterMsg(name=name, value=get_parameter_value(text))
-            response = _call(executor, client.set_parameters([msg]), node_name)
+            response = _call(executor, client.set_parameters([parameter_msg(name, value)]), node_name)
             if response is None:
                 return 1
             result = response.results[0]
@@ -233,34 +231,9 @@ def load(node_name: str, path: str) -> int:
     return _run(node_name, action)
 
 
-def params_section(path: Path, node_name: str) -> dict[str, Any]:
-    """The ``ros__parameters`` of ``node_name`` (its full name, else ``/**``) in a ROS 2 params file
-    (:func:`params_entry` without the section's name)."""
-    return params_entry(path, node_name)[1]
+def parameter_msg(name: str, value: Any) -> Any:
+    """An rcl_interfaces/Parameter of a Python value (its ROS type from the value, as rclpy infers it: a
+    float a double, a list of floats a double array): what ``param load`` and ``replay`` send."""
+    from rclpy.parameter import Parameter
 
-
-def params_entry(path: Path, node_name: str) -> tuple[str, dict[str, Any]]:
-    """(section name, its ``ros__parameters``) of ``node_name`` (its full name, else ``/**``) in a ROS 2
-    params file.
-
-    Raises:
-        ValueError: an unreadable file, or one without a section for the node (one line).
-    """
-    from sap_leg.core.config import ConfigError
-    from sap_leg.core.config.loading import read_yaml_mapping
-
-    try:
-        data = read_yaml_mapping(path)
-    except ConfigError as exc:
-        raise ValueError(str(exc)) from None
-    for key in (node_name, node_name.lstrip("/"), "/**"):
-        entry = data.get(key)
-        if isinstance(entry, dict) and isinstance(entry.get("ros__parameters"), dict):
-            return key, dict(entry["ros__parameters"])
-    raise ValueError(f"{path}: no 'ros__parameters' for {node_name} (sections: {', '.join(map(str, data)) or 'none'})")
-
-
-def _yaml_dump(data: dict[str, Any]) -> str:
-    import yaml
-
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None)
+    return Parameter(name, value=value).to_parameter_msg()

@@ -14,16 +14,47 @@ from typing import Any
 
 import yaml
 
-from sap_leg.core.config import ConfigError, Scenario, block_from_mapping
+from sap_leg.core.config import BLOCKS, ConfigError, Scenario, block_from_mapping, read_yaml_mapping
 
-__all__ = ["NODES", "node_parameters", "write_params_files"]
+__all__ = ["NODES", "RCLPY_PARAMETERS", "MissingSection", "node_parameters", "params_entry", "write_params_files"]
 
 NODES = ("plant", "controller", "coordinator", "valve_loop")
 """The leg's nodes; each takes the scenario block of its name."""
 
 
 RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
-"""Parameters rclpy declares on every node (a dump holds them; the run keeps its own)."""
+"""Parameters rclpy declares on every node: a dump holds them, a run keeps its own, and a set of them (a dump
+loaded back) is no gain change."""
+
+
+class MissingSection(ConfigError):
+    """A params file without a section for the node asked for (one line, naming the sections it has)."""
+
+
+def params_entry(path: Path, node_name: str) -> tuple[str, dict[str, Any]]:
+    """(section name, its ``ros__parameters``) of ``node_name`` (its full name, else ``/**``) in a ROS 2
+    params file.
+
+    Raises:
+        MissingSection: the file has no section for the node.
+        ConfigError: a missing or unreadable file, or one that is not a mapping (one line).
+    """
+    data = read_yaml_mapping(path)
+    for key in (node_name, node_name.lstrip("/"), "/**"):
+        entry = data.get(key)
+        if isinstance(entry, dict) and isinstance(entry.get("ros__parameters"), dict):
+            return key, dict(entry["ros__parameters"])
+    raise MissingSection(
+        f"{path}: no 'ros__parameters' for {node_name} (sections: {', '.join(map(str, data)) or 'none'})"
+    )
+
+
+def _has_section(path: Path, node_name: str) -> bool:
+    try:
+        params_entry(path, node_name)
+    except MissingSection:
+        return False
+    return True
 
 
 def _plain(value: Any) -> Any:
@@ -45,9 +76,6 @@ def node_parameters(
     Raises:
         ConfigError: unknown node, a file that cannot be read, an unknown key or a bad value (one line).
     """
-    from sap_leg.core.config import BLOCKS
-    from sap_leg.tools.ros.param import params_entry
-
     if node not in NODES:
         raise ConfigError(f"unknown node '{node}'; expected one of {', '.join(NODES)}")
     blocks = [scenario.block(node), scenario.schedule, scenario.graph, scenario.safety]
@@ -55,12 +83,9 @@ def node_parameters(
     wheres = ["the scenario"] * len(blocks)
     full = f"{namespace.rstrip('/')}/{node}"
     for path in files:
-        try:
-            section_name, section = params_entry(Path(path), full)
-        except ValueError as exc:
-            if "no 'ros__parameters' for" in str(exc):
-                continue  # a file of other nodes
-            raise ConfigError(str(exc)) from None
+        if not _has_section(Path(path), full):
+            continue  # a file of other nodes
+        section_name, section = params_entry(Path(path), full)
         for key, value in section.items():
             if key in RCLPY_PARAMETERS:
                 continue  # rclpy's own (use_sim_time: false, see the module's docstring)
@@ -92,18 +117,8 @@ def write_params_files(
 ) -> dict[str, Path]:
     """Write ``<node>.yaml`` for every node into ``out_dir`` (values: :func:`node_parameters`); returns
     node -> path."""
-    from sap_leg.tools.ros.param import params_entry
-
     for path in files:  # a file meant for another graph (or namespace) is a mistake, not nothing
-        fulls = [f"{namespace.rstrip('/')}/{node}" for node in NODES]
-        found = []
-        for full in fulls:
-            try:
-                found.append(params_entry(Path(path), full))
-            except ValueError as exc:
-                if "no 'ros__parameters' for" not in str(exc):
-                    raise ConfigError(str(exc)) from None
-        if not found:
+        if not any(_has_section(Path(path), f"{namespace.rstrip('/')}/{node}") for node in NODES):
             raise ConfigError(f"{path}: no 'ros__parameters' for any node of {namespace} ({', '.join(NODES)}) or /**")
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = {}

@@ -359,13 +359,9 @@ class _ParameterSetter:
             raise NodeFailure(f"the replayed node's parameter services did not appear; log: {self.log}")
 
     def set(self, values: list[tuple[str, Any]]) -> None:
-        from rcl_interfaces.msg import Parameter as ParameterMsg
-        from rclpy.parameter import Parameter
+        from sap_leg.tools.ros.param import parameter_msg
 
-        msgs = [
-            ParameterMsg(name=name, value=Parameter(name, value=value).get_parameter_value()) for name, value in values
-        ]
-        future = self.client.set_parameters(msgs)
+        future = self.client.set_parameters([parameter_msg(name, value) for name, value in values])
         self.executor.spin_until_future_complete(future, timeout_sec=ANSWER_TIMEOUT_S)
         _alive(self.proc, self.log)
         if not future.done():
