@@ -30,3 +30,9 @@ encoder_noise_rad: 0.0                # rad, D: the paper's simulations are nois
 velocity_noise_rad_s: 0.0             # rad/s, D: as above
 force_noise_n: 0.0                    # N, D: as above
 noise_seed: 1                         # -, D: any fixed seed: a lockstep graph reproduces the reference run's noise exactly
+backend: numba                        # -, D: the paper's leg model (RK4, oracle-checked); mujoco: MuJoCo's multibody and contacts (DESIGN.md section 9)
+# MuJoCo backend only (the numba backend ignores these); the cross-check table in the README compares the two:
+mujoco_contact_impedance: 0.01        # -, D: solimp d, constant: MuJoCo's soft contact is then the spring K_e, B_e on a pad of apparent mass M_f / (1 - d) = 1.01 M_f
+mujoco_friction_damping_n_s_per_m: 2.0e+4  # N s/m, D: MuJoCo's friction has no stick spring: below mu F_n the pad creeps at F_t / 2e4 (0.5 mm/s at 10 N, 0.5% of the belt's speed); stable below 2 m_t / dt = 5.5e4 (sap_leg.core.config.blocks.Scenario.check)
+mujoco_friction_impratio: 1000.0      # -, D: friction rows regularised 0.1x the pad's inverse mass, so MuJoCo's cone projection moves the friction force, not the normal one (at 1 a sliding pad bounced: slip 1.7% against numba's 15%)
+mujoco_pad_radius_m: 0.002            # m, D: the pad's contact sphere; the pad turns with the shank (its slides are in the shank's frame), so its contact point moves omega r faster than its centre: 2 mm keeps that under 0.5 mm/s in stance (omega ~ 0.2 rad/s) against the belt's 100 mm/s

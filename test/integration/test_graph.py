@@ -186,6 +186,27 @@ def test_composed_lockstep_run_equals_the_reference_run_at_every_tick(tmp_path: 
         assert types.get(topic) == msgtype, topic
 
 
+def test_lockstep_run_on_the_mujoco_plant_equals_its_reference_run(tmp_path: Path) -> None:
+    """plant.backend: mujoco in the plant node: the nodes and the tools do not know which backend runs,
+    and the lockstep graph is the in-process run on the same backend, to the bit."""
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.reference_run import simulate
+
+    reference = simulate(scenario=load_scenario("stage12_mujoco"), duration_s=3.0).trace
+    run = launch(tmp_path, "--scenario", "stage12_mujoco", "--mode", "lockstep", "--duration", "3")
+    assert run.returncode == 0, run.stderr
+    messages = topic_messages(run.bag, f"{NS}/joint_states")
+    order = np.argsort(stamps_ns(messages))
+    np.testing.assert_array_equal(stamps_ns(messages)[order], np.arange(3000) * 1_000_000)
+    q = np.array([m.position for _, m in messages])[order]
+    assert np.max(np.abs(q - reference["q"])) == 0.0
+    wrenches = topic_messages(run.bag, f"{NS}/foot_wrench")
+    assert np.any(reference["contact"])  # the run reached the belt: contact forces are in what is compared
+    fy = np.array([m.wrench.force.y for _, m in wrenches])[np.argsort(stamps_ns(wrenches))]
+    assert fy.size == 3000 and np.max(fy) > 1.0
+    assert np.max(np.abs(fy - reference["F_raw"][:, 1])) == 0.0  # the sensor's raw reading, as the plant's sample
+
+
 def test_a_dead_node_is_named_and_the_rest_stopped(tmp_path: Path) -> None:
     """kill -9 of the controller in lockstep: launch_graph says which node died and how, stops the
     rest and exits non-zero."""

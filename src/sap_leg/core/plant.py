@@ -7,6 +7,8 @@ static equilibrium: the pad hanging under its weight, the actuators holding the 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 
@@ -37,7 +39,7 @@ from sap_leg.core.plant_model import (
 from sap_leg.core.noise import standard_normals
 from sap_leg.core.signals import SensorSample
 
-__all__ = ["Plant", "measure", "plant_parameter_vector"]
+__all__ = ["Plant", "PlantBlock", "make_plant", "measure", "plant_parameter_vector"]
 
 
 def plant_parameter_vector(params: PlantParams) -> np.ndarray:
@@ -192,3 +194,15 @@ class Plant:
         )
         self.tick += 1
         return self.sample()
+
+
+PlantBlock = Any  # Plant or sap_leg.core.plant_mujoco.MujocoPlant: reset(), sample(), step(current_a), tick
+
+
+def make_plant(params: PlantParams, tick_s: float) -> PlantBlock:
+    """The plant of ``params.backend``: :class:`Plant` (numba) or MuJoCo's (imported only when chosen)."""
+    if params.backend == "mujoco":
+        from sap_leg.core.plant_mujoco import MujocoPlant
+
+        return MujocoPlant(params, tick_s)
+    return Plant(params, tick_s)

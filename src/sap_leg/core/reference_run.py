@@ -28,7 +28,7 @@ from sap_leg.core.config import FAULT_BLOCKS, Scenario
 from sap_leg.core.coordinator import Coordinator, coordinator_kernel
 from sap_leg.core.impedance import ImpedanceController, controller_kernel
 from sap_leg.core.leg import forward_kinematics
-from sap_leg.core.plant import Plant, measure, stiffness_steps_at
+from sap_leg.core.plant import PlantBlock, make_plant, measure, stiffness_steps_at
 from sap_leg.core.plant_model import P_KE, plant_tick_into
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import TorqueCommand, ValveCommand
@@ -102,7 +102,7 @@ def warm_up(scenario: Scenario) -> None:
 
 def _blocks(
     scenario: Scenario, duration_s: float
-) -> tuple[Schedule, Plant, Coordinator, ImpedanceController, ValveLoop, int, TraceRecorder]:
+) -> tuple[Schedule, PlantBlock, Coordinator, ImpedanceController, ValveLoop, int, TraceRecorder]:
     """The schedule, the four blocks at their start, the number of ticks and an empty trace of a run.
 
     Raises:
@@ -115,7 +115,7 @@ def _blocks(
     safety = scenario.safety
     return (
         schedule,
-        Plant(scenario.plant, schedule.tick_s),
+        make_plant(scenario.plant, schedule.tick_s),
         Coordinator(
             scenario.coordinator, schedule.control_period_s, schedule.tick_s, reentry_gap_s("coordinator", safety)
         ),
@@ -129,11 +129,14 @@ def _blocks(
 
 
 def simulate(*, scenario: Scenario, duration_s: float) -> RunResult:
-    """Run ``scenario`` for ``duration_s`` seconds of simulated time (the compiled loop).
+    """Run ``scenario`` for ``duration_s`` seconds of simulated time (the compiled loop; on the mujoco
+    backend, :func:`simulate_blocks`).
 
     Raises:
         ValueError: a non-positive duration; valve currents that are not finite (a diverged run).
     """
+    if scenario.plant.backend != "numba":  # the compiled loop holds the numba plant's kernels
+        return simulate_blocks(scenario=scenario, duration_s=duration_s)
     schedule, plant, coordinator, controller, valve, n, recorder = _blocks(scenario, duration_s)
     matrix = np.zeros((n, TRACE_WIDTH))
     pp, vp, sp = scenario.plant, scenario.valve_loop, scenario.safety

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from sap_leg.core.config import PlantParams
-from sap_leg.core.plant import Plant
+from sap_leg.core.plant import make_plant
 from sap_leg.core.schedule import WallSchedule
 from sap_leg.core.stamps import realtime_stamp_problem
 from sap_leg.core.signals import SensorSample
@@ -46,7 +46,7 @@ class PlantNode(LegNode):
         super().__init__("plant", [PlantParams], period_ticks=1, cli_args=cli_args)
         (self.params,) = self.blocks
         self.watchdog = Watchdog(self.watchdog_timeouts)
-        self.plant = Plant(self.params, self.schedule.tick_s)
+        self.plant = make_plant(self.params, self.schedule.tick_s)
         copy.deepcopy(self.plant).step(np.zeros(2))  # loads the numba kernels before the graph starts
         self.total_ticks = self.schedule.ticks_for(self.graph.duration_s) if self.graph.duration_s > 0 else None
         self.pub_js = self.advertise("joint_states")

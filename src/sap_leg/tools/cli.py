@@ -14,7 +14,9 @@ Sub-commands:
     report    several runs side by side in one HTML page; summary: their metrics as one table.
     robustness  stage12 against noise, delay, ground stiffness and offset: the README's table.
     graph-summary  the table launch_graph.sh prints at the end of a run, from its logs.
-    bench     the benchmarks (simulate, graph, floor, play, tools, checks, failures, recovery; scripts/bench_*.sh).
+    crosscheck  the paper's scenarios on both plant backends (numba, mujoco): the README's table.
+    bench     the benchmarks (simulate, backends, graph, floor, play, tools, checks, failures, recovery;
+              scripts/bench_*.sh).
 """
 
 from __future__ import annotations
@@ -862,9 +864,15 @@ PROGRAMS = {
     "summary": "the metrics of several run directories side by side as one table",
     "robustness": "stage12 against sensor noise, delay, a stiffness step and a ground offset (README table)",
     "graph-summary": "the end-of-run table of launch_graph.sh, from a run's logs (and bag)",
+    "crosscheck": "the paper's four scenarios on the numba and the mujoco plant, side by side (README table)",
 }
-_PROGRAM_MODULES = {"summary": "outputs.summary", "robustness": "sweep.robustness", "graph-summary": "graph.summary"}
-BENCHMARKS = ("simulate", "graph", "floor", "play", "tools", "checks", "failures", "recovery")
+_PROGRAM_MODULES = {
+    "summary": "outputs.summary",
+    "robustness": "sweep.robustness",
+    "graph-summary": "graph.summary",
+    "crosscheck": "outputs.crosscheck",
+}
+BENCHMARKS = ("simulate", "backends", "graph", "floor", "play", "tools", "checks", "failures", "recovery")
 
 
 def _run_module(module: str, prog: str, argv: list[str]) -> int:

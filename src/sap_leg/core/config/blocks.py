@@ -94,6 +94,38 @@ class PlantParams(_Block):
     noise_seed: int = _spec(
         unit="-", doc="seed of the sensor noise (the same noise on every run)", low=0, high=2**31 - 1
     )
+    backend: str = _spec(
+        unit="-",
+        doc="physics of the leg: numba (the paper's model, RK4) or mujoco (MuJoCo's multibody and contacts)",
+        choices=("numba", "mujoco"),
+    )
+    mujoco_contact_impedance: float = _spec(
+        unit="-",
+        doc="MuJoCo solimp d of the pad-ground contact (constant): the pad's apparent normal mass is M_f / (1 - d)",
+        low=0.0001,
+        low_open=False,
+        high=0.9999,
+    )
+    mujoco_friction_damping_n_s_per_m: float = _spec(
+        unit="N s/m",
+        doc="MuJoCo's friction as viscous creep: tangential force / slip speed below the Coulomb limit",
+        low=0.0,
+        low_open=True,
+        high=1.0e6,
+    )
+    mujoco_friction_impratio: float = _spec(
+        unit="-",
+        doc="MuJoCo impratio: how much less regularised the friction rows are than the normal row",
+        low=1.0,
+        high=1.0e6,
+    )
+    mujoco_pad_radius_m: float = _spec(
+        unit="m",
+        doc="radius of the pad's contact sphere (the ground surface is placed so the pad centre touches at y_e)",
+        low=0.0,
+        low_open=True,
+        high=0.1,
+    )
 
     def check(self) -> tuple[str, Any, str] | None:
         x, y = self.initial_foot_position_m
@@ -497,6 +529,20 @@ class Scenario:
 
     def check(self) -> tuple[str, Any, str] | None:
         """Checks across blocks: (block.key, value, allowed) or None."""
+        p = self.plant
+        if p.backend == "mujoco":
+            # MuJoCo's friction reference acceleration is explicit in its step: the creep damper acts on the
+            # pad's tangential apparent mass m_t = M_f (d impratio + 1 - d) / (1 - d) and must stay below
+            # 2 m_t / dt (dt = tick / substeps), or the pad's tangential velocity overshoots each step
+            d, ratio = p.mujoco_contact_impedance, p.mujoco_friction_impratio
+            m_t = p.pad_mass_kg * (d * ratio + 1.0 - d) / (1.0 - d)
+            bound = 2.0 * m_t / (self.schedule.tick_s / p.integration_substeps)
+            if p.mujoco_friction_damping_n_s_per_m >= bound:
+                return (
+                    "plant.mujoco_friction_damping_n_s_per_m",
+                    p.mujoco_friction_damping_n_s_per_m,
+                    f"< 2 m_t / dt = {bound:.6g} N s/m (the pad's tangential apparent mass over half the MuJoCo step)",
+                )
         v = self.valve_loop
         for j in range(2):
             # eq (2) in steady state: tau = G i / B; the valve loop's beliefs of G and B at the current limit
