@@ -63,7 +63,13 @@ C_PAD_WEIGHT, C_STAGE2, C_THRESHOLD, C_GAMMA_E1, C_GAMMA_E2, C_H, C_TICK, C_L1, 
 # recovery: the tracking error that triggers it (m), the gap in the runs that does (s), the step's speed
 # (m/s) and acceleration (m/s^2) limits and lift (m), all from the gait, and its shortest duration (s)
 C_RECOVERY_ERROR, C_GAP, C_SPEED_MAX, C_ACCEL_MAX, C_LIFT, C_RECOVERY_FLOOR = 23, 24, 25, 26, 27, 28
-C_SIZE = 29
+# 1: the contact's F_dy comes from the robot's body level (state S_FORCE_Y, S_FORCE_DY; F_dx = 0, the boom
+# carries the trunk along x), 0: the paper's humps (eq 34)
+C_FORCE_EXTERNAL = 29
+# a robot's leg: where in its gait cycle it is at the end of phase (a) (s; 0 on the bench: a swing starts
+# there), and the x its phase (a) ends at (m; the swing's start on the bench)
+C_GAIT_OFFSET, C_XA = 30, 31
+C_SIZE = 32
 # its state: K_e_hat (N/m), y_e_hat (m), the swing's base height (m), the step whose base that is (-1: none)
 S_STIFFNESS, S_HEIGHT, S_SWING_BASE, S_SWING_STEP = 0, 1, 2, 3
 # the recovery: in one (0/1), its start and end (s), its hold point and target (m), the last tick run
@@ -78,7 +84,9 @@ S_RECOVERING, S_REC_START, S_REC_END, S_REC_P0, S_REC_P1, S_LAST_TICK, S_RECOVER
     12,
     13,
 )
-S_SIZE = 14
+# the body level's F_dy (N) and its rate (N/s) for this tick (C_FORCE_EXTERNAL)
+S_FORCE_Y, S_FORCE_DY = 14, 15
+S_SIZE = 16
 REENTRY_TRACKING, REENTRY_GAP, REENTRY_RESTART = 1, 2, 3
 """Why a recovery was planned: the foot off its reference, a gap in the coordinator's runs, a late first run."""
 RECOVERY_FLOOR_S = 0.2
@@ -87,10 +95,17 @@ _SWING, _CONTACT, _RECOVERY = Phase.SWING, Phase.CONTACT, Phase.RECOVERY
 
 
 def coordinator_vector(
-    params: CoordinatorParams, control_period_s: float, tick_s: float, reentry_gap_s: float
+    params: CoordinatorParams,
+    control_period_s: float,
+    tick_s: float,
+    reentry_gap_s: float,
+    external_force: bool = False,
+    gait_offset_s: float = 0.0,
+    phase_a_end_x_m: float | None = None,
 ) -> np.ndarray:
-    """Pack ``params`` (and the periods, s; the gap in its runs after which it re-enters, s) for
-    :func:`coordinator_kernel`."""
+    """Pack ``params`` (and the periods, s; the gap in its runs after which it re-enters, s; whether the
+    contact force reference is set from outside, :meth:`Coordinator.set_force`; a robot leg's place in its
+    gait at the end of phase (a), s, and where its phase (a) ends, m) for :func:`coordinator_kernel`."""
     p = params
     c = np.zeros(C_SIZE)
     c[C_T0], c[C_SWING], c[C_CONTACT] = p.initial_phase_s, p.swing_s, p.contact_s
@@ -110,6 +125,9 @@ def coordinator_vector(
     c[C_ACCEL_MAX] = 2.0 * np.pi * p.step_length_m / p.swing_s**2
     c[C_LIFT] = p.step_length_m / np.pi
     c[C_RECOVERY_FLOOR] = RECOVERY_FLOOR_S
+    c[C_FORCE_EXTERNAL] = 1.0 if external_force else 0.0
+    c[C_GAIT_OFFSET] = gait_offset_s
+    c[C_XA] = p.swing_start_x_m if phase_a_end_x_m is None else phase_a_end_x_m
     return c
 
 
@@ -222,7 +240,11 @@ def coordinator_kernel(
 def _gait_reference(t: float, c: np.ndarray, state: np.ndarray, ref: np.ndarray) -> tuple[int, int, float]:
     """The references of graph time ``t`` into ``ref``: the recovery step while one runs, else the gait's
     (section 4.1, eqs 33, 36); (phase, step index, phase start (s))."""
-    phase, step, start = phase_kernel(t, c[C_T0], c[C_SWING], c[C_CONTACT])
+    if t < c[C_T0]:
+        phase, step, start = phase_kernel(t, c[C_T0], c[C_SWING], c[C_CONTACT])
+    else:  # a robot's leg enters its gait C_GAIT_OFFSET s into a cycle (0 on the bench)
+        phase, step, start = phase_kernel(t + c[C_GAIT_OFFSET], c[C_T0], c[C_SWING], c[C_CONTACT])
+        start -= c[C_GAIT_OFFSET]
     if state[S_RECOVERING] != 0.0:
         _recovery_reference(t, c, state, ref)
         return _RECOVERY, step, state[S_REC_START]
@@ -235,16 +257,19 @@ def _gait_reference(t: float, c: np.ndarray, state: np.ndarray, ref: np.ndarray)
             state[S_SWING_BASE] = state[S_HEIGHT]
         cycloid_kernel(c[C_STEP], c[C_SWING], c[C_XS], state[S_SWING_BASE], tau, ref)
     elif phase == _CONTACT:
-        f_x, f_y, df_y, d2f_y = force_kernel(
-            c[C_FORCE_BASE],
-            c[C_FORCE_AMP],
-            c[C_FORCE_Q],
-            c[C_FORCE_BETA],
-            c[C_FORCE_F],
-            c[C_FORCE_XR],
-            c[C_CONTACT],
-            tau,
-        )
+        if c[C_FORCE_EXTERNAL] != 0.0:
+            f_x, f_y, df_y, d2f_y = 0.0, state[S_FORCE_Y], state[S_FORCE_DY], 0.0
+        else:
+            f_x, f_y, df_y, d2f_y = force_kernel(
+                c[C_FORCE_BASE],
+                c[C_FORCE_AMP],
+                c[C_FORCE_Q],
+                c[C_FORCE_BETA],
+                c[C_FORCE_F],
+                c[C_FORCE_XR],
+                c[C_CONTACT],
+                tau,
+            )
         speed = c[C_STEP] / c[C_CONTACT]
         ref[0, 0] = c[C_XS] + c[C_STEP] - speed * tau  # (33)
         ref[0, 1] = state[S_HEIGHT] - f_y / state[S_STIFFNESS]  # (36)
@@ -255,8 +280,12 @@ def _gait_reference(t: float, c: np.ndarray, state: np.ndarray, ref: np.ndarray)
         ref[3, 0] = f_x
         ref[3, 1] = f_y
     else:
-        ref[0, 0], ref[1, 0], ref[2, 0] = quintic(c[C_X0], c[C_XS], c[C_T0], tau)
+        ref[0, 0], ref[1, 0], ref[2, 0] = quintic(c[C_X0], c[C_XA], c[C_T0], tau)
         ref[0, 1], ref[1, 1], ref[2, 1] = quintic(c[C_Y0], c[C_YB], c[C_T0], tau)
+        if c[C_FORCE_EXTERNAL] != 0.0:  # a robot's leg stands in phase (a): it carries its share, eq (36)
+            ref[0, 1] -= state[S_FORCE_Y] / state[S_STIFFNESS]
+            ref[1, 1] -= state[S_FORCE_DY] / state[S_STIFFNESS]
+            ref[3, 1] = state[S_FORCE_Y]
     return phase, step, start
 
 
@@ -264,11 +293,23 @@ class Coordinator:
     """``step(sample) -> (Reference, GroundEstimate)`` once per control period h."""
 
     def __init__(
-        self, params: CoordinatorParams, control_period_s: float, tick_s: float, reentry_gap_s: float = math.inf
+        self,
+        params: CoordinatorParams,
+        control_period_s: float,
+        tick_s: float,
+        reentry_gap_s: float = math.inf,
+        external_force: bool = False,
+        gait_offset_s: float = 0.0,
+        phase_a_end_x_m: float | None = None,
     ) -> None:
         """``reentry_gap_s``: a gap in its runs longer than this (s; its input's watchdog timeout,
         sap_leg.core.wiring.reentry_gap_s) means it was stopped: it re-enters from the measured foot
-        (infinite: never, a block stepped by hand at any ticks)."""
+        (infinite: never, a block stepped by hand at any ticks). ``external_force``: the contact's F_dy
+        is the robot body level's (:meth:`set_force` before each step), not the paper's humps;
+        ``gait_offset_s``: a robot leg enters its gait this far into a cycle at the end of phase (a), which
+        ends at ``phase_a_end_x_m`` (default: the swing's start, the bench's)."""
+        self._external_force = external_force
+        self._gait = (gait_offset_s, phase_a_end_x_m)
         self.h = control_period_s
         self.tick_s = tick_s
         # the COM positions do not enter the foot position: any fraction will do
@@ -281,11 +322,18 @@ class Coordinator:
         """Run on with ``params`` from the next step (a live gain change: Gamma_e of eq (46)); the ground
         estimate, the gait and any recovery go on from where they are."""
         self.params = params
-        self.vector = coordinator_vector(params, self.h, self.tick_s, self._reentry_gap_s)
+        self.vector = coordinator_vector(
+            params, self.h, self.tick_s, self._reentry_gap_s, self._external_force, *self._gait
+        )
 
     def reset(self) -> None:
         """Start from the believed ground, on the gait, as a coordinator that has not run yet."""
         self.state = coordinator_state(self.params)
+
+    def set_force(self, force_y_n: float, rate_n_per_s: float) -> None:
+        """The contact's F_dy (N) and dF_dy/dt (N/s) for the next step (a coordinator built with
+        ``external_force``: the robot's body level shares the weight among the stance legs)."""
+        self.state[S_FORCE_Y], self.state[S_FORCE_DY] = force_y_n, rate_n_per_s
 
     @property
     def recovering(self) -> bool:

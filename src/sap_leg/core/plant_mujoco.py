@@ -38,9 +38,9 @@ from sap_leg.core.leg import geometry_from, inverse_kinematics
 from sap_leg.core.noise import standard_normals
 from sap_leg.core.signals import SensorSample
 
-__all__ = ["MujocoPlant", "mjcf"]
+__all__ = ["MujocoLegs", "MujocoPlant", "belt_xml", "contact_xml", "leg_xml", "mjcf", "option_xml"]
 
-HIP, KNEE, SENSOR_X, SENSOR_Y, BELT = range(5)  # dof indices of the model (one dof per joint)
+HIP, KNEE, SENSOR_X, SENSOR_Y, BELT = range(5)  # dof indices of the bench's model (one dof per joint)
 BELT_MASS_KG = 1.0e4  # the belt's drive holds its speed; its mass only has to dwarf the pad's
 SLIP_CONE_FRACTION = 0.999  # friction within 0.1% of mu F_n: the pad slides on the cone's boundary
 SOLVER_TOLERANCE = 1.0e-12  # Newton solver: converged to round-off (a 1-contact problem, 3 rows)
@@ -59,59 +59,90 @@ def contact_solref(params: PlantParams, stiffness_n_per_m: float) -> tuple[float
     )
 
 
-def mjcf(params: PlantParams, timestep_s: float) -> str:
-    """The MJCF text of the bench: leg, sensor pad, belt and their contact (SI units, radians)."""
+def option_xml(params: PlantParams, timestep_s: float) -> str:
+    """MuJoCo's options for our plants: implicitfast (the sensor dampers implicit), elliptic cones, Newton
+    with the exact constraint-space inertia (the contact's K_e then holds, see the module's doc)."""
+    p = params
+    return f"""<compiler angle="radian"/>
+  <option timestep="{timestep_s!r}" gravity="0 {-p.gravity_m_s2!r} 0" integrator="implicitfast" cone="elliptic"
+          solver="Newton" iterations="100" tolerance="{SOLVER_TOLERANCE!r}" impratio="{p.mujoco_friction_impratio!r}">
+    <flag diagexact="enable"/>
+  </option>"""
+
+
+def leg_xml(params: PlantParams, prefix: str = "") -> str:
+    """A leg's bodies (thigh, shank, pad on its sensor slides), to be placed at its hip: two hinges about z
+    from the parent's x axis, as the numba model's q1, q2; names prefixed (``lf_`` ... for the robot)."""
     p = params
     geom = geometry_from(p.link_lengths_m, p.com_fraction, p.gravity_m_s2)
     l1, l2, lc1, lc2 = (float(v) for v in geom[:4])
     (m1, m2), (i1, i2) = p.link_masses_kg, p.link_inertias_kg_m2
-    d = p.mujoco_contact_impedance
-    ref_n, damp_n, ref_f, damp_f = contact_solref(p, p.ground_stiffness_n_per_m)
-    r = p.mujoco_pad_radius_m
-    mu = p.friction_coefficient
+    k, b = p.sensor_stiffness_n_per_m, p.sensor_damping_n_s_per_m
     # inertias about the z axis are the paper's; the out-of-plane ones only have to be valid (no dof uses them)
-    return f"""<mujoco model="sap_leg_bench">
-  <compiler angle="radian"/>
-  <option timestep="{timestep_s!r}" gravity="0 {-p.gravity_m_s2!r} 0" integrator="implicitfast" cone="elliptic"
-          solver="Newton" iterations="100" tolerance="{SOLVER_TOLERANCE!r}" impratio="{p.mujoco_friction_impratio!r}">
-    <flag diagexact="enable"/>
-  </option>
-  <worldbody>
-    <body name="thigh">
-      <joint name="hip" type="hinge" axis="0 0 1"/>
+    return f"""<body name="{prefix}thigh">
+      <joint name="{prefix}hip" type="hinge" axis="0 0 1"/>
       <inertial pos="{lc1!r} 0 0" mass="{m1!r}" diaginertia="{i1!r} {i1!r} {i1!r}"/>
-      <body name="shank" pos="{l1!r} 0 0">
-        <joint name="knee" type="hinge" axis="0 0 1"/>
+      <body name="{prefix}shank" pos="{l1!r} 0 0">
+        <joint name="{prefix}knee" type="hinge" axis="0 0 1"/>
         <inertial pos="{lc2!r} 0 0" mass="{m2!r}" diaginertia="{i2!r} {i2!r} {i2!r}"/>
-        <body name="pad" pos="{l2!r} 0 0">
-          <joint name="sensor_x" type="slide" axis="1 0 0" stiffness="{p.sensor_stiffness_n_per_m!r}"
-                 damping="{p.sensor_damping_n_s_per_m!r}"/>
-          <joint name="sensor_y" type="slide" axis="0 1 0" stiffness="{p.sensor_stiffness_n_per_m!r}"
-                 damping="{p.sensor_damping_n_s_per_m!r}"/>
+        <body name="{prefix}pad" pos="{l2!r} 0 0">
+          <joint name="{prefix}sensor_x" type="slide" axis="1 0 0" stiffness="{k!r}" damping="{b!r}"/>
+          <joint name="{prefix}sensor_y" type="slide" axis="0 1 0" stiffness="{k!r}" damping="{b!r}"/>
           <inertial pos="0 0 0" mass="{p.pad_mass_kg!r}" diaginertia="1e-9 1e-9 1e-9"/>
-          <geom name="pad" type="sphere" size="{r!r}" contype="0" conaffinity="0"/>
+          <geom name="{prefix}pad" type="sphere" size="{p.mujoco_pad_radius_m!r}" contype="0" conaffinity="0"/>
         </body>
       </body>
-    </body>
-    <body name="belt">
+    </body>"""
+
+
+def belt_xml(params: PlantParams, surface_y_m: float) -> str:
+    """The belt: a heavy body on a slide along x (its speed held), its top at ``surface_y_m`` less the pad's
+    radius, so a pad's centre touches at ``surface_y_m``."""
+    r = params.mujoco_pad_radius_m
+    return f"""<body name="belt">
       <joint name="belt" type="slide" axis="1 0 0"/>
       <inertial pos="0 0 0" mass="{BELT_MASS_KG!r}" diaginertia="1 1 1"/>
-      <geom name="ground" type="box" size="1000 0.05 0.5" pos="0 {p.ground_height_m - r - 0.05!r} 0"
+      <geom name="ground" type="box" size="1000 0.05 0.5" pos="0 {surface_y_m - r - 0.05!r} 0"
             contype="0" conaffinity="0"/>
-    </body>
+    </body>"""
+
+
+def contact_xml(params: PlantParams, pads: list[str]) -> str:
+    """One pad-belt pair a pad: K_e, B_e through the direct solref, friction mu with its creep damper."""
+    p = params
+    d = p.mujoco_contact_impedance
+    ref_n, damp_n, ref_f, damp_f = contact_solref(p, p.ground_stiffness_n_per_m)
+    mu = p.friction_coefficient
+    pairs = "\n".join(
+        f"""    <pair geom1="{pad}" geom2="ground" condim="3" friction="{mu!r} {mu!r} 0 0 0"
+          solref="{ref_n!r} {damp_n!r}" solreffriction="{ref_f!r} {damp_f!r}" solimp="{d!r} {d!r} 0.001 0.5 2"/>"""
+        for pad in pads
+    )
+    return f"<contact>\n{pairs}\n  </contact>"
+
+
+def mjcf(params: PlantParams, timestep_s: float) -> str:
+    """The MJCF text of the bench: the leg's hip fixed at the origin, its belt at y_e (SI units, radians)."""
+    return f"""<mujoco model="sap_leg_bench">
+  {option_xml(params, timestep_s)}
+  <worldbody>
+    {leg_xml(params)}
+    {belt_xml(params, params.ground_height_m)}
   </worldbody>
-  <contact>
-    <pair geom1="pad" geom2="ground" condim="3" friction="{mu!r} {mu!r} 0 0 0" solref="{ref_n!r} {damp_n!r}"
-          solreffriction="{ref_f!r} {damp_f!r}" solimp="{d!r} {d!r} 0.001 0.5 2"/>
-  </contact>
+  {contact_xml(params, ["pad"])}
 </mujoco>
 """
 
 
-class MujocoPlant:
-    """The simulated leg on MuJoCo; the interface of :class:`sap_leg.core.plant.Plant` (reset, sample, step)."""
+class MujocoLegs:
+    """Legs of the paper on MuJoCo, each with its actuators (eq 2, ours), sensor pad and pad-belt contact:
+    the bench's one leg (:class:`MujocoPlant`) or the robot's four (sap_leg.core.plant_quadruped).
 
-    def __init__(self, params: PlantParams, tick_s: float) -> None:
+    ``prefixes``: the legs' name prefixes in the model (its joints ``<prefix>hip``, ``knee``, ``sensor_x``,
+    ``sensor_y``; its geom ``<prefix>pad``). A leg's measurements are in its hip's frame (its parent body).
+    """
+
+    def __init__(self, params: PlantParams, tick_s: float, xml: str, prefixes: list[str]) -> None:
         self.params = params
         self.tick_s = tick_s
         self.substeps = params.integration_substeps
@@ -119,86 +150,108 @@ class MujocoPlant:
         self.geom = geometry_from(params.link_lengths_m, params.com_fraction, params.gravity_m_s2)
         self.k0sl = np.asarray(params.torque_per_pressure_m3, dtype=np.float64)
         self.noise_rms = np.array([params.encoder_noise_rad, params.velocity_noise_rad_s, params.force_noise_n])
-        self.model = mujoco.MjModel.from_xml_string(mjcf(params, self.dt_s))
+        self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
-        self._b = np.asarray(params.actuator_B_per_s, dtype=np.float64)
-        self._g = np.asarray(params.actuator_G_n_m_per_a_s, dtype=np.float64)
-        self._e = np.asarray(params.actuator_E_n_m_per_rad, dtype=np.float64)
-        self._decay = np.exp(-self._b * self.dt_s)  # eq (2) over one MuJoCo step, q' held
-        self._gain = (1.0 - self._decay) / self._b
-        # eq (2)'s exact step of tau over dt, q' held: e^{-B dt}, (1 - e^{-B dt}) / B and E of each joint
-        self._decay_gain_back = tuple((float(v[0]), float(v[1])) for v in (self._decay, self._gain, self._e))
-        self._bind()
+        m = self.model
+
+        def dof(name: str) -> int:
+            return int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)])
+
+        # per leg: dof of hip, knee, sensor x, sensor y; the actuated dofs as one vector (hip, knee, hip, ...)
+        self.leg_dofs = np.array([[dof(f"{x}{j}") for j in ("hip", "knee", "sensor_x", "sensor_y")] for x in prefixes])
+        self._actuated = self.leg_dofs[:, :2].ravel()
+        self.belt_dof = dof("belt")
+        self._pad_geoms = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{x}pad") for x in prefixes]
+        b = np.asarray(params.actuator_B_per_s, dtype=np.float64)
+        n = len(prefixes)
+        self._decay = np.tile(np.exp(-b * self.dt_s), n)  # eq (2)'s exact step over dt with q' held
+        self._gain = np.tile((1.0 - np.exp(-b * self.dt_s)) / b, n)
+        self._g = np.tile(np.asarray(params.actuator_G_n_m_per_a_s, dtype=np.float64), n)
+        self._e = np.tile(np.asarray(params.actuator_E_n_m_per_rad, dtype=np.float64), n)
         self._force = np.zeros(6)
-        self.reset()
+        self.belt_start_s = 0.0  # the belt runs from t = 0 (the robot's treadmill starts once it stands)
+        self._bind()
+
+    def belt_speed_at(self, tick: int) -> float:
+        """The belt's speed (m/s) during the tick from ``tick``."""
+        return self.params.belt_speed_m_s if tick * self.tick_s >= self.belt_start_s - 1e-12 else 0.0
 
     def _bind(self) -> None:
         """Views into the MjData the loop writes and reads (no attribute lookups per MuJoCo step)."""
         self._qfrc, self._qvel = self.data.qfrc_applied, self.data.qvel
 
-    def __deepcopy__(self, memo: dict[int, Any]) -> MujocoPlant:
+    def __deepcopy__(self, memo: dict[int, Any]) -> MujocoLegs:
         """An independent plant in the same state (its own model too: a stiffness step writes the model)."""
         clone = copy.copy(self)
         clone.model = copy.deepcopy(self.model)
         clone.data = copy.deepcopy(self.data)
         clone.tau = self.tau.copy()
+        clone._slipping = list(self._slipping)
         clone._force = np.zeros(6)
         clone._bind()
         return clone
 
-    def reset(self) -> None:
-        """Back to t = 0, at rest in static equilibrium at the initial foot position (as the numba plant)."""
+    def _start(self) -> None:
+        """After the subclass placed the bodies: the torques that hold them still (inverse dynamics at rest,
+        the belt's velocity aside; the sensor slides need none, their springs carry the pads)."""
         m, d, p = self.model, self.data, self.params
-        mujoco.mj_resetData(m, d)
         self._set_ground_stiffness(p.ground_stiffness_n_per_m)
-        q0 = inverse_kinematics(np.asarray(p.initial_foot_position_m), self.geom, float(p.knee_sign))
-        sag = p.pad_mass_kg * p.gravity_m_s2 / p.sensor_stiffness_n_per_m
-        shank = float(q0[0] + q0[1])  # the pad's slides are along the shank's axes
-        d.qpos[HIP], d.qpos[KNEE] = q0
-        d.qpos[SENSOR_X], d.qpos[SENSOR_Y] = -sag * math.sin(shank), -sag * math.cos(shank)
-        d.qvel[BELT] = p.belt_speed_m_s
-        # the torques that hold the leg and the hanging pad still: inverse dynamics at rest (the belt's
-        # velocity is not the leg's); the sensor slides need none, their springs carry the pad
+        d.qvel[:] = 0.0
         d.qacc[:] = 0.0
-        saved = d.qvel[BELT]
-        d.qvel[BELT] = 0.0
         mujoco.mj_inverse(m, d)
-        self.tau = d.qfrc_inverse[[HIP, KNEE]].copy()
-        d.qvel[BELT] = saved
+        self.tau = d.qfrc_inverse[self._actuated].copy()
+        d.qvel[self.belt_dof] = self.belt_speed_at(0)
         mujoco.mj_forward(m, d)
         self.tick = 0
-        self._slipping = False
+        self._slipping = [False] * len(self._pad_geoms)
+
+    def place_leg(self, leg: int, foot_m: np.ndarray) -> None:
+        """Put leg ``leg`` in the posture of its tip at ``foot_m`` (its hip's frame), the pad hanging under it."""
+        p, d = self.params, self.data
+        q0 = inverse_kinematics(np.asarray(foot_m, dtype=np.float64), self.geom, float(p.knee_sign))
+        sag = p.pad_mass_kg * p.gravity_m_s2 / p.sensor_stiffness_n_per_m
+        shank = float(q0[0] + q0[1])  # the pad's slides are along the shank's axes
+        hip, knee, sx, sy = self.leg_dofs[leg]
+        d.qpos[hip], d.qpos[knee] = q0
+        d.qpos[sx], d.qpos[sy] = -sag * math.sin(shank), -sag * math.cos(shank)
 
     def _set_ground_stiffness(self, stiffness_n_per_m: float) -> None:
         ref_n, damp_n, _, _ = contact_solref(self.params, stiffness_n_per_m)
-        self.model.pair_solref[0] = (ref_n, damp_n)
+        for pair in range(self.model.npair):
+            self.model.pair_solref[pair] = (ref_n, damp_n)
 
-    def _contact(self) -> tuple[bool, bool]:
-        """(in contact, friction at the Coulomb limit) of the pad, from MuJoCo's current contact forces."""
-        d = self.data
+    def contact_of(self, leg: int) -> tuple[bool, bool, np.ndarray]:
+        """(in contact, friction at the Coulomb limit, the belt's force on the pad in the world frame (N))."""
+        d, pad = self.data, self._pad_geoms[leg]
         for c in range(d.ncon):
-            if d.contact[c].dist < 0.0 and d.contact[c].efc_address >= 0:
+            contact = d.contact[c]
+            if contact.geom1 == pad and contact.dist < 0.0 and contact.efc_address >= 0:
                 mujoco.mj_contactForce(self.model, d, c, self._force)
                 normal, tangent = self._force[0], math.hypot(self._force[1], self._force[2])
-                return True, tangent >= SLIP_CONE_FRACTION * self.params.friction_coefficient * normal > 0.0
-        return False, False
+                world = -self._force[:3] @ contact.frame.reshape(3, 3)  # on the pad, not on the belt
+                slipping = tangent >= SLIP_CONE_FRACTION * self.params.friction_coefficient * normal > 0.0
+                return True, slipping, world
+        return False, False, np.zeros(3)
 
-    def _wrench(self) -> np.ndarray:
-        """The force the sensor's springs exert on the shank tip, in the platform frame (N)."""
+    def _wrench(self, leg: int) -> np.ndarray:
+        """The force the sensor's springs exert on the shank tip, in the hip's frame (N)."""
         qpos, qvel, p = self.data.qpos, self._qvel, self.params
+        hip, knee, sx, sy = self.leg_dofs[leg]
         k, b = p.sensor_stiffness_n_per_m, p.sensor_damping_n_s_per_m
-        fx = k * qpos[SENSOR_X] + b * qvel[SENSOR_X]  # in the shank's frame
-        fy = k * qpos[SENSOR_Y] + b * qvel[SENSOR_Y]
-        shank = qpos[HIP] + qpos[KNEE]
+        fx = k * qpos[sx] + b * qvel[sx]  # in the shank's frame
+        fy = k * qpos[sy] + b * qvel[sy]
+        shank = qpos[hip] + qpos[knee]
         c, s = math.cos(shank), math.sin(shank)
         return np.array([c * fx - s * fy, s * fx + c * fy])
 
-    def sample(self) -> SensorSample:
-        """Measurements at the current tick, with the numba plant's noise (a function of (noise_seed, tick))."""
+    def leg_sample(self, leg: int) -> SensorSample:
+        """Leg ``leg``'s measurements at the current tick, with the numba plant's noise (a function of
+        (noise_seed, tick): the same on every leg)."""
         d = self.data
-        q = d.qpos[[HIP, KNEE]].copy()
-        qd = d.qvel[[HIP, KNEE]].copy()
-        wrench = self._wrench()
+        hip, knee = self.leg_dofs[leg, :2]
+        q = np.array([d.qpos[hip], d.qpos[knee]])
+        qd = np.array([d.qvel[hip], d.qvel[knee]])
+        wrench = self._wrench(leg)
         rms = self.noise_rms
         if rms[0] != 0.0 or rms[1] != 0.0 or rms[2] != 0.0:
             noise = np.empty(6)
@@ -206,8 +259,8 @@ class MujocoPlant:
             q += rms[0] * noise[0:2]
             qd += rms[1] * noise[2:4]
             wrench += rms[2] * noise[4:6]
-        in_contact, _ = self._contact()
-        tau = self.tau.copy()
+        in_contact, _, _ = self.contact_of(leg)
+        tau = self.tau[2 * leg : 2 * leg + 2].copy()
         return SensorSample(
             tick=self.tick,
             q_rad=q,
@@ -216,40 +269,54 @@ class MujocoPlant:
             pressure_pa=tau / self.k0sl,
             wrench_raw_n=wrench,
             in_contact=in_contact,
-            slipping=in_contact and self._slipping,
-            belt_position_m=self.params.belt_speed_m_s * self.tick * self.tick_s,
+            slipping=in_contact and self._slipping[leg],
+            belt_position_m=self.params.belt_speed_m_s * max(0.0, self.tick * self.tick_s - self.belt_start_s),
         )
 
-    def step(self, current_a: np.ndarray) -> SensorSample:
-        """Integrate one tick with the valve currents (A) held; returns the next tick's sample."""
-        if not np.all(np.isfinite(current_a)):
-            raise ValueError(f"valve currents must be finite, got {current_a}")
+    def step_legs(self, currents_a: np.ndarray) -> None:
+        """Integrate one tick with every leg's valve currents held (A, shape (legs, 2))."""
+        if not np.all(np.isfinite(currents_a)):
+            raise ValueError(f"valve currents must be finite, got {currents_a}")
         p = self.params
         if p.ground_stiffness_step_s > 0.0 and self.tick * self.tick_s >= p.ground_stiffness_step_s:
             self._set_ground_stiffness(p.ground_stiffness_after_step_n_per_m)
         m, d = self.model, self.data
-        step, qfrc, qvel = mujoco.mj_step, self._qfrc, self._qvel  # views into d: no lookups in the loop
-        (a1, a2), (g1, g2), (e1, e2) = self._decay_gain_back
-        c1, c2 = (float(c) for c in current_a)
-        drive1, drive2 = p.actuator_G_n_m_per_a_s[0] * c1, p.actuator_G_n_m_per_a_s[1] * c2
-        t1, t2, belt = float(self.tau[0]), float(self.tau[1]), p.belt_speed_m_s
+        step, qfrc, qvel, actuated, belt_dof = mujoco.mj_step, self._qfrc, self._qvel, self._actuated, self.belt_dof
+        decay, gain, back = self._decay, self._gain, self._e
+        drive = self._g * np.asarray(currents_a, dtype=np.float64).ravel()
+        tau, belt = self.tau, self.belt_speed_at(self.tick)
         for _ in range(self.substeps):
-            qfrc[HIP] = t1
-            qfrc[KNEE] = t2
-            v1, v2 = qvel[HIP], qvel[KNEE]
+            qfrc[actuated] = tau
+            qd = qvel[actuated]
             step(m, d)
-            t1 = a1 * t1 + g1 * (drive1 - e1 * v1)
-            t2 = a2 * t2 + g2 * (drive2 - e2 * v2)
-            qvel[BELT] = belt
-        self.tau = np.array([t1, t2])
+            tau = decay * tau + gain * (drive - back * qd)
+            qvel[belt_dof] = belt
+        self.tau = tau
         mujoco.mj_forward(m, d)  # the contacts of the state reached (mj_step's are of its start)
         if not np.all(np.isfinite(d.qpos)):
             raise ValueError(f"the MuJoCo plant diverged at tick {self.tick} (state {d.qpos})")
-        self._slipping = self._contact()[1]
+        self._slipping = [self.contact_of(leg)[1] for leg in range(len(self._pad_geoms))]
         self.tick += 1
-        return self.sample()
 
-    def state_summary(self) -> dict[str, Any]:
-        """The MuJoCo state in SI units, for a report (q, q', pad slides, belt)."""
-        d = self.data
-        return {"qpos": d.qpos.tolist(), "qvel": d.qvel.tolist(), "tau_n_m": self.tau.tolist()}
+
+class MujocoPlant(MujocoLegs):
+    """The bench's leg on MuJoCo; the interface of :class:`sap_leg.core.plant.Plant` (reset, sample, step)."""
+
+    def __init__(self, params: PlantParams, tick_s: float) -> None:
+        super().__init__(params, tick_s, mjcf(params, tick_s / params.integration_substeps), [""])
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to t = 0, at rest in static equilibrium at the initial foot position (as the numba plant)."""
+        mujoco.mj_resetData(self.model, self.data)
+        self.place_leg(0, np.asarray(self.params.initial_foot_position_m))
+        self._start()
+
+    def sample(self) -> SensorSample:
+        """Measurements at the current tick (the numba plant's noise stream)."""
+        return self.leg_sample(0)
+
+    def step(self, current_a: np.ndarray) -> SensorSample:
+        """Integrate one tick with the valve currents (A) held; returns the next tick's sample."""
+        self.step_legs(np.asarray(current_a, dtype=np.float64).reshape(1, 2))
+        return self.sample()

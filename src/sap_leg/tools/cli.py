@@ -107,9 +107,49 @@ def _or_nan(value: float | None) -> float:
     return float("nan") if value is None else value
 
 
+def _cmd_simulate_robot(args: argparse.Namespace) -> int:
+    """``sapleg simulate`` of a robot scenario (config/robot/): the quadruped in process."""
+    from sap_leg.core.config import ConfigError
+    from sap_leg.core.config.robot import load_robot_scenario
+
+    try:
+        scenario = load_robot_scenario(args.scenario, settings=args.set)
+    except ConfigError as exc:
+        print(f"sapleg simulate: error: {exc}", file=sys.stderr)
+        return 2
+    from sap_leg.core.quadruped import simulate_quadruped
+    from sap_leg.tools.outputs.quadruped import write_quadruped_outputs
+
+    out_dir = Path(args.out) if args.out else Path("out") / "simulate" / scenario.name
+    result = simulate_quadruped(scenario, args.duration, frames_every_s=ROBOT_FRAME_S)
+    metrics = write_quadruped_outputs(
+        out_dir,
+        result,
+        scenario,
+        duration_s=args.duration,
+        title=f"{scenario.name} (quadruped, MuJoCo{''.join(', ' + item for item in args.set)})",
+    )
+    body, legs = metrics["body"], metrics["legs"]
+    print(
+        f"{scenario.name}: {args.duration:g} s simulated in {result.wall_s:.3f} s wall "
+        f"({metrics['real_time_factor']:.1f}x real time); trunk height error max "
+        f"{1e3 * body['height_max_abs_error_m']:.2f} mm, pitch max {body['pitch_max_abs_deg']:.2f} deg; "
+        "force_err_last "
+        + ", ".join(f"{leg.upper()} {_or_nan(v['force_err_last_N']):.2f}" for leg, v in legs.items())
+        + f" N; wrote {out_dir}/"
+    )
+    return 0
+
+
+ROBOT_FRAME_S = 0.05  # s: the stick figure's sampling for motion.png (20 frames a second)
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario, with_settings
+    from sap_leg.core.config.robot import is_robot_scenario
 
+    if is_robot_scenario(args.scenario):
+        return _cmd_simulate_robot(args)
     try:
         scenario = with_settings(load_scenario(args.scenario), args.set)
     except ConfigError as exc:
@@ -624,8 +664,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="discover the graph on the network (SUBNET); default: this machine only (LOCALHOST), or "
         "ROS_AUTOMATIC_DISCOVERY_RANGE",
     )
-    sim = sub.add_parser("simulate", help="run a scenario in process (the reference run)")
-    sim.add_argument("--scenario", required=True, help="a name in config/scenarios/ or a path to a scenario YAML")
+    sim = sub.add_parser("simulate", help="run a scenario in process (the reference run; a robot's: the quadruped)")
+    sim.add_argument(
+        "--scenario",
+        required=True,
+        help="a name in config/scenarios/ or config/robot/ (the quadruped: quadruped_trot, ...), or a path to one",
+    )
     sim.add_argument("--duration", type=_duration, default=8.0, help="simulated time in s (default 8)")
     sim.add_argument("--out", help="output directory (default out/simulate/NAME/)")
     _add_set(sim)

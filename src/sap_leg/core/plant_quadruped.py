@@ -1,0 +1,119 @@
+"""The quadruped's plant on MuJoCo: a trunk carrying four of the paper's legs on the paper's belt.
+
+Planar, as the SAP's legs move in the sagittal plane: the trunk slides in height and turns in pitch (its x
+is held by a boom, as a legged robot on a treadmill); each leg is the bench's leg (sap_leg.core.plant_mujoco:
+the same links, actuators, sensor pad and contact, from the leg scenario's plant block) at its hip on the
+trunk. The belt's surface is at y = 0; a leg's measurements are in its hip's frame (the trunk's), so each
+leg's controller and coordinator see what they see on the bench, with the ground at -trunk height.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from sap_leg.core.config.robot import LEGS, RobotParams
+from sap_leg.core.config import PlantParams
+from sap_leg.core.plant_mujoco import MujocoLegs, belt_xml, contact_xml, leg_xml, option_xml
+from sap_leg.core.signals import SensorSample
+
+__all__ = ["BodyState", "QuadrupedPlant", "quadruped_mjcf"]
+
+TRUNK_Y, TRUNK_PITCH = 0, 1  # the trunk's dofs
+START_CLEARANCE_M = 0.001  # the pads start 1 mm above the belt: the robot is set down, not dropped
+TRUNK_HALF_SIZE_M = (0.3, 0.05)  # a 0.6 m x 0.1 m plate (its inertia is the config's), for pictures only
+
+
+def quadruped_mjcf(plant: PlantParams, robot: RobotParams, timestep_s: float) -> str:
+    """The MJCF text of the robot (SI units, radians): trunk, four legs named lf_, rf_, lh_, rh_, the belt."""
+    legs = "\n".join(
+        f'<body name="{leg}_hip" pos="{x!r} 0 0">{leg_xml(plant, f"{leg}_")}</body>'
+        for leg, x in zip(LEGS, robot.hip_x_m)
+    )
+    i = robot.trunk_pitch_inertia_kg_m2
+    return f"""<mujoco model="sap_quadruped">
+  {option_xml(plant, timestep_s)}
+  <worldbody>
+    <body name="trunk" pos="0 {robot.trunk_height_m!r} 0">
+      <joint name="trunk_y" type="slide" axis="0 1 0"/>
+      <joint name="trunk_pitch" type="hinge" axis="0 0 1"/>
+      <inertial pos="0 0 0" mass="{robot.trunk_mass_kg!r}" diaginertia="{i!r} {i!r} {i!r}"/>
+      <geom name="trunk" type="box" size="{TRUNK_HALF_SIZE_M[0]!r} {TRUNK_HALF_SIZE_M[1]!r} 0.05" contype="0"
+            conaffinity="0" mass="0"/>
+      {legs}
+    </body>
+    {belt_xml(plant, 0.0)}
+  </worldbody>
+  {contact_xml(plant, [f"{leg}_pad" for leg in LEGS])}
+</mujoco>
+"""
+
+
+class BodyState:
+    """The trunk's height above the belt (m), pitch (rad, nose up > 0) and their rates at one tick."""
+
+    __slots__ = ("height_m", "pitch_rad", "height_rate_m_s", "pitch_rate_rad_s")
+
+    def __init__(self, height_m: float, pitch_rad: float, height_rate_m_s: float, pitch_rate_rad_s: float) -> None:
+        self.height_m, self.pitch_rad = height_m, pitch_rad
+        self.height_rate_m_s, self.pitch_rate_rad_s = height_rate_m_s, pitch_rate_rad_s
+
+
+class QuadrupedPlant(MujocoLegs):
+    """``samples()`` (one SensorSample a leg, LF, RF, LH, RH), ``body()``, ``step(currents (4, 2))``."""
+
+    def __init__(self, plant: PlantParams, robot: RobotParams, tick_s: float, feet_m: np.ndarray) -> None:
+        """``feet_m``: each leg's foot tip at t = 0 in its hip's frame (m, shape (4, 2)); the trunk is set
+        so that the lowest pad is START_CLEARANCE_M above the belt, level."""
+        self.robot = robot
+        self._feet = np.asarray(feet_m, dtype=np.float64)
+        xml = quadruped_mjcf(plant, robot, tick_s / plant.integration_substeps)
+        super().__init__(plant, tick_s, xml, [f"{leg}_" for leg in LEGS])
+        # the treadmill starts once the robot stands: a belt running under feet that stand still would drag
+        # them back, and the boom would turn that into a pitching moment
+        self.belt_start_s = robot.initial_phase_s
+        self.reset()
+
+    def reset(self) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        p = self.params
+        sag = p.pad_mass_kg * p.gravity_m_s2 / p.sensor_stiffness_n_per_m
+        for leg in range(len(LEGS)):
+            self.place_leg(leg, self._feet[leg])
+        lowest = float(np.min(self._feet[:, 1])) - sag  # the lowest pad centre below the hips
+        # the trunk body sits at trunk_height_m; its slide makes up the difference to the start height
+        self.data.qpos[TRUNK_Y] = START_CLEARANCE_M - lowest - self.robot.trunk_height_m
+        self._start()
+
+    def samples(self) -> list[SensorSample]:
+        return [self.leg_sample(leg) for leg in range(len(LEGS))]
+
+    def body(self) -> BodyState:
+        d = self.data
+        return BodyState(
+            self.robot.trunk_height_m + float(d.qpos[TRUNK_Y]),
+            float(d.qpos[TRUNK_PITCH]),
+            float(d.qvel[TRUNK_Y]),
+            float(d.qvel[TRUNK_PITCH]),
+        )
+
+    def step(self, currents_a: np.ndarray) -> list[SensorSample]:
+        """Integrate one tick with every leg's currents (A, shape (4, 2)) held; the next tick's samples."""
+        self.step_legs(currents_a)
+        return self.samples()
+
+    def points(self) -> dict[str, np.ndarray]:
+        """Where the trunk's ends, each hip, knee, foot tip and pad are (world frame, m): a stick figure."""
+        d = self.data
+        pitch = float(d.qpos[TRUNK_PITCH])
+        c, s = math.cos(pitch), math.sin(pitch)
+        centre = np.array([0.0, self.body().height_m])
+        half = TRUNK_HALF_SIZE_M[0]
+        out = {"trunk": np.array([centre + half * np.array([-c, -s]), centre + half * np.array([c, s])])}
+        m = self.model
+        for leg in LEGS:
+            ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{leg}_{b}") for b in ("thigh", "shank", "pad")]
+            out[leg] = np.array([d.xpos[b][:2] for b in ids])
+        return out

@@ -1,0 +1,184 @@
+"""The quadruped in process (issue 20): the body level's allocation against its closed form, the gaits'
+stance counts, the robot's runs against the issue's numbers, determinism, and the robot's bad inputs."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import mujoco
+import numpy as np
+import pytest
+
+from sap_leg.core.config import ConfigError, load_scenario
+from sap_leg.core.config.robot import GAIT_OFFSETS, LEGS, load_robot_scenario
+from sap_leg.core.gait import phase_kernel
+from sap_leg.core.metrics import scenario_metrics
+from sap_leg.core.plant_quadruped import QuadrupedPlant
+from sap_leg.core.quadruped import BodyLevel, leg_starts, quadruped_metrics, robot_weight_n, simulate_quadruped
+from sap_leg.core.reference_run import simulate
+from sap_leg.core.schedule import Schedule
+from sap_leg.core.signals import Phase
+
+
+@pytest.fixture(scope="module")
+def trot_20s():  # type: ignore[no-untyped-def]
+    scenario = load_robot_scenario("quadruped_trot")
+    result = simulate_quadruped(scenario, 20.0)
+    return scenario, result, quadruped_metrics(result, scenario, duration_s=20.0)
+
+
+def test_the_model_holds_the_robot_config(trot_20s) -> None:  # type: ignore[no-untyped-def]
+    scenario, _, _ = trot_20s
+    r, p = scenario.robot, scenario.leg.plant
+    feet = np.array([[x, -r.trunk_height_m] for _, x in leg_starts(scenario)])
+    plant = QuadrupedPlant(p, r, 1e-3, feet)
+    m = plant.model
+
+    def body(name: str) -> int:
+        return mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+
+    assert m.body_mass[body("trunk")] == r.trunk_mass_kg
+    assert m.body_inertia[body("trunk")][2] == r.trunk_pitch_inertia_kg_m2
+    assert [m.body_pos[body(f"{leg}_hip")][0] for leg in LEGS] == list(r.hip_x_m)
+    assert all(m.body_mass[body(f"{leg}_shank")] == p.link_masses_kg[1] for leg in LEGS)
+    assert m.npair == 4 and plant.belt_start_s == r.initial_phase_s
+    total = sum(m.body_mass[b] for b in range(m.nbody)) - m.body_mass[body("belt")]
+    assert total * p.gravity_m_s2 == pytest.approx(robot_weight_n(scenario), rel=1e-12)
+    # the pads start START_CLEARANCE_M above the belt, the trunk level
+    assert plant.body().pitch_rad == 0.0
+    assert min(s.in_contact for s in plant.samples()) is False
+
+
+@pytest.mark.parametrize("gait,least,most", [("trot", 2, 4), ("walk", 3, 3)])
+def test_the_gaits_stand_on_what_they_should(gait: str, least: int, most: int) -> None:
+    """The legs in their planned contact over two cycles: a trot stands on its diagonal pairs (2 legs, 4
+    while the load is handed over), a walk on 3 (one swing after the other: a leg lifts off as the one
+    before it touches down); a leg in swing carries no share of the weight."""
+    scenario = load_robot_scenario(
+        "quadruped_trot", settings=[f"robot.gait={gait}"] + (["robot.cycle_s=3.2"] if gait == "walk" else [])
+    )
+    level = BodyLevel(scenario, Schedule.from_params(scenario.leg.schedule))
+    r = scenario.robot
+    times = np.arange(r.initial_phase_s, r.initial_phase_s + 2 * r.cycle_s, 0.003)
+    phases = np.array(
+        [
+            [phase_kernel(t + offset, r.initial_phase_s, r.swing_s, r.contact_s)[0] for offset, _ in level.starts]
+            for t in times
+        ]
+    )
+    counts = np.count_nonzero(phases == Phase.CONTACT, axis=1)
+    weights = np.array([level.stance_weights(t) for t in times])
+    assert np.all(weights[phases == Phase.SWING] == 0.0) and np.all(weights[phases == Phase.CONTACT] >= 0.0)
+    assert min(counts) == least
+    assert max(counts) == most
+    if gait == "trot":  # the pairs: LF with RH, RF with LH
+        w = level.stance_weights(r.initial_phase_s + 0.5 * r.cycle_s + 0.5 * r.swing_s)
+        assert (w[0] > 0) == (w[3] > 0) and (w[1] > 0) == (w[2] > 0) and (w[0] > 0) != (w[1] > 0)
+    assert GAIT_OFFSETS[gait][0] != GAIT_OFFSETS[gait][1]
+
+
+def test_the_allocation_carries_the_body_at_the_least_weighted_norm() -> None:
+    """F = W A^T (A W A^T)^-1 b: sum F = the lift, sum x F = the moment, and F minimises sum F^2 / w."""
+    scenario = load_robot_scenario("quadruped_trot")
+    level = BodyLevel(scenario, Schedule.from_params(scenario.leg.schedule))
+    r = scenario.robot
+
+    class Body:
+        height_m, pitch_rad, height_rate_m_s, pitch_rate_rad_s = r.trunk_height_m - 0.002, 0.01, 0.0, 0.0
+
+    feet = np.array([0.02, -0.03, 0.01, 0.0])
+    t = 0.5  # phase (a): all four legs stand, weight 1 each
+    forces = level.allocate(t, Body(), feet)
+    lift = robot_weight_n(scenario) + r.height_stiffness_n_per_m * 0.002
+    moment = -r.pitch_stiffness_n_m_per_rad * 0.01
+    x = (np.asarray(r.hip_x_m) + feet) * math.cos(0.01)
+    assert forces.sum() == pytest.approx(lift, rel=1e-12)
+    assert x @ forces == pytest.approx(moment, abs=1e-9)
+    # any other split with the same sums has a larger norm: move along the null space of A
+    null = np.linalg.svd(np.vstack([np.ones(4), x]))[2][2]
+    assert all(np.sum((forces + e * null) ** 2) > np.sum(forces**2) for e in (-0.5, 0.5))
+
+
+def test_quadruped_trot_holds_the_body_and_each_leg_tracks_its_force(trot_20s) -> None:  # type: ignore[no-untyped-def]
+    """Issue 20: 20 s, trunk within +-1 cm of its height and +-2 deg of level after the first second,
+    every leg's force_err_last < 0.5 N, and no leg slips more than the single leg does in stage12."""
+    _, _, m = trot_20s
+    assert m["body"]["height_max_abs_error_m"] < 0.01
+    assert m["body"]["pitch_max_abs_deg"] < 2.0
+    single = load_scenario("stage12")
+    bench = scenario_metrics(simulate(scenario=single, duration_s=8.0).trace, single, duration_s=8.0, wall_s=1.0)
+    for leg, values in m["legs"].items():
+        assert values["force_err_last_N"] is not None and abs(values["force_err_last_N"]) < 0.5, leg
+        assert values["slip_fraction"] <= bench["slip_fraction"], leg
+
+
+def test_quadruped_stage12_converges_leg_by_leg() -> None:
+    """Section 4.2 on each leg of the robot: theta_hat from 0.5 kg and zero inertia, the ground believed
+    2 cm low; after 20 s each leg's y_e_hat is within 1 mm of the belt under its foot, in its hip's frame."""
+    scenario = load_robot_scenario("quadruped_stage12")
+    assert scenario.leg.coordinator.believed_ground_height_m == -0.50 and scenario.leg.controller.stage1_enabled
+    result = simulate_quadruped(scenario, 20.0)
+    m = quadruped_metrics(result, scenario, duration_s=20.0)
+    for leg, values in m["legs"].items():
+        assert abs(values["y_e_error_final_m"]) < 1e-3, leg
+        assert abs(values["y_e_hat_final_m"] - (-0.50)) > 0.015, leg  # it moved the 2 cm, not a lucky start
+    assert m["body"]["height_max_abs_error_m"] < 0.01
+
+
+def test_quadruped_walk_holds_the_body() -> None:
+    scenario = load_robot_scenario("quadruped_walk")
+    m = quadruped_metrics(simulate_quadruped(scenario, 10.0), scenario, duration_s=10.0)
+    assert m["body"]["height_max_abs_error_m"] < 0.01 and m["body"]["pitch_max_abs_deg"] < 2.0
+    assert all(abs(v["force_err_last_N"]) < 0.5 for v in m["legs"].values())
+
+
+def test_the_same_robot_scenario_twice_gives_identical_traces() -> None:
+    scenario = load_robot_scenario("quadruped_trot")
+    first, second = simulate_quadruped(scenario, 2.5), simulate_quadruped(scenario, 2.5)
+    for leg in LEGS:
+        assert all(np.array_equal(first.legs[leg][k], second.legs[leg][k]) for k in first.legs[leg])
+    assert all(np.array_equal(first.body[k], second.body[k]) for k in first.body)
+    assert np.any(first.legs["lf"]["contact"]) and np.any(first.body["forces"] == 0.0)  # stance and swing
+
+
+@pytest.mark.parametrize(
+    "setting,message",
+    [
+        ("robot.trunk_height_m=0.62", r"key 'trunk_height_m': value 0\.62 is not allowed; expected a height from"),
+        ("robot.trunk_mass_kg=-3.0", r"key 'trunk_mass_kg': value -3\.0 is not allowed"),
+        ("robot.gait=gallop", r"key 'gait': value 'gallop' is not allowed; expected one of 'trot', 'walk'"),
+        ("robot.swing_s=2.5", r"key 'swing_s': value 2\.5 is not allowed; expected < cycle_s"),
+        ("robot.hip_x_m=[0.25, 0.25, 0.1, 0.1]", r"key 'hip_x_m'.*hips in front of"),
+        ("robot.tail_m=0.3", r"unknown key 'robot\.tail_m'"),
+    ],
+)
+def test_a_bad_robot_config_is_refused_naming_the_key(setting: str, message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        load_robot_scenario("quadruped_trot", settings=[setting])
+
+
+@pytest.mark.parametrize("setting", ["robot.trunk_height_m=0.62", "robot.trunk_mass_kg=-3.0", "robot.gait=gallop"])
+def test_sapleg_simulate_exits_2_with_one_line_naming_the_key(setting: str, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sap_leg.tools.cli",
+            "simulate",
+            "--scenario",
+            "quadruped_trot",
+            "--set",
+            setting,
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 2
+    lines = run.stderr.strip().splitlines()
+    assert len(lines) == 1 and setting.split("=")[0].removeprefix("robot.") in lines[0]
+    assert not any(tmp_path.iterdir())
