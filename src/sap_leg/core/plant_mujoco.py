@@ -162,6 +162,7 @@ class MujocoLegs:
         self._actuated = self.leg_dofs[:, :2].ravel()
         self.belt_dof = dof("belt")
         self._pad_geoms = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{x}pad") for x in prefixes]
+        self._pad_leg = {geom: leg for leg, geom in enumerate(self._pad_geoms)}
         b = np.asarray(params.actuator_B_per_s, dtype=np.float64)
         n = len(prefixes)
         self._decay = np.tile(np.exp(-b * self.dt_s), n)  # eq (2)'s exact step over dt with q' held
@@ -186,7 +187,7 @@ class MujocoLegs:
         clone.model = copy.deepcopy(self.model)
         clone.data = copy.deepcopy(self.data)
         clone.tau = self.tau.copy()
-        clone._slipping = list(self._slipping)
+        clone._contacts = [(a, b, f.copy()) for a, b, f in self._contacts]
         clone._force = np.zeros(6)
         clone._bind()
         return clone
@@ -202,8 +203,8 @@ class MujocoLegs:
         self.tau = d.qfrc_inverse[self._actuated].copy()
         d.qvel[self.belt_dof] = self.belt_speed_at(0)
         mujoco.mj_forward(m, d)
+        self._read_contacts()
         self.tick = 0
-        self._slipping = [False] * len(self._pad_geoms)
 
     def place_leg(self, leg: int, foot_m: np.ndarray) -> None:
         """Put leg ``leg`` in the posture of its tip at ``foot_m`` (its hip's frame), the pad hanging under it."""
@@ -221,17 +222,24 @@ class MujocoLegs:
             self.model.pair_solref[pair] = (ref_n, damp_n)
 
     def contact_of(self, leg: int) -> tuple[bool, bool, np.ndarray]:
-        """(in contact, friction at the Coulomb limit, the belt's force on the pad in the world frame (N))."""
-        d, pad = self.data, self._pad_geoms[leg]
+        """(in contact, friction at the Coulomb limit, the belt's force on the pad in the world frame (N)) of
+        the state reached (read once a tick from MuJoCo's contacts, :meth:`_read_contacts`)."""
+        return self._contacts[leg]
+
+    def _read_contacts(self) -> None:
+        """Each pad's contact from MuJoCo's current contacts (after mj_forward)."""
+        d = self.data
+        found: list[tuple[bool, bool, np.ndarray]] = [(False, False, np.zeros(3))] * len(self._pad_geoms)
         for c in range(d.ncon):
             contact = d.contact[c]
-            if contact.geom1 == pad and contact.dist < 0.0 and contact.efc_address >= 0:
-                mujoco.mj_contactForce(self.model, d, c, self._force)
-                normal, tangent = self._force[0], math.hypot(self._force[1], self._force[2])
-                world = -self._force[:3] @ contact.frame.reshape(3, 3)  # on the pad, not on the belt
-                slipping = tangent >= SLIP_CONE_FRACTION * self.params.friction_coefficient * normal > 0.0
-                return True, slipping, world
-        return False, False, np.zeros(3)
+            if contact.dist >= 0.0 or contact.efc_address < 0 or contact.geom1 not in self._pad_leg:
+                continue
+            mujoco.mj_contactForce(self.model, d, c, self._force)
+            normal, tangent = self._force[0], math.hypot(self._force[1], self._force[2])
+            world = -self._force[:3] @ contact.frame.reshape(3, 3)  # on the pad, not on the belt
+            slipping = tangent >= SLIP_CONE_FRACTION * self.params.friction_coefficient * normal > 0.0
+            found[self._pad_leg[contact.geom1]] = (True, slipping, world)
+        self._contacts = found
 
     def _wrench(self, leg: int) -> np.ndarray:
         """The force the sensor's springs exert on the shank tip, in the hip's frame (N)."""
@@ -269,7 +277,7 @@ class MujocoLegs:
             pressure_pa=tau / self.k0sl,
             wrench_raw_n=wrench,
             in_contact=in_contact,
-            slipping=in_contact and self._slipping[leg],
+            slipping=self._contacts[leg][1],
             belt_position_m=self.params.belt_speed_m_s * max(0.0, self.tick * self.tick_s - self.belt_start_s),
         )
 
@@ -295,7 +303,7 @@ class MujocoLegs:
         mujoco.mj_forward(m, d)  # the contacts of the state reached (mj_step's are of its start)
         if not np.all(np.isfinite(d.qpos)):
             raise ValueError(f"the MuJoCo plant diverged at tick {self.tick} (state {d.qpos})")
-        self._slipping = [self.contact_of(leg)[1] for leg in range(len(self._pad_geoms))]
+        self._read_contacts()
         self.tick += 1
 
 

@@ -127,3 +127,32 @@ def test_a_failed_run_is_a_row_with_its_error(tmp_path: Path) -> None:
     assert row["error"].startswith("ConfigError: ") and "no_such_scenario" in row["error"] and row["seed"] == 0
     good = run_one("stage12", 0.5, spec.runs[0])
     assert good["error"] == "" and good["duration_s"] == 0.5 and good["samples"] == 500
+
+
+def test_a_robot_scenario_sweeps_with_the_body_and_each_leg_as_columns(tmp_path: Path) -> None:
+    """A spec on a robot scenario (config/robot/) varies robot.KEY and the legs' keys; each run's row holds
+    the body's metrics and each leg's, prefixed, the same as the quadruped's own metrics of that run."""
+    from sap_leg.core.config.robot import load_robot_scenario
+    from sap_leg.core.quadruped import quadruped_metrics, simulate_quadruped
+
+    spec = load_spec(
+        _spec(
+            tmp_path,
+            "scenario: quadruped_trot\nduration_s: 1.5\ngrid:\n  robot.trunk_mass_kg: [2.5, 3.5]\n"
+            "  controller.gamma_mass: [2.0]\n",
+        )
+    )
+    assert len(spec.runs) == 2
+    row = run_one(spec.scenario, spec.duration_s, spec.runs[1])
+    assert row["error"] == ""
+    scenario = load_robot_scenario("quadruped_trot", settings=[*spec.runs[1].settings, "plant.noise_seed=0"])
+    assert scenario.robot.trunk_mass_kg == 3.5
+    metrics = quadruped_metrics(simulate_quadruped(scenario, 1.5), scenario, duration_s=1.5)
+    assert row["body.height_max_abs_error_m"] == metrics["body"]["height_max_abs_error_m"]
+    assert row["rh.slip_fraction"] == metrics["legs"]["rh"]["slip_fraction"]
+
+
+def test_a_robot_sweep_with_a_bad_key_is_refused_naming_it(tmp_path: Path) -> None:
+    path = _spec(tmp_path, "scenario: quadruped_trot\ngrid:\n  robot.trunk_mass_kg: [3.0, -1.0]\n")
+    with pytest.raises(SpecError, match=r"spec\.yaml: run \{'robot\.trunk_mass_kg': -1\.0\}: .*key 'trunk_mass_kg'"):
+        load_spec(path)

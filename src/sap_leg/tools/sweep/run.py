@@ -125,8 +125,13 @@ def load_spec(path: Path) -> SweepSpec:
             raise SpecError(f"{where}: unknown key '{key}'; allowed keys: {', '.join(allowed)}")
     if "scenario" not in data:
         raise SpecError(f"{where}: key 'scenario' is required (a scenario name or file)")
+    from sap_leg.core.config.robot import is_robot_scenario, load_robot_scenario
+
+    robot = is_robot_scenario(str(data["scenario"]))
     try:
-        base = load_scenario(str(data["scenario"]))
+        base = None if robot else load_scenario(str(data["scenario"]))
+        if robot:
+            load_robot_scenario(str(data["scenario"]))
     except ConfigError as exc:
         raise SpecError(f"{where}: scenario: {exc}") from None
     duration = data.get("duration_s", 8.0)
@@ -181,9 +186,12 @@ def load_spec(path: Path) -> SweepSpec:
             settings = tuple(f"{k}={_value_text(v)}" for k, v in values)
             if settings not in checked:
                 try:
-                    with_settings(base, list(settings), where=f"{where}: run {dict(values)}")
+                    if base is None:  # a robot scenario: robot.KEY or a leg block's KEY (the four legs')
+                        load_robot_scenario(str(data["scenario"]), settings=list(settings))
+                    else:
+                        with_settings(base, list(settings), where=f"{where}: run {dict(values)}")
                 except ConfigError as exc:
-                    raise SpecError(str(exc)) from None
+                    raise SpecError(f"{where}: run {dict(values)}: {exc}" if base is None else str(exc)) from None
                 checked.add(settings)
             spec.runs.extend(Run(settings=settings, values=values, seed=seed) for seed in seeds)
     return spec
@@ -200,9 +208,15 @@ def run_one(scenario_name: str, duration_s: float, run: Run) -> dict[str, Any]:
     started = time.perf_counter()
     try:
         from sap_leg.core.config import load_scenario, with_settings
+        from sap_leg.core.config.robot import is_robot_scenario
         from sap_leg.core.metrics import scenario_metrics
         from sap_leg.core.reference_run import simulate
 
+        if is_robot_scenario(scenario_name):
+            row.update(_robot_row(scenario_name, duration_s, run))
+            row["wall_s"] = time.perf_counter() - started
+            row["worker_pid"] = os.getpid()
+            return row
         scenario = with_settings(load_scenario(scenario_name), [*run.settings, f"plant.noise_seed={run.seed}"])
         result = simulate(scenario=scenario, duration_s=duration_s)
         metrics = scenario_metrics(result.trace, scenario, duration_s=duration_s, wall_s=result.wall_s)
@@ -217,6 +231,27 @@ def run_one(scenario_name: str, duration_s: float, run: Run) -> dict[str, Any]:
         row["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
     row["wall_s"] = time.perf_counter() - started
     row["worker_pid"] = os.getpid()
+    return row
+
+
+def _robot_row(scenario_name: str, duration_s: float, run: Run) -> dict[str, Any]:
+    """The quadruped's metrics as columns: the body's (``body.height_max_abs_error_m``, ...) and each leg's
+    (``lf.force_err_last_N``, ...); a failure is an ``error``, as for a leg's run."""
+    row: dict[str, Any] = {}
+    try:
+        from sap_leg.core.config.robot import load_robot_scenario
+        from sap_leg.core.quadruped import quadruped_metrics, simulate_quadruped
+
+        scenario = load_robot_scenario(scenario_name, settings=[*run.settings, f"plant.noise_seed={run.seed}"])
+        result = simulate_quadruped(scenario, duration_s)
+        metrics = quadruped_metrics(result, scenario, duration_s=duration_s)
+        row["real_time_factor"] = metrics["real_time_factor"]
+        for group in [("body", metrics["body"])] + list(metrics["legs"].items()):
+            for name, value in group[1].items():
+                if isinstance(value, bool) or value is None or isinstance(value, (int, float)):
+                    row[f"{group[0]}.{name}"] = float("nan") if value is None else value
+    except Exception as exc:  # noqa: BLE001 - a failed run is a row, not the end of the sweep
+        row["error"] = f"{type(exc).__name__}: {exc}".splitlines()[0][:500]
     return row
 
 
