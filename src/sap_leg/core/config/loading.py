@@ -98,28 +98,35 @@ def load_scenario(name_or_path: str, *, base: Path | None = None) -> Scenario:
     description = overrides.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"{path}: key 'description': value {description!r} is not allowed; expected text")
-    blocks: dict[str, Any] = {}
-    for block, cls in BLOCKS.items():
-        block_file = base / f"{block}.yaml"
-        values = read_yaml_mapping(block_file)
-        where = str(block_file)
-        section = overrides.get(block, {}) or {}
-        if not isinstance(section, dict):
-            raise ConfigError(f"{path}: key '{block}': expected a mapping of {block} keys to values, got {section!r}")
-        fields = {f.name for f in dataclasses.fields(cls)}
-        for key in section:
-            if key not in fields:
-                raise ConfigError(f"{path}: unknown key '{block}.{key}'; allowed keys: {', '.join(sorted(fields))}")
-        if section:
-            # an override is reported against the scenario file, a base value against its own file
-            block_from_mapping(cls, values, where)
-            values = {**values, **section}
-            where = f"{path} ({block})"
-        blocks[block] = block_from_mapping(cls, values, where)
+    blocks = {
+        block: block_with_section(cls, base / f"{block}.yaml", overrides.get(block), path, block)
+        for block, cls in BLOCKS.items()
+    }
     faults = faults_from(overrides.get("faults", []), str(path))
     return checked(
         Scenario(name=path.stem, description=description, source=str(path), faults=faults, **blocks), str(path)
     )
+
+
+def block_with_section(cls: type[Any], block_file: Path, section: Any, path: Path, name: str) -> Any:
+    """Block ``cls`` from its base file ``block_file`` with a scenario file's (``path``) section ``name`` of
+    overrides (None: none); an override is reported against the scenario file, a base value against its own.
+
+    Raises:
+        ConfigError: a section that is not a mapping, an unknown key, a value the block refuses.
+    """
+    values = read_yaml_mapping(block_file)
+    section = section or {}
+    if not isinstance(section, dict):
+        raise ConfigError(f"{path}: key '{name}': expected a mapping of {name} keys to values, got {section!r}")
+    fields = {f.name for f in dataclasses.fields(cls)}
+    for key in section:
+        if key not in fields:
+            raise ConfigError(f"{path}: unknown key '{name}.{key}'; allowed keys: {', '.join(sorted(fields))}")
+    if not section:
+        return block_from_mapping(cls, values, str(block_file))
+    block_from_mapping(cls, values, str(block_file))
+    return block_from_mapping(cls, {**values, **section}, f"{path} ({name})")
 
 
 def faults_from(entries: Any, where: str) -> tuple[Fault, ...]:

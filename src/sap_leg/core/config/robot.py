@@ -17,7 +17,13 @@ from typing import Any
 import yaml
 
 from sap_leg.core.config.blocks import Scenario, _Block
-from sap_leg.core.config.loading import config_dir, load_scenario, read_yaml_mapping, with_settings
+from sap_leg.core.config.loading import (
+    block_with_section,
+    config_dir,
+    load_scenario,
+    read_yaml_mapping,
+    with_settings,
+)
 from sap_leg.core.config.schema import ConfigError, block_from_mapping
 from sap_leg.core.config.schema import spec as _spec
 
@@ -144,17 +150,8 @@ def load_robot_scenario(
             raise ConfigError(f"{path}: unknown key '{key}'; allowed keys: {', '.join(SCENARIO_KEYS)}")
     if not isinstance(overrides.get("leg_scenario"), str):
         raise ConfigError(f"{path}: key 'leg_scenario': expected the name of a leg scenario (e.g. stage12)")
-    robot_file = robot_dir(base) / "robot.yaml"
-    values = read_yaml_mapping(robot_file)
-    section = overrides.get("robot") or {}
-    if not isinstance(section, dict):
-        raise ConfigError(f"{path}: key 'robot': expected a mapping of robot keys to values, got {section!r}")
+    robot = block_with_section(RobotParams, robot_dir(base) / "robot.yaml", overrides.get("robot"), path, "robot")
     fields = {f.name for f in dataclasses.fields(RobotParams)}
-    for key in section:
-        if key not in fields:
-            raise ConfigError(f"{path}: unknown key 'robot.{key}'; allowed keys: {', '.join(sorted(fields))}")
-    block_from_mapping(RobotParams, values, str(robot_file))
-    robot = block_from_mapping(RobotParams, {**values, **section}, f"{path} (robot)")
     robot_settings = [item for item in settings or [] if item.startswith("robot.")]
     leg_settings = [item for item in settings or [] if not item.startswith("robot.")]
     if robot_settings:
