@@ -18,3 +18,4 @@ height_damping_n_s_per_m: 300.0     # N s/m, D: critical damping at 2 Hz, 2 M (2
 pitch_stiffness_n_m_per_rad: 103.0  # N m/rad, D: 2 Hz for the pitch inertia with the legs, 0.0925 + 9 kg x 0.25^2 = 0.65 kg m^2
 pitch_damping_n_m_s_per_rad: 16.0   # N m s/rad, D: critical damping at 2 Hz
 pitch_integral_n_m_per_rad_s: 100.0 # N m/(rad s), D: the robot's COM is not under the trunk's centre (the knees point back: 6 cm behind it), which the body level does not model: the integral finds that moment within ~1 s (K_p / K_i)
+integration_substeps: 4             # -, D: MuJoCo at 0.25 ms: converged (the bench's exact and stage12 metrics and the trot's body and force errors within 1% of 0.1 ms steps, 2026-12-17), and 2.5x fewer steps than the bench's 0.1 ms; 2 would put the friction damper over its 2 m_t/dt bound

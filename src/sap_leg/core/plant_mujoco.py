@@ -32,6 +32,7 @@ from typing import Any
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from sap_leg.core.config import PlantParams
 from sap_leg.core.leg import geometry_from, inverse_kinematics
@@ -134,6 +135,93 @@ def mjcf(params: PlantParams, timestep_s: float) -> str:
 """
 
 
+@njit(cache=True)
+def leg_measure(
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    dofs: np.ndarray,
+    tau: np.ndarray,
+    sensor: np.ndarray,
+    noise_rms: np.ndarray,
+    noise_seed: int,
+    tick: int,
+    out: np.ndarray,
+) -> None:
+    """A leg's measurements from MuJoCo's state into ``out`` (4 x 2: q (rad), q' (rad/s), wrench (N) in the
+    hip's frame, tau (N m)), with the numba plant's noise. ``dofs``: hip, knee, sensor x, sensor y;
+    ``sensor``: K_f (N/m), B_f (N s/m)."""
+    hip, knee, sx, sy = dofs[0], dofs[1], dofs[2], dofs[3]
+    fx = sensor[0] * qpos[sx] + sensor[1] * qvel[sx]  # the springs' force on the tip, in the shank's frame
+    fy = sensor[0] * qpos[sy] + sensor[1] * qvel[sy]
+    shank = qpos[hip] + qpos[knee]
+    c, s = math.cos(shank), math.sin(shank)
+    out[0, 0], out[0, 1] = qpos[hip], qpos[knee]
+    out[1, 0], out[1, 1] = qvel[hip], qvel[knee]
+    out[2, 0], out[2, 1] = c * fx - s * fy, s * fx + c * fy
+    out[3, 0], out[3, 1] = tau[0], tau[1]
+    if noise_rms[0] != 0.0 or noise_rms[1] != 0.0 or noise_rms[2] != 0.0:
+        noise = np.empty(6)
+        standard_normals(noise_seed, tick, noise)
+        for j in range(2):
+            out[0, j] = out[0, j] + noise_rms[0] * noise[j]
+            out[1, j] = out[1, j] + noise_rms[1] * noise[2 + j]
+            out[2, j] = out[2, j] + noise_rms[2] * noise[4 + j]
+
+
+@njit(cache=True)
+def pad_contacts(
+    efc_force: np.ndarray,
+    geom1: np.ndarray,
+    dist: np.ndarray,
+    address: np.ndarray,
+    pad_geoms: np.ndarray,
+    mu: float,
+    in_contact: np.ndarray,
+    slipping: np.ndarray,
+) -> None:
+    """Each pad's contact from MuJoCo's contacts (elliptic cones: the force is efc_force[address:+3] in the
+    contact frame, normal first): touching (distance < 0, active) and sliding (friction at the cone's edge)."""
+    in_contact[:] = False
+    slipping[:] = False
+    for c in range(geom1.shape[0]):
+        if dist[c] >= 0.0 or address[c] < 0:
+            continue
+        for leg in range(pad_geoms.shape[0]):
+            if geom1[c] == pad_geoms[leg]:
+                a = address[c]
+                normal, tangent = efc_force[a], math.hypot(efc_force[a + 1], efc_force[a + 2])
+                limit = SLIP_CONE_FRACTION * mu * normal
+                in_contact[leg] = True
+                slipping[leg] = tangent >= limit and limit > 0.0
+
+
+@njit(cache=True)
+def all_finite(x: np.ndarray) -> bool:
+    """No NaN and no inf in ``x`` (a one-pass loop: numpy's isfinite and all cost more than a MuJoCo step here)."""
+    for v in x:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def actuator_apply(tau: np.ndarray, qfrc: np.ndarray, qvel: np.ndarray, actuated: np.ndarray, held: np.ndarray) -> None:
+    """Before a MuJoCo step: the actuators' torques onto their joints, and the joints' q' held for eq (2)."""
+    for j in range(actuated.shape[0]):
+        qfrc[actuated[j]] = tau[j]
+        held[j] = qvel[actuated[j]]
+
+
+@njit(cache=True)
+def actuator_substep(
+    tau: np.ndarray, qd: np.ndarray, drive: np.ndarray, decay: np.ndarray, gain: np.ndarray, back: np.ndarray
+) -> None:
+    """Eq (2) over one MuJoCo step with q' held, exactly, in place: tau = e^{-B dt} tau + (1 - e^{-B dt}) / B
+    (G i - E q')."""
+    for j in range(tau.shape[0]):
+        tau[j] = decay[j] * tau[j] + gain[j] * (drive[j] - back[j] * qd[j])
+
+
 class MujocoLegs:
     """Legs of the paper on MuJoCo, each with its actuators (eq 2, ours), sensor pad and pad-belt contact:
     the bench's one leg (:class:`MujocoPlant`) or the robot's four (sap_leg.core.plant_quadruped).
@@ -159,17 +247,21 @@ class MujocoLegs:
 
         # per leg: dof of hip, knee, sensor x, sensor y; the actuated dofs as one vector (hip, knee, hip, ...)
         self.leg_dofs = np.array([[dof(f"{x}{j}") for j in ("hip", "knee", "sensor_x", "sensor_y")] for x in prefixes])
-        self._actuated = self.leg_dofs[:, :2].ravel()
+        self._actuated = self.leg_dofs[:, :2].ravel().astype(np.int64)
+        self._held_qd = np.zeros(self._actuated.shape[0])  # q' of the actuated joints at a step's start
         self.belt_dof = dof("belt")
         self._pad_geoms = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{x}pad") for x in prefixes]
-        self._pad_leg = {geom: leg for leg, geom in enumerate(self._pad_geoms)}
+        self._pad_array = np.array(self._pad_geoms, dtype=np.int64)
+        self.in_contact = np.zeros(len(prefixes), dtype=np.bool_)  # each pad's, of the state reached
+        self.slipping = np.zeros(len(prefixes), dtype=np.bool_)
+        self._sensor = np.array([params.sensor_stiffness_n_per_m, params.sensor_damping_n_s_per_m])
+        self._measured = np.empty((4, 2))
         b = np.asarray(params.actuator_B_per_s, dtype=np.float64)
         n = len(prefixes)
         self._decay = np.tile(np.exp(-b * self.dt_s), n)  # eq (2)'s exact step over dt with q' held
         self._gain = np.tile((1.0 - np.exp(-b * self.dt_s)) / b, n)
         self._g = np.tile(np.asarray(params.actuator_G_n_m_per_a_s, dtype=np.float64), n)
         self._e = np.tile(np.asarray(params.actuator_E_n_m_per_rad, dtype=np.float64), n)
-        self._force = np.zeros(6)
         self.belt_start_s = 0.0  # the belt runs from t = 0 (the robot's treadmill starts once it stands)
         self._bind()
 
@@ -187,8 +279,9 @@ class MujocoLegs:
         clone.model = copy.deepcopy(self.model)
         clone.data = copy.deepcopy(self.data)
         clone.tau = self.tau.copy()
-        clone._contacts = [(a, b, f.copy()) for a, b, f in self._contacts]
-        clone._force = np.zeros(6)
+        clone.in_contact, clone.slipping = self.in_contact.copy(), self.slipping.copy()
+        clone._held_qd = self._held_qd.copy()
+        clone._measured = np.empty((4, 2))
         clone._bind()
         return clone
 
@@ -202,8 +295,7 @@ class MujocoLegs:
         mujoco.mj_inverse(m, d)
         self.tau = d.qfrc_inverse[self._actuated].copy()
         d.qvel[self.belt_dof] = self.belt_speed_at(0)
-        mujoco.mj_forward(m, d)
-        self._read_contacts()
+        self._forward()
         self.tick = 0
 
     def place_leg(self, leg: int, foot_m: np.ndarray) -> None:
@@ -216,95 +308,91 @@ class MujocoLegs:
         d.qpos[hip], d.qpos[knee] = q0
         d.qpos[sx], d.qpos[sy] = -sag * math.sin(shank), -sag * math.cos(shank)
 
-    def _set_ground_stiffness(self, stiffness_n_per_m: float) -> None:
+    def _set_ground_stiffness(self, stiffness_n_per_m: float) -> bool:
+        """Set the contacts' stiffness; whether it changed."""
         ref_n, damp_n, _, _ = contact_solref(self.params, stiffness_n_per_m)
-        for pair in range(self.model.npair):
-            self.model.pair_solref[pair] = (ref_n, damp_n)
-
-    def contact_of(self, leg: int) -> tuple[bool, bool, np.ndarray]:
-        """(in contact, friction at the Coulomb limit, the belt's force on the pad in the world frame (N)) of
-        the state reached (read once a tick from MuJoCo's contacts, :meth:`_read_contacts`)."""
-        return self._contacts[leg]
+        changed = bool(np.any(self.model.pair_solref[:, 0] != ref_n) or np.any(self.model.pair_solref[:, 1] != damp_n))
+        self.model.pair_solref[:, 0], self.model.pair_solref[:, 1] = ref_n, damp_n
+        return changed
 
     def _read_contacts(self) -> None:
-        """Each pad's contact from MuJoCo's current contacts (after mj_forward)."""
-        d = self.data
-        found: list[tuple[bool, bool, np.ndarray]] = [(False, False, np.zeros(3))] * len(self._pad_geoms)
-        for c in range(d.ncon):
-            contact = d.contact[c]
-            if contact.dist >= 0.0 or contact.efc_address < 0 or contact.geom1 not in self._pad_leg:
-                continue
-            mujoco.mj_contactForce(self.model, d, c, self._force)
-            normal, tangent = self._force[0], math.hypot(self._force[1], self._force[2])
-            world = -self._force[:3] @ contact.frame.reshape(3, 3)  # on the pad, not on the belt
-            slipping = tangent >= SLIP_CONE_FRACTION * self.params.friction_coefficient * normal > 0.0
-            found[self._pad_leg[contact.geom1]] = (True, slipping, world)
-        self._contacts = found
-
-    def _wrench(self, leg: int) -> np.ndarray:
-        """The force the sensor's springs exert on the shank tip, in the hip's frame (N)."""
-        qpos, qvel, p = self.data.qpos, self._qvel, self.params
-        hip, knee, sx, sy = self.leg_dofs[leg]
-        k, b = p.sensor_stiffness_n_per_m, p.sensor_damping_n_s_per_m
-        fx = k * qpos[sx] + b * qvel[sx]  # in the shank's frame
-        fy = k * qpos[sy] + b * qvel[sy]
-        shank = qpos[hip] + qpos[knee]
-        c, s = math.cos(shank), math.sin(shank)
-        return np.array([c * fx - s * fy, s * fx + c * fy])
+        """Each pad's contact from MuJoCo's current contacts (after mj_forward): :func:`pad_contacts`."""
+        d, c = self.data, self.data.contact
+        pad_contacts(
+            d.efc_force,
+            c.geom1,
+            c.dist,
+            c.efc_address,
+            self._pad_array,
+            self.params.friction_coefficient,
+            self.in_contact,
+            self.slipping,
+        )
 
     def leg_sample(self, leg: int) -> SensorSample:
         """Leg ``leg``'s measurements at the current tick, with the numba plant's noise (a function of
         (noise_seed, tick): the same on every leg)."""
-        d = self.data
-        hip, knee = self.leg_dofs[leg, :2]
-        q = np.array([d.qpos[hip], d.qpos[knee]])
-        qd = np.array([d.qvel[hip], d.qvel[knee]])
-        wrench = self._wrench(leg)
-        rms = self.noise_rms
-        if rms[0] != 0.0 or rms[1] != 0.0 or rms[2] != 0.0:
-            noise = np.empty(6)
-            standard_normals(self.params.noise_seed, self.tick, noise)
-            q += rms[0] * noise[0:2]
-            qd += rms[1] * noise[2:4]
-            wrench += rms[2] * noise[4:6]
-        in_contact, _, _ = self.contact_of(leg)
-        tau = self.tau[2 * leg : 2 * leg + 2].copy()
+        out = self._measured
+        leg_measure(
+            self.data.qpos,
+            self._qvel,
+            self.leg_dofs[leg],
+            self.tau[2 * leg : 2 * leg + 2],
+            self._sensor,
+            self.noise_rms,
+            self.params.noise_seed,
+            self.tick,
+            out,
+        )
+        tau = out[3].copy()
         return SensorSample(
             tick=self.tick,
-            q_rad=q,
-            qd_rad_s=qd,
+            q_rad=out[0].copy(),
+            qd_rad_s=out[1].copy(),
             tau_n_m=tau,
             pressure_pa=tau / self.k0sl,
-            wrench_raw_n=wrench,
-            in_contact=in_contact,
-            slipping=self._contacts[leg][1],
+            wrench_raw_n=out[2].copy(),
+            in_contact=bool(self.in_contact[leg]),
+            slipping=bool(self.slipping[leg]),
             belt_position_m=self.params.belt_speed_m_s * max(0.0, self.tick * self.tick_s - self.belt_start_s),
         )
 
     def step_legs(self, currents_a: np.ndarray) -> None:
         """Integrate one tick with every leg's valve currents held (A, shape (legs, 2))."""
-        if not np.all(np.isfinite(currents_a)):
+        currents = np.asarray(currents_a, dtype=np.float64).ravel()
+        if not all_finite(currents):
             raise ValueError(f"valve currents must be finite, got {currents_a}")
         p = self.params
-        if p.ground_stiffness_step_s > 0.0 and self.tick * self.tick_s >= p.ground_stiffness_step_s:
-            self._set_ground_stiffness(p.ground_stiffness_after_step_n_per_m)
         m, d = self.model, self.data
-        step, qfrc, qvel, actuated, belt_dof = mujoco.mj_step, self._qfrc, self._qvel, self._actuated, self.belt_dof
-        decay, gain, back = self._decay, self._gain, self._e
-        drive = self._g * np.asarray(currents_a, dtype=np.float64).ravel()
-        tau, belt = self.tau, self.belt_speed_at(self.tick)
-        for _ in range(self.substeps):
-            qfrc[actuated] = tau
-            qd = qvel[actuated]
-            step(m, d)
-            tau = decay * tau + gain * (drive - back * qd)
+        step, qfrc, qvel, actuated, held = mujoco.mj_step, self._qfrc, self._qvel, self._actuated, self._held_qd
+        # the state of this tick is forwarded already, with the actuators' torques applied (:meth:`_forward`):
+        # the first MuJoCo step only integrates, unless the contact's stiffness changes now (its impedance
+        # comes with the positions' stage)
+        fresh = True
+        if p.ground_stiffness_step_s > 0.0 and self.tick * self.tick_s >= p.ground_stiffness_step_s:
+            fresh = not self._set_ground_stiffness(p.ground_stiffness_after_step_n_per_m)
+        drive = self._g * currents
+        tau, belt, belt_dof = self.tau, self.belt_speed_at(self.tick), self.belt_dof
+        for i in range(self.substeps):
+            if i == 0 and fresh:  # mj_step of the forwarded state: its mj_forward is done (the same numbers)
+                mujoco.mj_checkAcc(m, d)
+                mujoco.mj_implicit(m, d)
+            else:
+                actuator_apply(tau, qfrc, qvel, actuated, held)
+                step(m, d)
+            actuator_substep(tau, held, drive, self._decay, self._gain, self._e)
             qvel[belt_dof] = belt
-        self.tau = tau
-        mujoco.mj_forward(m, d)  # the contacts of the state reached (mj_step's are of its start)
-        if not np.all(np.isfinite(d.qpos)):
+        self._forward()
+        if not all_finite(d.qpos):
             raise ValueError(f"the MuJoCo plant diverged at tick {self.tick} (state {d.qpos})")
-        self._read_contacts()
         self.tick += 1
+
+    def _forward(self) -> None:
+        """The state reached, forwarded with the actuators' torques applied (the forces of its first MuJoCo
+        step), and each pad's contact read from it (the next sample's)."""
+        actuator_apply(self.tau, self._qfrc, self._qvel, self._actuated, self._held_qd)
+        mujoco.mj_forward(self.model, self.data)
+        self._read_contacts()
 
 
 class MujocoPlant(MujocoLegs):

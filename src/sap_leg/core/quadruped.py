@@ -24,29 +24,36 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from sap_leg.core.config.robot import GAIT_OFFSETS, LEGS, RobotScenario
-from sap_leg.core.coordinator import Coordinator
+from sap_leg.core.coordinator import C_L1, C_L2, S_FORCE_DY, S_FORCE_Y, Coordinator, coordinator_kernel
 from sap_leg.core.gait import cycloid_kernel, phase_kernel
-from sap_leg.core.impedance import ImpedanceController
+from sap_leg.core.impedance import ImpedanceController, controller_kernel
 from sap_leg.core.leg import fk_scalar
 from sap_leg.core.metrics import scenario_metrics
+from sap_leg.core.plant_mujoco import leg_measure
 from sap_leg.core.plant_quadruped import BodyState, QuadrupedPlant
+from sap_leg.core.reference_run import write_trace_row
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Phase, Reference, SensorSample, TorqueCommand
-from sap_leg.core.trace import TraceRecorder
-from sap_leg.core.valve_loop import ValveLoop
+from sap_leg.core.trace import TRACE_WIDTH, TraceRecorder, trace_from_matrix
+from sap_leg.core.valve_loop import ValveLoop, _valve_kernel, torque_from_pressure
 
 __all__ = [
     "BodyLevel",
+    "allocate_kernel",
+    "stance_weights_kernel",
     "QuadrupedResult",
     "leg_starts",
     "quadruped_metrics",
     "robot_weight_n",
     "simulate_quadruped",
+    "simulate_quadruped_blocks",
 ]
 
 
+_CONTACT = Phase.CONTACT  # an int numba can freeze
 BODY_SETTLE_S = 1.0  # s: the body's metrics start after the first second (the robot is set down on its feet)
 
 
@@ -74,9 +81,54 @@ def leg_starts(scenario: RobotScenario) -> list[tuple[float, float]]:
     return out
 
 
+@njit(cache=True)
 def _smoothstep(x: float) -> float:
     x = min(max(x, 0.0), 1.0)
     return x * x * (3.0 - 2.0 * x)
+
+
+@njit(cache=True)
+def stance_weights_kernel(t_s: float, offsets: np.ndarray, gait: np.ndarray, out: np.ndarray) -> None:
+    """Each leg's share weight at ``t_s`` into ``out``: 1 standing in phase (a), 0 in swing, in contact
+    ramped (smoothstep) over the load ramp after touchdown and before lift-off. ``gait``: initial phase,
+    swing, contact, load ramp (s); ``offsets``: each leg's place in the cycle (s)."""
+    t0, swing, contact, ramp = gait[0], gait[1], gait[2], gait[3]
+    for leg in range(offsets.shape[0]):
+        if t_s < t0:
+            out[leg] = 1.0
+            continue
+        phase, _, start = phase_kernel(t_s + offsets[leg], t0, swing, contact)
+        if phase != _CONTACT:
+            out[leg] = 0.0
+            continue
+        tau = t_s + offsets[leg] - start
+        if ramp <= 0.0:
+            out[leg] = 1.0
+        else:
+            out[leg] = min(_smoothstep(tau / ramp), _smoothstep((contact - tau) / ramp))
+
+
+@njit(cache=True)
+def allocate_kernel(w: np.ndarray, x: np.ndarray, lift_n: float, moment_n_m: float, out: np.ndarray) -> None:
+    """F = W A^T (A W A^T)^+ [lift, moment], A = [1 ...; x_i ...], clipped at 0 (a foot only pushes), into
+    ``out``: the least sum of F_i^2 / w_i with sum F_i = lift and sum x_i F_i = moment. The 2 x 2 pseudo-
+    inverse: the inverse, or, when the stance legs stand at one x (rank 1), M / trace(M)^2."""
+    m00 = m01 = m11 = 0.0
+    for i in range(w.shape[0]):
+        m00 += w[i]
+        m01 += w[i] * x[i]
+        m11 += w[i] * x[i] * x[i]
+    det = m00 * m11 - m01 * m01
+    if det > 1e-9 * m00 * m11 and det > 0.0:
+        p00, p01, p11 = m11 / det, -m01 / det, m00 / det
+    else:
+        trace = m00 + m11
+        scale = 1.0 / (trace * trace) if trace > 0.0 else 0.0
+        p00, p01, p11 = m00 * scale, m01 * scale, m11 * scale
+    y0 = p00 * lift_n + p01 * moment_n_m
+    y1 = p01 * lift_n + p11 * moment_n_m
+    for i in range(w.shape[0]):
+        out[i] = max(w[i] * (y0 + x[i] * y1), 0.0)
 
 
 class BodyLevel:
@@ -100,6 +152,8 @@ class BodyLevel:
                     phase_a_end_x_m=x,
                 )
             )
+        self.offsets = np.array([offset for offset, _ in self.starts])
+        self.gait = np.array([r.initial_phase_s, r.swing_s, r.contact_s, r.load_ramp_s])
         self._last_forces: np.ndarray | None = None
         self._pitch_integral = 0.0  # rad s
         self._h = schedule.control_period_s
@@ -107,20 +161,8 @@ class BodyLevel:
 
     def stance_weights(self, t_s: float) -> np.ndarray:
         """Each leg's share weight at graph time ``t_s``: 1 standing, 0 in swing, ramped in contact."""
-        r = self.scenario.robot
         w = np.zeros(len(LEGS))
-        for leg, (offset, _) in enumerate(self.starts):
-            if t_s < r.initial_phase_s:
-                w[leg] = 1.0
-                continue
-            phase, _, start = phase_kernel(t_s + offset, r.initial_phase_s, r.swing_s, r.contact_s)
-            if phase != Phase.CONTACT:
-                continue
-            tau = t_s + offset - start
-            if r.load_ramp_s <= 0.0:
-                w[leg] = 1.0
-            else:
-                w[leg] = min(_smoothstep(tau / r.load_ramp_s), _smoothstep((r.contact_s - tau) / r.load_ramp_s))
+        stance_weights_kernel(t_s, self.offsets, self.gait, w)
         return w
 
     def allocate(self, t_s: float, body: BodyState, feet_x_m: np.ndarray) -> np.ndarray:
@@ -138,10 +180,9 @@ class BodyLevel:
             - r.pitch_integral_n_m_per_rad_s * self._pitch_integral
         )
         x = (np.asarray(r.hip_x_m) + feet_x_m) * math.cos(pitch)
-        a = np.vstack([np.ones(len(LEGS)), x])
-        aw = a * w
-        forces = aw.T @ np.linalg.pinv(aw @ a.T) @ np.array([lift, moment])
-        return np.asarray(np.maximum(forces, 0.0))  # a foot can only push
+        forces = np.empty(len(LEGS))
+        allocate_kernel(w, x, lift, moment, forces)
+        return forces
 
     def step(self, samples: list[SensorSample], body: BodyState) -> list[tuple[Reference, GroundEstimate]]:
         t = samples[0].tick * self.scenario.leg.schedule.tick_s
@@ -168,8 +209,11 @@ class QuadrupedResult:
     wall_s: float
 
 
-def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_s: float = 0.0) -> QuadrupedResult:
-    """Run the robot for ``duration_s`` of simulated time on its schedule.
+def simulate_quadruped_blocks(
+    scenario: RobotScenario, duration_s: float, frames_every_s: float = 0.0
+) -> QuadrupedResult:
+    """:func:`simulate_quadruped` by stepping the block objects one call at a time (slow; the check of the
+    compiled tick).
 
     ``frames_every_s``: also keep the stick figure (sap_leg.core.plant_quadruped.QuadrupedPlant.points)
     every so often (0: never), in ``body["frames"]``.
@@ -276,3 +320,256 @@ def quadruped_metrics(result: QuadrupedResult, scenario: RobotScenario, *, durat
         },
         "legs": legs,
     }
+
+
+@njit(cache=True)
+def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays of simulate_quadruped
+    k,
+    sched,
+    qpos,
+    qvel,
+    leg_dofs,
+    tau,
+    sensor,
+    noise_rms,
+    noise_seed,
+    in_contact,
+    slipping,
+    k0sl,
+    belt,
+    offsets,
+    gait,
+    body_gains,
+    hip_x,
+    level_state,
+    forces,
+    coord_c,
+    coord_state,
+    ctrl_c,
+    ctrl_state,
+    valve_vec,
+    commands,
+    published,
+    held,
+    trace_geom,
+    tare_n,
+    trace,
+    body_trace,
+    currents,
+):
+    """One tick of the robot, every leg: its measurement (sap_leg.core.plant_mujoco.leg_measure), on a control
+    tick the body level, the coordinators and the controllers, then the valve loops on the newest commands,
+    and the tick's trace rows; the currents into ``currents`` (4 x 2). The same kernels as the blocks, in the
+    same order: :func:`simulate_quadruped_blocks` is the check.
+
+    ``sched``: tick (s), control period (ticks), torque command lag (ticks); ``level_state``: the pitch
+    integral (rad s), whether forces holds a previous allocation; ``held`` (legs x 30): each leg's latest
+    reference (8), phase, step, start, K_e_hat, y_e_hat, prediction error, stage II active (7), tau_d (2),
+    s (2), theta (4), and 7 spare.
+    """
+    tick_s, period, lag = sched[0], int(sched[1]), int(sched[2])
+    n_legs = leg_dofs.shape[0]
+    t = k * tick_s
+    measured = np.empty((n_legs, 4, 2))
+    for leg in range(n_legs):
+        leg_measure(
+            qpos, qvel, leg_dofs[leg], tau[2 * leg : 2 * leg + 2], sensor, noise_rms, noise_seed, k, measured[leg]
+        )
+    height, pitch = body_gains[0] + qpos[0], qpos[1]
+    if k % period == 0:
+        w = np.empty(n_legs)
+        stance_weights_kernel(t, offsets, gait, w)
+        x = np.empty(n_legs)
+        for leg in range(n_legs):
+            x[leg] = (
+                hip_x[leg]
+                + fk_scalar(measured[leg, 0, 0], measured[leg, 0, 1], coord_c[leg, C_L1], coord_c[leg, C_L2])[0]
+            ) * math.cos(pitch)
+        lift = body_gains[6] + body_gains[1] * (body_gains[0] - height) - body_gains[2] * qvel[0]
+        moment = -body_gains[3] * pitch - body_gains[4] * qvel[1] - body_gains[5] * level_state[0]
+        new = np.empty(n_legs)
+        allocate_kernel(w, x, lift, moment, new)
+        level_state[0] += period * tick_s * pitch
+        h = period * tick_s
+        ref = np.empty((4, 2))
+        for leg in range(n_legs):
+            rate = (new[leg] - forces[leg]) / h if level_state[1] != 0.0 else 0.0
+            coord_state[leg, S_FORCE_Y], coord_state[leg, S_FORCE_DY] = new[leg], rate
+            phase, step, start, k_now, y_now, _, err, active = coordinator_kernel(
+                k, coord_c[leg], coord_state[leg], measured[leg, 0], measured[leg, 2], ref
+            )
+            hl = held[leg]
+            for i in range(4):
+                hl[2 * i], hl[2 * i + 1] = ref[i, 0], ref[i, 1]
+            hl[8], hl[9], hl[10], hl[11], hl[12], hl[13], hl[14] = phase, step, start, k_now, y_now, err, active
+            tau_d, s, theta_used = controller_kernel(
+                k,
+                phase,
+                start,
+                measured[leg, 0],
+                measured[leg, 1],
+                measured[leg, 3],
+                measured[leg, 2],
+                ref,
+                ctrl_c[leg],
+                ctrl_state[leg],
+            )
+            hl[15], hl[16], hl[17], hl[18] = tau_d[0], tau_d[1], s[0], s[1]
+            for i in range(4):
+                hl[19 + i] = theta_used[i]
+            commands[leg, k // period, 0], commands[leg, k // period, 1] = tau_d[0], tau_d[1]
+            published[leg, k // period] = True
+        forces[:] = new
+        level_state[1] = 1.0
+    latest = k - lag
+    force_sum = 0.0
+    for leg in range(n_legs):
+        hl = held[leg]
+        q, qd, wrench, tau_leg = measured[leg, 0], measured[leg, 1], measured[leg, 2], measured[leg, 3]
+        pressure = tau_leg / k0sl
+        measured_tau = torque_from_pressure(pressure, valve_vec[7:9])
+        index = (latest - latest % period) // period if latest >= 0 else -1
+        while index >= 0 and not published[leg, index]:
+            index -= 1
+        command = measured_tau if index < 0 else commands[leg, index]  # none yet: hold the present torque
+        current, saturated = _valve_kernel(
+            valve_vec[0], valve_vec[1:3], valve_vec[3:5], valve_vec[5:7], valve_vec[9], command, measured_tau, qd
+        )
+        currents[leg, 0], currents[leg, 1] = current[0], current[1]
+        ref = np.empty((4, 2))
+        for i in range(4):
+            ref[i, 0], ref[i, 1] = hl[2 * i], hl[2 * i + 1]
+        write_trace_row(
+            trace[leg, k],
+            t,
+            q,
+            qd,
+            wrench,
+            tau_leg,
+            pressure,
+            ref,
+            hl[15:17],
+            current,
+            saturated,
+            hl[17:19],
+            hl[19:23],
+            trace_geom,
+            tare_n,
+            in_contact[leg],
+            slipping[leg],
+            belt,
+            int(hl[8]),
+            int(hl[9]),
+            hl[10],
+            hl[11],
+            hl[12],
+            hl[14] != 0.0,
+            hl[13],
+            False,
+        )
+        force_sum += wrench[1]
+    body_trace[k, 0], body_trace[k, 1], body_trace[k, 2], body_trace[k, 3] = t, height, pitch, force_sum
+    for leg in range(n_legs):
+        body_trace[k, 4 + leg] = forces[leg]
+
+
+def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_s: float = 0.0) -> QuadrupedResult:
+    """Run the robot for ``duration_s`` of simulated time on its schedule: a tick is one call of the compiled
+    legs' tick (:func:`_robot_tick`), then MuJoCo's steps; the same trace as :func:`simulate_quadruped_blocks`.
+
+    ``frames_every_s``: also keep the stick figure (sap_leg.core.plant_quadruped.QuadrupedPlant.points)
+    every so often (0: never), in ``body["frames"]`` (times in ``body["frame_t"]``).
+
+    Raises:
+        ValueError: a non-positive duration; currents that are not finite (a diverged run).
+    """
+    if not duration_s > 0.0:
+        raise ValueError(f"duration must be > 0 s, got {duration_s}")
+    leg, r = scenario.leg, scenario.robot
+    schedule = Schedule.from_params(leg.schedule)
+    n, period = schedule.ticks_for(duration_s), schedule.control_period_ticks
+    level = BodyLevel(scenario, schedule)
+    feet = np.array([[x, -r.trunk_height_m] for _, x in level.starts])
+    plant = QuadrupedPlant(leg.plant, r, schedule.tick_s, feet)
+    controllers = [ImpedanceController(leg.controller, schedule.control_period_s, schedule.tick_s) for _ in LEGS]
+    valve, vp = ValveLoop(leg.valve_loop), leg.valve_loop
+    valve_vec = np.concatenate(
+        [[vp.torque_gain_per_s], valve.b_hat, valve.e_hat, valve.g_n_m_per_a_s, valve.k0sl, [vp.current_limit_a]]
+    )
+    recorder = TraceRecorder.for_plant(1, schedule.tick_s, leg.plant)  # its foot geometry and tare
+    trace = np.zeros((len(LEGS), n, TRACE_WIDTH))
+    body = np.zeros((n, 4 + len(LEGS)))
+    coord_c = np.array([c.vector for c in level.coordinators])
+    coord_state = np.array([c.state for c in level.coordinators])
+    ctrl_c = np.array([c.vector for c in controllers])
+    ctrl_state = np.array([c.state for c in controllers])
+    sched = np.array([schedule.tick_s, period, schedule.torque_command_lag_ticks], dtype=np.float64)
+    gains = np.array(
+        [
+            r.trunk_height_m,
+            r.height_stiffness_n_per_m,
+            r.height_damping_n_s_per_m,
+            r.pitch_stiffness_n_m_per_rad,
+            r.pitch_damping_n_m_s_per_rad,
+            r.pitch_integral_n_m_per_rad_s,
+            level.weight_n,
+        ]
+    )
+    hip_x = np.asarray(r.hip_x_m, dtype=np.float64)
+    level_state, forces, held = np.zeros(2), np.zeros(len(LEGS)), np.zeros((len(LEGS), 30))
+    commands = np.zeros((len(LEGS), n // period + 1, 2))
+    published = np.zeros((len(LEGS), n // period + 1), dtype=np.bool_)
+    currents = np.zeros((len(LEGS), 2))
+    frames: list[np.ndarray] = []
+    frame_t: list[float] = []
+    every = max(1, int(round(frames_every_s / schedule.tick_s))) if frames_every_s > 0.0 else 0
+    p, d = leg.plant, plant.data
+    start = time.perf_counter()
+    for k in range(n):
+        belt = p.belt_speed_m_s * max(0.0, k * schedule.tick_s - plant.belt_start_s)
+        _robot_tick(
+            k,
+            sched,
+            d.qpos,
+            d.qvel,
+            plant.leg_dofs,
+            plant.tau,
+            plant._sensor,
+            plant.noise_rms,
+            p.noise_seed,
+            plant.in_contact,
+            plant.slipping,
+            plant.k0sl,
+            belt,
+            level.offsets,
+            level.gait,
+            gains,
+            hip_x,
+            level_state,
+            forces,
+            coord_c,
+            coord_state,
+            ctrl_c,
+            ctrl_state,
+            valve_vec,
+            commands,
+            published,
+            held,
+            recorder.geom,
+            recorder.tare_n,
+            trace,
+            body,
+            currents,
+        )
+        if every and k % every == 0:
+            points = plant.points()
+            frames.append(np.concatenate([points["trunk"].ravel()] + [points[x].ravel() for x in LEGS]))
+            frame_t.append(k * schedule.tick_s)
+        plant.step_legs(currents)
+    wall_s = time.perf_counter() - start
+    body_trace = {"t": body[:, 0], "height": body[:, 1], "pitch": body[:, 2], "force_sum": body[:, 3]}
+    body_trace["forces"] = body[:, 4:]
+    if frames:  # each: the trunk's ends, then each leg's hip, knee and pad (x, y), world frame (m)
+        body_trace["frames"] = np.array(frames)
+        body_trace["frame_t"] = np.array(frame_t)
+    return QuadrupedResult({x: trace_from_matrix(trace[i]) for i, x in enumerate(LEGS)}, body_trace, wall_s)

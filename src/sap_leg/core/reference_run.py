@@ -254,6 +254,67 @@ _SAFE = TRACE_COLUMNS["safe_state"]
 
 
 @njit(cache=True)
+def write_trace_row(  # type: ignore[no-untyped-def]  # a numba kernel: one tick's values, as TraceRecorder.add
+    row,
+    t_s,
+    q,
+    qd,
+    wrench,
+    tau,
+    pressure,
+    ref,
+    tau_d,
+    current,
+    saturated,
+    s,
+    theta_used,
+    trace_geom,
+    tare_n,
+    in_contact,
+    slip,
+    belt,
+    phase,
+    step,
+    start,
+    k_now,
+    y_now,
+    active,
+    err,
+    safe_state,
+):
+    """One tick of the trace matrix (sap_leg.core.trace's columns): what :meth:`TraceRecorder.add` records."""
+    row[_T] = t_s
+    foot = forward_kinematics(q, trace_geom)
+    for j in range(2):
+        row[_Q + j], row[_QD + j], row[_X + j], row[_X_D + j] = q[j], qd[j], foot[j], ref[0, j]
+        row[_F_RAW + j], row[_F_E + j], row[_F_D + j], row[_TAU + j] = (
+            wrench[j],
+            wrench[j] + tare_n[j],
+            ref[3, j],
+            tau[j],
+        )
+        row[_TAU_D + j], row[_I + j], row[_SAT + j], row[_PRESSURE + j] = (
+            tau_d[j],
+            current[j],
+            saturated[j],
+            pressure[j],
+        )
+        row[_S + j] = s[j]
+    for j in range(4):
+        row[_THETA + j] = theta_used[j]
+    row[_CONTACT], row[_SLIP], row[_PHASE], row[_STEP], row[_PHASE_START], row[_BELT] = (
+        in_contact,
+        slip,
+        phase,
+        step,
+        start,
+        belt,
+    )
+    row[_GROUND], row[_GROUND + 1], row[_ACTIVE], row[_PRED] = k_now, y_now, active, err
+    row[_SAFE] = safe_state
+
+
+@njit(cache=True)
 def _run_ticks(  # type: ignore[no-untyped-def]  # a numba kernel: the arguments are the blocks' (see simulate)
     n,
     tick_s,
@@ -355,36 +416,34 @@ def _run_ticks(  # type: ignore[no-untyped-def]  # a numba kernel: the arguments
                 )
             last_cur = k
         applied_stale = _stale(k - last_cur, tick_s, timeouts[2])
-        row = out[k]
-        row[_T] = k * tick_s
-        foot = forward_kinematics(q, trace_geom)
-        for j in range(2):
-            row[_Q + j], row[_QD + j], row[_X + j], row[_X_D + j] = q[j], qd[j], foot[j], ref[0, j]
-            row[_F_RAW + j], row[_F_E + j], row[_F_D + j], row[_TAU + j] = (
-                wrench[j],
-                wrench[j] + tare_n[j],
-                ref[3, j],
-                tau[j],
-            )
-            row[_TAU_D + j], row[_I + j], row[_SAT + j], row[_PRESSURE + j] = (
-                tau_d[j],
-                current[j],
-                saturated[j],
-                pressure[j],
-            )
-            row[_S + j] = s[j]
-        for j in range(4):
-            row[_THETA + j] = theta_used[j]
-        row[_CONTACT], row[_SLIP], row[_PHASE], row[_STEP], row[_PHASE_START], row[_BELT] = (
+        write_trace_row(
+            out[k],
+            k * tick_s,
+            q,
+            qd,
+            wrench,
+            tau,
+            pressure,
+            ref,
+            tau_d,
+            current,
+            saturated,
+            s,
+            theta_used,
+            trace_geom,
+            tare_n,
             in_contact,
             slip,
+            belt,
             phase,
             step,
             start,
-            belt,
+            k_now,
+            y_now,
+            active,
+            err,
+            applied_stale or safe_output,
         )
-        row[_GROUND], row[_GROUND + 1], row[_ACTIVE], row[_PRED] = k_now, y_now, active, err
-        row[_SAFE] = applied_stale or safe_output
         applied = np.zeros(2) if applied_stale else current
         for j in range(2):  # the plant (sap_leg.core.plant)
             if not np.isfinite(applied[j]):

@@ -4,6 +4,7 @@ creep F_t / B_fric, and the paper's four scenarios agree on both backends within
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 
@@ -13,7 +14,7 @@ import pytest
 
 from sap_leg.core.config import ConfigError, Scenario, with_settings
 from sap_leg.core.plant import Plant, make_plant
-from sap_leg.core.plant_mujoco import BELT, MujocoPlant
+from sap_leg.core.plant_mujoco import BELT, MujocoPlant, actuator_apply, actuator_substep
 from sap_leg.core.reference_run import simulate
 from sap_leg.tools.outputs.crosscheck import PAPER_SCENARIOS, TOLERANCES, crosscheck, touchdowns
 
@@ -168,3 +169,26 @@ def test_the_paper_scenarios_agree_on_both_backends() -> None:
     assert outside == []
     stage12 = {r.metric: r for r in rows if r.scenario == "stage12"}
     assert stage12["touchdown_max_dt_s"].numba >= 3  # touchdowns were compared, not an empty set
+
+
+def test_a_ticks_first_step_reusing_its_forward_is_mj_step(mujoco_params: object) -> None:
+    """Each tick's state is forwarded once (for the sample's contacts); its first MuJoCo step then only
+    integrates. Against the same plant stepped with mj_step every time, pressed onto the moving belt for
+    0.6 s: the same state, bit for bit."""
+    plant = MujocoPlant(mujoco_params, 1e-3)  # type: ignore[arg-type]
+    twin = copy.deepcopy(plant)
+    p = plant.params
+    push = np.asarray(p.actuator_B_per_s) * plant.sample().tau_n_m / np.asarray(p.actuator_G_n_m_per_a_s)
+    push = push + np.array([0.004, -0.004])
+    m, d = twin.model, twin.data
+    for _ in range(600):
+        plant.step(push)
+        drive = twin._g * push
+        for _ in range(twin.substeps):
+            actuator_apply(twin.tau, d.qfrc_applied, d.qvel, twin._actuated, twin._held_qd)
+            mujoco.mj_step(m, d)
+            actuator_substep(twin.tau, twin._held_qd, drive, twin._decay, twin._gain, twin._e)
+            d.qvel[BELT] = p.belt_speed_m_s
+    assert plant.sample().in_contact
+    assert np.array_equal(plant.data.qpos, d.qpos) and np.array_equal(plant.data.qvel, d.qvel)
+    assert np.array_equal(plant.tau, twin.tau)

@@ -16,7 +16,14 @@ from sap_leg.core.config.robot import GAIT_OFFSETS, LEGS, load_robot_scenario
 from sap_leg.core.gait import phase_kernel
 from sap_leg.core.metrics import scenario_metrics
 from sap_leg.core.plant_quadruped import QuadrupedPlant
-from sap_leg.core.quadruped import BodyLevel, leg_starts, quadruped_metrics, robot_weight_n, simulate_quadruped
+from sap_leg.core.quadruped import (
+    BodyLevel,
+    leg_starts,
+    quadruped_metrics,
+    robot_weight_n,
+    simulate_quadruped,
+    simulate_quadruped_blocks,
+)
 from sap_leg.core.reference_run import simulate
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import Phase
@@ -132,6 +139,22 @@ def test_quadruped_walk_holds_the_body() -> None:
     m = quadruped_metrics(simulate_quadruped(scenario, 10.0), scenario, duration_s=10.0)
     assert m["body"]["height_max_abs_error_m"] < 0.01 and m["body"]["pitch_max_abs_deg"] < 2.0
     assert all(abs(v["force_err_last_N"]) < 0.5 for v in m["legs"].values())
+
+
+@pytest.mark.parametrize("name", ["quadruped_trot", "quadruped_stage12"])
+def test_the_compiled_tick_equals_the_blocks_stepped(name: str) -> None:
+    """The robot's run (one compiled call a tick for the four legs) against its blocks stepped one call at a
+    time, as the nodes will step them: the same traces, bit for bit, over touchdowns and lift-offs."""
+    scenario = load_robot_scenario(
+        name, settings=["plant.encoder_noise_rad=0.0001"] if name == "quadruped_trot" else []
+    )
+    compiled, blocks = simulate_quadruped(scenario, 2.5), simulate_quadruped_blocks(scenario, 2.5)
+    for leg in LEGS:
+        for key in blocks.legs[leg]:
+            assert np.array_equal(compiled.legs[leg][key], blocks.legs[leg][key]), (leg, key)
+    for key in ("t", "height", "pitch", "forces", "force_sum"):
+        assert np.array_equal(compiled.body[key], blocks.body[key]), key
+    assert np.any(blocks.legs["lf"]["contact"]) and np.any(blocks.legs["lf"]["phase"] == Phase.SWING)
 
 
 def test_the_same_robot_scenario_twice_gives_identical_traces() -> None:

@@ -78,6 +78,12 @@ class RobotParams(_Block):
     pitch_damping_n_m_s_per_rad: float = _spec(
         unit="N m s/rad", doc="body level: pitch rate to moment", low=0.0, high=1e4
     )
+    integration_substeps: int = _spec(
+        unit="-",
+        doc="MuJoCo steps in a 1 ms tick for the robot (its legs' plant.integration_substeps)",
+        low=1,
+        high=1000,
+    )
     pitch_integral_n_m_per_rad_s: float = _spec(
         unit="N m/(rad s)", doc="body level: integral of the pitch error to moment", low=0.0, high=1e5
     )
@@ -184,6 +190,7 @@ def load_robot_scenario(
         f"coordinator.step_length_m={stride!r}",
         f"coordinator.swing_start_x_m={-stride / 2.0!r}",  # strides centred under the hip
         f"coordinator.initial_phase_s={robot.initial_phase_s!r}",
+        f"plant.integration_substeps={robot.integration_substeps!r}",
         # the truth under each foot in its hip's frame, with the trunk at its target height (the metrics'),
         # and the bench's start above it (the robot's plant places its legs itself)
         f"plant.ground_height_m={-robot.trunk_height_m!r}",

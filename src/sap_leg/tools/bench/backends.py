@@ -3,7 +3,8 @@
 In one process, alternating run by run (so a slow phase of the machine hits all alike): the numba
 reference run (the compiled loop), the numba plant stepped as the nodes step it (simulate_blocks) and
 the MuJoCo plant (simulate_blocks: the compiled loop holds the numba plant's kernels), and the quadruped
-(four legs on MuJoCo, config/robot/quadruped_trot.yaml, the same simulated time). Prints each one's median
+(four legs on MuJoCo, config/robot/quadruped_trot.yaml, the same simulated time: its compiled tick, and
+its blocks stepped one call at a time). Prints each one's median
 wall time and real-time factor, and the ratios to the compiled numba run.
 """
 
@@ -30,7 +31,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         parser.error(f"--duration must be > 0 s, got {args.duration:g}")
     from sap_leg.core.config import load_scenario, with_settings
     from sap_leg.core.config.robot import load_robot_scenario
-    from sap_leg.core.quadruped import simulate_quadruped
+    from sap_leg.core.quadruped import simulate_quadruped, simulate_quadruped_blocks
     from sap_leg.core.reference_run import simulate, simulate_blocks, warm_up
 
     numba = with_settings(load_scenario(args.scenario), ["plant.backend=numba"])
@@ -44,6 +45,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         "numba, blocks stepped": lambda: simulate_blocks(scenario=numba, duration_s=args.duration).wall_s,
         "mujoco, blocks stepped": lambda: simulate(scenario=mujoco, duration_s=args.duration).wall_s,
         f"quadruped ({args.robot})": lambda: simulate_quadruped(robot, args.duration).wall_s,
+        "quadruped, blocks stepped": lambda: simulate_quadruped_blocks(robot, args.duration).wall_s,
     }
     walls: dict[str, list[float]] = {name: [] for name in variants}
     for _ in range(args.runs):
