@@ -21,7 +21,9 @@ The model is generated from the plant's config (:func:`mjcf`), no second copy of
 
 The pneumatic actuators stay ours (eq 2: tau' + B tau = G i - E q'): tau is integrated exactly over each
 MuJoCo step with q' held and applied as joint torques. The measurements are those of the numba plant
-(:func:`sap_leg.core.plant.measure`'s layout, the same noise stream).
+(:func:`sap_leg.core.plant.measure`'s layout, the same noise stream). Each tick's state is forwarded once,
+with the actuators' torques applied: its contacts are the sample's, and the tick's first MuJoCo step only
+integrates (mj_step would compute the same forward again).
 """
 
 from __future__ import annotations
