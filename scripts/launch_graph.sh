@@ -107,12 +107,16 @@ stop_group() {  # pids: SIGINT to all at once, then SIGTERM, then SIGKILL to tho
   for pid in "$@"; do wait "$pid" 2> /dev/null; done
   return 0
 }
-stop_all() {  # the nodes together, then the recorder (it writes what they sent until they are gone)
+stop_nodes() {  # the nodes together
   local name pids=()
   for name in graph plant valve_loop controller coordinator; do
     [ -n "${pid_of[$name]:-}" ] && pids+=("${pid_of[$name]}")
   done
   [ ${#pids[@]} -gt 0 ] && stop_group "${pids[@]}"
+  return 0
+}
+stop_all() {  # the nodes, then the recorder (it writes what they sent until they are gone)
+  stop_nodes
   [ -n "${pid_of[recorder]:-}" ] && stop_group "${pid_of[recorder]}"
   return 0
 }
@@ -135,8 +139,9 @@ if [ -n "$record" ]; then
   if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
   topics="^(${namespace}/|/clock\$|/diagnostics\$|/parameter_events\$)"  # parameter events: live gain changes
   [ "$namespace" != /sap/leg ] && topics="^${namespace}/"  # its clock and diagnostics are in the namespace (start_node.sh)
+  # --stop-quiet: it is stopped once the nodes are gone (stop_all), when what they sent has arrived
   start recorder recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "$topics" \
-    --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace"
+    --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace" --stop-quiet 0.05
 fi
 nodes=(coordinator controller valve_loop plant); [ "$composed" = 1 ] && nodes=(graph)
 for node in "${nodes[@]}"; do
@@ -205,8 +210,12 @@ while true; do
   status_all=1
   break
 done
-stop_all
+stop_nodes
 [ "$died_during_run" = 1 ] && [ "$status_all" = 0 ] && status_all=1  # a node died (--keep-going): not a clean run
 respawned=(); for name in "${!restarts[@]}"; do respawned+=(--restarts "$name=${restarts[$name]}"); done
-"$root/.venv/bin/sapleg" graph-summary "$run_dir/logs" ${record:+--bag "$record"} "${respawned[@]}"
+# the table reads the nodes' logs only (complete once they are gone): it is printed while the recorder closes
+"$root/.venv/bin/sapleg" graph-summary "$run_dir/logs" ${record:+--bag "$record"} "${respawned[@]}" &
+summary_pid=$!
+stop_all
+wait "$summary_pid"
 exit "$status_all"

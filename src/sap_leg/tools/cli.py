@@ -202,6 +202,19 @@ def _cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
+def _stop_quiet(text: str) -> float:
+    """--stop-quiet S: at least one drain period (10 ms), at most the stop's 3 s bound."""
+    from sap_leg.tools.bag.record import DRAIN_MAX_S, DRAIN_PERIOD_S
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds, got {text!r}") from None
+    if not DRAIN_PERIOD_S <= value <= DRAIN_MAX_S:
+        raise argparse.ArgumentTypeError(f"expected {DRAIN_PERIOD_S:g} <= S <= {DRAIN_MAX_S:g} s, got {text}")
+    return value
+
+
 def _cmd_bag_record(args: argparse.Namespace) -> int:
     from sap_leg.tools.bag.record import RecordOptions, record
 
@@ -219,6 +232,7 @@ def _cmd_bag_record(args: argparse.Namespace) -> int:
             duration_s=args.duration,
             split_s=args.split,
             custom_data=dict(item.split("=", 1) for item in args.custom),
+            stop_quiet_s=args.stop_quiet,
         )
     )
 
@@ -716,6 +730,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_key_value,
         metavar="KEY=VALUE",
         help="custom_data entry of metadata.yaml",
+    )
+    rec.add_argument(
+        "--stop-quiet",
+        type=_stop_quiet,
+        default=0.2,
+        metavar="S",
+        help="on Ctrl-C, write until nothing has arrived for S seconds (default 0.2; bounded by 3 s)",
     )
     rec.set_defaults(func=_cmd_bag_record)
     ply = bag.add_parser("play", help="play a rosbag2 recording back (ros2 bag play's options)", parents=[ros])

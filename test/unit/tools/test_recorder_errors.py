@@ -50,3 +50,14 @@ def test_a_bad_split_duration(tmp_path: Path) -> None:
 def test_an_unknown_storage(tmp_path: Path) -> None:
     result = record("-o", str(tmp_path / "bag"), "-a", "-s", "zip")
     assert result.returncode == 2 and "invalid choice: 'zip'" in result.stderr
+
+
+def test_a_stop_quiet_outside_a_drain_period_and_the_stop_bound(tmp_path: Path) -> None:
+    for bad, why in (
+        ("0.001", "expected 0.01 <= S <= 3 s, got 0.001"),
+        ("5", "expected 0.01 <= S <= 3 s, got 5"),
+        ("soon", "expected seconds, got 'soon'"),
+    ):
+        result = record("-o", str(tmp_path / "bag"), "-a", "--stop-quiet", bad)
+        assert result.returncode == 2 and why in result.stderr, (bad, result.stderr)
+        assert not (tmp_path / "bag").exists()

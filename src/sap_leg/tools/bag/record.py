@@ -39,7 +39,9 @@ ORDER_MARGIN_S = 0.002
 """A message received less than this before a drain (s) is written at the next one, so that the bag's
 log times never go back (a message is takeable a few microseconds after its receive time)."""
 DRAIN_QUIET_S = 0.2
-"""On stop, keep writing until no message has arrived for this long (s)..."""
+"""On stop, keep writing until no message has arrived for this long (s)... (the default of --stop-quiet: a
+recorder stopped while its publishers run; launch_graph.sh stops its recorder once they are gone, when what
+they sent has arrived and one drain period is enough)"""
 DRAIN_MAX_S = 3.0
 """...or this long has passed (s)."""
 FLUSH_PERIOD_S = 0.5
@@ -59,6 +61,7 @@ class RecordOptions:
     duration_s: float | None = None
     split_s: float | None = None
     custom_data: dict[str, str] = field(default_factory=dict)
+    stop_quiet_s: float = DRAIN_QUIET_S  # on stop, write until nothing has arrived for this long (s)
 
     def wants(self, topic: str) -> bool:
         """Is ``topic`` selected?"""
@@ -307,7 +310,7 @@ def record(options: RecordOptions) -> int:
         last_ns = end_ns() or stop_ns["at"] or time.time_ns()
         deadline = time.monotonic() + DRAIN_MAX_S
         quiet_since = time.monotonic()
-        while time.monotonic() < deadline and time.monotonic() - quiet_since < DRAIN_QUIET_S:
+        while time.monotonic() < deadline and time.monotonic() - quiet_since < options.stop_quiet_s:
             if drain(min(time.time_ns() - margin_ns, last_ns)):
                 quiet_since = time.monotonic()
             time.sleep(DRAIN_PERIOD_S)
