@@ -19,6 +19,7 @@ second (the profiles' leaseAnnouncement); this machine's discovery of a listener
 
 from __future__ import annotations
 
+import itertools
 import re
 import select
 import signal
@@ -418,8 +419,13 @@ def _play(
         )
         progress = _Progress(out, total_s, options.progress)
         while not controls.stop:
+            # the clock starts once the first message is read: opening the bag and decoding its first chunk
+            # take tens of milliseconds, which would otherwise be late on the first deadlines and go out
+            # as a burst (a listener then measured the rate 1-3% high)
+            messages = reader.messages(connections=connections, start=start_ns, stop=stop_ns)
+            first = next(messages, None)
             state.restart(time.monotonic(), start_ns)
-            for connection, log_ns, raw in reader.messages(connections=connections, start=start_ns, stop=stop_ns):
+            for connection, log_ns, raw in itertools.chain([] if first is None else [first], messages):
                 if not _wait_for(log_ns, state, controls, keyboard, progress):
                     break
                 name = options.remap.get(connection.topic, connection.topic)
