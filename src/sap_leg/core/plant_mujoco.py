@@ -43,7 +43,7 @@ from sap_leg.core.signals import SensorSample
 
 __all__ = ["MujocoLegs", "MujocoPlant", "belt_xml", "contact_xml", "leg_xml", "mjcf", "option_xml"]
 
-HIP, KNEE, SENSOR_X, SENSOR_Y, BELT = range(5)  # dof indices of the bench's model (one dof per joint)
+BELT = 4  # the belt's dof in the bench's model (hip, knee, sensor x, sensor y, belt: one dof per joint)
 BELT_MASS_KG = 1.0e4  # the belt's drive holds its speed; its mass only has to dwarf the pad's
 SLIP_CONE_FRACTION = 0.999  # friction within 0.1% of mu F_n: the pad slides on the cone's boundary
 SOLVER_TOLERANCE = 1.0e-12  # Newton solver: converged to round-off (a 1-contact problem, 3 rows)
@@ -267,6 +267,10 @@ class MujocoLegs:
         self.belt_start_s = 0.0  # the belt runs from t = 0 (the robot's treadmill starts once it stands)
         self._bind()
 
+    def belt_position_at(self, tick: int) -> float:
+        """How far the belt has run (m) at ``tick``: from belt_start_s on."""
+        return self.params.belt_speed_m_s * max(0.0, tick * self.tick_s - self.belt_start_s)
+
     def belt_speed_at(self, tick: int) -> float:
         """The belt's speed (m/s) during the tick from ``tick``."""
         return self.params.belt_speed_m_s if tick * self.tick_s >= self.belt_start_s - 1e-12 else 0.0
@@ -356,7 +360,7 @@ class MujocoLegs:
             wrench_raw_n=out[2].copy(),
             in_contact=bool(self.in_contact[leg]),
             slipping=bool(self.slipping[leg]),
-            belt_position_m=self.params.belt_speed_m_s * max(0.0, self.tick * self.tick_s - self.belt_start_s),
+            belt_position_m=self.belt_position_at(self.tick),
         )
 
     def step_legs(self, currents_a: np.ndarray) -> None:

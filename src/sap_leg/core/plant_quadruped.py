@@ -104,6 +104,11 @@ class QuadrupedPlant(MujocoLegs):
         self.step_legs(currents_a)
         return self.samples()
 
+    def frame(self) -> np.ndarray:
+        """:meth:`points` as one vector: the trunk's ends, then each leg's hip, knee and pad (x, y), world (m)."""
+        points = self.points()
+        return np.concatenate([points["trunk"].ravel()] + [points[leg].ravel() for leg in LEGS])
+
     def points(self) -> dict[str, np.ndarray]:
         """Where the trunk's ends, each hip, knee, foot tip and pad are (world frame, m): a stick figure."""
         d = self.data

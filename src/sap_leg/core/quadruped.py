@@ -209,6 +209,44 @@ class QuadrupedResult:
     wall_s: float
 
 
+def _robot_blocks(
+    scenario: RobotScenario, duration_s: float
+) -> tuple[Schedule, int, BodyLevel, QuadrupedPlant, list[ImpedanceController]]:
+    """The schedule, the number of ticks and the blocks at their start of a robot run (both ways of running it).
+
+    Raises:
+        ValueError: a duration that is not > 0 s.
+    """
+    if not duration_s > 0.0:
+        raise ValueError(f"duration must be > 0 s, got {duration_s}")
+    leg = scenario.leg
+    schedule = Schedule.from_params(leg.schedule)
+    level = BodyLevel(scenario, schedule)
+    feet = np.array([[x, -scenario.robot.trunk_height_m] for _, x in level.starts])
+    plant = QuadrupedPlant(leg.plant, scenario.robot, schedule.tick_s, feet)
+    controllers = [ImpedanceController(leg.controller, schedule.control_period_s, schedule.tick_s) for _ in LEGS]
+    return schedule, schedule.ticks_for(duration_s), level, plant, controllers
+
+
+class _Frames:
+    """The stick figure (QuadrupedPlant.frame) every ``every_s`` seconds (0: never), for motion.png."""
+
+    def __init__(self, every_s: float, tick_s: float) -> None:
+        self.every = max(1, int(round(every_s / tick_s))) if every_s > 0.0 else 0
+        self.tick_s = tick_s
+        self.frames: list[np.ndarray] = []
+        self.times: list[float] = []
+
+    def take(self, tick: int, plant: QuadrupedPlant) -> None:
+        if self.every and tick % self.every == 0:
+            self.frames.append(plant.frame())
+            self.times.append(tick * self.tick_s)
+
+    def into(self, body: dict[str, np.ndarray]) -> None:
+        if self.frames:
+            body["frames"], body["frame_t"] = np.array(self.frames), np.array(self.times)
+
+
 def simulate_quadruped_blocks(
     scenario: RobotScenario, duration_s: float, frames_every_s: float = 0.0
 ) -> QuadrupedResult:
@@ -221,22 +259,13 @@ def simulate_quadruped_blocks(
     Raises:
         ValueError: a non-positive duration; currents that are not finite (a diverged run).
     """
-    if not duration_s > 0.0:
-        raise ValueError(f"duration must be > 0 s, got {duration_s}")
     leg = scenario.leg
-    schedule = Schedule.from_params(leg.schedule)
-    n = schedule.ticks_for(duration_s)
-    level = BodyLevel(scenario, schedule)
-    feet = np.array([[x, -scenario.robot.trunk_height_m] for _, x in level.starts])
-    plant = QuadrupedPlant(leg.plant, scenario.robot, schedule.tick_s, feet)
-    controllers = [ImpedanceController(leg.controller, schedule.control_period_s, schedule.tick_s) for _ in LEGS]
+    schedule, n, level, plant, controllers = _robot_blocks(scenario, duration_s)
     valves = [ValveLoop(leg.valve_loop) for _ in LEGS]
     recorders = [TraceRecorder.for_plant(n, schedule.tick_s, leg.plant) for _ in LEGS]
     body_trace = {name: np.zeros(n) for name in ("t", "height", "pitch", "force_sum")}
     body_trace["forces"] = np.zeros((n, len(LEGS)))
-    frames: list[np.ndarray] = []
-    frame_t: list[float] = []
-    every = max(1, int(round(frames_every_s / schedule.tick_s))) if frames_every_s > 0.0 else 0
+    frames = _Frames(frames_every_s, schedule.tick_s)
     commands: list[dict[int, np.ndarray]] = [{} for _ in LEGS]
     refs: list[Reference] = []  # each leg's latest, set at tick 0 (a control tick)
     grounds: list[GroundEstimate] = []
@@ -265,15 +294,10 @@ def simulate_quadruped_blocks(
         body_trace["height"][k], body_trace["pitch"][k] = body.height_m, body.pitch_rad
         body_trace["forces"][k] = level.forces_n
         body_trace["force_sum"][k] = sum(s.wrench_raw_n[1] for s in samples)
-        if every and k % every == 0:
-            points = plant.points()
-            frames.append(np.concatenate([points["trunk"].ravel()] + [points[x].ravel() for x in LEGS]))
-            frame_t.append(k * schedule.tick_s)
+        frames.take(k, plant)
         samples = plant.step(currents)
     wall_s = time.perf_counter() - start
-    if frames:  # each: the trunk's ends, then each leg's hip, knee and pad (x, y), world frame (m)
-        body_trace["frames"] = np.array(frames)
-        body_trace["frame_t"] = np.array(frame_t)
+    frames.into(body_trace)
     return QuadrupedResult({x: r.arrays() for x, r in zip(LEGS, recorders)}, body_trace, wall_s)
 
 
@@ -483,15 +507,9 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
     Raises:
         ValueError: a non-positive duration; currents that are not finite (a diverged run).
     """
-    if not duration_s > 0.0:
-        raise ValueError(f"duration must be > 0 s, got {duration_s}")
     leg, r = scenario.leg, scenario.robot
-    schedule = Schedule.from_params(leg.schedule)
-    n, period = schedule.ticks_for(duration_s), schedule.control_period_ticks
-    level = BodyLevel(scenario, schedule)
-    feet = np.array([[x, -r.trunk_height_m] for _, x in level.starts])
-    plant = QuadrupedPlant(leg.plant, r, schedule.tick_s, feet)
-    controllers = [ImpedanceController(leg.controller, schedule.control_period_s, schedule.tick_s) for _ in LEGS]
+    schedule, n, level, plant, controllers = _robot_blocks(scenario, duration_s)
+    period = schedule.control_period_ticks
     valve, vp = ValveLoop(leg.valve_loop), leg.valve_loop
     valve_vec = np.concatenate(
         [[vp.torque_gain_per_s], valve.b_hat, valve.e_hat, valve.g_n_m_per_a_s, valve.k0sl, [vp.current_limit_a]]
@@ -520,13 +538,11 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
     commands = np.zeros((len(LEGS), n // period + 1, 2))
     published = np.zeros((len(LEGS), n // period + 1), dtype=np.bool_)
     currents = np.zeros((len(LEGS), 2))
-    frames: list[np.ndarray] = []
-    frame_t: list[float] = []
-    every = max(1, int(round(frames_every_s / schedule.tick_s))) if frames_every_s > 0.0 else 0
-    p, d = leg.plant, plant.data
+    frames = _Frames(frames_every_s, schedule.tick_s)
+    d = plant.data
     start = time.perf_counter()
     for k in range(n):
-        belt = p.belt_speed_m_s * max(0.0, k * schedule.tick_s - plant.belt_start_s)
+        belt = plant.belt_position_at(k)
         _robot_tick(
             k,
             sched,
@@ -536,7 +552,7 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
             plant.tau,
             plant._sensor,
             plant.noise_rms,
-            p.noise_seed,
+            leg.plant.noise_seed,
             plant.in_contact,
             plant.slipping,
             plant.k0sl,
@@ -561,15 +577,10 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
             body,
             currents,
         )
-        if every and k % every == 0:
-            points = plant.points()
-            frames.append(np.concatenate([points["trunk"].ravel()] + [points[x].ravel() for x in LEGS]))
-            frame_t.append(k * schedule.tick_s)
+        frames.take(k, plant)
         plant.step_legs(currents)
     wall_s = time.perf_counter() - start
     body_trace = {"t": body[:, 0], "height": body[:, 1], "pitch": body[:, 2], "force_sum": body[:, 3]}
     body_trace["forces"] = body[:, 4:]
-    if frames:  # each: the trunk's ends, then each leg's hip, knee and pad (x, y), world frame (m)
-        body_trace["frames"] = np.array(frames)
-        body_trace["frame_t"] = np.array(frame_t)
+    frames.into(body_trace)
     return QuadrupedResult({x: trace_from_matrix(trace[i]) for i, x in enumerate(LEGS)}, body_trace, wall_s)
