@@ -158,6 +158,8 @@ started_wait=$(date +%s.%N)
 until grep -q "graph connected" "$log_of_plant" 2> /dev/null; do
   for name in "${order[@]}"; do
     if ! alive "${pid_of[$name]}"; then
+      # it died after the plant connected the graph (this poll runs every 50 ms): the run loop reports it
+      grep -q "graph connected" "$log_of_plant" 2> /dev/null && break 2
       wait "${pid_of[$name]}"; status=$?
       echo "launch_graph.sh: $name died while starting: $(describe $status); log: $run_dir/logs/$name.log" >&2
       tail -n 3 "$run_dir/logs/$name.log" | sed 's/^/    /' >&2
