@@ -251,12 +251,14 @@ class PlantNode(LegNode):
         """Publish the sample of the plant's tick (``sample``: already taken, else taken now)."""
         sample = self.plant.sample() if sample is None else sample
         js, fw, act, contact = wire.encode_sample(sample, self.tick_ns)
-        if self.send_clock is not None:
-            self.send_clock(wire.encode_clock(sample.tick, self.tick_ns))
         now = time.monotonic()
         self.send_js(js)
         self.send_fw(fw)
         self.send_act(act)
+        # the tick's clock (lockstep) and contact are for the tools only: sent after the samples the other
+        # nodes wait for, so that their sends are not on the tick's critical path
+        if self.send_clock is not None:
+            self.publish_for_tools(self.send_clock, wire.encode_clock(sample.tick, self.tick_ns))
         self.publish_for_tools(self.send_contact, contact)
         self.stats.loop(now)
         self.published_at[sample.tick] = now
