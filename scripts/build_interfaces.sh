@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Build and install the ament interface package msg_schemas/ (sap_leg_interfaces) into .venv with
-# cmake + ninja, from the PyPI ROS 2 Jazzy wheels (DESIGN.md section 7). Called by scripts/setup.sh.
+# Build and install the ament interface packages msg_schemas/ (sap_leg_interfaces) and msg_schemas/tf2_msgs/
+# (ROS 2 Jazzy's tf2_msgs, TFMessage only: no wheel of it on PyPI) into .venv with cmake + ninja, from the
+# PyPI ROS 2 Jazzy wheels (DESIGN.md section 7). Called by scripts/setup.sh.
 #   1. point the wheels' exported CMake files at this venv (they name the wheel builder's Python paths),
 #   2. configure with CMAKE_PREFIX_PATH / AMENT_PREFIX_PATH = the venv, install prefix = the venv,
 #   3. build and install; the generated Python package then imports with no extra environment.
@@ -8,7 +9,6 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 venv="$root/.venv"
 py="$venv/bin/python"
-build="$root/build/sap_leg_interfaces"
 
 cmake_bin=$(command -v cmake || true)
 if [ -z "$cmake_bin" ]; then
@@ -37,16 +37,20 @@ done
 export AMENT_PREFIX_PATH="$venv"
 export CMAKE_PREFIX_PATH="$venv"
 export PATH="$venv/bin:$PATH"
-rm -rf "$build"
-"$cmake_bin" -S "$root/msg_schemas" -B "$build" -G Ninja \
-  -DCMAKE_MAKE_PROGRAM="$venv/bin/ninja" \
-  -DCMAKE_INSTALL_PREFIX="$venv" \
-  -DCMAKE_BUILD_TYPE=Release \
-  -DBUILD_TESTING=OFF \
-  -DPython3_EXECUTABLE="$py" \
-  -DPython3_FIND_VIRTUALENV=ONLY
-
-# 3. build and install
-"$cmake_bin" --build "$build"
-"$cmake_bin" --install "$build"
+build_package() {  # source dir, build dir
+  rm -rf "$2"
+  "$cmake_bin" -S "$1" -B "$2" -G Ninja \
+    -DCMAKE_MAKE_PROGRAM="$venv/bin/ninja" \
+    -DCMAKE_INSTALL_PREFIX="$venv" \
+    -DCMAKE_BUILD_TYPE=Release \
+    -DBUILD_TESTING=OFF \
+    -DPython3_EXECUTABLE="$py" \
+    -DPython3_FIND_VIRTUALENV=ONLY
+  # 3. build and install
+  "$cmake_bin" --build "$2"
+  "$cmake_bin" --install "$2"
+}
+build_package "$root/msg_schemas" "$root/build/sap_leg_interfaces"
+build_package "$root/msg_schemas/tf2_msgs" "$root/build/tf2_msgs"
 "$py" -c 'from sap_leg_interfaces.msg import Reference; print("sap_leg_interfaces installed:", Reference.__module__)'
+"$py" -c 'from tf2_msgs.msg import TFMessage; print("tf2_msgs installed:", TFMessage.__module__)'

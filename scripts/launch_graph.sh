@@ -137,8 +137,9 @@ if [ -n "$record" ]; then
   # with --rt-priority the recorder runs at the nodes' priority: one step below, it was starved on two
   # cores, fell behind the writers' histories (1000 deep then) and lost messages
   if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
-  topics="^(${namespace}/|/clock\$|/diagnostics\$|/parameter_events\$)"  # parameter events: live gain changes
-  [ "$namespace" != /sap/leg ] && topics="^${namespace}/"  # its clock and diagnostics are in the namespace (start_node.sh)
+  # parameter events: live gain changes; /tf and /robot_description: the leg's picture (a bag replays the 3D view)
+  topics="^(${namespace}/|/clock\$|/diagnostics\$|/parameter_events\$|/tf\$|/robot_description\$)"
+  [ "$namespace" != /sap/leg ] && topics="^${namespace}/"  # its clock, diagnostics and picture are in the namespace (start_node.sh)
   # --stop-quiet: it is stopped once the nodes are gone (stop_all), when what they sent has arrived
   start recorder recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "$topics" \
     --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace" --stop-quiet 0.05

@@ -50,10 +50,11 @@ if [ -n "$rt_priority" ] && [ "$rt_priority" != 0 ]; then
     echo "start_node.sh: warning: no permission for SCHED_FIFO priority $rt_priority; running at normal priority" >&2
   fi
 fi
-# a graph outside the default namespace is self-contained: its clock and diagnostics live in it too,
+# a graph outside the default namespace is self-contained: its clock, diagnostics and picture live in it too,
 # so two graphs can share one ROS domain without a message crossing
 own=()
-[ "$namespace" != /sap/leg ] && own=(-r "/clock:=$namespace/clock" -r "/diagnostics:=$namespace/diagnostics" -r "/parameter_events:=$namespace/parameter_events")
+[ "$namespace" != /sap/leg ] && own=(-r "/clock:=$namespace/clock" -r "/diagnostics:=$namespace/diagnostics" -r "/parameter_events:=$namespace/parameter_events"
+  -r "/tf:=$namespace/tf" -r "/robot_description:=$namespace/robot_description")
 if [ "$node" = graph ]; then
   exec "${prefix[@]}" "$root/.venv/bin/sapleg-graph" --params-dir "$params_dir" \
     --ros-args -r "__ns:=$namespace" "${own[@]}" "${extra[@]}"

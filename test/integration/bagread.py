@@ -32,7 +32,7 @@ def topic_types(bag: Path) -> dict[str, str]:
 
 
 def raw_by_stamp(bag: Path, topic: str) -> list[tuple[int, bytes]]:
-    """(header or clock stamp ns, serialized CDR bytes) of ``topic``, sorted: for exact comparisons."""
+    """(stamp ns, serialized CDR bytes) of ``topic``, sorted: for exact comparisons."""
     from rosbags.rosbag2 import Reader
 
     from sap_leg.tools.bag.schemas import typestore
@@ -42,7 +42,18 @@ def raw_by_stamp(bag: Path, topic: str) -> list[tuple[int, bytes]]:
     with Reader(bag) as reader:
         conns = [c for c in reader.connections if c.topic == topic]
         for c, _, raw in reader.messages(connections=conns):
-            msg = store.deserialize_cdr(raw, c.msgtype)
-            stamp = msg.clock if hasattr(msg, "clock") else msg.header.stamp
-            out.append((stamp.sec * 1_000_000_000 + stamp.nanosec, bytes(raw)))
+            out.append((_stamp_ns(store.deserialize_cdr(raw, c.msgtype)), bytes(raw)))
     return sorted(out)
+
+
+def _stamp_ns(msg: Any) -> int:
+    """A message's graph time (ns): its header's, /clock's, /tf's first transform's; 0 unstamped (the URDF)."""
+    if hasattr(msg, "clock"):
+        stamp = msg.clock
+    elif hasattr(msg, "transforms"):
+        stamp = msg.transforms[0].header.stamp
+    elif hasattr(msg, "header"):
+        stamp = msg.header.stamp
+    else:
+        return 0
+    return stamp.sec * 1_000_000_000 + stamp.nanosec

@@ -95,8 +95,11 @@ def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(t
             raise AssertionError(f"the graph did not connect: {graph.wait()}")
         with _bridge([], env) as bridge:
             port = _port(bridge)
-            graph_topics = {f"/sap/leg/{s.name}" for s in TOPICS if not s.lockstep_only} | {"/diagnostics"}
-            session = collect(f"ws://127.0.0.1:{port}", ["/sap/leg/joint_states"], 5.0, advertised=graph_topics)
+            graph_topics = {
+                s.name if s.name.startswith("/") else f"/sap/leg/{s.name}" for s in TOPICS if not s.lockstep_only
+            } | {"/diagnostics"}
+            watched = ["/sap/leg/joint_states", "/tf", "/robot_description"]
+            session = collect(f"ws://127.0.0.1:{port}", watched, 5.0, advertised=graph_topics)
             code, out = _stop(bridge)
         graph.send_signal(signal.SIGINT)
         graph.communicate(timeout=60)
@@ -119,6 +122,35 @@ def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(t
     assert span_ticks > 1000 and len(frames) >= 0.999 * span_ticks, (len(frames), span_ticks)
     assert len(session.times) > 0  # server time (the wall clock: a realtime graph has no /clock)
     assert code == 0 and "[foxglove] stopped" in out
+    _the_legs_picture_came_too(session, stamps)
+
+
+def _the_legs_picture_came_too(session, js_stamps: list[int]) -> None:
+    """/robot_description (latched: published long before the client subscribed) once, the config's URDF,
+    which parses with every link and joint; /tf with every frame of the leg, at the plant's rate: a
+    message for each tick the client listened, stamped as joint_states."""
+    import io
+
+    import yourdfpy
+
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.robot_description import LEG_FRAMES, ROOT_FRAME, leg_urdf
+
+    ((_, payload),) = session.frames["/robot_description"]
+    text = session.decoder("/robot_description")(payload).data
+    assert text == leg_urdf(load_scenario("stage12").plant)
+    urdf = yourdfpy.URDF.load(io.StringIO(text), build_scene_graph=True, load_meshes=False)
+    assert set(urdf.link_map) == {ROOT_FRAME, *LEG_FRAMES} and urdf.actuated_joint_names == ["hip", "knee"]
+    decode = session.decoder("/tf")
+    stamps = []
+    for _, payload in session.frames["/tf"]:
+        msg = decode(payload)
+        assert [t.child_frame_id for t in msg.transforms] == list(LEG_FRAMES)
+        stamps.append(msg.transforms[0].header.stamp.sec * 1_000_000_000 + msg.transforms[0].header.stamp.nanosec)
+    span_ticks = (stamps[-1] - stamps[0]) // 1_000_000 + 1
+    assert span_ticks > 1000 and len(stamps) >= 0.999 * span_ticks, (len(stamps), span_ticks)
+    assert np.median(np.diff(stamps)) == 1_000_000
+    assert len(set(stamps) & set(js_stamps)) >= 0.99 * len(stamps)  # the same ticks as joint_states'
 
 
 def test_a_bag_is_served_as_recorded_bytes_with_the_bags_time(tmp_path: Path) -> None:

@@ -13,11 +13,16 @@ import pytest
 from bagread import raw_by_stamp, stamps_ns, topic_messages, topic_types
 from conftest import ROOT, launch
 
-from sap_leg.core.wiring import DIAGNOSTICS, TOPICS
+from sap_leg.core.wiring import CONTROL_PERIOD, DIAGNOSTICS, ONCE, TICK, TOPICS
 from sap_leg.tools.graph.launch_output import read_until_connected
 
 NS = "/sap/leg"
 DESIGN_TOPICS = {(t.name if t.name.startswith("/") else f"{NS}/{t.name}"): t.type_name for t in (*TOPICS, DIAGNOSTICS)}
+EXPECTED_COUNT = {
+    (t.name if t.name.startswith("/") else f"{NS}/{t.name}"): {TICK: 8000, CONTROL_PERIOD: 2667, ONCE: 1}[t.every]
+    for t in TOPICS
+}
+"""Messages of each data topic in 8 s of the paper's schedule (1 ms tick, h = 3 ms)."""
 
 
 def test_launch_reports_every_process_and_the_summary(lockstep_run) -> None:
@@ -89,6 +94,51 @@ def test_bag_holds_every_topic_of_the_design_with_its_type(lockstep_run) -> None
         assert len(topic_messages(lockstep_run.bag, topic)) == 8000, topic
 
 
+def test_the_bag_holds_the_legs_urdf_once_and_its_frames_at_every_tick(lockstep_run) -> None:
+    """/robot_description: the config's URDF, once. /tf: one message a tick, stamped as that tick's
+    joint_states, holding exactly sap_leg.core.robot_description's frames at its joint angles; and the
+    recorded URDF (parsed by yourdfpy) at the recorded angles puts the pad at the paper's G(q), which
+    REP 103 writes (g_x, 0, g_y) under base_link."""
+    import io
+
+    import yourdfpy
+
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.leg import forward_kinematics, geometry_from
+    from sap_leg.core.robot_description import leg_transforms, leg_urdf
+
+    plant = load_scenario("stage12").plant
+    ((_, description),) = topic_messages(lockstep_run.bag, "/robot_description")
+    assert description.data == leg_urdf(plant)
+    frames = topic_messages(lockstep_run.bag, "/tf")
+    joints = topic_messages(lockstep_run.bag, f"{NS}/joint_states")
+    q_at = dict(zip(stamps_ns(joints).tolist(), (m.position for _, m in joints)))
+    tf_at = {
+        m.transforms[0].header.stamp.sec * 1_000_000_000 + m.transforms[0].header.stamp.nanosec: m for _, m in frames
+    }
+    assert len(frames) == 8000 and sorted(tf_at) == sorted(q_at)
+    for stamp, msg in tf_at.items():
+        q = q_at[stamp]
+        want = [(t.parent, t.child, t.translation_m, t.rotation) for t in leg_transforms(plant, q[0], q[1])]
+        got = [
+            (
+                t.header.frame_id,
+                t.child_frame_id,
+                (t.transform.translation.x, t.transform.translation.y, t.transform.translation.z),
+                (t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w),
+            )
+            for t in msg.transforms
+        ]
+        assert got == want and all(t.header.stamp == msg.transforms[0].header.stamp for t in msg.transforms), stamp
+    urdf = yourdfpy.URDF.load(io.StringIO(description.data), build_scene_graph=True, load_meshes=False)
+    geom = geometry_from(plant.link_lengths_m, plant.com_fraction, plant.gravity_m_s2)
+    for stamp in sorted(q_at)[::100]:
+        q = np.array(q_at[stamp])
+        urdf.update_cfg({"hip": q[0], "knee": q[1]})
+        gx, gy = forward_kinematics(q, geom)
+        np.testing.assert_allclose(urdf.get_transform("pad", "base_link")[:3, 3], [gx, 0.0, gy], atol=1e-12)
+
+
 def test_two_lockstep_runs_are_identical_even_under_load(lockstep_run, tmp_path: Path) -> None:
     """A second run while a CPU hog competes for both cores: every recorded data message is the same,
     byte for byte (serialized CDR), on every topic but /diagnostics (wall-clock statistics)."""
@@ -107,7 +157,7 @@ def test_two_lockstep_runs_are_identical_even_under_load(lockstep_run, tmp_path:
         if topic == "/diagnostics":
             continue
         first, second = raw_by_stamp(lockstep_run.bag, topic), raw_by_stamp(again.bag, topic)
-        assert len(first) in (2667, 8000), topic
+        assert len(first) == EXPECTED_COUNT[topic], topic
         assert first == second, topic
 
 

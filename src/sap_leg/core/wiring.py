@@ -15,6 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 __all__ = [
+    "CONTROL_PERIOD",
+    "ONCE",
+    "TICK",
     "DIAGNOSTICS",
     "NODES",
     "TOPICS",
@@ -29,7 +32,7 @@ __all__ = [
 NODES = ("plant", "coordinator", "controller", "valve_loop")
 """The leg's nodes (each runs the block of its name)."""
 
-TICK, CONTROL_PERIOD, DIAGNOSTICS_PERIOD = "tick", "control period", "diagnostics period"
+TICK, CONTROL_PERIOD, DIAGNOSTICS_PERIOD, ONCE = "tick", "control period", "diagnostics period", "once"
 
 
 @dataclass(frozen=True)
@@ -41,12 +44,16 @@ class Topic:
         type_name: ROS 2 message type.
         publisher: the node that publishes it (``every node`` for /diagnostics).
         subscribers: the leg's nodes that consume it (tools may read any topic).
-        every: ``tick`` (1 kHz at tick_s = 1 ms), ``control period`` (h = 3 ms: 333 Hz) or ``diagnostics period``.
+        every: ``tick`` (1 kHz at tick_s = 1 ms), ``control period`` (h = 3 ms: 333 Hz), ``diagnostics period``
+            or ``once`` (at start: /robot_description).
         qos: ``graph``: reliable, transient-local in lockstep, depth graph.qos_depth (sap_leg.nodes.topics.qos_for;
-            the nodes' own readers best effort in realtime); ``diagnostics``: reliable, volatile, depth 10.
+            the nodes' own readers best effort in realtime); ``diagnostics``: reliable, volatile, depth 10;
+            ``latched``: reliable, transient-local, depth 1 in both modes (a viewer started late gets it).
         watchdog: the safety block's timeout (field of SafetyParams, s) after which its subscribers treat it
             as stopped in realtime (their safe state); None: no subscriber watches it.
         lockstep_only: published in lockstep mode only (/clock).
+        picture: the robot's picture for viewers (/robot_description, /tf: sap_leg.core.robot_description),
+            not one of the leg's signals: the trace, replay and the message layouts of the data path leave it out.
     """
 
     name: str
@@ -57,6 +64,7 @@ class Topic:
     qos: str = "graph"
     watchdog: str | None = None
     lockstep_only: bool = False
+    picture: bool = False
 
     def rate_hz(self, tick_s: float, control_period_ticks: int, diagnostics_period_s: float) -> float:
         """The topic's nominal rate (Hz) on a schedule (tick (s), control period (ticks)) and diagnostics period (s)."""
@@ -64,6 +72,8 @@ class Topic:
             return 1.0 / tick_s
         if self.every == CONTROL_PERIOD:
             return 1.0 / (tick_s * control_period_ticks)
+        if self.every == ONCE:
+            return 0.0
         return 1.0 / diagnostics_period_s
 
 
@@ -83,6 +93,8 @@ TOPICS: tuple[Topic, ...] = (
     ),
     Topic("actuator_state", "sap_leg_interfaces/msg/ActuatorState", "plant", ("valve_loop",), TICK, watchdog=_SENSOR),
     Topic("contact", "sap_leg_interfaces/msg/Contact", "plant", (), TICK),
+    Topic("/tf", "tf2_msgs/msg/TFMessage", "plant", (), TICK, picture=True),
+    Topic("/robot_description", "std_msgs/msg/String", "plant", (), ONCE, qos="latched", picture=True),
     Topic(
         "reference",
         "sap_leg_interfaces/msg/Reference",

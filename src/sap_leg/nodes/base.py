@@ -39,7 +39,8 @@ from sap_leg.nodes import wire
 from sap_leg.nodes.conversions import flat_values, message_problem
 from sap_leg.nodes.params import declare_blocks
 from sap_leg.core.wiring import inputs_of, published_by, watched_of
-from sap_leg.nodes.topics import TOPICS, message_class, qos_for
+from sap_leg.core.wiring import topic as table_topic
+from sap_leg.nodes.topics import TOPICS, latched_qos, message_class, qos_for
 from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
 
 __all__ = ["IDLE_WAIT_S", "UNKNOWN_NODE", "LegNode", "raw_sender", "resting_sample"]
@@ -149,7 +150,8 @@ class LegNode(Node, abc.ABC):
                 f"{self.get_name()} does not publish '{topic}' (sap_leg.core.wiring); it publishes "
                 f"{published_by(self.get_name())}"
             )
-        return self.create_publisher(message_class(topic), topic, self.qos)
+        qos = latched_qos() if table_topic(topic).qos == "latched" else self.qos
+        return self.create_publisher(message_class(topic), topic, qos)
 
     def take_inputs(self) -> list[tuple[str, bytes, float, bytes]]:
         """Every pending message of the graph's own publishers (topic, bytes, arrival s, gid), in order."""

@@ -1,6 +1,7 @@
 """The plant node: leg + actuators + sensor pad + belt (sap_leg.core.plant), the only holder of the
-true parameters. Publishes joint_states, foot_wrench, actuator_state, contact (1 kHz) and, in lockstep,
-/clock; consumes valve_currents.
+true parameters. Publishes joint_states, foot_wrench, actuator_state, contact, /tf (every frame of the leg,
+sap_leg.core.robot_description) (1 kHz) and, in lockstep, /clock; /robot_description (the URDF) once, latched;
+consumes valve_currents.
 
 Its data thread waits until the whole graph is connected, then paces the run:
 lockstep: owns the clock: publishes tick k, waits for the valve_currents of tick k, integrates one tick,
@@ -24,6 +25,7 @@ import numpy as np
 
 from sap_leg.core.config import PlantParams
 from sap_leg.core.plant import make_plant
+from sap_leg.core.robot_description import leg_transforms, leg_urdf, tf_pairs
 from sap_leg.core.schedule import WallSchedule
 from sap_leg.core.stamps import realtime_stamp_problem
 from sap_leg.core.signals import SensorSample
@@ -31,7 +33,7 @@ from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import IDLE_WAIT_S, UNKNOWN_NODE, LegNode, raw_sender
 from sap_leg.nodes.runner import run_node
-from sap_leg.nodes.topics import TOPICS
+from sap_leg.nodes.topics import TOPICS, message_class
 
 __all__ = ["PlantNode", "main"]
 
@@ -53,6 +55,12 @@ class PlantNode(LegNode):
         self.pub_fw = self.advertise("foot_wrench")
         self.pub_act = self.advertise("actuator_state")
         self.pub_contact = self.advertise("contact")
+        # the leg's picture for viewers (Foxglove, RViz): the URDF once (transient-local), its frames each tick
+        self.pub_description = self.advertise("/robot_description")
+        self.pub_description.publish(message_class("/robot_description")(data=leg_urdf(self.params)))
+        self.pub_tf = self.advertise("/tf")
+        self.send_tf = raw_sender(self.pub_tf)
+        self.tf_layout = wire.TfLayout(tf_pairs())
         # graph time for the tools in lockstep, as deep as the data (a recorder behind loses none); in
         # realtime the wall clock is the clock and the stamps count ticks
         self.pub_clock = self.advertise("/clock") if self.lockstep else None
@@ -87,6 +95,8 @@ class PlantNode(LegNode):
             "actuator_state": self.pub_act,
             "contact": self.pub_contact,
             "/clock": self.pub_clock,
+            "/tf": self.pub_tf,
+            "/robot_description": self.pub_description,
         }
         missing = []
         for spec in TOPICS:
@@ -260,6 +270,10 @@ class PlantNode(LegNode):
         if self.send_clock is not None:
             self.publish_for_tools(self.send_clock, wire.encode_clock(sample.tick, self.tick_ns))
         self.publish_for_tools(self.send_contact, contact)
+        q1, q2 = sample.q_rad.tolist()
+        self.publish_for_tools(
+            self.send_tf, self.tf_layout.encode(sample.tick, leg_transforms(self.params, q1, q2), self.tick_ns)
+        )
         self.stats.loop(now)
         self.published_at[sample.tick] = now
         self.published_at.pop(sample.tick - 50, None)  # never answered (realtime): forget it

@@ -8,7 +8,7 @@ from typing import Any
 
 from sap_leg.core.wiring import TOPICS, topic
 
-__all__ = ["TOPICS", "message_class", "qos_for"]
+__all__ = ["TOPICS", "latched_qos", "message_class", "qos_for"]
 
 
 def message_class(name: str) -> Any:
@@ -37,4 +37,17 @@ def qos_for(mode: str, depth: int, *, reader: bool = False):  # noqa: ANN201 - r
         depth=depth,
         reliability=ReliabilityPolicy.RELIABLE if lockstep or not reader else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if lockstep else DurabilityPolicy.VOLATILE,
+    )
+
+
+def latched_qos():  # noqa: ANN201 - rclpy type, imported lazily
+    """QoS of a ``latched`` topic of the table (/robot_description): reliable, transient-local, depth 1 in
+    both modes, so a viewer or recorder that joins late still gets the one message."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
     )

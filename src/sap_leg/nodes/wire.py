@@ -29,6 +29,7 @@ __all__ = [
     "LAYOUTS",
     "PLATFORM_FRAME",
     "FixedLayout",
+    "TfLayout",
     "encode_clock",
     "encode_ground_estimate",
     "encode_parameter_estimate",
@@ -135,6 +136,15 @@ class FixedLayout:
 
     def _add_u32(self, _: int) -> None:
         self._item("I", 4)
+
+    def _add_transforms(self, pairs: Sequence[tuple[str, str]]) -> None:
+        # tf2_msgs/TFMessage: a sequence of geometry_msgs/TransformStamped (header with the parent's frame,
+        # child_frame_id, translation x y z, rotation x y z w)
+        self._item("I", 4, len(pairs), variable=False)
+        for parent, child in pairs:
+            self._add_header(parent)
+            self._add_string(child)
+            self._add_f64(7)
 
     # --- use -----------------------------------------------------------------------------------
     def encode(self, *values: Any) -> bytes:
@@ -246,7 +256,8 @@ LAYOUTS: dict[str, FixedLayout] = {
         FixedLayout("rosgraph_msgs/msg/Clock", [("time", None)], _HEADER),
     )
 }
-"""ROS type -> its fixed layout, for every message of the graph but /diagnostics."""
+"""ROS type -> its fixed layout, for every message of the graph but /diagnostics, /tf (:class:`TfLayout`, one
+a set of frames) and /robot_description (one string, published once)."""
 
 
 # --- the graph's signals (sap_leg.core.signals) <-> bytes ------------------------------------------
@@ -359,3 +370,26 @@ def encode_valve_currents(tick: int, current_a: Sequence[float], saturated: Sequ
 def encode_clock(tick: int, tick_ns: int) -> bytes:
     """/clock at a tick's graph time."""
     return CLOCK.encode(*stamp_of(tick, tick_ns))
+
+
+class TfLayout:
+    """tf2_msgs/TFMessage of a fixed set of frames (``pairs``: (parent, child) of each transform, in order):
+    ``encode(tick, transforms, tick_ns)`` with each transform's translation (m) and rotation (x, y, z, w),
+    all stamped with the tick's graph time."""
+
+    def __init__(self, pairs: Sequence[tuple[str, str]]) -> None:
+        self.pairs = tuple(pairs)
+        fields = ("sec", "nanosec", "x", "y", "z", "qx", "qy", "qz", "qw")
+        self.layout = FixedLayout(
+            "tf2_msgs/msg/TFMessage",
+            [("transforms", self.pairs)],
+            [f"{child}.{field}" for _, child in self.pairs for field in fields],
+        )
+
+    def encode(self, tick: int, transforms: Sequence[Any], tick_ns: int) -> bytes:
+        """The /tf message of ``transforms`` (sap_leg.core.robot_description.Transform, in :attr:`pairs`' order)."""
+        sec, nsec = stamp_of(tick, tick_ns)
+        values: list[float] = []
+        for t in transforms:
+            values += (sec, nsec, *t.translation_m, *t.rotation)
+        return self.layout.encode(*values)

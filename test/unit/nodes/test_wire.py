@@ -122,7 +122,27 @@ def test_decode_reads_what_rclpy_serializes_field_by_field(type_name: str) -> No
 
 
 def test_every_topic_of_the_graph_has_a_layout() -> None:
-    assert {spec.type_name for spec in TOPICS} <= set(wire.LAYOUTS)
+    """The data path's topics; the picture's (/tf: TfLayout, /robot_description: one string at start) apart."""
+    assert {spec.type_name for spec in TOPICS if not spec.picture} <= set(wire.LAYOUTS)
+    assert {spec.name for spec in TOPICS if spec.picture} == {"/tf", "/robot_description"}
+
+
+def test_tf_layout_is_rclpys_tfmessage_every_field() -> None:
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.robot_description import leg_transforms, tf_pairs
+    from tf2_msgs.msg import TFMessage
+
+    layout = wire.TfLayout(tf_pairs())
+    transforms = leg_transforms(load_scenario("stage12").plant, -1.234, 1.567)
+    data = layout.encode(4321, transforms, TICK_NS)
+    msg = deserialize_message(data, TFMessage)
+    assert len(msg.transforms) == len(transforms) == 5
+    for got, t in zip(msg.transforms, transforms):
+        assert (got.header.stamp.sec, got.header.stamp.nanosec) == (4, 321_000_000)
+        assert (got.header.frame_id, got.child_frame_id) == (t.parent, t.child)
+        v, r = got.transform.translation, got.transform.rotation
+        assert (v.x, v.y, v.z) == t.translation_m and (r.x, r.y, r.z, r.w) == t.rotation
+    assert len(serialize_message(msg)) == len(data)  # the same layout (Fast CDR leaves padding bytes unset)
 
 
 @pytest.mark.parametrize(
@@ -231,3 +251,18 @@ def test_signals_round_trip_through_bytes_exactly() -> None:
 @pytest.mark.parametrize("tick", [0, 1, 999, 1000, 8000, 123_456_789])
 def test_tick_of_bytes_inverts_the_stamp_of_a_tick(tick: int) -> None:
     assert wire.tick_of_bytes(wire.encode_torque_command(tick, [0.0, 0.0], TICK_NS), TICK_NS) == tick
+
+
+def test_the_built_tf2_msgs_has_the_upstream_type_hash() -> None:
+    """msg_schemas/tf2_msgs is built from Jazzy's TFMessage.msg unchanged: its RIHS01 hash (the one rmw
+    advertises and matches on) is rosbags' own Jazzy store's, computed from the upstream definitions."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from rosbags.typesys import Stores, get_typestore
+
+    description = Path(sys.prefix) / "share" / "tf2_msgs" / "msg" / "TFMessage.json"  # installed into the venv
+    hashes = {h["type_name"]: h["hash_string"] for h in json.loads(description.read_text())["type_hashes"]}
+    upstream = get_typestore(Stores.ROS2_JAZZY).hash_rihs01("tf2_msgs/msg/TFMessage")
+    assert hashes["tf2_msgs/msg/TFMessage"] == upstream

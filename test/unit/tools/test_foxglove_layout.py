@@ -121,3 +121,18 @@ def test_the_scripts_formulas_are_the_cores() -> None:
     force = scripts["/studio_script/force"][1]
     assert "F_ey: event.message.wrench.force.y + PAD_MASS_KG * GRAVITY_M_S2" in force
     assert tare_wrench(np.array([0.0, -2.0]), 0.25, 9.81)[1] == pytest.approx(-2.0 + 0.25 * 9.81)
+
+
+def test_the_3d_panel_draws_the_published_urdf_over_the_belt() -> None:
+    """The 3D panel's robot is the URDF the plant publishes (/robot_description) in the frames of /tf,
+    followed from the root frame; its grid lies at the stage12 plant's belt (REP 103: z up)."""
+    from sap_leg.core.robot_description import ROOT_FRAME
+
+    panel = _layout()["configById"]["3D!leg"]
+    layers = {layer["layerId"]: layer for layer in panel["layers"].values()}
+    urdf, grid = layers["foxglove.Urdf"], layers["foxglove.Grid"]
+    assert (urdf["sourceType"], urdf["topic"]) == ("topic", "/robot_description")
+    assert "/robot_description" in {s.name for s in TOPICS}
+    assert panel["followTf"] == grid["frameId"] == ROOT_FRAME
+    assert grid["position"] == [0, 0, pytest.approx(load_scenario("stage12").plant.ground_height_m)]
+    assert "3D!leg" in json.dumps(_layout()["layout"])

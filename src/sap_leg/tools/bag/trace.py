@@ -24,7 +24,7 @@ from sap_leg.core.wiring import TOPICS, published_by, topic
 
 __all__ = ["BagError", "BagTrace", "bag_custom_data", "open_bag", "parameter_changes", "read_error", "trace_from_bag"]
 
-SENSOR_TOPICS = tuple(name for name in published_by("plant") if not topic(name).lockstep_only)
+SENSOR_TOPICS = tuple(name for name in published_by("plant") if not (topic(name).lockstep_only or topic(name).picture))
 """The plant's sample, one message each per tick (the wiring table, sap_leg.core.wiring)."""
 HELD_TOPICS = tuple(t.name for t in TOPICS if t.publisher != "plant")
 """The blocks' outputs: each tick of the trace holds the latest one at or before it."""

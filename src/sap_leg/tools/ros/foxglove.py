@@ -61,6 +61,15 @@ class _Wanted:
             return {t for t, n in self.counts.items() if n > 0}
 
 
+def _latched(node: Any, topic: str) -> bool:
+    """Does every publisher of ``topic`` keep its messages for late readers (transient-local)? (Discovery
+    does not tell a writer's depth: the last message is what a client that subscribes late is sent.)"""
+    from rclpy.qos import DurabilityPolicy
+
+    infos = node.get_publishers_info_by_topic(topic)
+    return bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+
+
 def _schema(msgtype: str, store: Any, recorded: str = "") -> Any:
     """The foxglove Schema (ros2msg) of ``msgtype``: the recorded definition, else the typestore's."""
     import foxglove
@@ -98,7 +107,9 @@ def _in_namespace(topic: str, namespace: str | None) -> bool:
     if namespace is None:
         return True
     ns = namespace.rstrip("/")
-    return topic.startswith(ns + "/") or (ns == "/sap/leg" and topic in ("/clock", "/diagnostics"))
+    return topic.startswith(ns + "/") or (
+        ns == "/sap/leg" and topic in ("/clock", "/diagnostics", "/tf", "/robot_description")
+    )
 
 
 def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdout) -> int:
@@ -120,6 +131,10 @@ def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdou
     types: dict[str, str] = {}
     subscriptions: dict[str, Any] = {}
     skipped: set[str] = set()
+    latched: dict[str, tuple[bytes, int] | None] = {}
+    """Topics whose publishers are all transient-local (/robot_description; every data topic of a lockstep
+    graph) -> their last message, sent to each client that subscribes later, as a late ROS reader gets it."""
+    was_live: set[str] = set()
     forwarded = 0
     print(
         f"[foxglove] serving ws://{host}:{server.port} (foxglove.sdk.v1); open it in Foxglove or Lichtblick: "
@@ -149,12 +164,22 @@ def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdou
                     subscriptions[topic] = node.create_subscription(
                         message_class(msgtype), topic, _ignore, matched_qos(node, topic, READER_DEPTH), raw=True
                     )
+                    if _latched(node, topic):
+                        latched[topic] = None
             clock_ns = None
             live = wanted.topics()
+            for topic in live - was_live:  # a client subscribed since: the latched message it would have had
+                held = latched.get(topic)
+                if held is not None:
+                    channels[topic].log(held[0], log_time=held[1])
+                    forwarded += 1
+            was_live = live
             for topic, sub in subscriptions.items():
                 channel, handle, msg_type, forward = channels[topic], sub.handle, sub.msg_type, topic in live
                 while (taken := handle.take_message(msg_type, True)) is not None:
                     data, info = taken
+                    if topic in latched:
+                        latched[topic] = (data, info["received_timestamp"])
                     if forward:
                         channel.log(data, log_time=info["received_timestamp"])
                         forwarded += 1

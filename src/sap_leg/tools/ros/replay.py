@@ -187,7 +187,7 @@ def replay(
     schedule = Schedule.from_params(scenario.schedule)
     tick_ns = int(round(schedule.tick_s * 1e9))
     specs = {s.name: s for s in TOPICS}
-    outputs = [s.name for s in TOPICS if s.publisher == node and not s.lockstep_only]
+    outputs = [s.name for s in TOPICS if s.publisher == node and not (s.lockstep_only or s.picture)]
     inputs = [s.name for s in TOPICS if node in s.subscribers]
     recorded = _read_bag(bag, namespace, inputs + outputs, tick_ns)
     samples = sorted(recorded["joint_states"])
