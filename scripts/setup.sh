@@ -3,7 +3,8 @@
 #   1. the virtual environment (Python 3.11),
 #   2. pip itself at a pinned version,
 #   3. the pinned wheels of requirements.txt and requirements-interfaces.txt under constraints.txt
-#      (ROS 2 Jazzy wheels, and the ament/rosidl toolchain that builds the interface package),
+#      (ROS 2 Jazzy wheels, and the ament/rosidl toolchain that builds the interface package), and those
+#      of requirements-nodeps.txt without their dependencies (test-only: the file says why),
 #   4. the interface packages msg_schemas/ (sap_leg_interfaces) and msg_schemas/tf2_msgs/ (Jazzy's tf2_msgs),
 #      built by scripts/build_interfaces.sh,
 #   5. this project, editable, so that .venv/bin/sapleg exists.
@@ -52,18 +53,20 @@ if ! fresh pip "$pip_version"; then
 fi
 
 # 3. pinned wheels
-wheels_key=$(digest "$root/requirements.txt" "$root/requirements-interfaces.txt" "$root/constraints.txt")
+wheels_key=$(digest "$root/requirements.txt" "$root/requirements-interfaces.txt" "$root/requirements-nodeps.txt" "$root/constraints.txt")
 if ! fresh wheels "$wheels_key"; then
-  say "installing pinned wheels (requirements.txt, requirements-interfaces.txt, constraints.txt)"
-  "$py" -m pip install --disable-pip-version-check -q -r "$root/requirements.txt" \
-    -r "$root/requirements-interfaces.txt" -c "$root/constraints.txt" \
-    > "$logdir/wheels.log" 2>&1 || fail wheels "$logdir/wheels.log"
+  say "installing pinned wheels (requirements.txt, requirements-interfaces.txt, requirements-nodeps.txt, constraints.txt)"
+  { "$py" -m pip install --disable-pip-version-check -q -r "$root/requirements.txt" \
+      -r "$root/requirements-interfaces.txt" -c "$root/constraints.txt" &&
+    # without their extras (the file says why)
+    "$py" -m pip install --disable-pip-version-check -q --no-deps -r "$root/requirements-nodeps.txt" \
+      -c "$root/constraints.txt"; } > "$logdir/wheels.log" 2>&1 || fail wheels "$logdir/wheels.log"
   stamp wheels "$wheels_key"
 fi
 
 # 4. the interface package (rebuilt when a .msg, its CMakeLists/package.xml or the wheels change)
 interfaces_key=$(cd "$root" && digest msg_schemas/package.xml msg_schemas/CMakeLists.txt msg_schemas/msg/*.msg msg_schemas/tf2_msgs/package.xml msg_schemas/tf2_msgs/CMakeLists.txt msg_schemas/tf2_msgs/msg/*.msg scripts/build_interfaces.sh)$wheels_key
-if ! fresh interfaces "$interfaces_key" || ! "$py" -c 'import sap_leg_interfaces.msg' > /dev/null 2>&1; then
+if ! fresh interfaces "$interfaces_key" || ! "$py" -c 'import sap_leg_interfaces.msg, tf2_msgs.msg' > /dev/null 2>&1; then
   say "building the interface packages sap_leg_interfaces and tf2_msgs (cmake + ninja, ~30 s)"
   "$root/scripts/build_interfaces.sh" > "$logdir/interfaces.log" 2>&1 || fail interfaces "$logdir/interfaces.log"
   stamp interfaces "$interfaces_key"
