@@ -10,7 +10,8 @@
 # and the exit status is 1, unless --keep-going keeps the others up (restart the node by hand with
 # scripts/start_node.sh; the exit status is still 1). Ctrl-C stops the graph cleanly and closes the bag.
 # Logs: RUN_DIR/logs/.
-# --wait-for-recorders N: the plant also waits for N recorders started by you (on every topic and /clock).
+# --wait-for-recorders N: the plant also waits for N recorders started by you (on every topic and /clock;
+# not on /tf and /robot_description, the picture for viewers: latched, or in lockstep transient-local).
 # --composed: the four nodes in one process ("graph", sap_leg.nodes.composed) instead of one each.
 # --network: discoverable from the network (SUBNET); default: this machine only (LOCALHOST), or the
 # ROS_AUTOMATIC_DISCOVERY_RANGE you set.
@@ -23,7 +24,7 @@
 # recorders of this command line still win.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
 scenario="" mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=()
 while [ $# -gt 0 ]; do

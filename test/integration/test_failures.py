@@ -431,16 +431,18 @@ def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, refere
         bag = tmp_path / key / "bag"
         ticks = round(duration * 1000)
         topics = set(topic_types(bag))
-        shared = (
-            {"/clock", "/diagnostics"}
-            if namespace == "/sap/leg"
-            else {f"{namespace}/clock", f"{namespace}/diagnostics"}
-        )
+        own = ("clock", "diagnostics", "tf", "robot_description")  # beside the namespace: in it, under another one
+        shared = {f"/{t}" for t in own} if namespace == "/sap/leg" else {f"{namespace}/{t}" for t in own}
         allowed = shared | ({"/parameter_events"} if namespace == "/sap/leg" else set())  # live gain changes
         assert shared <= topics and all(t.startswith(namespace + "/") or t in allowed for t in topics), (key, topics)
         clock = topic_messages(bag, "/clock" if namespace == "/sap/leg" else f"{namespace}/clock")
         clock_ns = np.array([m.clock.sec * 1_000_000_000 + m.clock.nanosec for _, m in clock])
         np.testing.assert_array_equal(np.sort(clock_ns), np.arange(ticks) * 1_000_000, err_msg=key)
+        frames = topic_messages(bag, "/tf" if namespace == "/sap/leg" else f"{namespace}/tf")
+        tf_ns = np.array(
+            [m.transforms[0].header.stamp.sec * 1_000_000_000 + m.transforms[0].header.stamp.nanosec for _, m in frames]
+        )
+        np.testing.assert_array_equal(np.sort(tf_ns), np.arange(ticks) * 1_000_000, err_msg=key)  # its own leg only
         js = topic_messages(bag, f"{namespace}/joint_states")
         q = np.array([m.position for _, m in js])[np.argsort(stamps_ns(js))]
         expected = (reference_stage12 if scenario == "stage12" else fixed)["q"][:ticks]

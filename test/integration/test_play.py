@@ -126,12 +126,12 @@ def _average_rate(text: str) -> float:
 
 @pytest.mark.parametrize("rate", [1.0, 0.5])
 def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: float) -> None:
-    """Every topic of a realtime recording played (the leg's nine, /diagnostics and /parameter_events);
-    joint_states arrives at 1 kHz x rate (+-2%)."""
+    """Every topic of a realtime recording played (the leg's nine, /diagnostics, /parameter_events, /tf and
+    /robot_description); joint_states arrives at 1 kHz x rate (+-2%)."""
     from bagread import topic_types
 
     topics = topic_types(realtime_bag)
-    assert len(topics) == 11 and "/parameter_events" in topics  # the recorder records the nodes' parameter events
+    assert len(topics) == 13 and {"/parameter_events", "/tf", "/robot_description"} <= set(topics)
     measured, player = _play_while(
         realtime_bag,
         fresh_domain(),
@@ -139,7 +139,7 @@ def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: f
         [SAPLEG, "topic", "hz", "/sap/leg/joint_states", "--duration", "4"],
     )
     assert player.returncode == 130, player.stderr
-    assert "interrupted: played" in player.stdout and "on 11 topics" in player.stdout
+    assert "interrupted: played" in player.stdout and "on 13 topics" in player.stdout
     # the rate is the behaviour: measured from a listener's receive times (topic hz); the player sends at the
     # recorded times scaled, on absolute deadlines (a late wake-up does not shift the rest): the mean over the
     # window is off by 2% only if its last message is ~80 ms late (measured p99 lateness 3.1 ms, max 33 ms)

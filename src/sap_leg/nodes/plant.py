@@ -95,12 +95,12 @@ class PlantNode(LegNode):
             "actuator_state": self.pub_act,
             "contact": self.pub_contact,
             "/clock": self.pub_clock,
-            "/tf": self.pub_tf,
-            "/robot_description": self.pub_description,
         }
         missing = []
         for spec in TOPICS:
-            if spec.lockstep_only and not self.lockstep:
+            if (spec.lockstep_only and not self.lockstep) or spec.picture:
+                # the picture (/tf, /robot_description) holds no graph back: a recorder or viewer need not take
+                # it (the URDF is latched; in lockstep /tf is transient-local, as deep as the data)
                 continue
             full = self.resolve_topic_name(spec.name)  # the namespace and remaps (/clock of a namespaced graph) applied
             wanted = len(spec.subscribers) + self.graph.expected_recorders
