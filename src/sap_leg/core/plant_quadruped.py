@@ -17,13 +17,14 @@ import numpy as np
 from sap_leg.core.config.robot import LEGS, RobotParams
 from sap_leg.core.config import PlantParams
 from sap_leg.core.plant_mujoco import MujocoLegs, belt_xml, contact_xml, leg_xml, option_xml
+from sap_leg.core.robot_description import TRUNK_SIZE_M
 from sap_leg.core.signals import SensorSample
 
 __all__ = ["BodyState", "QuadrupedPlant", "quadruped_mjcf"]
 
 TRUNK_Y, TRUNK_PITCH = 0, 1  # the trunk's dofs
 START_CLEARANCE_M = 0.001  # the pads start 1 mm above the belt: the robot is set down, not dropped
-TRUNK_HALF_SIZE_M = (0.3, 0.05)  # a 0.6 m x 0.1 m plate (its inertia is the config's), for pictures only
+TRUNK_HALF_SIZE_M = (TRUNK_SIZE_M[0] / 2, TRUNK_SIZE_M[1] / 2)  # the plate of core.robot_description, for pictures only
 
 
 def quadruped_mjcf(plant: PlantParams, robot: RobotParams, timestep_s: float) -> str:

@@ -88,7 +88,72 @@ def test_every_frame_comes_after_its_parent_and_each_rotation_is_a_unit_quaterni
         assert np.linalg.norm(t.rotation) == pytest.approx(1.0, abs=1e-15)
 
 
-def test_a_robot_legs_frames_carry_its_prefix() -> None:
-    pairs = tf_pairs("lf_")
-    assert pairs[0] == ("lf_hip_mount", "lf_sap_leg_platform")
-    assert all(parent.startswith("lf_") and child.startswith("lf_") for parent, child in pairs)
+def _compose(transforms: list) -> dict[str, np.ndarray]:
+    """Each child's pose in the first transform's parent frame (parents come first)."""
+    poses = {transforms[0].parent: np.eye(4)}
+    for t in transforms:
+        poses[t.child] = poses[t.parent] @ _matrix(t.translation_m, t.rotation)
+    return poses
+
+
+def test_the_robots_urdf_parses_with_the_trunk_and_four_legs_of_the_config() -> None:
+    from sap_leg.core.config.robot import LEGS, load_robot_scenario
+    from sap_leg.core.robot_description import robot_urdf
+
+    scenario = load_robot_scenario("quadruped_trot")
+    urdf = yourdfpy.URDF.load(
+        io.StringIO(robot_urdf(scenario.leg.plant, scenario.robot)), build_scene_graph=True, load_meshes=False
+    )
+    assert urdf.validate() and urdf.base_link == ROOT_FRAME
+    frames = ("hip_mount", "sap_leg_platform", "thigh", "shank", "pad")
+    assert set(urdf.link_map) == {ROOT_FRAME, *(f"{leg}_{f}" for leg in LEGS for f in frames)}
+    assert urdf.actuated_joint_names == [f"{leg}_{j}" for leg in LEGS for j in ("hip", "knee")]
+    assert urdf.link_map[ROOT_FRAME].inertial.mass == scenario.robot.trunk_mass_kg
+    for leg, x in zip(LEGS, scenario.robot.hip_x_m):
+        assert urdf.joint_map[f"{leg}_mount"].origin[0, 3] == x
+
+
+def test_the_robots_frames_are_mujocos_bodies_and_the_urdfs() -> None:
+    """At a pose of the trunk and legs set in MuJoCo (a run's plant): each leg's hip, knee and pad mount
+    from /tf's frames (REP 103) are MuJoCo's bodies (its world: x forward, y up), (x, y) -> (x, +-lateral, y);
+    and the URDF at the same joint angles gives the same frames below base_link."""
+    import mujoco
+
+    from sap_leg.core.config.robot import LEGS, load_robot_scenario
+    from sap_leg.core.quadruped import _robot_blocks
+    from sap_leg.core.robot_description import LATERAL_M, ODOM_FRAME, robot_transforms, robot_urdf
+
+    scenario = load_robot_scenario("quadruped_trot")
+    *_, plant, _ = _robot_blocks(scenario, 1.0)
+    m, d = plant.model, plant.data
+    rng = np.random.default_rng(7)
+    for leg in LEGS:
+        for joint, centre in (("hip", -1.6), ("knee", 1.2)):
+            d.qpos[m.joint(f"{leg}_{joint}").qposadr[0]] = centre + rng.uniform(-0.4, 0.4)
+    d.qpos[m.joint("trunk_pitch").qposadr[0]] = 0.07
+    mujoco.mj_forward(m, d)
+    body, samples = plant.body(), plant.samples()
+    q = [(float(s.q_rad[0]), float(s.q_rad[1])) for s in samples]
+    leg_params, robot = scenario.leg.plant, scenario.robot
+    poses = _compose(robot_transforms(leg_params, robot, body.height_m, body.pitch_rad, q))
+    assert ODOM_FRAME in poses
+    for leg in LEGS:
+        lateral = LATERAL_M if leg.startswith("l") else -LATERAL_M
+        shank = d.body(f"{leg}_shank")
+        pad_mount = shank.xpos + shank.xmat.reshape(3, 3) @ np.array([leg_params.link_lengths_m[1], 0.0, 0.0])
+        for frame, (x, y) in (
+            ("hip_mount", d.body(f"{leg}_thigh").xpos[:2]),
+            ("shank", shank.xpos[:2]),
+            ("pad", pad_mount[:2]),
+        ):
+            np.testing.assert_allclose(
+                poses[f"{leg}_{frame}"][:3, 3], [x, lateral, y], atol=1e-12, err_msg=(leg, frame)
+            )
+    urdf = yourdfpy.URDF.load(io.StringIO(robot_urdf(leg_params, robot)), build_scene_graph=True, load_meshes=False)
+    urdf.update_cfg({f"{leg}_{j}": v for leg, qs in zip(LEGS, q) for j, v in zip(("hip", "knee"), qs)})
+    in_trunk = np.linalg.inv(poses[ROOT_FRAME])
+    for leg in LEGS:
+        for frame in ("thigh", "shank", "pad"):
+            np.testing.assert_allclose(
+                in_trunk @ poses[f"{leg}_{frame}"], urdf.get_transform(f"{leg}_{frame}", ROOT_FRAME), atol=1e-12
+            )

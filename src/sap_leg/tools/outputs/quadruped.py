@@ -1,7 +1,8 @@
 """Writing a quadruped run's outputs: metrics.json (body and legs), each leg's bench outputs (its
 metrics.json, trace.npz and figures under ``<leg>/``), body.png (trunk height and pitch, each leg's
-force against its reference), motion.png (stick figures of the robot on the belt) and report.html
-(the four legs side by side, sap_leg.tools.outputs.report)."""
+force against its reference), motion.png (stick figures of the robot on the belt), report.html
+(the four legs side by side, sap_leg.tools.outputs.report) and robot_bag/ (the robot's URDF and /tf, for
+a 3D view: sap_leg.tools.outputs.robot_bag)."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ import numpy as np  # noqa: E402
 from sap_leg.core.config.robot import LEGS, RobotScenario  # noqa: E402
 from sap_leg.core.quadruped import BODY_SETTLE_S, QuadrupedResult, quadruped_metrics  # noqa: E402
 from sap_leg.tools.outputs.report import write_report  # noqa: E402
+from sap_leg.tools.outputs.robot_bag import write_robot_bag  # noqa: E402
 from sap_leg.tools.outputs.run import write_run_outputs  # noqa: E402
 
 __all__ = ["MOTION_FRAMES", "write_quadruped_outputs"]
@@ -48,6 +50,12 @@ def write_quadruped_outputs(
     if "frames" in result.body:
         _motion_figure(result.body["frames"], result.body["frame_t"], scenario, out_dir / "motion.png", title)
     write_report([(leg.upper(), out_dir / leg) for leg in LEGS], out_dir)
+    bag = out_dir / "robot_bag"
+    if bag.exists():  # a second run into the same directory replaces its outputs, this one too
+        import shutil
+
+        shutil.rmtree(bag)
+    write_robot_bag(bag, result, scenario)
     return metrics
 
 
