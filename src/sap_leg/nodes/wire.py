@@ -257,7 +257,7 @@ LAYOUTS: dict[str, FixedLayout] = {
     )
 }
 """ROS type -> its fixed layout, for every message of the graph but /diagnostics, /tf (:class:`TfLayout`, one
-a set of frames) and /robot_description (one string, published once)."""
+per set of frames) and /robot_description (one string, published once)."""
 
 
 # --- the graph's signals (sap_leg.core.signals) <-> bytes ------------------------------------------

@@ -34,7 +34,7 @@ def write_robot_bag(path: Path, result: QuadrupedResult, scenario: RobotScenario
         raise FileExistsError(f"{path} exists already")
     store = typestore()
     t = result.body["t"]
-    tick_s = float(t[1] - t[0])
+    tick_s = scenario.leg.schedule.tick_s
     tick_ns = int(round(tick_s * 1e9))
     every = max(1, int(round(1.0 / (PICTURE_RATE_HZ * tick_s))))
     never = QosTime(0, 0)
