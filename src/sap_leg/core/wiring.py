@@ -24,6 +24,8 @@ __all__ = [
     "Topic",
     "inputs_of",
     "published_by",
+    "signals_of",
+    "viewer_topics",
     "reentry_gap_s",
     "topic",
     "watched_of",
@@ -152,6 +154,18 @@ def inputs_of(node: str) -> tuple[str, ...]:
 def published_by(node: str) -> tuple[str, ...]:
     """The data topics ``node`` publishes, in production order."""
     return tuple(t.name for t in TOPICS if t.publisher == node)
+
+
+def signals_of(node: str) -> tuple[str, ...]:
+    """The leg's signals ``node`` publishes in both modes: its data topics but /clock (lockstep only) and
+    the picture (what a trace, a replay and their comparisons read)."""
+    return tuple(t.name for t in TOPICS if t.publisher == node and not (t.lockstep_only or t.picture))
+
+
+def viewer_topics() -> tuple[str, ...]:
+    """The graph's topics outside its namespace (absolute names: /clock, /tf, /robot_description,
+    /diagnostics): a graph in another namespace has them inside it instead (scripts/start_node.sh)."""
+    return tuple(t.name for t in (*TOPICS, DIAGNOSTICS) if t.name.startswith("/"))
 
 
 def watched_of(node: str) -> dict[str, str]:

@@ -20,11 +20,11 @@ import numpy as np
 from sap_leg.core.config import Scenario
 from sap_leg.core.trace import TraceRecorder
 from sap_leg.core.watchdog import older_than
-from sap_leg.core.wiring import TOPICS, published_by, topic
+from sap_leg.core.wiring import TOPICS, signals_of
 
 __all__ = ["BagError", "BagTrace", "bag_custom_data", "open_bag", "parameter_changes", "read_error", "trace_from_bag"]
 
-SENSOR_TOPICS = tuple(name for name in published_by("plant") if not (topic(name).lockstep_only or topic(name).picture))
+SENSOR_TOPICS = signals_of("plant")
 """The plant's sample, one message each per tick (the wiring table, sap_leg.core.wiring)."""
 HELD_TOPICS = tuple(t.name for t in TOPICS if t.publisher != "plant")
 """The blocks' outputs: each tick of the trace holds the latest one at or before it."""

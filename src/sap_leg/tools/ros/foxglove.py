@@ -107,9 +107,9 @@ def _in_namespace(topic: str, namespace: str | None) -> bool:
     if namespace is None:
         return True
     ns = namespace.rstrip("/")
-    return topic.startswith(ns + "/") or (
-        ns == "/sap/leg" and topic in ("/clock", "/diagnostics", "/tf", "/robot_description")
-    )
+    from sap_leg.core.wiring import viewer_topics
+
+    return topic.startswith(ns + "/") or (ns == "/sap/leg" and topic in viewer_topics())
 
 
 def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdout) -> int:

@@ -180,6 +180,7 @@ def replay(
         ReplayError: a bag without the node's topics (NodeFailure: a node that did not start or answer).
     """
     from sap_leg.core.schedule import Schedule
+    from sap_leg.core.wiring import signals_of
     from sap_leg.nodes.topics import TOPICS
 
     if node not in REPLAYABLE:
@@ -187,7 +188,7 @@ def replay(
     schedule = Schedule.from_params(scenario.schedule)
     tick_ns = int(round(schedule.tick_s * 1e9))
     specs = {s.name: s for s in TOPICS}
-    outputs = [s.name for s in TOPICS if s.publisher == node and not (s.lockstep_only or s.picture)]
+    outputs = list(signals_of(node))
     inputs = [s.name for s in TOPICS if node in s.subscribers]
     recorded = _read_bag(bag, namespace, inputs + outputs, tick_ns)
     samples = sorted(recorded["joint_states"])
