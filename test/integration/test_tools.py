@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -94,15 +95,58 @@ def test_topic_info_counts_publishers_and_subscribers(live_graph) -> None:
     )  # coordinator, controller, valve_loop, recorder (+ CLI nodes of earlier tests DDS has not dropped yet)
 
 
-def test_topic_hz_reports_about_1_khz(live_graph) -> None:
-    """The last 2000 arrivals after 5 s: steady state, past any catch-up burst of a CLI that started behind."""
-    result = sapleg(live_graph["env"], "topic", "hz", f"{NS}/joint_states", "--duration", "5", "--window", "2000")
-    assert result.returncode == 0, result.stderr
-    rates = [float(line.split(":")[1]) for line in result.stdout.splitlines() if line.startswith("average rate:")]
-    # the plant publishes on a fixed 1 kHz grid (absolute deadlines): the mean period of 2000 arrivals is 5%
-    # off only if the last one is 100 ms late, which a loaded 2-core machine at normal priority does not do to
-    # a tool reading one topic (measured +0.00%, scripts/bench_tools.sh); the rate itself is the benchmark's
-    assert rates and rates[-1] == pytest.approx(1000.0, rel=0.05)
+def test_topic_hz_reports_the_rate_the_recorder_saw(live_graph, tmp_path: Path) -> None:
+    """``topic hz`` against an independent observer of the same arrivals: a ``bag record`` of the topic
+    running beside it. Each figure hz prints (the last 2000 arrivals by the middleware's receive time) must
+    be the rate of the 2000 arrivals the bag holds up to the moment the line was read. The graph's own
+    pace is not the claim (a loaded machine made the plant fall behind its 1 kHz grid to 934 Hz for 3 s
+    in a CI run, and hz rightly said so); the rate itself is the benchmark's (scripts/bench_tools.sh)."""
+    from rosbags.rosbag2 import Reader
+
+    topic, window = f"{NS}/joint_states", 2000
+    bag = tmp_path / "hz"
+    cli = [sys.executable, "-m", "sap_leg.tools.cli"]
+    recorder = subprocess.Popen(
+        [*cli, "bag", "record", topic, "-o", str(bag)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=live_graph["env"],
+        preexec_fn=default_sigint,
+    )
+    hz = subprocess.Popen(
+        [*cli, "topic", "hz", topic, "--duration", "8", "--window", str(window)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=live_graph["env"],
+    )
+    assert hz.stdout is not None
+    printed: list[tuple[int, float, int]] = []  # (wall time the line was read, ns; rate, Hz; window)
+    rate = None
+    for line in hz.stdout:
+        if line.startswith("average rate:"):
+            rate, read_ns = float(line.split(":")[1]), time.time_ns()
+        elif "window:" in line and rate is not None:
+            printed.append((read_ns, rate, int(line.split("window:")[1])))
+    assert hz.wait(timeout=60) == 0, hz.stderr.read() if hz.stderr else ""
+    os.kill(recorder.pid, signal.SIGINT)
+    _, err = recorder.communicate(timeout=60)
+    assert recorder.returncode == 0, err
+    with Reader(bag) as reader:
+        received = np.array([t for _, t, _ in reader.messages()], dtype=np.int64)
+    compared = 0
+    for read_ns, rate, n in printed:
+        # hz prints right after a drain, and the line reaches us within a pipe's latency (<= 50 ms here
+        # under load): its window ends at an arrival of the bag between read_ns - 50 ms and read_ns
+        ends = np.flatnonzero((received > read_ns - 50_000_000) & (received <= read_ns))
+        ends = ends[ends >= window]
+        if n < window or not ends.size:  # hz's window not full yet, or the bag began within it
+            continue
+        bag_rates = window / ((received[ends] - received[ends - window]) * 1e-9)
+        assert bag_rates.min() * 0.995 <= rate <= bag_rates.max() * 1.005, (rate, bag_rates.min(), bag_rates.max())
+        compared += 1
+    assert compared >= 3, (printed, received[0], received[-1])  # of the 8 lines, the 3rd on have full windows
 
 
 def test_bag_record_duration_records_that_many_seconds_of_data(live_graph, tmp_path: Path) -> None:

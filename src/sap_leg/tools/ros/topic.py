@@ -21,6 +21,10 @@ DISCOVERY_SETTLE_S = 0.5
 """...then until nothing new has appeared for this long (s)..."""
 DISCOVERY_MAX_S = 8.0
 """...and at most this long (s)."""
+HZ_DRAIN_PERIOD_S = 0.01
+"""How often ``topic hz`` takes what its subscription holds (s): ~10 messages of a 1 kHz topic."""
+HZ_DEPTH = 1000
+"""History depth of ``topic hz``'s reader (messages): 1 s of a 1 kHz topic, 100 drain periods."""
 
 
 def message_class(msgtype: str) -> Any:
@@ -213,7 +217,12 @@ def echo(
 
 
 def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 10.0) -> int:
-    """``topic hz TOPIC``: receive rate over the last ``window`` messages, printed every second."""
+    """``topic hz TOPIC``: receive rate over the last ``window`` messages, printed every second.
+
+    The times are the middleware's receive times (``received_timestamp``), taken as the recorder takes
+    them: every HZ_DRAIN_PERIOD_S, what the raw subscription holds, with no executor and no callback per
+    message. So the figure is the rate at which the topic arrived here, not the rate at which this
+    process got round to it (a callback's clock counted the command's own lateness under load)."""
     session = _Session()
     try:
         msgtype = session.wait_for_publisher(topic, timeout_s, "sapleg topic hz")
@@ -222,21 +231,23 @@ def hz(topic: str, *, window: int, duration_s: float | None, timeout_s: float = 
         if msgtype is None:
             print(f"sapleg topic hz: no publisher on {topic} within {timeout_s:g} s", file=sys.stderr)
             return 1
-        times: deque[float] = deque(maxlen=window + 1)
-        session.node.create_subscription(
-            message_class(msgtype),
-            topic,
-            lambda _raw: times.append(time.monotonic()),
-            matched_qos(session.node, topic, 1000),
-            raw=True,
+        session.executor.remove_node(session.node)  # the subscription is drained below, never spun
+        times: deque[int] = deque(maxlen=window + 1)
+        subscription = session.node.create_subscription(
+            message_class(msgtype), topic, lambda _raw: None, matched_qos(session.node, topic, HZ_DEPTH), raw=True
         )
+        handle, msg_class = subscription.handle, subscription.msg_type
         start = time.monotonic()
         next_print = start + 1.0
         while session.running():
-            session.spin_for(max(0.0, next_print - time.monotonic()))
+            while (taken := handle.take_message(msg_class, True)) is not None:
+                times.append(taken[1]["received_timestamp"])
+            if time.monotonic() < next_print:
+                time.sleep(min(HZ_DRAIN_PERIOD_S, max(0.0, next_print - time.monotonic())))
+                continue
             next_print += 1.0
             if len(times) >= 2:
-                periods = np.diff(np.array(times))
+                periods = np.diff(np.array(times, dtype=np.int64)) * 1e-9
                 print(f"average rate: {1.0 / periods.mean():.3f}")
                 print(
                     f"\tmin: {periods.min():.3f}s max: {periods.max():.3f}s std dev: {periods.std():.5f}s "
