@@ -138,7 +138,7 @@ def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: f
         ["-r", str(rate)],
         # the rate over the last 3 s of a 5 s listen: steady state, past the listener's join (1 in ~8 sessions
         # the first 4 s read 512-517 Hz at -r 0.5: ~0.1 s of messages late around the join, then caught up;
-        # the README's notes), as test_topic_hz_reports_about_1_khz reads the graph's rate
+        # the README's notes)
         [SAPLEG, "topic", "hz", "/sap/leg/joint_states", "--duration", "5", "--window", str(int(3000 * rate))],
     )
     assert player.returncode == 130, player.stderr
