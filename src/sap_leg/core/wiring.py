@@ -1,5 +1,8 @@
 """The graph's wiring, in one table: per topic its message type, rate, publisher, subscribers, QoS and
-the watchdog timeout of its subscribers (the paper's Fig. 6 as topics).
+the watchdog timeout of its subscribers (the paper's Fig. 6 as topics). Two graphs are made of the same
+rows (:class:`Graph`): the single leg on its bench (``/sap/leg``), and the quadruped (``/sap``), whose
+legs each have the single leg's topics in their own namespace (``/sap/lf``...), served by the robot's one
+plant and one gait coordinator, with the trunk's odometry beside them.
 
 The nodes build their publishers, subscriptions and watchdogs from it (sap_leg.nodes), the schedule
 reads its inputs' names from it (sap_leg.core.schedule), the tools and tests read the topic list from
@@ -13,9 +16,21 @@ waits for its inputs.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
+
+from sap_leg.core.config.robot import LEGS
 
 __all__ = [
     "CONTROL_PERIOD",
+    "GRAPHS",
+    "Graph",
+    "LEG_GRAPH",
+    "LEG_NAMESPACE",
+    "ROBOT_GRAPH",
+    "ROBOT_LEGS",
+    "ROBOT_NAMESPACE",
+    "ROBOT_TOPICS",
+    "graph",
     "ONCE",
     "TICK",
     "DIAGNOSTICS",
@@ -80,101 +95,277 @@ class Topic:
 
 
 _SENSOR = "sensor_timeout_s"
-TOPICS: tuple[Topic, ...] = (
-    Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", (), TICK, lockstep_only=True),
-    Topic(
-        "joint_states",
-        "sensor_msgs/msg/JointState",
-        "plant",
-        ("coordinator", "controller", "valve_loop"),
-        TICK,
-        watchdog=_SENSOR,
-    ),
-    Topic(
-        "foot_wrench", "geometry_msgs/msg/WrenchStamped", "plant", ("coordinator", "controller"), TICK, watchdog=_SENSOR
-    ),
-    Topic("actuator_state", "sap_leg_interfaces/msg/ActuatorState", "plant", ("valve_loop",), TICK, watchdog=_SENSOR),
-    Topic("contact", "sap_leg_interfaces/msg/Contact", "plant", (), TICK),
+
+
+def _leg_rows(leg: str, plant: str, coordinator: str) -> dict[str, tuple[Topic, ...]]:
+    """One leg's topics, by their producer's turn in a tick: ``sample`` (the plant's), ``plan`` (the
+    coordinator's), ``control`` (the controller's) and ``current`` (the valve loop's). ``leg``: its
+    namespace relative to the graph's ("" for the single leg, ``lf``...); ``plant``, ``coordinator``: the
+    nodes that serve it (the leg's own, or the robot's one plant and one gait coordinator)."""
+    at = f"{leg}/" if leg else ""
+    controller, valve = f"{at}controller", f"{at}valve_loop"
+    return {
+        "sample": (
+            Topic(
+                f"{at}joint_states",
+                "sensor_msgs/msg/JointState",
+                plant,
+                (coordinator, controller, valve),
+                TICK,
+                watchdog=_SENSOR,
+            ),
+            Topic(
+                f"{at}foot_wrench",
+                "geometry_msgs/msg/WrenchStamped",
+                plant,
+                (coordinator, controller),
+                TICK,
+                watchdog=_SENSOR,
+            ),
+            Topic(
+                f"{at}actuator_state", "sap_leg_interfaces/msg/ActuatorState", plant, (valve,), TICK, watchdog=_SENSOR
+            ),
+            Topic(f"{at}contact", "sap_leg_interfaces/msg/Contact", plant, (), TICK),
+        ),
+        "plan": (
+            Topic(
+                f"{at}reference",
+                "sap_leg_interfaces/msg/Reference",
+                coordinator,
+                (controller,),
+                CONTROL_PERIOD,
+                watchdog="reference_timeout_s",
+            ),
+            Topic(f"{at}ground_estimate", "sap_leg_interfaces/msg/GroundEstimate", coordinator, (), CONTROL_PERIOD),
+        ),
+        "control": (
+            Topic(
+                f"{at}torque_command",
+                "sap_leg_interfaces/msg/TorqueCommand",
+                controller,
+                (valve,),
+                CONTROL_PERIOD,
+                watchdog="torque_command_timeout_s",
+            ),
+            Topic(
+                f"{at}parameter_estimate", "sap_leg_interfaces/msg/ParameterEstimate", controller, (), CONTROL_PERIOD
+            ),
+        ),
+        "current": (
+            Topic(
+                f"{at}valve_currents",
+                "sap_leg_interfaces/msg/ValveCurrents",
+                valve,
+                (plant,),
+                TICK,
+                watchdog="current_timeout_s",
+            ),
+        ),
+    }
+
+
+_CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", (), TICK, lockstep_only=True)
+_PICTURE = (
     Topic("/tf", "tf2_msgs/msg/TFMessage", "plant", (), TICK, picture=True),
     Topic("/robot_description", "std_msgs/msg/String", "plant", (), ONCE, qos="latched", picture=True),
-    Topic(
-        "reference",
-        "sap_leg_interfaces/msg/Reference",
-        "coordinator",
-        ("controller",),
-        CONTROL_PERIOD,
-        watchdog="reference_timeout_s",
-    ),
-    Topic("ground_estimate", "sap_leg_interfaces/msg/GroundEstimate", "coordinator", (), CONTROL_PERIOD),
-    Topic(
-        "torque_command",
-        "sap_leg_interfaces/msg/TorqueCommand",
-        "controller",
-        ("valve_loop",),
-        CONTROL_PERIOD,
-        watchdog="torque_command_timeout_s",
-    ),
-    Topic("parameter_estimate", "sap_leg_interfaces/msg/ParameterEstimate", "controller", (), CONTROL_PERIOD),
-    Topic(
-        "valve_currents",
-        "sap_leg_interfaces/msg/ValveCurrents",
-        "valve_loop",
-        ("plant",),
-        TICK,
-        watchdog="current_timeout_s",
-    ),
 )
-"""The data topics of the graph, in the order a tick produces them."""
+_ODOMETRY = Topic("body/odometry", "nav_msgs/msg/Odometry", "plant", ("coordinator",), TICK, watchdog=_SENSOR)
+"""The robot's trunk (REP 103: x forward, z up), for the gait coordinator's body level."""
+
+_LEG = _leg_rows("", "plant", "coordinator")
+TOPICS: tuple[Topic, ...] = (_CLOCK, *_LEG["sample"], *_PICTURE, *_LEG["plan"], *_LEG["control"], *_LEG["current"])
+"""The data topics of the single leg's graph (namespace /sap/leg), in the order a tick produces them."""
+
+ROBOT_LEGS = LEGS
+"""The quadruped's legs (sap_leg.core.config.robot.LEGS), each a namespace of the robot's graph."""
+_ROBOT = [_leg_rows(leg, "plant", "coordinator") for leg in ROBOT_LEGS]
+ROBOT_TOPICS: tuple[Topic, ...] = (
+    _CLOCK,
+    *(row for leg in _ROBOT for row in leg["sample"]),
+    _ODOMETRY,
+    *_PICTURE,
+    *(row for turn in ("plan", "control", "current") for leg in _ROBOT for row in leg[turn]),
+)
+"""The data topics of the quadruped's graph (namespace /sap): each leg's as the single leg's, in its own
+namespace, served by the robot's one plant and one gait coordinator; the trunk's odometry."""
 
 DIAGNOSTICS = Topic(
     "/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", "every node", (), DIAGNOSTICS_PERIOD, qos="diagnostics"
 )
 """Each node's status (diagnostic_msgs), beside the data topics."""
 
-_BY_NAME = {t.name: t for t in (*TOPICS, DIAGNOSTICS)}
+
+@dataclass(frozen=True)
+class Graph:
+    """One graph of the table: the single leg's or the quadruped's.
+
+    Topic and node names are relative to :attr:`namespace` (absolute when they start with ``/``); a leg
+    node of the robot is named with its leg's namespace (``lf/controller``: node ``controller`` in
+    ``/sap/lf``), and sees its leg's topics by the single leg's names (:meth:`local`).
+    """
+
+    robot: str
+    namespace: str
+    legs: tuple[str, ...]
+    """The legs' namespaces relative to :attr:`namespace` (``("",)``: the single leg, in the graph's own)."""
+    nodes: tuple[str, ...]
+    topics: tuple[Topic, ...]
+
+    @cached_property
+    def _by_name(self) -> dict[str, Topic]:
+        return {t.name: t for t in (*self.topics, DIAGNOSTICS)}
+
+    def topic(self, name: str) -> Topic:
+        """The topic called ``name``.
+
+        Raises:
+            KeyError: no such topic in the table.
+        """
+        try:
+            return self._by_name[name]
+        except KeyError:
+            raise KeyError(
+                f"no topic '{name}' in the wiring table of the {self.robot} graph; expected one of {', '.join(self._by_name)}"
+            ) from None
+
+    def check_node(self, node: str) -> str:
+        """``node`` itself, if the graph has it.
+
+        Raises:
+            KeyError: no such node (the message lists the graph's nodes).
+        """
+        if node not in self.nodes:
+            raise KeyError(f"no node '{node}' in the {self.robot} graph; expected one of {', '.join(self.nodes)}")
+        return node
+
+    def inputs_of(self, node: str) -> tuple[str, ...]:
+        """The topics ``node`` subscribes to, in production order."""
+        return tuple(t.name for t in self.topics if node in t.subscribers)
+
+    def published_by(self, node: str) -> tuple[str, ...]:
+        """The data topics ``node`` publishes, in production order."""
+        return tuple(t.name for t in self.topics if t.publisher == node)
+
+    def signals_of(self, node: str) -> tuple[str, ...]:
+        """The signals ``node`` publishes in both modes: its data topics but /clock (lockstep only) and the
+        picture (what a trace, a replay and their comparisons read)."""
+        return tuple(t.name for t in self.topics if t.publisher == node and not (t.lockstep_only or t.picture))
+
+    def viewer_topics(self) -> tuple[str, ...]:
+        """The graph's topics outside its namespace (absolute names: /clock, /tf, /robot_description,
+        /diagnostics): a graph in another namespace has them inside it instead (scripts/start_node.sh)."""
+        return tuple(t.name for t in (*self.topics, DIAGNOSTICS) if t.name.startswith("/"))
+
+    def watched_of(self, node: str) -> dict[str, str]:
+        """``node``'s watched inputs: topic -> the SafetyParams field of its timeout."""
+        return {t.name: t.watchdog for t in self.topics if node in t.subscribers and t.watchdog is not None}
+
+    def reentry_gap_s(self, node: str, safety: object) -> float:
+        """The gap in ``node``'s runs (s) after which it re-enters from the measured state: the longest
+        watchdog timeout of its inputs (``safety``: a SafetyParams). Its runs stop for longer only when it
+        was stopped, or its inputs were (its safe state)."""
+        return max(float(getattr(safety, key)) for key in self.watched_of(node).values())
+
+    def full_name(self, name: str) -> str:
+        """The absolute name of a topic or node of the table."""
+        return name if name.startswith("/") else f"{self.namespace}/{name}"
+
+    def leg_of(self, node: str) -> str:
+        """The leg whose namespace ``node`` is in ("" for a node of the graph's own namespace)."""
+        head, _, rest = node.rpartition("/")
+        return head if rest and head in self.legs else ""
+
+    def kind(self, node: str) -> str:
+        """The block ``node`` runs: its name without the leg (``lf/controller`` -> ``controller``)."""
+        return node.rpartition("/")[2]
+
+    def node_namespace(self, node: str) -> str:
+        """The namespace ``node`` runs in (``/sap/lf`` for ``lf/controller``)."""
+        leg = self.leg_of(node)
+        return f"{self.namespace}/{leg}" if leg else self.namespace
+
+    def local(self, node: str, name: str) -> str:
+        """Topic ``name`` of the table as ``node`` names it, relative to its own namespace: a leg node
+        drops its leg's namespace (``lf/joint_states`` is its ``joint_states``)."""
+        leg = self.leg_of(node)
+        return name[len(leg) + 1 :] if leg and name.startswith(f"{leg}/") else name
+
+    def node_of(self, namespace: str, name: str) -> str:
+        """The table's name of the node ``name`` running in ``namespace`` (its leg prefixed when that is one
+        of the legs' namespaces).
+
+        Raises:
+            KeyError: the graph has no such node.
+        """
+        leg = namespace.rstrip("/").rpartition("/")[2] if namespace.rstrip("/") != self.namespace else ""
+        node = f"{leg}/{name}" if leg in self.legs and leg else name
+        return self.check_node(node)
+
+
+LEG_NAMESPACE = "/sap/leg"
+"""The single leg's namespace (scripts/launch_graph.sh)."""
+ROBOT_NAMESPACE = "/sap"
+"""The quadruped's namespace: its plant and gait coordinator; each leg's nodes in ``/sap/<leg>``."""
+LEG_GRAPH = Graph("leg", LEG_NAMESPACE, ("",), NODES, TOPICS)
+"""The single leg on its bench."""
+ROBOT_GRAPH = Graph(
+    "quadruped",
+    ROBOT_NAMESPACE,
+    ROBOT_LEGS,
+    ("plant", "coordinator", *(f"{leg}/{node}" for leg in ROBOT_LEGS for node in ("controller", "valve_loop"))),
+    ROBOT_TOPICS,
+)
+"""The quadruped: one plant, one gait coordinator, a controller and a valve loop a leg (10 nodes)."""
+GRAPHS = {g.robot: g for g in (LEG_GRAPH, ROBOT_GRAPH)}
+"""The graphs by ``--robot`` name."""
+
+
+def graph(robot: str) -> Graph:
+    """The graph of ``robot`` (``leg`` or ``quadruped``).
+
+    Raises:
+        ValueError: another name.
+    """
+    try:
+        return GRAPHS[robot]
+    except KeyError:
+        raise ValueError(f"unknown robot '{robot}'; expected one of {', '.join(GRAPHS)}") from None
 
 
 def topic(name: str) -> Topic:
-    """The topic called ``name``.
+    """The single leg's topic called ``name``.
 
     Raises:
         KeyError: no such topic in the table.
     """
-    try:
-        return _BY_NAME[name]
-    except KeyError:
-        raise KeyError(f"no topic '{name}' in the wiring table; expected one of {', '.join(_BY_NAME)}") from None
+    return LEG_GRAPH.topic(name)
 
 
 def inputs_of(node: str) -> tuple[str, ...]:
-    """The topics ``node`` subscribes to, in production order."""
-    return tuple(t.name for t in TOPICS if node in t.subscribers)
+    """The topics the single leg's ``node`` subscribes to, in production order."""
+    return LEG_GRAPH.inputs_of(node)
 
 
 def published_by(node: str) -> tuple[str, ...]:
-    """The data topics ``node`` publishes, in production order."""
-    return tuple(t.name for t in TOPICS if t.publisher == node)
+    """The data topics the single leg's ``node`` publishes, in production order."""
+    return LEG_GRAPH.published_by(node)
 
 
 def signals_of(node: str) -> tuple[str, ...]:
-    """The leg's signals ``node`` publishes in both modes: its data topics but /clock (lockstep only) and
-    the picture (what a trace, a replay and their comparisons read)."""
-    return tuple(t.name for t in TOPICS if t.publisher == node and not (t.lockstep_only or t.picture))
+    """:meth:`Graph.signals_of` of the single leg."""
+    return LEG_GRAPH.signals_of(node)
 
 
 def viewer_topics() -> tuple[str, ...]:
-    """The graph's topics outside its namespace (absolute names: /clock, /tf, /robot_description,
-    /diagnostics): a graph in another namespace has them inside it instead (scripts/start_node.sh)."""
-    return tuple(t.name for t in (*TOPICS, DIAGNOSTICS) if t.name.startswith("/"))
+    """:meth:`Graph.viewer_topics` of the single leg."""
+    return LEG_GRAPH.viewer_topics()
 
 
 def watched_of(node: str) -> dict[str, str]:
-    """``node``'s watched inputs: topic -> the SafetyParams field of its timeout."""
-    return {t.name: t.watchdog for t in TOPICS if node in t.subscribers and t.watchdog is not None}
+    """The single leg's ``node``'s watched inputs: topic -> the SafetyParams field of its timeout."""
+    return LEG_GRAPH.watched_of(node)
 
 
 def reentry_gap_s(node: str, safety: object) -> float:
-    """The gap in ``node``'s runs (s) after which it re-enters from the measured state: the longest
-    watchdog timeout of its inputs (``safety``: a SafetyParams). Its runs stop for longer only when it
-    was stopped, or its inputs were (its safe state)."""
-    return max(float(getattr(safety, key)) for key in watched_of(node).values())
+    """:meth:`Graph.reentry_gap_s` of the single leg."""
+    return LEG_GRAPH.reentry_gap_s(node, safety)

@@ -10,7 +10,20 @@ import pytest
 from sap_leg.core.config import load_scenario
 from sap_leg.core.schedule import BLOCKS, Schedule
 from sap_leg.core.signals import Phase
-from sap_leg.core.wiring import DIAGNOSTICS, NODES, TOPICS, inputs_of, published_by, topic, watched_of
+from sap_leg.core.wiring import (
+    DIAGNOSTICS,
+    LEG_GRAPH,
+    NODES,
+    ROBOT_GRAPH,
+    ROBOT_LEGS,
+    ROBOT_TOPICS,
+    TOPICS,
+    graph,
+    inputs_of,
+    published_by,
+    topic,
+    watched_of,
+)
 from sap_leg.resources import msg_dir
 
 
@@ -70,6 +83,102 @@ def test_the_schedule_takes_its_inputs_from_the_table(block: str) -> None:
 
 def test_an_unknown_topic_is_named() -> None:
     with pytest.raises(
-        KeyError, match="no topic 'joint_state' in the wiring table; expected one of /clock, joint_states"
+        KeyError,
+        match="no topic 'joint_state' in the wiring table of the leg graph; expected one of /clock, joint_states",
     ):
         topic("joint_state")
+
+
+# --- the quadruped: the same rows, one namespace a leg -------------------------------------------------
+
+
+def test_each_robot_leg_has_the_single_legs_topics_and_types_in_its_namespace() -> None:
+    single = {t.name: t.type_name for t in TOPICS if not t.name.startswith("/")}
+    for leg in ROBOT_LEGS:
+        own = {
+            ROBOT_GRAPH.local(f"{leg}/controller", t.name): t.type_name
+            for t in ROBOT_TOPICS
+            if t.name.startswith(f"{leg}/")
+        }
+        assert own == single, leg
+        assert ROBOT_GRAPH.full_name(f"{leg}/joint_states") == f"/sap/{leg}/joint_states"
+
+
+@pytest.mark.parametrize("leg", ROBOT_LEGS)
+@pytest.mark.parametrize("kind", ["controller", "valve_loop"])
+def test_a_robot_legs_nodes_see_the_single_legs_inputs_outputs_and_watchdogs(leg: str, kind: str) -> None:
+    node = f"{leg}/{kind}"
+    local = lambda names: tuple(ROBOT_GRAPH.local(node, name) for name in names)  # noqa: E731
+    assert local(ROBOT_GRAPH.inputs_of(node)) == inputs_of(kind)
+    assert local(ROBOT_GRAPH.published_by(node)) == published_by(kind)
+    assert {ROBOT_GRAPH.local(node, t): key for t, key in ROBOT_GRAPH.watched_of(node).items()} == watched_of(kind)
+    assert ROBOT_GRAPH.kind(node) == kind and ROBOT_GRAPH.node_namespace(node) == f"/sap/{leg}"
+
+
+def test_the_robots_plant_and_gait_coordinator_serve_every_leg() -> None:
+    legs = ROBOT_LEGS
+    assert ROBOT_GRAPH.inputs_of("coordinator") == (
+        *(f"{leg}/{name}" for leg in legs for name in ("joint_states", "foot_wrench")),
+        "body/odometry",
+    )
+    assert ROBOT_GRAPH.published_by("coordinator") == tuple(
+        f"{leg}/{name}" for leg in legs for name in ("reference", "ground_estimate")
+    )
+    assert ROBOT_GRAPH.inputs_of("plant") == tuple(f"{leg}/valve_currents" for leg in legs)
+    samples = ("joint_states", "foot_wrench", "actuator_state", "contact")
+    assert ROBOT_GRAPH.published_by("plant") == (
+        "/clock",
+        *(f"{leg}/{name}" for leg in legs for name in samples),
+        "body/odometry",
+        "/tf",
+        "/robot_description",
+    )
+    assert ROBOT_GRAPH.topic("body/odometry").type_name == "nav_msgs/msg/Odometry"
+    assert ROBOT_GRAPH.watched_of("coordinator")["body/odometry"] == "sensor_timeout_s"
+    assert len(ROBOT_GRAPH.nodes) == 10 and ROBOT_GRAPH.viewer_topics() == LEG_GRAPH.viewer_topics()
+
+
+@pytest.mark.parametrize("table", [LEG_GRAPH, ROBOT_GRAPH], ids=["leg", "quadruped"])
+def test_every_publisher_and_subscriber_is_a_node_and_inputs_come_before_outputs(table) -> None:
+    order = [t.name for t in table.topics]
+    for t in table.topics:
+        assert t.publisher in table.nodes, t.name
+        for node in t.subscribers:
+            assert node in table.nodes, (t.name, node)
+            if node != "plant":  # the plant closes the tick: its currents come last
+                for output in table.published_by(node):
+                    assert order.index(t.name) < order.index(output), (t.name, output)
+    assert len(set(order)) == len(order)
+
+
+def test_the_single_leg_is_the_one_leg_case_of_the_table() -> None:
+    assert graph("leg") is LEG_GRAPH and LEG_GRAPH.topics == TOPICS and LEG_GRAPH.nodes == NODES
+    assert LEG_GRAPH.full_name("joint_states") == "/sap/leg/joint_states" and LEG_GRAPH.full_name("/tf") == "/tf"
+    for node in NODES:
+        assert LEG_GRAPH.local(node, "joint_states") == "joint_states" and LEG_GRAPH.leg_of(node) == ""
+        assert LEG_GRAPH.node_of("/sap/leg", node) == node
+
+
+def test_a_node_is_found_by_its_namespace_and_name() -> None:
+    assert ROBOT_GRAPH.node_of("/sap/lf", "controller") == "lf/controller"
+    assert ROBOT_GRAPH.node_of("/sap", "coordinator") == "coordinator"
+    assert ROBOT_GRAPH.node_of("/sap/rh/", "valve_loop") == "rh/valve_loop"
+
+
+@pytest.mark.parametrize(
+    ("namespace", "name", "message"),
+    [
+        ("/sap/xf", "controller", "no node 'controller' in the quadruped graph; expected one of plant, coordinator"),
+        ("/sap/lf", "plant", "no node 'lf/plant' in the quadruped graph"),
+        ("/sap", "controller", "no node 'controller' in the quadruped graph"),
+    ],
+)
+def test_a_node_the_robot_does_not_have_is_named(namespace: str, name: str, message: str) -> None:
+    with pytest.raises(KeyError, match=message):
+        ROBOT_GRAPH.node_of(namespace, name)
+
+
+def test_an_unknown_robot_is_named() -> None:
+    with pytest.raises(ValueError, match="unknown robot 'biped'; expected one of leg, quadruped"):
+        graph("biped")
+
