@@ -13,6 +13,7 @@ import math
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from sap_leg.core.config.robot import LEGS, RobotParams
 from sap_leg.core.config import PlantParams
@@ -20,7 +21,7 @@ from sap_leg.core.plant_mujoco import MujocoLegs, belt_xml, contact_xml, leg_xml
 from sap_leg.core.robot_description import TRUNK_SIZE_M
 from sap_leg.core.signals import SensorSample
 
-__all__ = ["BodyState", "QuadrupedPlant", "quadruped_mjcf"]
+__all__ = ["BodyState", "QuadrupedPlant", "measured_pitch", "pitch_of_quaternion", "pitch_quaternion", "quadruped_mjcf"]
 
 TRUNK_Y, TRUNK_PITCH = 0, 1  # the trunk's dofs
 START_CLEARANCE_M = 0.001  # the pads start 1 mm above the belt: the robot is set down, not dropped
@@ -52,6 +53,27 @@ def quadruped_mjcf(plant: PlantParams, robot: RobotParams, timestep_s: float) ->
 """
 
 
+@njit(cache=True)
+def pitch_quaternion(pitch_rad: float) -> tuple[float, float]:
+    """The trunk's orientation as odometry gives it (REP 103: x forward, y left, z up): (y, w) of the
+    quaternion of a nose-up pitch, a turn of -pitch about y (x and z are 0)."""
+    return math.sin(-0.5 * pitch_rad), math.cos(-0.5 * pitch_rad)
+
+
+@njit(cache=True)
+def pitch_of_quaternion(y: float, w: float) -> float:
+    """The nose-up pitch (rad) of an orientation about y only: the inverse of :func:`pitch_quaternion`."""
+    return -2.0 * math.atan2(y, w)
+
+
+@njit(cache=True)
+def measured_pitch(pitch_rad: float) -> float:
+    """The pitch the body level reads (rad): the true one through the odometry's quaternion and back, the
+    same last bits in process and on the graph (/sap/body/odometry)."""
+    y, w = pitch_quaternion(pitch_rad)
+    return pitch_of_quaternion(y, w)
+
+
 class BodyState:
     """The trunk's height above the belt (m), pitch (rad, nose up > 0) and their rates at one tick."""
 
@@ -60,6 +82,10 @@ class BodyState:
     def __init__(self, height_m: float, pitch_rad: float, height_rate_m_s: float, pitch_rate_rad_s: float) -> None:
         self.height_m, self.pitch_rad = height_m, pitch_rad
         self.height_rate_m_s, self.pitch_rate_rad_s = height_rate_m_s, pitch_rate_rad_s
+
+    def measured(self) -> BodyState:
+        """The body as its odometry tells it (the pitch through its quaternion: :func:`measured_pitch`)."""
+        return BodyState(self.height_m, measured_pitch(self.pitch_rad), self.height_rate_m_s, self.pitch_rate_rad_s)
 
 
 class QuadrupedPlant(MujocoLegs):

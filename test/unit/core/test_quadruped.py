@@ -205,3 +205,16 @@ def test_sapleg_simulate_exits_2_with_one_line_naming_the_key(setting: str, tmp_
     lines = run.stderr.strip().splitlines()
     assert len(lines) == 1 and setting.split("=")[0].removeprefix("robot.") in lines[0]
     assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("pitch", [0.0, 0.05, -0.3, 1.2])
+def test_the_odometry_quaternion_turns_the_nose_up_by_the_pitch(pitch: float) -> None:
+    """REP 103 (x forward, z up): the forward axis rotated by the quaternion points up by sin(pitch) for a
+    nose-up pitch, and the body level reads the pitch back through it to 1 ulp-ish."""
+    from sap_leg.core.plant_quadruped import measured_pitch, pitch_of_quaternion, pitch_quaternion
+
+    y, w = pitch_quaternion(pitch)
+    assert y * y + w * w == pytest.approx(1.0, abs=1e-15)
+    # x' = R(q) x for x = (1, 0, 0) and q = (0, y, 0, w): (1 - 2 y^2, 0, -2 w y)
+    assert (1.0 - 2.0 * y * y, -2.0 * w * y) == pytest.approx((math.cos(pitch), math.sin(pitch)), abs=1e-15)
+    assert pitch_of_quaternion(y, w) == measured_pitch(pitch) == pytest.approx(pitch, abs=4e-16)
