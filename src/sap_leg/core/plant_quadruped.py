@@ -21,7 +21,16 @@ from sap_leg.core.plant_mujoco import MujocoLegs, belt_xml, contact_xml, leg_xml
 from sap_leg.core.robot_description import TRUNK_SIZE_M
 from sap_leg.core.signals import SensorSample
 
-__all__ = ["BodyState", "QuadrupedPlant", "measured_pitch", "pitch_of_quaternion", "pitch_quaternion", "quadruped_mjcf"]
+__all__ = [
+    "BodyState",
+    "QuadrupedPlant",
+    "body_of_odometry",
+    "measured_body",
+    "odometry_of_body",
+    "pitch_of_quaternion",
+    "pitch_quaternion",
+    "quadruped_mjcf",
+]
 
 TRUNK_Y, TRUNK_PITCH = 0, 1  # the trunk's dofs
 START_CLEARANCE_M = 0.001  # the pads start 1 mm above the belt: the robot is set down, not dropped
@@ -67,11 +76,34 @@ def pitch_of_quaternion(y: float, w: float) -> float:
 
 
 @njit(cache=True)
-def measured_pitch(pitch_rad: float) -> float:
-    """The pitch the body level reads (rad): the true one through the odometry's quaternion and back, the
-    same last bits in process and on the graph (/sap/body/odometry)."""
+def odometry_of_body(
+    height_m: float, pitch_rad: float, height_rate_m_s: float, pitch_rate_rad_s: float
+) -> tuple[float, float, float, float, float, float]:
+    """The trunk's state as nav_msgs/Odometry carries it (odom -> base_link, REP 103 and 105): position z,
+    the orientation's (y, w), and the twist in base_link: linear x and z (the world's vertical speed
+    turned into the trunk's frame) and angular y (a nose-up pitch rate is a negative turn about y)."""
     y, w = pitch_quaternion(pitch_rad)
-    return pitch_of_quaternion(y, w)
+    # R(q) for q = (0, y, 0, w): [[1 - 2y^2, 0, 2wy], [0, 1, 0], [-2wy, 0, 1 - 2y^2]]; v_base = R^T (0, 0, vz)
+    return height_m, y, w, -2.0 * w * y * height_rate_m_s, (1.0 - 2.0 * y * y) * height_rate_m_s, -pitch_rate_rad_s
+
+
+@njit(cache=True)
+def body_of_odometry(
+    z_m: float, y: float, w: float, vx_m_s: float, vz_m_s: float, wy_rad_s: float
+) -> tuple[float, float, float, float]:
+    """The inverse of :func:`odometry_of_body`: height (m), pitch (rad), height rate (m/s), pitch rate (rad/s)."""
+    return z_m, pitch_of_quaternion(y, w), -2.0 * w * y * vx_m_s + (1.0 - 2.0 * y * y) * vz_m_s, -wy_rad_s
+
+
+@njit(cache=True)
+def measured_body(
+    height_m: float, pitch_rad: float, height_rate_m_s: float, pitch_rate_rad_s: float
+) -> tuple[float, float, float, float]:
+    """The body the body level reads: the true state through the odometry and back (the pitch through its
+    quaternion, the vertical speed through the trunk's frame), the same last bits in process and on the
+    graph (/sap/body/odometry)."""
+    z, y, w, vx, vz, wy = odometry_of_body(height_m, pitch_rad, height_rate_m_s, pitch_rate_rad_s)
+    return body_of_odometry(z, y, w, vx, vz, wy)
 
 
 class BodyState:
@@ -84,8 +116,12 @@ class BodyState:
         self.height_rate_m_s, self.pitch_rate_rad_s = height_rate_m_s, pitch_rate_rad_s
 
     def measured(self) -> BodyState:
-        """The body as its odometry tells it (the pitch through its quaternion: :func:`measured_pitch`)."""
-        return BodyState(self.height_m, measured_pitch(self.pitch_rad), self.height_rate_m_s, self.pitch_rate_rad_s)
+        """The body as its odometry tells it (:func:`measured_body`)."""
+        return BodyState(*measured_body(self.height_m, self.pitch_rad, self.height_rate_m_s, self.pitch_rate_rad_s))
+
+    def odometry(self) -> tuple[float, float, float, float, float, float]:
+        """:func:`odometry_of_body` of this state."""
+        return odometry_of_body(self.height_m, self.pitch_rad, self.height_rate_m_s, self.pitch_rate_rad_s)
 
 
 class QuadrupedPlant(MujocoLegs):

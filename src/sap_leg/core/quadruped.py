@@ -12,8 +12,9 @@ height and pitch, shared among the legs on the belt,
 the least sum of F_i^2 / w_i that carries the body (w_i: a leg's stance weight, 1 in stance, ramped over
 ``load_ramp_s`` after touchdown and before lift-off, 0 in swing; x_i: its foot along the trunk). Each leg
 keeps its own stage I controller and valve loop, the bench's. The body level reads the trunk as its
-odometry gives it (/sap/body/odometry on the graph): the pitch through the orientation's quaternion
-(sap_leg.core.plant_quadruped.measured_pitch), in process as on the graph. :func:`simulate_quadruped` steps the robot
+odometry gives it (/sap/body/odometry on the graph): the pitch through the orientation's quaternion, the
+vertical speed through the trunk's frame (sap_leg.core.plant_quadruped.measured_body), in process as on
+the graph. :func:`simulate_quadruped` steps the robot
 on one schedule (sap_leg.core.schedule), as the reference run steps the bench.
 """
 
@@ -35,7 +36,7 @@ from sap_leg.core.impedance import ImpedanceController, controller_kernel
 from sap_leg.core.leg import fk_scalar
 from sap_leg.core.metrics import scenario_metrics
 from sap_leg.core.plant_mujoco import leg_measure
-from sap_leg.core.plant_quadruped import BodyState, QuadrupedPlant, measured_pitch
+from sap_leg.core.plant_quadruped import BodyState, QuadrupedPlant, measured_body
 from sap_leg.core.reference_run import write_trace_row
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Phase, Reference, SensorSample, TorqueCommand
@@ -403,7 +404,7 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
         )
     height, pitch = body_gains[0] + qpos[0], qpos[1]
     if k % period == 0:
-        read = measured_pitch(pitch)  # as the odometry tells it (sap_leg.core.plant_quadruped)
+        _, read, read_rate, read_pitch_rate = measured_body(height, pitch, qvel[0], qvel[1])  # as odometry tells it
         w = np.empty(n_legs)
         stance_weights_kernel(t, offsets, gait, w)
         x = np.empty(n_legs)
@@ -412,8 +413,8 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
                 hip_x[leg]
                 + fk_scalar(measured[leg, 0, 0], measured[leg, 0, 1], coord_c[leg, C_L1], coord_c[leg, C_L2])[0]
             ) * math.cos(read)
-        lift = body_gains[6] + body_gains[1] * (body_gains[0] - height) - body_gains[2] * qvel[0]
-        moment = -body_gains[3] * read - body_gains[4] * qvel[1] - body_gains[5] * level_state[0]
+        lift = body_gains[6] + body_gains[1] * (body_gains[0] - height) - body_gains[2] * read_rate
+        moment = -body_gains[3] * read - body_gains[4] * read_pitch_rate - body_gains[5] * level_state[0]
         new = np.empty(n_legs)
         allocate_kernel(w, x, lift, moment, new)
         level_state[0] += period * tick_s * read

@@ -224,8 +224,9 @@ class Graph:
         try:
             return self._by_name[name]
         except KeyError:
+            known = ", ".join(self._by_name)
             raise KeyError(
-                f"no topic '{name}' in the wiring table of the {self.robot} graph; expected one of {', '.join(self._by_name)}"
+                f"no topic '{name}' in the wiring table of the {self.robot} graph; expected one of {known}"
             ) from None
 
     def check_node(self, node: str) -> str:

@@ -208,13 +208,18 @@ def test_sapleg_simulate_exits_2_with_one_line_naming_the_key(setting: str, tmp_
 
 
 @pytest.mark.parametrize("pitch", [0.0, 0.05, -0.3, 1.2])
-def test_the_odometry_quaternion_turns_the_nose_up_by_the_pitch(pitch: float) -> None:
+def test_the_odometry_turns_the_nose_up_by_the_pitch_and_reads_back(pitch: float) -> None:
     """REP 103 (x forward, z up): the forward axis rotated by the quaternion points up by sin(pitch) for a
-    nose-up pitch, and the body level reads the pitch back through it to 1 ulp-ish."""
-    from sap_leg.core.plant_quadruped import measured_pitch, pitch_of_quaternion, pitch_quaternion
+    nose-up pitch; the twist is the world's vertical speed in the trunk's frame; the body level reads it
+    all back to the last bits or so."""
+    from sap_leg.core.plant_quadruped import body_of_odometry, measured_body, odometry_of_body
 
-    y, w = pitch_quaternion(pitch)
-    assert y * y + w * w == pytest.approx(1.0, abs=1e-15)
+    z, y, w, vx, vz, wy = odometry_of_body(0.55, pitch, 0.2, -0.7)
+    assert z == 0.55 and y * y + w * w == pytest.approx(1.0, abs=1e-15)
     # x' = R(q) x for x = (1, 0, 0) and q = (0, y, 0, w): (1 - 2 y^2, 0, -2 w y)
     assert (1.0 - 2.0 * y * y, -2.0 * w * y) == pytest.approx((math.cos(pitch), math.sin(pitch)), abs=1e-15)
-    assert pitch_of_quaternion(y, w) == measured_pitch(pitch) == pytest.approx(pitch, abs=4e-16)
+    # (0, 0, 0.2) m/s in the world, seen from a trunk pitched nose up: R^T v
+    assert (vx, vz) == pytest.approx((0.2 * math.sin(pitch), 0.2 * math.cos(pitch)), abs=1e-15) and wy == 0.7
+    back = body_of_odometry(z, y, w, vx, vz, wy)
+    assert back == measured_body(0.55, pitch, 0.2, -0.7)
+    assert back == pytest.approx((0.55, pitch, 0.2, -0.7), abs=1e-15)
