@@ -22,6 +22,7 @@ __all__ = [
     "check_joint_state",
     "check_reference",
     "check_torque_command",
+    "check_odometry",
     "check_wrench",
     "values_checks",
 ]
@@ -109,6 +110,23 @@ def check_reference(
     )
 
 
+QUATERNION_NORM_TOLERANCE = 1e-6
+"""How far from 1 the norm of an orientation quaternion may be (a unit quaternion, to rounding)."""
+
+
+def check_odometry(pose: Sequence[float], twist: Sequence[float]) -> str | None:
+    """Reason why the trunk's odometry (pose: position x y z, orientation x y z w; twist: linear, angular)
+    cannot be used, or None: every value finite and the orientation a unit quaternion. (No bound on the
+    trunk's place or speed: the body level acts on whatever state the trunk is in.)"""
+    problem = _vector("pose", pose, 7, math.inf, "") or _vector("twist", twist, 6, math.inf, "")
+    if problem:
+        return problem
+    norm = math.sqrt(sum(v * v for v in pose[3:7]))
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+        return f"orientation is not a unit quaternion: |q| = {norm:.9g}"
+    return None
+
+
 def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple[Any, ...]], str | None]]:
     """Per topic, the check of its decoded values with ``limits`` bound: values -> reason or None.
 
@@ -183,8 +201,13 @@ def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple[Any, ...]],
             return None
         return check_currents(x[2:4], limits)
 
+    def odometry(x: tuple[Any, ...]) -> str | None:
+        # values: stamp, position (3), orientation (4), pose covariance (36), linear (3), angular (3), twist covariance
+        return check_odometry(x[2:9], x[45:51])
+
     return {
         "joint_states": joint_states,
+        "odometry": odometry,
         "foot_wrench": foot_wrench,
         "actuator_state": actuator_state,
         "torque_command": torque_command,

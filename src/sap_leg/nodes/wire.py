@@ -31,6 +31,8 @@ __all__ = [
     "FixedLayout",
     "TfLayout",
     "encode_clock",
+    "encode_odometry",
+    "odometry_of",
     "encode_ground_estimate",
     "encode_parameter_estimate",
     "encode_reference",
@@ -48,6 +50,9 @@ JOINT_NAMES = ("hip", "knee")
 """The leg's joints, in the order of every joint vector (joint_states ``name``)."""
 PLATFORM_FRAME = "sap_leg_platform"
 """The frame of foot_wrench: the platform frame H at the hip (x forward, y up)."""
+ODOM_FRAME, BASE_FRAME = "odom", "base_link"
+"""The robot's odometry: the trunk (base_link) in the world at the belt (odom), REP 105
+(sap_leg.core.robot_description names them the same)."""
 
 _ENCAPSULATION = b"\x00\x01\x00\x00"  # CDR, little-endian, no options
 _STAMP = struct.Struct("<iI")
@@ -254,6 +259,19 @@ LAYOUTS: dict[str, FixedLayout] = {
             (*_HEADER, "theta_hat0", "theta_hat1", "theta_hat2", "theta_hat3", "impedance_error0", "impedance_error1"),
         ),
         FixedLayout("rosgraph_msgs/msg/Clock", [("time", None)], _HEADER),
+        FixedLayout(
+            "nav_msgs/msg/Odometry",
+            [("header", ODOM_FRAME), ("string", BASE_FRAME), ("f64", 7), ("f64", 36), ("f64", 6), ("f64", 36)],
+            (
+                *_HEADER,
+                *(f"pose.pose.position.{a}" for a in "xyz"),
+                *(f"pose.pose.orientation.{a}" for a in "xyzw"),
+                *(f"pose.covariance{i}" for i in range(36)),
+                *(f"twist.twist.linear.{a}" for a in "xyz"),
+                *(f"twist.twist.angular.{a}" for a in "xyz"),
+                *(f"twist.covariance{i}" for i in range(36)),
+            ),
+        ),
     )
 }
 """ROS type -> its fixed layout, for every message of the graph but /diagnostics, /tf (:class:`TfLayout`, one
@@ -271,6 +289,8 @@ REFERENCE = LAYOUTS["sap_leg_interfaces/msg/Reference"]
 GROUND_ESTIMATE = LAYOUTS["sap_leg_interfaces/msg/GroundEstimate"]
 PARAMETER_ESTIMATE = LAYOUTS["sap_leg_interfaces/msg/ParameterEstimate"]
 CLOCK = LAYOUTS["rosgraph_msgs/msg/Clock"]
+ODOMETRY = LAYOUTS["nav_msgs/msg/Odometry"]
+_NO_COVARIANCE = (0.0,) * 36
 
 
 def stamp_of(tick: int, tick_ns: int) -> tuple[int, int]:
@@ -365,6 +385,23 @@ def encode_valve_currents(tick: int, current_a: Sequence[float], saturated: Sequ
     return VALVE_CURRENTS.encode(
         *stamp_of(tick, tick_ns), float(current_a[0]), float(current_a[1]), bool(saturated[0]), bool(saturated[1])
     )
+
+
+def encode_odometry(tick: int, odometry: Sequence[float], tick_ns: int) -> bytes:
+    """body/odometry of one tick from (z, orientation y, w, linear x, z, angular y) (sap_leg.core.plant_quadruped
+    .odometry_of_body): x and y of the position, orientation x and z, linear y, angular x and z are 0 (the
+    trunk slides in height and turns in pitch); no covariance given (zeros: unknown, as nav_msgs reads it)."""
+    z, qy, qw, vx, vz, wy = odometry
+    sec, nsec = stamp_of(tick, tick_ns)
+    return ODOMETRY.encode(
+        sec, nsec, 0.0, 0.0, z, 0.0, qy, 0.0, qw, *_NO_COVARIANCE, vx, 0.0, vz, 0.0, wy, 0.0, *_NO_COVARIANCE
+    )
+
+
+def odometry_of(values: Sequence[Any]) -> tuple[float, float, float, float, float, float]:
+    """(z, orientation y, w, linear x, z, angular y) of decoded body/odometry values (:func:`encode_odometry`)."""
+    pose, twist = values[2:9], values[45:51]
+    return pose[2], pose[4], pose[6], twist[0], twist[2], twist[4]
 
 
 def encode_clock(tick: int, tick_ns: int) -> bytes:

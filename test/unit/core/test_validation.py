@@ -160,3 +160,35 @@ def test_the_nodes_fast_checks_agree_with_the_detailed_ones_on_every_topic() -> 
             assert fast[topic](x) == want, (topic, x)
             judged[want is None] += 1
         assert judged[True] > 100 and judged[False] > 100, (topic, judged)  # both outcomes were exercised
+
+
+def _odometry_values(pose: list[float], twist: list[float]) -> tuple:
+    """Decoded body/odometry values (sap_leg.nodes.wire's layout): stamp, pose, covariance, twist, covariance."""
+    return (0, 0, *pose, *([0.0] * 36), *twist, *([0.0] * 36))
+
+
+@pytest.mark.parametrize(
+    ("pose", "twist", "reason"),
+    [
+        ([0.0, 0.0, math.nan, 0.0, 0.0, 0.0, 1.0], [0.0] * 6, r"pose\[2\] = nan is not finite"),
+        ([0.0, 0.0, 0.5, 0.0, 0.1, 0.0, 1.0], [0.0] * 6, r"orientation is not a unit quaternion: \|q\| = 1.00498756"),
+        ([0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0, math.inf, 0.0], r"twist\[4\] = inf is not finite"),
+        ([0.0, 0.0, 0.5, 0.0, 0.0, 0.0, 0.0], [0.0] * 6, r"\|q\| = 0\b"),
+    ],
+    ids=["nan_height", "not_unit_quaternion", "inf_pitch_rate", "zero_quaternion"],
+)
+def test_odometry_rejections(pose: list[float], twist: list[float], reason: str) -> None:
+    from sap_leg.core.validation import check_odometry, values_checks
+
+    problem = check_odometry(pose, twist)
+    assert problem is not None and re.search(reason, problem), problem
+    assert values_checks(LIMITS)["odometry"](_odometry_values(pose, twist)) == problem
+
+
+def test_the_odometry_of_a_pitched_trunk_passes() -> None:
+    from sap_leg.core.plant_quadruped import odometry_of_body
+    from sap_leg.core.validation import values_checks
+
+    z, qy, qw, vx, vz, wy = odometry_of_body(0.52, 0.3, -0.4, 2.0)
+    values = _odometry_values([0.0, 0.0, z, 0.0, qy, 0.0, qw], [vx, 0.0, vz, 0.0, wy, 0.0])
+    assert values_checks(LIMITS)["odometry"](values) is None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 import struct
 
 import numpy as np
@@ -11,6 +12,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Reference, SensorSample
 from sap_leg.nodes import wire
+from sap_leg.core.wiring import ROBOT_TOPICS
 from sap_leg.nodes.topics import TOPICS
 
 TICK_NS = 1_000_000
@@ -23,17 +25,25 @@ def _message_class(type_name: str):
     return getattr(importlib.import_module(f"{package}.msg"), name)
 
 
-def _field(msg, name: str):
-    """A layout value's place in the message object: ``sec`` -> header.stamp.sec, ``position1`` ->
-    position[1], ``force.x`` -> wrench.force.x."""
+def _place(msg, name: str):
+    """A layout value's place in the message object: (object, attribute, index or None). ``sec`` ->
+    header.stamp.sec, ``position1`` -> position[1], ``force.x`` -> wrench.force.x, ``pose.pose.position.z``
+    and ``pose.covariance35`` as the path says."""
     if name in ("sec", "nanosec"):
-        stamp = msg.clock if hasattr(msg, "clock") else msg.header.stamp
-        return getattr(stamp, name)
-    if "." in name:
-        return getattr(getattr(msg.wrench, name.split(".")[0]), name.split(".")[1])
-    if name[-1].isdigit() and not hasattr(msg, name):
-        return getattr(msg, name[:-1])[int(name[-1])]
-    return getattr(msg, name)
+        return (msg.clock if hasattr(msg, "clock") else msg.header.stamp), name, None
+    *path, last = name.split(".")
+    obj = msg.wrench if path and path[0] in ("force", "torque") else msg
+    for part in path:
+        obj = getattr(obj, part)
+    match = re.fullmatch(r"([a-z_]*?)(\d+)", last)
+    if match and not hasattr(obj, last):
+        return obj, match[1], int(match[2])
+    return obj, last, None
+
+
+def _field(msg, name: str):
+    obj, attr, index = _place(msg, name)
+    return getattr(obj, attr) if index is None else getattr(obj, attr)[index]
 
 
 def _same(got, value) -> bool:
@@ -62,24 +72,19 @@ def _values(layout: wire.FixedLayout, rng: np.random.Generator) -> list:
 
 
 def _set(msg, name: str, value) -> None:
-    if name in ("sec", "nanosec"):
-        setattr(msg.clock if hasattr(msg, "clock") else msg.header.stamp, name, value)
-    elif "." in name:
-        setattr(getattr(msg.wrench, name.split(".")[0]), name.split(".")[1], value)
-    elif name[-1].isdigit() and not hasattr(msg, name):
-        seq = getattr(msg, name[:-1])
-        seq = list(seq) if len(seq) else []
-        index = int(name[-1])
-        seq.extend([0.0] * (index + 1 - len(seq)))
-        seq[index] = value
-        kind = type(getattr(msg, name[:-1]))
-        setattr(
-            msg,
-            name[:-1],
-            np.array(seq, dtype=bool if isinstance(value, bool) else float) if kind is np.ndarray else seq,
-        )
-    else:
-        setattr(msg, name, value)
+    obj, attr, index = _place(msg, name)
+    if index is None:
+        setattr(obj, attr, value)
+        return
+    current = getattr(obj, attr)
+    seq = list(current) if len(current) else []
+    seq.extend([0.0] * (index + 1 - len(seq)))
+    seq[index] = value
+    kind = type(current)
+    setattr(obj, attr, np.array(seq, dtype=bool if isinstance(value, bool) else float) if kind is np.ndarray else seq)
+
+
+_FRAMES = {"geometry_msgs/msg/WrenchStamped": wire.PLATFORM_FRAME, "nav_msgs/msg/Odometry": wire.ODOM_FRAME}
 
 
 @pytest.mark.parametrize("type_name", sorted(wire.LAYOUTS))
@@ -94,7 +99,9 @@ def test_encode_gives_what_rclpy_reads_back_field_by_field(type_name: str) -> No
         for name, value in zip(layout.names, values):
             assert _same(_field(msg, name), value), name
         if hasattr(msg, "header"):
-            assert msg.header.frame_id == (wire.PLATFORM_FRAME if type_name.endswith("WrenchStamped") else "")
+            assert msg.header.frame_id == _FRAMES.get(type_name, "")
+        if type_name.endswith("Odometry"):
+            assert msg.child_frame_id == wire.BASE_FRAME
         if type_name.endswith("JointState"):
             assert list(msg.name) == list(wire.JOINT_NAMES)
 
@@ -106,8 +113,10 @@ def test_decode_reads_what_rclpy_serializes_field_by_field(type_name: str) -> No
     cls = _message_class(type_name)
     for _ in range(20):
         msg = cls()
-        if type_name.endswith("WrenchStamped"):
-            msg.header.frame_id = wire.PLATFORM_FRAME
+        if hasattr(msg, "header"):
+            msg.header.frame_id = _FRAMES.get(type_name, "")
+        if type_name.endswith("Odometry"):
+            msg.child_frame_id = wire.BASE_FRAME
         if type_name.endswith("JointState"):
             msg.name = list(wire.JOINT_NAMES)
         values = _values(layout, rng)
@@ -123,8 +132,9 @@ def test_decode_reads_what_rclpy_serializes_field_by_field(type_name: str) -> No
 
 def test_every_topic_of_the_graph_has_a_layout() -> None:
     """The data path's topics; the picture's (/tf: TfLayout, /robot_description: one string at start) apart."""
-    assert {spec.type_name for spec in TOPICS if not spec.picture} <= set(wire.LAYOUTS)
-    assert {spec.name for spec in TOPICS if spec.picture} == {"/tf", "/robot_description"}
+    for table in (TOPICS, ROBOT_TOPICS):
+        assert {spec.type_name for spec in table if not spec.picture} <= set(wire.LAYOUTS)
+        assert {spec.name for spec in table if spec.picture} == {"/tf", "/robot_description"}
 
 
 def test_tf_layout_is_rclpys_tfmessage_every_field() -> None:
@@ -266,3 +276,16 @@ def test_the_built_tf2_msgs_has_the_upstream_type_hash() -> None:
     hashes = {h["type_name"]: h["hash_string"] for h in json.loads(description.read_text())["type_hashes"]}
     upstream = get_typestore(Stores.ROS2_JAZZY).hash_rihs01("tf2_msgs/msg/TFMessage")
     assert hashes["tf2_msgs/msg/TFMessage"] == upstream
+
+
+def test_odometry_carries_the_trunks_state_and_nothing_else() -> None:
+    """body/odometry from the core's odometry tuple: the trunk's height, pitch quaternion and twist where
+    nav_msgs puts them, every other pose and twist value 0, and back."""
+    odometry = (0.5123, -0.0321, 0.99948, 0.0042, -0.131, 0.27)
+    msg = deserialize_message(wire.encode_odometry(1234, odometry, TICK_NS), _message_class("nav_msgs/msg/Odometry"))
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 234_000_000)
+    p, q, v, w = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear, msg.twist.twist.angular
+    assert (p.x, p.y, p.z, q.x, q.y, q.z, q.w) == (0.0, 0.0, 0.5123, 0.0, -0.0321, 0.0, 0.99948)
+    assert (v.x, v.y, v.z, w.x, w.y, w.z) == (0.0042, 0.0, -0.131, 0.0, 0.27, 0.0)
+    assert not np.any(msg.pose.covariance) and not np.any(msg.twist.covariance)
+    assert wire.odometry_of(wire.ODOMETRY.decode(serialize_message(msg))) == odometry
