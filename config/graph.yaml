@@ -1,5 +1,6 @@
 # How the node graph runs (scripts/launch_graph.sh and scripts/start_node.sh override mode and duration).
 mode: lockstep              # -, lockstep: the plant owns /clock and waits for every input; realtime: wall-clock timers
+robot: leg                  # -, the graph the nodes are in (sap_leg.core.wiring): leg (/sap/leg) or quadruped (/sap; launch_graph.sh --robot)
 duration_s: 0.0             # s, graph time after which the plant stops (0: until stopped)
 connect_timeout_s: 30.0     # s, wall time the plant waits for every endpoint to match before exiting with an error naming the missing ones (discovery here takes 1-3 s; 10x for a loaded machine); launch_graph.sh allows the nodes 30 s more to start
 lockstep_timeout_s: 2.0     # s, wall time the plant waits for a tick's input before exiting with an error naming it

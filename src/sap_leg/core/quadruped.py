@@ -29,7 +29,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from sap_leg.core.config.robot import GAIT_OFFSETS, LEGS, RobotScenario
+from sap_leg.core.config import CoordinatorParams, PlantParams
+from sap_leg.core.config.robot import GAIT_OFFSETS, LEGS, RobotParams, RobotScenario
 from sap_leg.core.coordinator import C_L1, C_L2, S_FORCE_DY, S_FORCE_Y, Coordinator, coordinator_kernel
 from sap_leg.core.gait import cycloid_kernel, phase_kernel
 from sap_leg.core.impedance import ImpedanceController, controller_kernel
@@ -46,6 +47,8 @@ from sap_leg.core.valve_loop import ValveLoop, _valve_kernel, torque_from_pressu
 __all__ = [
     "BodyLevel",
     "allocate_kernel",
+    "gait_starts",
+    "weight_of",
     "stance_weights_kernel",
     "QuadrupedResult",
     "leg_starts",
@@ -62,15 +65,23 @@ BODY_SETTLE_S = 1.0  # s: the body's metrics start after the first second (the r
 
 def robot_weight_n(scenario: RobotScenario) -> float:
     """The whole robot's weight (N): trunk, and each leg's links and pad."""
-    p = scenario.leg.plant
+    return weight_of(scenario.leg.plant, scenario.robot)
+
+
+def weight_of(p: PlantParams, robot: RobotParams) -> float:
+    """:func:`robot_weight_n` from the leg's plant block and the robot's block (N)."""
     leg = sum(p.link_masses_kg) + p.pad_mass_kg
-    return (scenario.robot.trunk_mass_kg + len(LEGS) * leg) * p.gravity_m_s2
+    return (robot.trunk_mass_kg + len(LEGS) * leg) * p.gravity_m_s2
 
 
 def leg_starts(scenario: RobotScenario) -> list[tuple[float, float]]:
     """Each leg's (gait offset (s), foot x at the end of phase (a) (m)): where its gait puts its foot when
     it enters the cycle that far in, so it stands there in phase (a) and the gait goes on from it."""
-    r, c = scenario.robot, scenario.leg.coordinator
+    return gait_starts(scenario.robot, scenario.leg.coordinator)
+
+
+def gait_starts(r: RobotParams, c: CoordinatorParams) -> list[tuple[float, float]]:
+    """:func:`leg_starts` from the robot's block and the legs' coordinator block."""
     out = []
     for fraction in GAIT_OFFSETS[r.gait]:
         offset = fraction * r.cycle_s
@@ -137,12 +148,15 @@ def allocate_kernel(w: np.ndarray, x: np.ndarray, lift_n: float, moment_n_m: flo
 class BodyLevel:
     """``step(samples, body) -> [(Reference, GroundEstimate) a leg]`` once per control period."""
 
-    def __init__(self, scenario: RobotScenario, schedule: Schedule) -> None:
-        self.scenario = scenario
-        r, c = scenario.robot, scenario.leg.coordinator
-        self.weight_n = robot_weight_n(scenario)
+    def __init__(self, robot: RobotParams, coordinator: CoordinatorParams, weight_n: float, schedule: Schedule) -> None:
+        """The body level of a robot (``robot``) whose legs' coordinators run ``coordinator``, carrying
+        ``weight_n`` (N: :func:`weight_of`), on ``schedule``."""
+        self.robot = r = robot
+        c = coordinator
+        self.weight_n = weight_n
+        self.tick_s = schedule.tick_s
         self.coordinators = []
-        self.starts = leg_starts(scenario)
+        self.starts = gait_starts(r, c)
         for offset, x in self.starts:
             params = dataclasses.replace(c, initial_foot_position_m=(x, -r.trunk_height_m))
             self.coordinators.append(
@@ -162,6 +176,11 @@ class BodyLevel:
         self._h = schedule.control_period_s
         self.forces_n = np.zeros(len(LEGS))
 
+    @classmethod
+    def of(cls, scenario: RobotScenario, schedule: Schedule) -> BodyLevel:
+        """The body level of a robot scenario."""
+        return cls(scenario.robot, scenario.leg.coordinator, robot_weight_n(scenario), schedule)
+
     def stance_weights(self, t_s: float) -> np.ndarray:
         """Each leg's share weight at graph time ``t_s``: 1 standing, 0 in swing, ramped in contact."""
         w = np.zeros(len(LEGS))
@@ -170,7 +189,7 @@ class BodyLevel:
 
     def allocate(self, t_s: float, body: BodyState, feet_x_m: np.ndarray) -> np.ndarray:
         """The stance legs' vertical force references (N) at ``t_s`` for the trunk's state ``body``."""
-        r = self.scenario.robot
+        r = self.robot
         w = self.stance_weights(t_s)
         height, pitch = body.height_m, body.pitch_rad
         rate, pitch_rate = body.height_rate_m_s, body.pitch_rate_rad_s
@@ -188,7 +207,7 @@ class BodyLevel:
         return forces
 
     def step(self, samples: list[SensorSample], body: BodyState) -> list[tuple[Reference, GroundEstimate]]:
-        t = samples[0].tick * self.scenario.leg.schedule.tick_s
+        t = samples[0].tick * self.tick_s
         geom = self.coordinators[0].geom
         feet_x = np.array([fk_scalar(s.q_rad[0], s.q_rad[1], geom[0], geom[1])[0] for s in samples])
         forces = self.allocate(t, body, feet_x)
@@ -224,7 +243,7 @@ def _robot_blocks(
         raise ValueError(f"duration must be > 0 s, got {duration_s}")
     leg = scenario.leg
     schedule = Schedule.from_params(leg.schedule)
-    level = BodyLevel(scenario, schedule)
+    level = BodyLevel.of(scenario, schedule)
     feet = np.array([[x, -scenario.robot.trunk_height_m] for _, x in level.starts])
     plant = QuadrupedPlant(leg.plant, scenario.robot, schedule.tick_s, feet)
     controllers = [ImpedanceController(leg.controller, schedule.control_period_s, schedule.tick_s) for _ in LEGS]

@@ -291,6 +291,17 @@ class Graph:
         leg = self.leg_of(node)
         return name[len(leg) + 1 :] if leg and name.startswith(f"{leg}/") else name
 
+    def global_name(self, node: str, name: str) -> str:
+        """The table's name of topic ``name`` as ``node`` names it: the inverse of :meth:`local`."""
+        leg = self.leg_of(node)
+        return f"{leg}/{name}" if leg and not name.startswith("/") else name
+
+    def graph_namespace(self, node: str, node_namespace: str) -> str:
+        """The namespace the graph runs in, from the one ``node`` runs in (its leg's namespace dropped):
+        ``/sap`` for ``lf/controller`` in ``/sap/lf``; a single leg's graph in any namespace is that one."""
+        ns = node_namespace.rstrip("/") or "/"
+        return ns.rpartition("/")[0] or "/" if self.leg_of(node) else ns
+
     def node_of(self, namespace: str, name: str) -> str:
         """The table's name of the node ``name`` running in ``namespace`` (its leg prefixed when that is one
         of the legs' namespaces).

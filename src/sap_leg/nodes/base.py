@@ -29,7 +29,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from sap_leg.core.config import GraphParams, SafetyParams, ScheduleParams
+from sap_leg.core.config import ConfigError, GraphParams, SafetyParams, ScheduleParams
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.sources import SourceFilter
@@ -38,9 +38,8 @@ from sap_leg.core.validation import values_checks
 from sap_leg.nodes import wire
 from sap_leg.nodes.conversions import flat_values, message_problem
 from sap_leg.nodes.params import declare_blocks
-from sap_leg.core.wiring import inputs_of, published_by, watched_of
-from sap_leg.core.wiring import topic as table_topic
-from sap_leg.nodes.topics import TOPICS, latched_qos, message_class, qos_for
+from sap_leg.core.wiring import graph as wiring_graph
+from sap_leg.nodes.topics import latched_qos, message_class, qos_for
 from sap_leg.nodes.transport import TakeSubscriptions, raw_sender
 
 __all__ = ["IDLE_WAIT_S", "UNKNOWN_NODE", "LegNode", "raw_sender", "resting_sample"]
@@ -69,23 +68,40 @@ class LegNode(Node, abc.ABC):
         watched: realtime inputs -> name of their timeout in the safety block (the watchdog's inputs).
         cli_args: the node's own ROS arguments (``--ros-args --params-file F``) when several nodes share a
             process (sap_leg.nodes.composed); None: the process's.
+        prefixes: blocks whose parameters are named under a prefix (sap_leg.nodes.params.declare_blocks).
     """
 
     def __init__(
-        self, name: str, block_classes: list[type[Any]], period_ticks: int | None, cli_args: list[str] | None = None
+        self,
+        name: str,
+        block_classes: list[type[Any]],
+        period_ticks: int | None,
+        cli_args: list[str] | None = None,
+        prefixes: dict[type[Any], str] | None = None,
     ) -> None:
         """Node ``name`` of the wiring table (sap_leg.core.wiring): its inputs and watchdogs come from there."""
         super().__init__(name, cli_args=cli_args)
-        self.role = name
-        """The node's name in the wiring table (sap_leg.core.wiring), whatever it is remapped to."""
-        inputs = {topic: message_class(topic) for topic in inputs_of(name)}
-        watched = watched_of(name)
         self._created = time.monotonic()
         self.clock_s: Callable[[], float] = time.monotonic
         """Monotonic clock (s) of the watchdogs and statistics (a test may replace it)."""
-        blocks = declare_blocks(self, [*block_classes, ScheduleParams, GraphParams, SafetyParams], cli_args)
+        blocks = declare_blocks(
+            self, [*block_classes, ScheduleParams, GraphParams, SafetyParams], cli_args, dict(prefixes or {})
+        )
         self.blocks = blocks[:-3]
         schedule_params, self.graph, self.safety = blocks[-3], blocks[-2], blocks[-1]
+        self.table = wiring_graph(self.graph.robot)
+        """The graph of the wiring table this node is in (graph.robot: the single leg or the quadruped)."""
+        try:
+            self.role = self.table.node_of(self.get_namespace(), name)
+        except KeyError as exc:
+            raise ConfigError(
+                f"{name} in {self.get_namespace()} is not a node of the {self.graph.robot} graph: {exc.args[0]}"
+            ) from None
+        """The node's name in the wiring table (sap_leg.core.wiring): ``lf/controller`` for the robot's."""
+        self.graph_namespace = self.table.graph_namespace(self.role, self.get_namespace())
+        """The namespace of the graph's own nodes (the plant's): /sap/leg, or /sap for the robot's legs."""
+        inputs = {self.local(t): message_class(t, self.table) for t in self.table.inputs_of(self.role)}
+        watched = {self.local(t): key for t, key in self.table.watched_of(self.role).items()}
         self.schedule = Schedule.from_params(schedule_params)
         self.tick_ns = int(round(self.schedule.tick_s * 1e9))
         self.lockstep = self.graph.mode == "lockstep"
@@ -118,13 +134,17 @@ class LegNode(Node, abc.ABC):
         self.context.on_shutdown(self._on_shutdown)
         self._layouts = {topic: wire.LAYOUTS[_type_name(cls)] for topic, cls in inputs.items()}
         checks = values_checks(self.safety)
-        self._checks = {topic: checks[topic] for topic in inputs}
+        self._checks = {topic: checks[topic.rpartition("/")[2]] for topic in inputs}  # lf/joint_states: joint_states
         self._classes = dict(inputs)
         self.io = TakeSubscriptions(self, inputs, qos_for(self.graph.mode, self.graph.qos_depth, reader=True))
         self._resolved = {topic: self.resolve_topic_name(topic) for topic in inputs}
-        publisher = {spec.name: spec.publisher for spec in TOPICS}
         self.sources = SourceFilter(
-            {topic: _full_name(self.get_namespace(), publisher[topic]) for topic in inputs},
+            {
+                topic: _full_name(
+                    self.graph_namespace, self.table.topic(self.table.global_name(self.role, topic)).publisher
+                )
+                for topic in inputs
+            },
             self._writers,
             hold=self.lockstep,
             owner_silent_s=1.0 if self.lockstep else OWNER_SILENT_REALTIME_S,
@@ -145,13 +165,18 @@ class LegNode(Node, abc.ABC):
         Raises:
             ValueError: a topic the table does not give this node to publish.
         """
-        if topic not in published_by(self.get_name()):
+        name = self.table.global_name(self.role, topic)
+        if name not in self.table.published_by(self.role):
             raise ValueError(
-                f"{self.get_name()} does not publish '{topic}' (sap_leg.core.wiring); it publishes "
-                f"{published_by(self.get_name())}"
+                f"{self.role} does not publish '{topic}' (sap_leg.core.wiring); it publishes "
+                f"{tuple(self.local(t) for t in self.table.published_by(self.role))}"
             )
-        qos = latched_qos() if table_topic(topic).qos == "latched" else self.qos
-        return self.create_publisher(message_class(topic), topic, qos)
+        qos = latched_qos() if self.table.topic(name).qos == "latched" else self.qos
+        return self.create_publisher(message_class(name, self.table), topic, qos)
+
+    def local(self, name: str) -> str:
+        """Topic ``name`` of the wiring table as this node names it (relative to its namespace)."""
+        return self.table.local(self.role, name)
 
     def take_inputs(self) -> list[tuple[str, bytes, float, bytes]]:
         """Every pending message of the graph's own publishers (topic, bytes, arrival s, gid), in order."""

@@ -92,11 +92,13 @@ def changed_block(block: Any, changes: dict[str, Any], where: str) -> Any:
     return block_from_mapping(type(block), values, where)
 
 
-def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[dict[str, Any]]:
+def _override_values(
+    node: Node, classes: list[type[Any]], where: str, prefixes: dict[type[Any], str]
+) -> list[dict[str, Any]]:
     # rclpy keeps the --params-file / -p values in Node._parameter_overrides; read them before declaring
     # so that a bad value is reported by our validator (file, key, value, what is allowed)
     overrides = getattr(node, "_parameter_overrides", {})
-    known = {f.name for cls in classes for f in dataclasses.fields(cls)} | {"use_sim_time"}
+    known = {prefixes.get(cls, "") + f.name for cls in classes for f in dataclasses.fields(cls)} | {"use_sim_time"}
     unknown = sorted(set(overrides) - known)
     if unknown:
         raise ConfigError(
@@ -105,14 +107,15 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
         )
     out = []
     for cls in classes:
+        prefix = prefixes.get(cls, "")
         values: dict[str, Any] = {}
         for f in dataclasses.fields(cls):
-            if f.name not in overrides:
+            if prefix + f.name not in overrides:
                 continue
-            value = overrides[f.name].value
+            value = overrides[prefix + f.name].value
             if field_kinds(cls)[f.name] == "float" and isinstance(value, int) and not isinstance(value, bool):
                 raise ConfigError(
-                    f"{where}: key '{f.name}': value {value!r} is not allowed; expected "
+                    f"{where}: key '{prefix}{f.name}': value {value!r} is not allowed; expected "
                     f"{describe_allowed(f.metadata, 'a number')} "
                     "written with a dot (ROS reads it as an integer)"
                 )
@@ -121,9 +124,13 @@ def _override_values(node: Node, classes: list[type[Any]], where: str) -> list[d
     return out
 
 
-def declare_blocks(node: Node, classes: list[type[Any]], argv: list[str] | None = None) -> list[Any]:
+def declare_blocks(
+    node: Node, classes: list[type[Any]], argv: list[str] | None = None, prefixes: dict[type[Any], str] | None = None
+) -> list[Any]:
     """Declare every field of ``classes`` as a parameter and build the validated dataclasses
     (``argv``: the node's own arguments when it has them, for error messages; else the process's).
+    ``prefixes``: a block's parameters under a name of their own (``robot.``: ``robot.trunk_mass_kg``, a
+    nested ``robot:`` mapping in a params file), for a node that holds blocks whose keys would clash.
 
     The gains marked live (sap_leg.core.config.schema.spec) are writable: the node validates and applies
     a change itself (sap_leg.nodes.base.LegNode). Every other parameter is read-only (its descriptor says
@@ -133,10 +140,17 @@ def declare_blocks(node: Node, classes: list[type[Any]], argv: list[str] | None 
         ConfigError: a missing, unknown-typed or out-of-range value (one line: file, key, value, allowed).
     """
     where = params_source(argv)
-    mappings = _override_values(node, classes, where)
-    blocks = [block_from_mapping(cls, values, where) for cls, values in zip(classes, mappings)]
+    prefixes = prefixes or {}
+    mappings = _override_values(node, classes, where, prefixes)
+    blocks = [
+        block_from_mapping(cls, values, f"{where} ({prefixes[cls].rstrip('.')})" if cls in prefixes else where)
+        for cls, values in zip(classes, mappings)
+    ]
     for cls in classes:
+        prefix = prefixes.get(cls, "")
         for f in dataclasses.fields(cls):
             kind = field_kinds(cls)[f.name]
-            node.declare_parameter(f.name, _param_types(kind)[0], _descriptor(f, kind, cls.__name__))
+            descriptor = _descriptor(f, kind, cls.__name__)
+            descriptor.name = prefix + f.name
+            node.declare_parameter(prefix + f.name, _param_types(kind)[0], descriptor)
     return blocks

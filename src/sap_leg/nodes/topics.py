@@ -6,14 +6,14 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from sap_leg.core.wiring import TOPICS, topic
+from sap_leg.core.wiring import LEG_GRAPH, TOPICS, Graph
 
 __all__ = ["TOPICS", "latched_qos", "message_class", "qos_for"]
 
 
-def message_class(name: str) -> Any:
-    """The rclpy message class of topic ``name`` (its type in the wiring table, imported)."""
-    package, _, type_ = topic(name).type_name.split("/")
+def message_class(name: str, table: Graph = LEG_GRAPH) -> Any:
+    """The rclpy message class of topic ``name`` of ``table`` (its type in the wiring table, imported)."""
+    package, _, type_ = table.topic(name).type_name.split("/")
     return getattr(importlib.import_module(f"{package}.msg"), type_)
 
 

@@ -66,7 +66,7 @@ def test_the_gaits_stand_on_what_they_should(gait: str, least: int, most: int) -
     scenario = load_robot_scenario(
         "quadruped_trot", settings=[f"robot.gait={gait}"] + (["robot.cycle_s=3.2"] if gait == "walk" else [])
     )
-    level = BodyLevel(scenario, Schedule.from_params(scenario.leg.schedule))
+    level = BodyLevel.of(scenario, Schedule.from_params(scenario.leg.schedule))
     r = scenario.robot
     times = np.arange(r.initial_phase_s, r.initial_phase_s + 2 * r.cycle_s, 0.003)
     phases = np.array(
@@ -89,7 +89,7 @@ def test_the_gaits_stand_on_what_they_should(gait: str, least: int, most: int) -
 def test_the_allocation_carries_the_body_at_the_least_weighted_norm() -> None:
     """F = W A^T (A W A^T)^-1 b: sum F = the lift, sum x F = the moment, and F minimises sum F^2 / w."""
     scenario = load_robot_scenario("quadruped_trot")
-    level = BodyLevel(scenario, Schedule.from_params(scenario.leg.schedule))
+    level = BodyLevel.of(scenario, Schedule.from_params(scenario.leg.schedule))
     r = scenario.robot
 
     class Body:

@@ -355,6 +355,11 @@ class GraphParams(_Block):
         doc="lockstep (plant owns the clock) or realtime (wall-clock timers)",
         choices=("lockstep", "realtime"),
     )
+    robot: str = _spec(
+        unit="-",
+        doc="which graph of the wiring table the node is in: the single leg on its bench, or the quadruped",
+        choices=("leg", "quadruped"),
+    )
     duration_s: float = _spec(
         unit="s", doc="graph time after which the plant stops; 0 runs until stopped", low=0.0, high=86400.0
     )
