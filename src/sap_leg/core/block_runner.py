@@ -67,6 +67,8 @@ class BlockRunner:
         realtime: realtime mode (substitution of late inputs, watchdog); lockstep otherwise.
         watchdog: realtime: timeouts of the watched inputs.
         optional: inputs the block can run without (realtime, before the first one arrives).
+        inputs: the block's subscriptions in production order (None: the single leg's node of the block's
+            name); the first is the sample that marks each tick.
     """
 
     schedule: Schedule
@@ -74,6 +76,7 @@ class BlockRunner:
     realtime: bool
     watchdog: Watchdog = field(default_factory=lambda: Watchdog({}))
     optional: tuple[str, ...] = ()
+    inputs: tuple[str, ...] | None = None
     pending: int | None = None
     inbox: TickInbox = field(default_factory=TickInbox)
     latest: dict[str, tuple[int, Any]] = field(default_factory=dict)
@@ -92,13 +95,15 @@ class BlockRunner:
         # (sap_leg.tools.ros.replay) starts a node at the first tick its recording answered
         self._every_tick = self.block == "valve_loop"
         self._step = 1 if self._every_tick else self.schedule.control_period_ticks
-        self._inputs = self.schedule.inputs_of(self.block)
+        self._inputs = self.schedule.inputs_of(self.block, self.inputs)
+        self.sample_topic = SAMPLE_TOPIC if self.inputs is None else self.inputs[0]
+        """The input that marks each tick (joint_states; the robot's gait coordinator: its first leg's)."""
 
     # --- input ---------------------------------------------------------------------------------
     def wants(self, topic: str, tick: int) -> bool:
         """Can a run at or after the pending tick consume ``topic`` of ``tick``? (Notes a sample's tick;
         the first sample seen sets the first tick to run.)"""
-        if topic == SAMPLE_TOPIC and (self.newest_sample_tick is None or tick > self.newest_sample_tick):
+        if topic == self.sample_topic and (self.newest_sample_tick is None or tick > self.newest_sample_tick):
             self.newest_sample_tick = tick
             if self.pending is None:
                 self.pending = self.schedule.next_run_tick(self.block, tick)
@@ -138,7 +143,7 @@ class BlockRunner:
             if not missing:
                 values = self.inbox.take(needed)
             elif self.realtime and self.newest_sample_tick is not None and self.newest_sample_tick > self.pending:
-                if (SAMPLE_TOPIC, self.pending) in missing:  # this tick's sample never came: nothing to answer
+                if (self.sample_topic, self.pending) in missing:  # this tick's sample never came: nothing to answer
                     self.skipped += 1
                     self._advance()
                     continue
@@ -183,14 +188,15 @@ class BlockRunner:
     # --- waiting -------------------------------------------------------------------------------
     def wait_topics(self) -> tuple[str, ...]:
         """The topics whose next message can make the pending tick due (see the module's docstring)."""
+        sample = self.sample_topic
         if self.pending is None:
-            return (SAMPLE_TOPIC,)
+            return (sample,)
         missing = self.inbox.missing(self._inputs(self.pending))
         if not missing:
-            return (SAMPLE_TOPIC,)
+            return (sample,)
         last = missing[-1][0]
-        if self.realtime and last != SAMPLE_TOPIC and (SAMPLE_TOPIC, self.pending) not in missing:
-            return (last, SAMPLE_TOPIC)  # the sample is in, a later input is awaited: a newer sample ends the wait
+        if self.realtime and last != sample and (sample, self.pending) not in missing:
+            return (last, sample)  # the sample is in, a later input is awaited: a newer sample ends the wait
         return (last,)
 
     def check(self, now_s: float, *, arm: bool = False) -> dict[str, float]:

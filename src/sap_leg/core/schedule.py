@@ -87,13 +87,14 @@ class Schedule:
         """What ``block`` (one of :data:`BLOCKS`) consumes at ``tick``, in the order the graph produces it."""
         return self.inputs_of(block)(tick)
 
-    def inputs_of(self, block: str) -> Callable[[int], list[tuple[str, int]]]:
+    def inputs_of(self, block: str, names: tuple[str, ...] | None = None) -> Callable[[int], list[tuple[str, int]]]:
         """tick -> what ``block`` consumes at it (:meth:`inputs` without choosing the block each call): the
-        block's subscriptions in the wiring table (sap_leg.core.wiring), each of its own tick, the torque
-        command of :meth:`torque_command_source`'s."""
+        block's subscriptions in the wiring table (sap_leg.core.wiring; ``names``: a node's of another graph
+        of it, the robot's gait coordinator's), each of its own tick, the torque command of
+        :meth:`torque_command_source`'s."""
         if block not in BLOCKS:
             raise ValueError(f"unknown block '{block}'; expected one of {', '.join(BLOCKS)}")
-        names = inputs_of(block)
+        names = inputs_of(block) if names is None else names
         own = tuple(name for name in names if name != "torque_command")
         if len(own) == len(names):
             return lambda tick: [(name, tick) for name in own]

@@ -129,8 +129,8 @@ def declare_blocks(
 ) -> list[Any]:
     """Declare every field of ``classes`` as a parameter and build the validated dataclasses
     (``argv``: the node's own arguments when it has them, for error messages; else the process's).
-    ``prefixes``: a block's parameters under a name of their own (``robot.``: ``robot.trunk_mass_kg``, a
-    nested ``robot:`` mapping in a params file), for a node that holds blocks whose keys would clash.
+    ``prefixes``: a block's parameters under a name of their own (``body.``: ``body.trunk_mass_kg``, a
+    nested ``body:`` mapping in a params file), for a node that holds blocks whose keys would clash.
 
     The gains marked live (sap_leg.core.config.schema.spec) are writable: the node validates and applies
     a change itself (sap_leg.nodes.base.LegNode). Every other parameter is read-only (its descriptor says

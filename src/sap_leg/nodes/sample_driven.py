@@ -50,6 +50,7 @@ class SampleDrivenNode(LegNode):
             realtime=not self.lockstep,
             watchdog=Watchdog(self.watchdog_timeouts),
             optional=self.optional,
+            inputs=tuple(self.local(t) for t in self.table.inputs_of(self.role)),
         )
         self.arrival: dict[int, float] = {}
         """tick -> arrival (monotonic s) of the joint_states of pending ticks (latency statistics)."""
@@ -150,7 +151,7 @@ class SampleDrivenNode(LegNode):
         tick = self.tick_of(values)
         if not stamp_readable and (not self._stamp_ok(topic, tick, arrival_s) or not self.runner.wants(topic, tick)):
             return
-        if topic == "joint_states":
+        if topic == self.runner.sample_topic:
             self.arrival[tick] = arrival_s
         self.runner.put(topic, tick, values, arrival_s)
 
@@ -159,7 +160,7 @@ class SampleDrivenNode(LegNode):
         if self.lockstep:
             problem = self.runner.lockstep_stamp_problem(topic, tick)
         else:
-            if topic == "joint_states":
+            if topic == self.runner.sample_topic:
                 self.sample_clock.note(tick, arrival_s)  # every sample of the plant (sap_leg.core.stamps)
             problem = self.sample_clock.problem(tick, arrival_s, self.watchdog_timeouts.get(topic))
         if problem is None:

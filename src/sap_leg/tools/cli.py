@@ -181,7 +181,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_params(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario
-    from sap_leg.tools.ros.params_files import write_params_files
+    from sap_leg.core.config.robot import is_robot_scenario, load_robot_scenario
+    from sap_leg.tools.ros.params_files import write_params_files, write_robot_params_files
 
     overrides: dict[str, object] = {}
     if args.mode is not None:
@@ -191,9 +192,18 @@ def _cmd_params(args: argparse.Namespace) -> int:
     if args.expected_recorders is not None:
         overrides["expected_recorders"] = args.expected_recorders
     try:
-        scenario = load_scenario(args.scenario)
-        files = [Path(f) for f in args.params_file]
-        paths = write_params_files(scenario, Path(args.out_dir), overrides, files, args.namespace)
+        if is_robot_scenario(args.scenario):
+            if args.params_file:
+                raise ConfigError(
+                    "--params-file is taken for the single leg's graph only, not yet for a robot scenario"
+                )
+            if args.namespace not in (None, "/sap"):
+                raise ConfigError(f"the quadruped's graph runs in /sap (its legs in /sap/lf ...), not {args.namespace}")
+            paths = write_robot_params_files(load_robot_scenario(args.scenario), Path(args.out_dir), overrides)
+        else:
+            scenario = load_scenario(args.scenario)
+            files = [Path(f) for f in args.params_file]
+            paths = write_params_files(scenario, Path(args.out_dir), overrides, files, args.namespace or "/sap/leg")
     except ConfigError as exc:
         print(f"sapleg params: error: {exc}", file=sys.stderr)
         return 2
@@ -689,7 +699,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_set(sim)
     sim.set_defaults(func=_cmd_simulate)
     par = sub.add_parser("params", help="write the nodes' ROS 2 params files for a scenario")
-    par.add_argument("--scenario", required=True, help="a name in config/scenarios/ or a path to a scenario YAML")
+    par.add_argument(
+        "--scenario", required=True, help="a name in config/scenarios/ or config/robot/, or a path to a scenario YAML"
+    )
     par.add_argument("--out-dir", required=True, help="directory for <node>.yaml")
     par.add_argument("--mode", choices=("lockstep", "realtime"))
     par.add_argument("--duration", type=float, help="graph time after which the plant stops (s); 0: until stopped")
@@ -702,7 +714,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="ROS 2 params file (sapleg param dump's YAML) whose values replace the scenario's (repeatable; the "
         "run's --mode, --duration and --expected-recorders still win)",
     )
-    par.add_argument("--namespace", default="/sap/leg", help="the graph's namespace: which sections of the files apply")
+    par.add_argument(
+        "--namespace", help="the graph's namespace: which sections of the files apply (default /sap/leg; a robot: /sap)"
+    )
     par.set_defaults(func=_cmd_params)
     bag = sub.add_parser("bag", help="rosbag2 recordings").add_subparsers(
         dest="bag_command", required=True, parser_class=_Parser

@@ -129,3 +129,50 @@ def write_params_files(
         path.write_text(header + yaml.safe_dump(body, sort_keys=False, default_flow_style=None), encoding="utf-8")
         paths[node] = path
     return paths
+
+
+ROBOT_NODES = {
+    "plant": ("plant", {"body": "robot", "coordinator": "coordinator"}),
+    "coordinator": ("coordinator", {"body": "robot", "plant": "plant"}),
+    "controller": ("controller", {}),
+    "valve_loop": ("valve_loop", {}),
+}
+"""The quadruped's params files: node -> (its own leg block, the blocks it holds under a prefix). The plant
+places the feet where the gait starts them (the coordinator block); the gait coordinator carries the
+robot's weight (the plant block's masses). One controller and one valve loop file serve the four legs
+(``/**``: the same leg in each namespace)."""
+
+
+def robot_node_parameters(robot: Any, node: str, graph_overrides: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The parameters of the quadruped's ``node`` (a kind: ``plant``, ``coordinator``, ``controller``,
+    ``valve_loop``) for the robot scenario ``robot`` (sap_leg.core.config.robot.RobotScenario); the
+    prefixed blocks as nested mappings (``body: {trunk_mass_kg: ...}``, rclpy's ``body.trunk_mass_kg``: the
+    robot block, the trunk's and the body level's values).
+
+    Raises:
+        ConfigError: unknown node, or a bad graph override (one line).
+    """
+    if node not in ROBOT_NODES:
+        raise ConfigError(f"unknown node '{node}'; expected one of {', '.join(ROBOT_NODES)}")
+    overrides = {"robot": "quadruped", **(graph_overrides or {})}
+    params = node_parameters(robot.leg, node, overrides)
+    _, prefixed = ROBOT_NODES[node]
+    for prefix, block in prefixed.items():
+        source = robot.robot if block == "robot" else robot.leg.block(block)
+        params[prefix] = {k: _plain(v) for k, v in dataclasses.asdict(source).items()}
+    return params
+
+
+def write_robot_params_files(
+    robot: Any, out_dir: Path, graph_overrides: dict[str, Any] | None = None
+) -> dict[str, Path]:
+    """Write ``<node>.yaml`` for each kind of the quadruped's nodes into ``out_dir``; node -> path."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {}
+    for node in ROBOT_NODES:
+        path = out_dir / f"{node}.yaml"
+        body = {"/**": {"ros__parameters": robot_node_parameters(robot, node, graph_overrides)}}
+        header = f"# {node} parameters of robot scenario '{robot.name}' ({robot.source}); written by sapleg params\n"
+        path.write_text(header + yaml.safe_dump(body, sort_keys=False, default_flow_style=None), encoding="utf-8")
+        paths[node] = path
+    return paths
