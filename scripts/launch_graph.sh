@@ -3,7 +3,9 @@
 #   scripts/launch_graph.sh --scenario NAME [--mode lockstep|realtime] --duration S [--record DIR]
 #                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
 #                           [--wait-for-recorders N] [--composed] [--network] [--respawn [DELAY_S]]
-#                           [--params-file FILE]...
+#                           [--params-file FILE]... [--robot leg|quadruped]
+# --robot quadruped (a scenario of config/robot/): the robot's plant and gait coordinator in /sap, a
+# controller and a valve_loop in each leg's namespace /sap/lf, /sap/rf, /sap/lh, /sap/rh (10 processes).
 # --mode: lockstep (the default) or realtime. Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
 # prints a summary. A node that dies is reported at once (exit status or signal); the rest are stopped
@@ -24,16 +26,17 @@
 # recorders of this command line still win.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
-scenario="" mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=()
+scenario="" robot=leg namespace_given=0 mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
     --mode) mode=${2:-}; shift 2 || usage;;
     --duration) duration=${2:-}; shift 2 || usage;;
     --record) record=${2:-}; shift 2 || usage;;
-    --namespace) namespace=${2:-}; shift 2 || usage;;
+    --namespace) namespace=${2:-}; namespace_given=1; shift 2 || usage;;
+    --robot) robot=${2:-}; shift 2 || usage;;
     --run-dir) run_dir=${2:-}; shift 2 || usage;;
     --rt-priority) rt_priority=${2:-}; shift 2 || usage;;
     --wait-for-recorders) external_recorders=${2:-}; shift 2 || usage;;
@@ -60,6 +63,12 @@ if ! [[ "$duration" =~ ^[0-9]+([.][0-9]+)?$ ]] || [ "$(awk -v d="$duration" 'BEG
   echo "launch_graph.sh: --duration must be a number of seconds > 0, got '$duration'" >&2; exit 2
 fi
 case "$namespace" in /*) ;; *) echo "launch_graph.sh: --namespace must start with /, got '$namespace'" >&2; exit 2;; esac
+case "$robot" in leg|quadruped) ;; *) echo "launch_graph.sh: --robot must be leg or quadruped, got '$robot'" >&2; exit 2;; esac
+if [ "$robot" = quadruped ]; then
+  [ "$namespace_given" = 0 ] || [ "$namespace" = /sap ] || { echo "launch_graph.sh: the quadruped runs in /sap (its legs in /sap/lf ...), not --namespace $namespace" >&2; exit 2; }
+  [ "$composed" = 0 ] || { echo "launch_graph.sh: --composed is not there yet for --robot quadruped (10 processes only)" >&2; exit 2; }
+  namespace=/sap
+fi
 if ! [[ "$external_recorders" =~ ^[0-9]$ ]]; then
   echo "launch_graph.sh: --wait-for-recorders must be an integer in 0..9, got '$external_recorders'" >&2; exit 2
 fi
@@ -76,7 +85,7 @@ py="$root/.venv/bin/python"
 [ -n "$run_dir" ] || run_dir="$root/out/graph/$(date +%Y%m%d-%H%M%S)-$scenario-$mode-$$"
 mkdir -p "$run_dir/logs"
 recorders=$external_recorders; [ -n "$record" ] && recorders=$((recorders + 1))
-"$root/.venv/bin/sapleg" params --scenario "$scenario" --out-dir "$run_dir/params" --mode "$mode" \
+"$root/.venv/bin/sapleg" params --scenario "$scenario" --robot "$robot" --out-dir "$run_dir/params" --mode "$mode" \
   --duration "$duration" --expected-recorders "$recorders" --namespace "$namespace" "${params_files[@]}" > /dev/null || exit 2
 
 declare -A pid_of name_of restarts
@@ -88,8 +97,11 @@ start() {  # name, log name, command...
   [[ " ${order[*]} " == *" $name "* ]] || order+=("$name")
   echo "started $name pid $!"
 }
+node_namespace() {  # node (lf/controller: controller in /sap/lf)
+  case "$1" in */*) echo "$namespace/${1%%/*}";; *) echo "$namespace";; esac
+}
 start_node() {  # node, log name
-  start "$1" "$2" "$root/scripts/start_node.sh" "$1" --namespace "$namespace" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
+  start "$1" "$2" "$root/scripts/start_node.sh" "${1##*/}" --namespace "$(node_namespace "$1")" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
 }
 alive() { kill -0 "$1" 2> /dev/null; }
 stop_group() {  # pids: SIGINT to all at once, then SIGTERM, then SIGKILL to those left, bounded waits (5, 3, 3 s)
@@ -110,8 +122,8 @@ stop_group() {  # pids: SIGINT to all at once, then SIGTERM, then SIGKILL to tho
 }
 stop_nodes() {  # the nodes together
   local name pids=()
-  for name in graph plant valve_loop controller coordinator; do
-    [ -n "${pid_of[$name]:-}" ] && pids+=("${pid_of[$name]}")
+  for name in "${!pid_of[@]}"; do
+    [ "$name" != recorder ] && pids+=("${pid_of[$name]}")
   done
   [ ${#pids[@]} -gt 0 ] && stop_group "${pids[@]}"
   return 0
@@ -140,14 +152,16 @@ if [ -n "$record" ]; then
   if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
   # parameter events: live gain changes; /tf and /robot_description: the leg's picture (a bag replays the 3D view)
   topics="^(${namespace}/|/clock\$|/diagnostics\$|/parameter_events\$|/tf\$|/robot_description\$)"
-  [ "$namespace" != /sap/leg ] && topics="^${namespace}/"  # its clock, diagnostics and picture are in the namespace (start_node.sh)
+  # its clock, diagnostics and picture are in the namespace (start_node.sh); the quadruped's are the default's
+  [ "$namespace" != /sap/leg ] && [ "$robot" != quadruped ] && topics="^${namespace}/"
   # --stop-quiet: it is stopped once the nodes are gone (stop_all), when what they sent has arrived
   start recorder recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "$topics" \
-    --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace" --stop-quiet 0.05
+    --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace" --custom "robot=$robot" --stop-quiet 0.05
 fi
 nodes=(coordinator controller valve_loop plant); [ "$composed" = 1 ] && nodes=(graph)
+[ "$robot" = quadruped ] && nodes=(coordinator lf/controller lf/valve_loop rf/controller rf/valve_loop lh/controller lh/valve_loop rh/controller rh/valve_loop plant)
 for node in "${nodes[@]}"; do
-  start_node "$node" "$node"
+  start_node "$node" "${node//\//.}"
 done
 log_of_plant="$run_dir/logs/plant.log"; [ "$composed" = 1 ] && log_of_plant="$run_dir/logs/graph.log"
 
@@ -163,8 +177,8 @@ until grep -q "graph connected" "$log_of_plant" 2> /dev/null; do
       # it died after the plant connected the graph (this poll runs every 50 ms): the run loop reports it
       grep -q "graph connected" "$log_of_plant" 2> /dev/null && break 2
       wait "${pid_of[$name]}"; status=$?
-      echo "launch_graph.sh: $name died while starting: $(describe $status); log: $run_dir/logs/$name.log" >&2
-      tail -n 3 "$run_dir/logs/$name.log" | sed 's/^/    /' >&2
+      echo "launch_graph.sh: $name died while starting: $(describe $status); log: $run_dir/logs/${name//\//.}.log" >&2
+      tail -n 3 "$run_dir/logs/${name//\//.}.log" | sed 's/^/    /' >&2
       stop_all; exit 1
     fi
   done
@@ -191,21 +205,21 @@ while true; do
   name=${name_of[$done_pid]}
   running=(); for p in "${pid_of[@]}"; do [ "$p" != "$done_pid" ] && alive "$p" && running+=("$p"); done
   if { [ "$name" = plant ] || [ "$name" = graph ]; } && [ "$status" = 0 ]; then break; fi
-  log="$name"; [ -n "${restarts[$name]:-}" ] && log="$name.restart${restarts[$name]}"
+  log="${name//\//.}"; [ -n "${restarts[$name]:-}" ] && log="$log.restart${restarts[$name]}"
   echo "launch_graph.sh: $name (pid $done_pid) died: $(describe "$status"); log: $run_dir/logs/$log.log" >&2
   tail -n 2 "$run_dir/logs/$log.log" | sed 's/^/    /' >&2
-  if [ -n "$respawn" ] && [[ " coordinator controller valve_loop " == *" $name "* ]] && [ "$interrupted" != 1 ]; then
+  if [ -n "$respawn" ] && [[ " coordinator controller valve_loop " == *" ${name##*/} "* ]] && [ "$interrupted" != 1 ]; then
     sleep "$respawn"
     restarts[$name]=$(( ${restarts[$name]:-0} + 1 ))
-    start_node "$name" "$name.restart${restarts[$name]}"
-    echo "launch_graph.sh: --respawn: $name started again after ${respawn} s (pid ${pid_of[$name]}, restart ${restarts[$name]}); log: $run_dir/logs/$name.restart${restarts[$name]}.log" >&2
+    start_node "$name" "${name//\//.}.restart${restarts[$name]}"
+    echo "launch_graph.sh: --respawn: $name started again after ${respawn} s (pid ${pid_of[$name]}, restart ${restarts[$name]}); log: $run_dir/logs/${name//\//.}.restart${restarts[$name]}.log" >&2
     running=(); for p in "${pid_of[@]}"; do alive "$p" && running+=("$p"); done
     continue
   fi
   if [ "$keep_going" = 1 ]; then
     rt_hint=""; [ "$rt_priority" -gt 0 ] && rt_hint=" --rt-priority $rt_priority"
     [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = SUBNET ] && rt_hint+=" --network"
-    echo "launch_graph.sh: --keep-going: the others stay up; restart it with scripts/start_node.sh $name --namespace $namespace --params-dir $run_dir/params$rt_hint" >&2
+    echo "launch_graph.sh: --keep-going: the others stay up; restart it with scripts/start_node.sh ${name##*/} --namespace $(node_namespace "$name") --params-dir $run_dir/params$rt_hint" >&2
     died_during_run=1
     [ "$name" = plant ] && echo "launch_graph.sh: --keep-going: without the plant the others stay in their safe states until Ctrl-C" >&2
     [ ${#running[@]} -gt 0 ] || { status_all=1; break; }

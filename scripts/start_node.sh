@@ -3,7 +3,9 @@
 #   scripts/start_node.sh NODE [--scenario NAME] [--mode lockstep|realtime] [--namespace NS]
 #                         [--duration S] [--params-dir DIR] [--rt-priority N] [--network] [-- extra ros args]
 # NODE: plant | controller | coordinator | valve_loop, or graph: the four nodes in one process
-# (sap_leg.nodes.composed). Defaults: stage12, lockstep, /sap/leg.
+# (sap_leg.nodes.composed). Defaults: stage12, lockstep, /sap/leg. The quadruped's nodes (a robot scenario,
+# or params files of graph.robot quadruped): plant and coordinator in /sap, one leg's controller or
+# valve_loop with --namespace /sap/lf (rf, lh, rh).
 # Outside /sap/leg the graph's /clock, /diagnostics and /parameter_events are NS/clock, NS/diagnostics
 # and NS/parameter_events.
 # The process started is the node itself (exec): its PID is the one a kill reaches.
@@ -12,7 +14,7 @@
 # Discovery: this machine only (LOCALHOST) unless --network (SUBNET) or your ROS_AUTOMATIC_DISCOVERY_RANGE.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,11p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
 [ $# -ge 1 ] || usage
 node=$1; shift
@@ -50,14 +52,26 @@ if [ -n "$rt_priority" ] && [ "$rt_priority" != 0 ]; then
     echo "start_node.sh: warning: no permission for SCHED_FIFO priority $rt_priority; running at normal priority" >&2
   fi
 fi
+robot=$(awk '$1 == "robot:" && ($2 == "leg" || $2 == "quadruped") {print $2; exit}' "$params_dir/$node.yaml" 2> /dev/null || true)
+if [ "$robot" = quadruped ]; then
+  case "$node:$namespace" in
+    plant:/sap|coordinator:/sap) ;;
+    controller:/sap/lf|controller:/sap/rf|controller:/sap/lh|controller:/sap/rh) ;;
+    valve_loop:/sap/lf|valve_loop:/sap/rf|valve_loop:/sap/lh|valve_loop:/sap/rh) ;;
+    *) echo "start_node.sh: the quadruped has no $node in $namespace (plant and coordinator in /sap; controller and valve_loop in /sap/lf, /sap/rf, /sap/lh, /sap/rh)" >&2; exit 2;;
+  esac
+fi
 # a graph outside the default namespace is self-contained: its clock, diagnostics and picture live in it too,
-# so two graphs can share one ROS domain without a message crossing
+# so two graphs can share one ROS domain without a message crossing (the quadruped's are the default's)
 own=()
-[ "$namespace" != /sap/leg ] && own=(-r "/clock:=$namespace/clock" -r "/diagnostics:=$namespace/diagnostics" -r "/parameter_events:=$namespace/parameter_events"
+[ "$namespace" != /sap/leg ] && [ "$robot" != quadruped ] && own=(-r "/clock:=$namespace/clock" -r "/diagnostics:=$namespace/diagnostics" -r "/parameter_events:=$namespace/parameter_events"
   -r "/tf:=$namespace/tf" -r "/robot_description:=$namespace/robot_description")
 if [ "$node" = graph ]; then
   exec "${prefix[@]}" "$root/.venv/bin/sapleg-graph" --params-dir "$params_dir" \
     --ros-args -r "__ns:=$namespace" "${own[@]}" "${extra[@]}"
 fi
-exec "${prefix[@]}" "$root/.venv/bin/sapleg-${node//_/-}" --ros-args -r "__ns:=$namespace" "${own[@]}" \
+entry=${node//_/-}
+[ "$robot" = quadruped ] && [ "$node" = plant ] && entry=robot-plant
+[ "$robot" = quadruped ] && [ "$node" = coordinator ] && entry=gait-coordinator
+exec "${prefix[@]}" "$root/.venv/bin/sapleg-$entry" --ros-args -r "__ns:=$namespace" "${own[@]}" \
   --params-file "$params_dir/$node.yaml" "${extra[@]}"

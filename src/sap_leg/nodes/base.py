@@ -326,7 +326,7 @@ class LegNode(Node, abc.ABC):
             {"topic": i.topic, "publisher": i.name, "dropped": i.count} for i in self.sources.intrusions.values()
         ]
         s.update(self.extra_summary())
-        return f"summary {self.get_name()} " + json.dumps(
+        return f"summary {self.role} " + json.dumps(
             {k: (None if isinstance(v, float) and v != v else v) for k, v in s.items()}
         )
 

@@ -33,7 +33,7 @@ from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import IDLE_WAIT_S, UNKNOWN_NODE, LegNode, raw_sender
 from sap_leg.nodes.runner import run_node
-from sap_leg.nodes.topics import TOPICS, message_class
+from sap_leg.nodes.topics import message_class
 
 __all__ = ["PlantNode", "main"]
 
@@ -89,15 +89,9 @@ class PlantNode(LegNode):
 
         On the plant's own topics it counts what its writers (and its reader) have matched, not only what
         the graph lists: in realtime a sample sent before a reader is matched is not sent again."""
-        own_writers = {
-            "joint_states": self.pub_js,
-            "foot_wrench": self.pub_fw,
-            "actuator_state": self.pub_act,
-            "contact": self.pub_contact,
-            "/clock": self.pub_clock,
-        }
+        own_writers = self.own_writers()
         missing = []
-        for spec in TOPICS:
+        for spec in self.table.topics:
             if (spec.lockstep_only and not self.lockstep) or spec.picture:
                 # the picture (/tf, /robot_description) holds no graph back: a recorder or viewer need not take
                 # it (the URDF is latched; in lockstep /tf is transient-local, as deep as the data)
@@ -116,8 +110,18 @@ class PlantNode(LegNode):
             if pubs < 1 or subs < wanted:
                 missing.append(f"{full} ({pubs} publishers, {subs}/{wanted} subscribers)")
         if not missing and not self.sources.prime(time.monotonic()):
-            missing.append("valve_currents (its publisher, the valve loop, not known yet)")
+            missing.append(f"{', '.join(self.io.handles)} (the publisher, a valve loop, not known yet)")
         return missing
+
+    def own_writers(self) -> dict[str, Any]:
+        """The plant's writers of the data topics, by table name (their matched readers are counted)."""
+        return {
+            "joint_states": self.pub_js,
+            "foot_wrench": self.pub_fw,
+            "actuator_state": self.pub_act,
+            "contact": self.pub_contact,
+            "/clock": self.pub_clock,
+        }
 
     def wait_for_graph(self) -> bool:
         """Wait until every endpoint of the graph is matched (False: stopped or timed out first)."""
@@ -160,24 +164,40 @@ class PlantNode(LegNode):
                 self._lockstep_stopped()
                 return
             self.io.wait(
-                ("valve_currents",),
+                self.awaited(),
                 min(IDLE_WAIT_S, left, self.sources.refresh_s if self.sources.held() else IDLE_WAIT_S),
             )
             self._take_currents()
-            if self.latest_current_tick == self.plant.tick:
+            if self.answered():
                 last_progress = time.monotonic()
                 self.currents_used["own"] += 1
-                self._advance(self.latest_current)
+                self._advance(self.answer())
+
+    def awaited(self) -> tuple[str, ...]:
+        """Lockstep: the inputs whose next message can answer the plant's tick."""
+        return ("valve_currents",)
+
+    def answered(self) -> bool:
+        """Lockstep: have the currents of the plant's tick arrived?"""
+        return self.latest_current_tick == self.plant.tick
+
+    def answer(self) -> Any:
+        """Lockstep: the currents that answered the plant's tick."""
+        return self.latest_current
 
     def _lockstep_stopped(self) -> None:
         # a killed process's publishers leave the graph only when DDS's lease expires (5 s, config/fastdds.xml)
         gone = [m for m in self.missing_endpoints() if "(0 publishers" in m]
         hint = f"; no publisher on: {', '.join(gone)}" if gone else ""
         self.fault = (
-            f"lockstep stopped: no valve_currents for tick {self.plant.tick} "
+            f"lockstep stopped: no {self.unanswered()} for tick {self.plant.tick} "
             f"(t = {self.plant.tick * self.schedule.tick_s:.3f} s) within {self.graph.lockstep_timeout_s:g} s{hint}"
         )
         self.finish(3, self.fault)
+
+    def unanswered(self) -> str:
+        """Lockstep: the inputs of the plant's tick still missing (for the stop's message)."""
+        return "valve_currents"
 
     def _realtime_loop(self) -> None:
         grid = WallSchedule(self.schedule.tick_s, self.run_started, done=0)  # tick 0 is published

@@ -39,9 +39,15 @@ class SampleDrivenNode(LegNode):
     block = ""
     optional: tuple[str, ...] = ()
 
-    def __init__(self, name: str, block_classes: list[type[Any]], cli_args: list[str] | None = None) -> None:
+    def __init__(
+        self,
+        name: str,
+        block_classes: list[type[Any]],
+        cli_args: list[str] | None = None,
+        prefixes: dict[type[Any], str] | None = None,
+    ) -> None:
         period = 1 if self.block == "valve_loop" else None
-        super().__init__(name, block_classes, period, cli_args)
+        super().__init__(name, block_classes, period, cli_args, prefixes)
         if period is None:
             self.stats.period_s = self.schedule.control_period_s
         self.runner = BlockRunner(

@@ -192,7 +192,17 @@ def _cmd_params(args: argparse.Namespace) -> int:
     if args.expected_recorders is not None:
         overrides["expected_recorders"] = args.expected_recorders
     try:
-        if is_robot_scenario(args.scenario):
+        robot_scenario = is_robot_scenario(args.scenario)
+        if args.robot == "leg" and robot_scenario:
+            raise ConfigError(
+                f"scenario '{args.scenario}' is a robot scenario (config/robot/): run it with --robot quadruped"
+            )
+        if args.robot == "quadruped" and not robot_scenario:
+            raise ConfigError(
+                f"scenario '{args.scenario}' is a bench scenario of one leg: run it with --robot leg "
+                "(the quadruped's are in config/robot/)"
+            )
+        if robot_scenario:
             if args.params_file:
                 raise ConfigError(
                     "--params-file is taken for the single leg's graph only, not yet for a robot scenario"
@@ -704,6 +714,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     par.add_argument("--out-dir", required=True, help="directory for <node>.yaml")
     par.add_argument("--mode", choices=("lockstep", "realtime"))
+    par.add_argument(
+        "--robot",
+        choices=("leg", "quadruped"),
+        help="the graph the scenario must be for (default: the scenario's own: config/robot/ is the quadruped's)",
+    )
     par.add_argument("--duration", type=float, help="graph time after which the plant stops (s); 0: until stopped")
     par.add_argument("--expected-recorders", type=int, help="recorders the plant waits for before the first tick")
     par.add_argument(

@@ -181,4 +181,3 @@ def test_a_node_the_robot_does_not_have_is_named(namespace: str, name: str, mess
 def test_an_unknown_robot_is_named() -> None:
     with pytest.raises(ValueError, match="unknown robot 'biped'; expected one of leg, quadruped"):
         graph("biped")
-

@@ -7,6 +7,8 @@ import argparse
 import json
 from pathlib import Path
 
+from sap_leg.core.wiring import ROBOT_GRAPH
+
 __all__ = ["main", "read_summaries"]
 
 
@@ -36,19 +38,22 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     args = parser.parse_args(argv)
     summaries = read_summaries(args.log_dir)
     restarts = dict(item.split("=", 1) for item in args.restarts if "=" in item)
+    robot = any("/" in node for node in summaries)
+    order = ROBOT_GRAPH.nodes if robot else ("plant", "valve_loop", "controller", "coordinator")
+    width = max(len(node) for node in order) + 2
     print(
-        f"{'node':<12}{'loops':>8}{'rate Hz':>10}{'per.err p50 ms':>15}{'p99 ms':>9}{'late %':>8}"
+        f"{'node':<{width}}{'loops':>8}{'rate Hz':>10}{'per.err p50 ms':>15}{'p99 ms':>9}{'late %':>8}"
         f"{'overruns':>9}{'stale':>7}{'rejected':>9}{'lat p50 ms':>11}{'p99 ms':>9}"
         f"{'safe st.':>9}{'left':>6}{'recov.':>7}{'restarts':>9}"
     )
-    for node in ("plant", "valve_loop", "controller", "coordinator"):
+    for node in order:
         s = summaries.get(node)
         if s is None:
-            print(f"{node:<12}  (no summary: did it exit cleanly?)")
+            print(f"{node:<{width}}  (no summary: did it exit cleanly?)")
             continue
         late = s.get("late_fraction")
         print(
-            f"{node:<12}{s['loops']:>8}{(s['rate_hz'] or 0):>10.1f}"
+            f"{node:<{width}}{s['loops']:>8}{(s['rate_hz'] or 0):>10.1f}"
             f"{_ms(s['period_err_p50_s']):>15}{_ms(s['period_err_p99_s']):>9}"
             f"{(100 * late if isinstance(late, (int, float)) else float('nan')):>8.2f}"
             f"{s['overruns']:>9}{s['stale_inputs']:>7}"
