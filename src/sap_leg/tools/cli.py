@@ -966,7 +966,7 @@ _PROGRAM_MODULES = {
     "graph-summary": "graph.summary",
     "crosscheck": "outputs.crosscheck",
 }
-BENCHMARKS = ("simulate", "backends", "graph", "floor", "play", "tools", "checks", "failures", "recovery")
+BENCHMARKS = ("simulate", "backends", "graph", "robot", "floor", "play", "tools", "checks", "failures", "recovery")
 
 
 def _run_module(module: str, prog: str, argv: list[str]) -> int:

@@ -34,10 +34,11 @@ def launch_graph_command(
     bag: Path | None = None,
     rt_priority: int | None = None,
     extra: tuple[str, ...] | list[str] = (),
+    scenario: str = "stage12",
 ) -> list[str]:
-    """``root``'s launch_graph.sh running stage12 in ``mode`` for ``duration_s`` (s) into ``run_dir``,
+    """``root``'s launch_graph.sh running ``scenario`` in ``mode`` for ``duration_s`` (s) into ``run_dir``,
     recording ``bag`` when given, its nodes at SCHED_FIFO ``rt_priority`` when given, then ``extra``."""
-    cmd = ["bash", str(root / "scripts" / "launch_graph.sh"), "--scenario", "stage12", "--mode", mode]
+    cmd = ["bash", str(root / "scripts" / "launch_graph.sh"), "--scenario", scenario, "--mode", mode]
     cmd += ["--duration", str(duration_s), "--run-dir", str(run_dir)]
     if bag is not None:
         cmd += ["--record", str(bag)]

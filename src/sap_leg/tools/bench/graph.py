@@ -90,6 +90,7 @@ class Variant:
     root: Path
     args: list[str] = field(default_factory=list)
     pythonpath: str | None = None
+    scenario: str = "stage12"
 
 
 def _launch(
@@ -101,7 +102,9 @@ def _launch(
     tag = f"{variant.name}-{mode}-{rt}"
     run_dir, bag = work / f"{tag}-run", work / f"{tag}-bag"
     env = graph_env(domain, {"PYTHONPATH": variant.pythonpath} if variant.pythonpath else None)
-    cmd = launch_graph_command(variant.root, mode, duration, run_dir, bag=bag, rt_priority=rt, extra=variant.args)
+    cmd = launch_graph_command(
+        variant.root, mode, duration, run_dir, bag=bag, rt_priority=rt, extra=variant.args, scenario=variant.scenario
+    )
     start = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     stdout, stderr = proc.stdout, proc.stderr
