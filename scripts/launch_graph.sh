@@ -5,7 +5,8 @@
 #                           [--wait-for-recorders N] [--composed] [--network] [--respawn [DELAY_S]]
 #                           [--params-file FILE]... [--robot leg|quadruped]
 # --robot quadruped (a scenario of config/robot/): the robot's plant and gait coordinator in /sap, a
-# controller and a valve_loop in each leg's namespace /sap/lf, /sap/rf, /sap/lh, /sap/rh (10 processes).
+# controller and a valve_loop in each leg's namespace /sap/lf, /sap/rf, /sap/lh, /sap/rh (10 processes);
+# --composed: the whole robot in one process; --composed-legs: one process per leg's stack (6 processes).
 # --mode: lockstep (the default) or realtime. Prints "started NODE pid PID" per process, waits until the plant reports the graph connected, runs S
 # seconds of graph time, stops everything (SIGINT, then SIGTERM, then SIGKILL after bounded waits) and
 # prints a summary. A node that dies is reported at once (exit status or signal); the rest are stopped
@@ -26,9 +27,9 @@
 # recorders of this command line still win.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
-scenario="" robot=leg namespace_given=0 mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=()
+scenario="" robot=leg namespace_given=0 composed_legs=0 mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
@@ -42,6 +43,7 @@ while [ $# -gt 0 ]; do
     --wait-for-recorders) external_recorders=${2:-}; shift 2 || usage;;
     --keep-going) keep_going=1; shift;;
     --composed) composed=1; shift;;
+    --composed-legs) composed_legs=1; shift;;
     --network) network=1; shift;;
     --respawn)
       respawn=0.5; shift
@@ -66,8 +68,10 @@ case "$namespace" in /*) ;; *) echo "launch_graph.sh: --namespace must start wit
 case "$robot" in leg|quadruped) ;; *) echo "launch_graph.sh: --robot must be leg or quadruped, got '$robot'" >&2; exit 2;; esac
 if [ "$robot" = quadruped ]; then
   [ "$namespace_given" = 0 ] || [ "$namespace" = /sap ] || { echo "launch_graph.sh: the quadruped runs in /sap (its legs in /sap/lf ...), not --namespace $namespace" >&2; exit 2; }
-  [ "$composed" = 0 ] || { echo "launch_graph.sh: --composed is not there yet for --robot quadruped (10 processes only)" >&2; exit 2; }
+  [ "$composed" = 0 ] || [ "$composed_legs" = 0 ] || { echo "launch_graph.sh: --composed or --composed-legs, not both" >&2; exit 2; }
   namespace=/sap
+elif [ "$composed_legs" = 1 ]; then
+  echo "launch_graph.sh: --composed-legs is the quadruped's layout (--robot quadruped); one leg: --composed" >&2; exit 2
 fi
 if ! [[ "$external_recorders" =~ ^[0-9]$ ]]; then
   echo "launch_graph.sh: --wait-for-recorders must be an integer in 0..9, got '$external_recorders'" >&2; exit 2
@@ -100,8 +104,12 @@ start() {  # name, log name, command...
 node_namespace() {  # node (lf/controller: controller in /sap/lf)
   case "$1" in */*) echo "$namespace/${1%%/*}";; *) echo "$namespace";; esac
 }
+kind_of() {  # launch name -> start_node.sh's node (lf/stack: one leg's stack, start_node.sh graph in /sap/lf)
+  local kind=${1##*/}; [ "$kind" = stack ] && kind=graph
+  echo "$kind"
+}
 start_node() {  # node, log name
-  start "$1" "$2" "$root/scripts/start_node.sh" "${1##*/}" --namespace "$(node_namespace "$1")" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
+  start "$1" "$2" "$root/scripts/start_node.sh" "$(kind_of "$1")" --namespace "$(node_namespace "$1")" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
 }
 alive() { kill -0 "$1" 2> /dev/null; }
 stop_group() {  # pids: SIGINT to all at once, then SIGTERM, then SIGKILL to those left, bounded waits (5, 3, 3 s)
@@ -159,7 +167,10 @@ if [ -n "$record" ]; then
     --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace" --custom "robot=$robot" --stop-quiet 0.05
 fi
 nodes=(coordinator controller valve_loop plant); [ "$composed" = 1 ] && nodes=(graph)
-[ "$robot" = quadruped ] && nodes=(coordinator lf/controller lf/valve_loop rf/controller rf/valve_loop lh/controller lh/valve_loop rh/controller rh/valve_loop plant)
+if [ "$robot" = quadruped ] && [ "$composed" = 0 ]; then
+  nodes=(coordinator lf/controller lf/valve_loop rf/controller rf/valve_loop lh/controller lh/valve_loop rh/controller rh/valve_loop plant)
+  [ "$composed_legs" = 1 ] && nodes=(coordinator lf/stack rf/stack lh/stack rh/stack plant)
+fi
 for node in "${nodes[@]}"; do
   start_node "$node" "${node//\//.}"
 done
@@ -208,7 +219,7 @@ while true; do
   log="${name//\//.}"; [ -n "${restarts[$name]:-}" ] && log="$log.restart${restarts[$name]}"
   echo "launch_graph.sh: $name (pid $done_pid) died: $(describe "$status"); log: $run_dir/logs/$log.log" >&2
   tail -n 2 "$run_dir/logs/$log.log" | sed 's/^/    /' >&2
-  if [ -n "$respawn" ] && [[ " coordinator controller valve_loop " == *" ${name##*/} "* ]] && [ "$interrupted" != 1 ]; then
+  if [ -n "$respawn" ] && [[ " coordinator controller valve_loop stack " == *" ${name##*/} "* ]] && [ "$interrupted" != 1 ]; then
     sleep "$respawn"
     restarts[$name]=$(( ${restarts[$name]:-0} + 1 ))
     start_node "$name" "${name//\//.}.restart${restarts[$name]}"
@@ -219,7 +230,7 @@ while true; do
   if [ "$keep_going" = 1 ]; then
     rt_hint=""; [ "$rt_priority" -gt 0 ] && rt_hint=" --rt-priority $rt_priority"
     [ "$ROS_AUTOMATIC_DISCOVERY_RANGE" = SUBNET ] && rt_hint+=" --network"
-    echo "launch_graph.sh: --keep-going: the others stay up; restart it with scripts/start_node.sh ${name##*/} --namespace $(node_namespace "$name") --params-dir $run_dir/params$rt_hint" >&2
+    echo "launch_graph.sh: --keep-going: the others stay up; restart it with scripts/start_node.sh $(kind_of "$name") --namespace $(node_namespace "$name") --params-dir $run_dir/params$rt_hint" >&2
     died_during_run=1
     [ "$name" = plant ] && echo "launch_graph.sh: --keep-going: without the plant the others stay in their safe states until Ctrl-C" >&2
     [ ${#running[@]} -gt 0 ] || { status_all=1; break; }

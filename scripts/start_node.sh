@@ -5,7 +5,7 @@
 # NODE: plant | controller | coordinator | valve_loop, or graph: the four nodes in one process
 # (sap_leg.nodes.composed). Defaults: stage12, lockstep, /sap/leg. The quadruped's nodes (a robot scenario,
 # or params files of graph.robot quadruped): plant and coordinator in /sap, one leg's controller or
-# valve_loop with --namespace /sap/lf (rf, lh, rh).
+# valve_loop with --namespace /sap/lf (rf, lh, rh); graph: the whole robot (/sap) or one leg's stack.
 # Outside /sap/leg the graph's /clock, /diagnostics and /parameter_events are NS/clock, NS/diagnostics
 # and NS/parameter_events.
 # The process started is the node itself (exec): its PID is the one a kill reaches.
@@ -52,13 +52,15 @@ if [ -n "$rt_priority" ] && [ "$rt_priority" != 0 ]; then
     echo "start_node.sh: warning: no permission for SCHED_FIFO priority $rt_priority; running at normal priority" >&2
   fi
 fi
-robot=$(awk '$1 == "robot:" && ($2 == "leg" || $2 == "quadruped") {print $2; exit}' "$params_dir/$node.yaml" 2> /dev/null || true)
+file=$node; [ "$node" = graph ] && file=plant
+robot=$(awk '$1 == "robot:" && ($2 == "leg" || $2 == "quadruped") {print $2; exit}' "$params_dir/$file.yaml" 2> /dev/null || true)
 if [ "$robot" = quadruped ]; then
   case "$node:$namespace" in
-    plant:/sap|coordinator:/sap) ;;
+    plant:/sap|coordinator:/sap|graph:/sap) ;;
+    graph:/sap/lf|graph:/sap/rf|graph:/sap/lh|graph:/sap/rh) extra=(--leg "${namespace##*/}" "${extra[@]}");;
     controller:/sap/lf|controller:/sap/rf|controller:/sap/lh|controller:/sap/rh) ;;
     valve_loop:/sap/lf|valve_loop:/sap/rf|valve_loop:/sap/lh|valve_loop:/sap/rh) ;;
-    *) echo "start_node.sh: the quadruped has no $node in $namespace (plant and coordinator in /sap; controller and valve_loop in /sap/lf, /sap/rf, /sap/lh, /sap/rh)" >&2; exit 2;;
+    *) echo "start_node.sh: the quadruped has no $node in $namespace (plant and coordinator in /sap; controller and valve_loop in /sap/lf, /sap/rf, /sap/lh, /sap/rh; graph: the whole robot in /sap, one leg's stack in its namespace)" >&2; exit 2;;
   esac
 fi
 # a graph outside the default namespace is self-contained: its clock, diagnostics and picture live in it too,
@@ -67,7 +69,8 @@ own=()
 [ "$namespace" != /sap/leg ] && [ "$robot" != quadruped ] && own=(-r "/clock:=$namespace/clock" -r "/diagnostics:=$namespace/diagnostics" -r "/parameter_events:=$namespace/parameter_events"
   -r "/tf:=$namespace/tf" -r "/robot_description:=$namespace/robot_description")
 if [ "$node" = graph ]; then
-  exec "${prefix[@]}" "$root/.venv/bin/sapleg-graph" --params-dir "$params_dir" \
+  leg=(); [ "${extra[0]:-}" = --leg ] && { leg=("${extra[@]:0:2}"); extra=("${extra[@]:2}"); }
+  exec "${prefix[@]}" "$root/.venv/bin/sapleg-graph" --params-dir "$params_dir" "${leg[@]}" \
     --ros-args -r "__ns:=$namespace" "${own[@]}" "${extra[@]}"
 fi
 entry=${node//_/-}

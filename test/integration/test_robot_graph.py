@@ -207,3 +207,50 @@ def test_start_node_refuses_a_robot_node_outside_its_place(tmp_path: Path, node:
         f"start_node.sh: the quadruped has no {node} in {namespace} (plant and coordinator in /sap; controller and "
         "valve_loop in /sap/lf, /sap/rf, /sap/lh, /sap/rh)"
     ]
+
+
+@pytest.mark.parametrize(
+    ("layout", "processes"),
+    [
+        ("--composed", ["graph"]),
+        ("--composed-legs", ["coordinator", "lf/stack", "rf/stack", "lh/stack", "rh/stack", "plant"]),
+    ],
+)
+def test_each_process_layout_equals_the_in_process_robot(tmp_path: Path, robot_reference, layout, processes) -> None:
+    """The whole robot in one process, and one process per leg stack: the same nodes on the same schedule,
+    every leg's joint_states and valve_currents the in-process robot's to the bit."""
+    _, reference = robot_reference
+    run = launch(
+        tmp_path, "--robot", "quadruped", "--scenario", "quadruped_trot", "--duration", str(DURATION_S), layout
+    )
+    assert run.returncode == 0, run.stderr
+    assert [line.split()[1] for line in run.stdout.splitlines() if line.startswith("started ")] == [
+        "recorder",
+        *processes,
+    ]
+    for leg in LEGS:
+        q = np.array([m.position for m in _by_stamp(run.bag, f"/sap/{leg}/joint_states")])
+        i = np.array([m.current for m in _by_stamp(run.bag, f"/sap/{leg}/valve_currents")])
+        assert q.shape == reference.legs[leg]["q"].shape and np.max(np.abs(q - reference.legs[leg]["q"])) == 0.0, leg
+        assert np.max(np.abs(i - reference.legs[leg]["i"])) == 0.0, leg
+
+
+def test_the_layouts_are_for_the_robot_and_one_at_a_time(tmp_path: Path) -> None:
+    both = _launch_exit(
+        tmp_path,
+        "--robot",
+        "quadruped",
+        "--scenario",
+        "quadruped_trot",
+        "--duration",
+        "1",
+        "--composed",
+        "--composed-legs",
+    )
+    assert both.returncode == 2 and both.stderr.strip().splitlines() == [
+        "launch_graph.sh: --composed or --composed-legs, not both"
+    ]
+    legs = _launch_exit(tmp_path, "--scenario", "stage12", "--duration", "1", "--composed-legs")
+    assert legs.returncode == 2 and legs.stderr.strip().splitlines() == [
+        "launch_graph.sh: --composed-legs is the quadruped's layout (--robot quadruped); one leg: --composed"
+    ]

@@ -11,13 +11,21 @@ per-node code path is the one-process-per-node one (SampleDrivenNode.receive/ste
 differs. The default graph stays one process per node (scripts/launch_graph.sh; ``--composed`` here).
 
     sapleg-graph --params-dir DIR [--ros-args -r __ns:=/sap/leg ...]
+
+With the quadruped's params files (graph.robot: quadruped) it is the whole robot in one process
+(launch_graph.sh --robot quadruped --composed: each leg's nodes in their leg's namespace), or with
+``--leg LEG`` one leg's controller and valve loop, each on a data thread of its own (``--composed-legs``:
+one process per leg stack, as a robot with a computer per leg).
 """
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
+from typing import Any
 
+from sap_leg.core.config.robot import LEGS
+from sap_leg.core.wiring import ROBOT_NAMESPACE
 from sap_leg.nodes.base import LegNode
 from sap_leg.nodes.runner import run_nodes
 from sap_leg.nodes.sample_driven import SampleDrivenNode
@@ -57,17 +65,91 @@ def build(params_dir: Path) -> list[LegNode]:
     return nodes
 
 
+def build_robot(params_dir: Path, namespace: str) -> list[LegNode]:
+    """The whole quadruped in one process (``--composed``): its plant (first: it drives), gait coordinator
+    and every leg's controller and valve loop, each leg's in that leg's namespace under ``namespace``."""
+    from sap_leg.nodes.gait_coordinator import GaitCoordinatorNode
+    from sap_leg.nodes.robot_plant import RobotPlantNode
+
+    def own(name: str, leg: str = "") -> list[str]:
+        args = ["--ros-args", "--params-file", str(params_dir / f"{name}.yaml")]
+        return [*args, "-r", f"__ns:={namespace}/{leg}"] if leg else args
+
+    coordinator = GaitCoordinatorNode(cli_args=own("coordinator"))
+    controllers = [ControllerNode(cli_args=own("controller", leg)) for leg in LEGS]
+    valves = [ValveLoopNode(cli_args=own("valve_loop", leg)) for leg in LEGS]
+    consumers: list[SampleDrivenNode] = [coordinator, *controllers, *valves]  # the schedule's order, every leg
+    plant = RobotPlantNode(cli_args=own("plant"))
+    nodes: list[LegNode] = [plant, *consumers]
+    for node in nodes:
+        node.defer_tool_outputs = True
+    schedule = plant.schedule
+
+    def run_blocks(tick: int) -> None:
+        for consumer in consumers:
+            if schedule.runs_at(consumer.block, tick):
+                consumer.pump()
+        for node in nodes:
+            node.flush_tool_outputs()
+
+    plant.after_publish = run_blocks
+    return nodes
+
+
+def build_leg_stack(params_dir: Path, namespace: str, leg: str) -> list[LegNode]:
+    """One leg's controller and valve loop in one process (``--composed-legs``: a computer per leg), in
+    ``namespace``/``leg``; each runs its own data thread (no plant here to drive them)."""
+
+    def own(name: str) -> list[str]:
+        return ["--ros-args", "--params-file", str(params_dir / f"{name}.yaml"), "-r", f"__ns:={namespace}/{leg}"]
+
+    return [ValveLoopNode(cli_args=own("valve_loop")), ControllerNode(cli_args=own("controller"))]
+
+
+def _robot_of(params_dir: Path) -> str:
+    """graph.robot of the params files (leg when the plant's file does not say)."""
+    import yaml
+
+    data: Any = yaml.safe_load((params_dir / "plant.yaml").read_text(encoding="utf-8")) or {}
+    section: Any = next(iter(data.values()), {}) if isinstance(data, dict) else {}
+    params: Any = section.get("ros__parameters", {}) if isinstance(section, dict) else {}
+    return str(params.get("robot", "leg")) if isinstance(params, dict) else "leg"
+
+
+def _take(args: list[str], flag: str) -> str | None:
+    """The value of ``flag`` in ``args`` (both removed), or None."""
+    if flag not in args[:-1]:
+        return None
+    at = args.index(flag)
+    value = args[at + 1]
+    del args[at : at + 2]
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Console entry point ``sapleg-graph``."""
+    """Console entry point ``sapleg-graph``: the leg's four nodes; with params files of the quadruped, the
+    whole robot, or with ``--leg LEG`` one leg's controller and valve loop."""
     args = list(sys.argv if argv is None else argv)
-    if "--params-dir" not in args[:-1]:
+    given = _take(args, "--params-dir")
+    if given is None:
         print("sapleg-graph: error: --params-dir DIR is required (the files of `sapleg params`)", file=sys.stderr)
         return 2
-    at = args.index("--params-dir")
-    params_dir = Path(args[at + 1])
-    del args[at : at + 2]
-    missing = [name for name in ("plant", *(n for n, _ in ORDER)) if not (params_dir / f"{name}.yaml").is_file()]
+    params_dir = Path(given)
+    leg = _take(args, "--leg")
+    names = ("plant", *(n for n, _ in ORDER))
+    missing = [name for name in names if not (params_dir / f"{name}.yaml").is_file()]
     if missing:
         print(f"sapleg-graph: error: {params_dir}: no params file for {', '.join(missing)}", file=sys.stderr)
         return 2
+    robot = _robot_of(params_dir)
+    if leg is not None:
+        if robot != "quadruped" or leg not in LEGS:
+            print(
+                f"sapleg-graph: error: --leg {leg}: a leg of the quadruped's params files ({', '.join(LEGS)})",
+                file=sys.stderr,
+            )
+            return 2
+        return run_nodes(lambda: build_leg_stack(params_dir, ROBOT_NAMESPACE, leg), args, threads=True)
+    if robot == "quadruped":
+        return run_nodes(lambda: build_robot(params_dir, ROBOT_NAMESPACE), args)
     return run_nodes(lambda: build(params_dir), args)

@@ -82,7 +82,8 @@ class RobotPlantNode(PlantNode):
         self.currents_used = {"own": 0, "older": 0, "zero": 0}
         """Ticks integrated with every leg's currents answering that tick's samples, with a leg's older ones
         (held), with a leg's at zero (stale: that leg's safe state)."""
-        self.after_publish = None
+        self.after_publish: Any = None
+        """Runs after each tick's samples are published (sap_leg.nodes.composed runs the other blocks there)."""
         self.started = False
         self.run_started = 0.0
         self.wait_started = self._created
@@ -184,6 +185,8 @@ class RobotPlantNode(PlantNode):
         self.published_at[tick] = now
         self.published_at.pop(tick - 50, None)  # never answered (realtime): forget it
         self.graph_tick = tick
+        if self.after_publish is not None:
+            self.after_publish(tick)
 
     def _advance(self, current: Any) -> None:
         self.plant.step_legs(np.asarray(current, dtype=np.float64))

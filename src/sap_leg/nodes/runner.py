@@ -85,10 +85,11 @@ def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> i
     return run_nodes(lambda: [factory()], argv)
 
 
-def run_nodes(build: Callable[[], list[LegNode]], argv: list[str] | None = None) -> int:
+def run_nodes(build: Callable[[], list[LegNode]], argv: list[str] | None = None, *, threads: bool = False) -> int:
     """:func:`run_node` for the nodes ``build`` makes in one process; the first one's data thread drives
-    the process (sap_leg.nodes.composed: the plant, which runs the other blocks after each sample). The
-    exit code is the first non-zero one of the nodes."""
+    the process (sap_leg.nodes.composed: the plant, which runs the other blocks after each sample), or with
+    ``threads`` every node runs its own data thread (one leg's stack: nothing drives the others) and the
+    process ends with the first. The exit code is the first non-zero one of the nodes."""
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
@@ -126,6 +127,12 @@ def run_nodes(build: Callable[[], list[LegNode]], argv: list[str] | None = None)
         sys.setswitchinterval(SWITCH_INTERVAL_S)
         _quiet_garbage_collector()
         services.start()
+        others = [
+            threading.Thread(target=node.run_loop, name=f"data-{node.get_name()}", daemon=True)
+            for node in (nodes[1:] if threads else [])
+        ]
+        for thread in others:
+            thread.start()
         try:
             driver.run_loop()
         except (KeyboardInterrupt, ExternalShutdownException):
@@ -138,6 +145,8 @@ def run_nodes(build: Callable[[], list[LegNode]], argv: list[str] | None = None)
         for node in nodes:
             if node.exit_code is None:
                 node.finish(0)
+        for thread in others:
+            thread.join(timeout=2.0)
         services.join(timeout=2.0)
         codes = []
         for node in nodes:

@@ -1,9 +1,11 @@
 """Benchmark of the quadruped's graph: ``sapleg bench robot`` (scripts/bench_robot.sh).
 
 The whole ``launch_graph.sh --robot quadruped`` of 8 s of quadruped_trot in lockstep, recorded, start-up
-included, ``--runs`` times: its wall time, the run's (the plant's, from the graph connected to the last
+included, ``--runs`` times for each process layout (10 processes, one per leg stack, one), interleaved
+so that the machine's drift falls on all alike: its wall time, the run's (the plant's, from the graph connected to the last
 tick), the ticks recorded and each leg's joint_states against the in-process robot
-(sap_leg.core.quadruped.simulate_quadruped); then the medians. Goal (issue 21): 10 processes <= 40 s.
+(sap_leg.core.quadruped.simulate_quadruped); then the medians. Goals (issue 21): 10 processes <= 40 s,
+``--composed`` <= 12 s.
 """
 
 from __future__ import annotations
@@ -61,10 +63,15 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
 
     result = simulate_quadruped(load_robot_scenario("quadruped_trot"), DURATION_S)
     reference = {leg: result.legs[leg]["q"] for leg in LEGS}
-    variants = [Variant("10 processes", checkout_root(), ["--robot", "quadruped"], scenario="quadruped_trot")]
+    root, robot = checkout_root(), ["--robot", "quadruped"]
+    variants = [
+        Variant("10 processes", root, robot, scenario="quadruped_trot"),
+        Variant("--composed-legs", root, [*robot, "--composed-legs"], scenario="quadruped_trot"),
+        Variant("--composed", root, [*robot, "--composed"], scenario="quadruped_trot"),
+    ]
     print(
         f"lockstep quadruped_trot {DURATION_S:g} s, recorded, {args.runs} runs a layout; in process: "
-        f"{result.wall_s:.2f} s; goal: 10 processes <= 40 s with start-up"
+        f"{result.wall_s:.2f} s; goals: 10 processes <= 40 s, --composed <= 12 s, start-up included"
     )
     rows: dict[str, list[dict[str, Any]]] = {v.name: [] for v in variants}
     with tempfile.TemporaryDirectory(prefix="sapleg-bench-robot-") as tmp:
