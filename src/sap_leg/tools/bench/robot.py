@@ -2,8 +2,8 @@
 
 The whole ``launch_graph.sh --robot quadruped`` of 8 s of quadruped_trot in lockstep, recorded, start-up
 included, ``--runs`` times for each process layout (10 processes, one per leg stack, one), interleaved
-so that the machine's drift falls on all alike: its wall time, the run's (the plant's, from the graph connected to the last
-tick), the ticks recorded and each leg's joint_states against the in-process robot
+so that the machine's drift falls on all alike: its wall time, the run's (the plant's, from the graph connected
+to the last tick), the ticks recorded and each leg's joint_states against the in-process robot
 (sap_leg.core.quadruped.simulate_quadruped); then the medians. Goals (issue 21): 10 processes <= 40 s,
 ``--composed`` <= 12 s.
 """
