@@ -254,3 +254,32 @@ def test_the_layouts_are_for_the_robot_and_one_at_a_time(tmp_path: Path) -> None
     assert legs.returncode == 2 and legs.stderr.strip().splitlines() == [
         "launch_graph.sh: --composed-legs is the quadruped's layout (--robot quadruped); one leg: --composed"
     ]
+
+
+def test_analyze_of_the_robots_bag_gives_the_in_process_robots_metrics(robot_run, tmp_path: Path) -> None:
+    """``sapleg analyze`` of the recording: the robot's outputs, and every metric of the body and of each
+    leg equal to the in-process run's written beside them (the pitch through the odometry's quaternion:
+    to the last bits)."""
+    import json
+    import sys
+
+    out = tmp_path / "analysis"
+    result = subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(robot_run.bag), "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr
+    graph = json.loads((out / "metrics.json").read_text())
+    in_process = json.loads((out / "in_process_metrics.json").read_text())
+    assert graph["legs"] == in_process["legs"]
+    for key, value in in_process["body"].items():
+        assert graph["body"][key] == pytest.approx(value, rel=1e-12, abs=1e-15), key
+    assert graph["duration_s"] == DURATION_S and {p.name for p in out.iterdir()} >= {
+        "body.png",
+        "report.html",
+        "robot_bag",
+        *LEGS,
+    }

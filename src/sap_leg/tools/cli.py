@@ -411,6 +411,10 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     if found is None:
         return 2
     bag, custom, name = found
+    from sap_leg.core.config.robot import is_robot_scenario
+
+    if custom.get("robot") == "quadruped" or is_robot_scenario(name):
+        return _analyze_robot(args, bag, custom, name)
     namespace = args.namespace or custom.get("namespace", "/sap/leg")
     try:
         scenario = load_scenario(name)
@@ -446,6 +450,58 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         f"pos_rms_free {1e3 * (metrics['pos_rms_free_m'] or float('nan')):.2f} mm, "
         f"force_err_last {_or_nan(metrics['force_err_last_N']):.2f} N; wrote {out_dir}/"
     )
+    return 0
+
+
+def _analyze_robot(args: argparse.Namespace, bag: Path, custom: dict[str, str], name: str) -> int:
+    """``sapleg analyze`` of the quadruped's recording: the robot's outputs (body and every leg, as
+    ``sapleg simulate`` writes them for the in-process robot), and the in-process run of the same scenario
+    and length beside them (in_process_metrics.json; the table printed)."""
+    import json
+
+    from sap_leg.core.config import ConfigError
+    from sap_leg.core.config.robot import LEGS, load_robot_scenario
+    from sap_leg.core.quadruped import quadruped_metrics, simulate_quadruped
+    from sap_leg.tools.bag.repair import BagRepairError
+    from sap_leg.tools.bag.robot import robot_result_from_bag
+    from sap_leg.tools.bag.trace import BagError
+    from sap_leg.tools.outputs.quadruped import write_quadruped_outputs
+
+    who = "sapleg analyze"
+    if args.namespace not in (None, "/sap"):
+        print(f"{who}: error: the quadruped's recording is read in /sap (its legs in /sap/lf ...)", file=sys.stderr)
+        return 2
+    try:
+        scenario = load_robot_scenario(name)
+        with _readable(bag, who) as readable:
+            result = robot_result_from_bag(readable, scenario)
+    except (ConfigError, BagError, BagRepairError) as exc:
+        print(f"{who}: error: {exc}", file=sys.stderr)
+        return 2
+    t = result.body["t"]
+    duration = float(t[-1] - t[0] + scenario.leg.schedule.tick_s) if t.size else 0.0
+    out_dir = Path(args.out)
+    graph = write_quadruped_outputs(
+        out_dir, result, scenario, duration_s=duration, title=f"{scenario.name} ({custom.get('mode', 'graph')} bag)"
+    )
+    reference = quadruped_metrics(simulate_quadruped(scenario, duration), scenario, duration_s=duration)
+    (out_dir / "in_process_metrics.json").write_text(json.dumps(reference, indent=2) + "\n", encoding="utf-8")
+    print(f"{bag}: {t.size} ticks ({duration:g} s of graph time); wrote {out_dir}/")
+    print(f"{'':<28}{'graph':>12}{'in process':>12}")
+    rows = [
+        (
+            "trunk height max |err| mm",
+            1e3 * graph["body"]["height_max_abs_error_m"],
+            1e3 * reference["body"]["height_max_abs_error_m"],
+        ),
+        ("pitch max |deg|", graph["body"]["pitch_max_abs_deg"], reference["body"]["pitch_max_abs_deg"]),
+    ]
+    for leg in LEGS:
+        g, r = graph["legs"][leg], reference["legs"][leg]
+        rows.append((f"{leg} force_err_last N", _or_nan(g["force_err_last_N"]), _or_nan(r["force_err_last_N"])))
+        rows.append((f"{leg} y_e_hat final m", g["y_e_hat_final_m"], r["y_e_hat_final_m"]))
+    for label, a, b in rows:
+        print(f"{label:<28}{a:>12.4f}{b:>12.4f}")
     return 0
 
 
