@@ -136,3 +136,82 @@ def test_the_3d_panel_draws_the_published_urdf_over_the_belt() -> None:
     assert panel["followTf"] == grid["frameId"] == ROOT_FRAME
     assert grid["position"] == [0, 0, pytest.approx(load_scenario("stage12").plant.ground_height_m)]
     assert "3D!leg" in json.dumps(_layout()["layout"])
+
+
+# --- config/foxglove/sap_quadruped.json: the robot's layout ---------------------------------------------
+
+ROBOT_LAYOUT = LAYOUT.with_name("sap_quadruped.json")
+
+
+def _robot_layout() -> dict:
+    return json.loads(ROBOT_LAYOUT.read_text(encoding="utf-8"))
+
+
+def test_every_plotted_path_of_the_robots_layout_is_a_field_of_its_topic() -> None:
+    from sap_leg.core.wiring import ROBOT_GRAPH
+
+    store = typestore()
+    types = {ROBOT_GRAPH.full_name(t.name): t.type_name for t in ROBOT_GRAPH.topics}
+    layout = _robot_layout()
+    scripts = {}
+    for script in layout["userNodes"].values():
+        source = script["sourceCode"]
+        topic = re.search(r'export const output = "([^"]+)"', source).group(1)  # type: ignore[union-attr]
+        fields = re.findall(r"(\w+): number", re.search(r"type Output = \{([^}]*)\}", source).group(1))  # type: ignore[union-attr]
+        inputs = re.findall(r'"(/[^"]+)"', re.search(r"export const inputs = \[([^\]]*)\]", source).group(1))  # type: ignore[union-attr]
+        assert set(inputs) <= set(types), inputs
+        scripts[topic] = fields
+    paths = [p["value"] for cfg in layout["configById"].values() for p in cfg.get("paths", [])]
+    for path in paths:
+        topic, _, field = path.partition(".")
+        if topic in scripts:
+            assert field in scripts[topic], path
+        else:
+            assert topic in types and _field_exists(store, types[topic], field), path
+    for leg in ("lf", "rf", "lh", "rh"):  # each leg's F_ey against its F_dy, its ground estimate
+        assert {f"/sap/{leg}/foot_wrench.wrench.force.y", f"/sap/{leg}/reference.force[1]"} <= set(paths), leg
+        assert f"/sap/{leg}/ground_estimate.height" in paths
+    assert {"/sap/body/odometry.pose.pose.position.z", "/studio_script/trunk.pitch_deg"} <= set(paths)
+    assert any(key.startswith("DiagnosticSummary!") for key in layout["configById"])
+    for key in layout["configById"]:
+        assert key in json.dumps(layout["layout"]), key  # every panel is placed
+
+
+def test_the_robots_3d_panel_draws_its_urdf_in_odom_over_the_belt() -> None:
+    from sap_leg.core.robot_description import ODOM_FRAME
+
+    panel = _robot_layout()["configById"]["3D!robot"]
+    layers = {layer["layerId"]: layer for layer in panel["layers"].values()}
+    urdf, grid = layers["foxglove.Urdf"], layers["foxglove.Grid"]
+    assert (urdf["sourceType"], urdf["topic"]) == ("topic", "/robot_description")
+    assert panel["followTf"] == grid["frameId"] == ODOM_FRAME and grid["position"] == [0, 0, 0]  # the belt
+
+
+def test_the_robots_pitch_script_is_the_cores_quaternion_inverse() -> None:
+    import math
+
+    from sap_leg.core.plant_quadruped import pitch_of_quaternion, pitch_quaternion
+
+    (script,) = _robot_layout()["userNodes"].values()
+    assert "pitch_deg: (-2 * Math.atan2(q.y, q.w) * 180) / Math.PI" in script["sourceCode"]
+    y, w = pitch_quaternion(0.1)
+    assert (-2 * math.atan2(y, w) * 180) / math.pi == pytest.approx(math.degrees(pitch_of_quaternion(y, w)))
+    assert pitch_of_quaternion(y, w) == pytest.approx(0.1)
+
+
+@pytest.mark.parametrize(
+    ("topic", "namespace", "served"),
+    [
+        ("/sap/lf/joint_states", "/sap", True),
+        ("/sap/body/odometry", "/sap", True),
+        ("/tf", "/sap", True),  # the robot's picture is global, as the single leg's
+        ("/robot_description", "/sap/leg", True),
+        ("/sap/lf/joint_states", "/sap/leg", False),
+        ("/tf", "/bench2", False),  # a graph in its own namespace has its picture inside it
+        ("/bench2/tf", "/bench2", True),
+    ],
+)
+def test_the_bridge_serves_a_graphs_own_topics_and_its_global_picture(topic: str, namespace: str, served: bool) -> None:
+    from sap_leg.tools.ros.foxglove import _in_namespace
+
+    assert _in_namespace(topic, namespace) is served

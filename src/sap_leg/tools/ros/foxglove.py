@@ -107,9 +107,10 @@ def _in_namespace(topic: str, namespace: str | None) -> bool:
     if namespace is None:
         return True
     ns = namespace.rstrip("/")
-    from sap_leg.core.wiring import viewer_topics
+    from sap_leg.core.wiring import LEG_NAMESPACE, ROBOT_NAMESPACE, viewer_topics
 
-    return topic.startswith(ns + "/") or (ns == "/sap/leg" and topic in viewer_topics())
+    # the single leg's and the quadruped's graphs keep /clock, /tf, /robot_description, /diagnostics global
+    return topic.startswith(ns + "/") or (ns in (LEG_NAMESPACE, ROBOT_NAMESPACE) and topic in viewer_topics())
 
 
 def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdout) -> int:
@@ -138,7 +139,8 @@ def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdou
     forwarded = 0
     print(
         f"[foxglove] serving ws://{host}:{server.port} (foxglove.sdk.v1); open it in Foxglove or Lichtblick: "
-        f"Open connection -> Foxglove WebSocket; layout: config/foxglove/sap_leg.json",
+        f"Open connection -> Foxglove WebSocket; layout: config/foxglove/sap_leg.json (the quadruped, "
+        "--namespace /sap: sap_quadruped.json)",
         file=out,
         flush=True,
     )
