@@ -283,3 +283,55 @@ def test_analyze_of_the_robots_bag_gives_the_in_process_robots_metrics(robot_run
         "robot_bag",
         *LEGS,
     }
+
+
+@pytest.mark.parametrize("node", ["lf/controller", "rh/valve_loop"])
+def test_replay_of_one_legs_node_against_the_robots_recording_agrees(robot_run, tmp_path: Path, node: str) -> None:
+    """``sapleg replay --node LEG/KIND``: the bench's node, fed that leg's recorded inputs, gives that leg's
+    recorded outputs to the bit, at every run tick."""
+    import json
+    import sys
+
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sap_leg.tools.cli",
+            "replay",
+            str(robot_run.bag),
+            "--node",
+            node,
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+        env=graph_env(fresh_domain()),
+        timeout=300,
+        check=False,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    report = json.loads((tmp_path / "replay.json").read_text())
+    runs = int(round(DURATION_S * 1000)) // (3 if node.endswith("controller") else 1) + node.endswith("controller")
+    assert report["agree"] and report["ticks"]["runs"] == runs
+    for topic, entry in report["topics"].items():
+        assert entry["matched"] == entry["expected"] == runs, topic
+
+
+@pytest.mark.parametrize("node", ["xf/controller", "lf/plant", "coordinator"])
+def test_replay_of_a_node_the_robot_cannot_replay_exits_2_with_one_line(robot_run, node: str) -> None:
+    import sys
+
+    result = subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "replay", str(robot_run.bag), "--node", node],
+        capture_output=True,
+        text=True,
+        env=graph_env(fresh_domain()),
+        timeout=120,
+        check=False,
+    )
+    assert result.returncode == 2
+    assert [line for line in result.stderr.splitlines() if "discovery" not in line] == [
+        f"sapleg replay: error: --node {node}: the quadruped's replayable nodes are a leg's controller or valve_loop "
+        "(LEG/controller, LEG/valve_loop; LEG one of lf, rf, lh, rh)"
+    ]

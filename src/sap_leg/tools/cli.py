@@ -518,20 +518,39 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     if not (args.tolerance >= 0.0):
         print(f"{who}: error: --tolerance {args.tolerance} is not allowed; expected a number >= 0", file=sys.stderr)
         return 2
+    from sap_leg.core.config.robot import LEGS, is_robot_scenario, load_robot_scenario
+    from sap_leg.core.schedule import BLOCKS
+
+    robot = custom.get("robot") == "quadruped" or is_robot_scenario(name)
+    leg, _, kind = args.node.rpartition("/")
+    if robot and (leg not in LEGS or kind not in ("controller", "valve_loop")):
+        print(
+            f"{who}: error: --node {args.node}: the quadruped's replayable nodes are a leg's controller or valve_loop "
+            f"(LEG/controller, LEG/valve_loop; LEG one of {', '.join(LEGS)})",
+            file=sys.stderr,
+        )
+        return 2
+    if not robot and args.node not in BLOCKS:
+        print(f"{who}: error: --node {args.node}: expected one of {', '.join(BLOCKS)}", file=sys.stderr)
+        return 2
     try:
-        scenario = with_settings(load_scenario(name), args.set)
+        if robot:  # one leg's node of the robot: the bench's node in that leg's namespace
+            scenario = load_robot_scenario(name, settings=args.set).leg
+        else:
+            scenario = with_settings(load_scenario(name), args.set)
     except ConfigError as exc:
         print(f"{who}: error: {exc}", file=sys.stderr)
         return 2
-    out = Path(args.out) if args.out else Path("out") / "replay" / f"{bag.name}-{args.node}"
+    node, namespace = (kind, f"/sap/{leg}") if robot else (args.node, custom.get("namespace", "/sap/leg"))
+    out = Path(args.out) if args.out else Path("out") / "replay" / f"{bag.name}-{args.node.replace('/', '-')}"
     try:
         with _readable(bag, who) as readable:
             result = replay(
                 readable,
-                args.node,
+                node,
                 scenario,
                 out,
-                namespace=custom.get("namespace", "/sap/leg"),
+                namespace=namespace,
                 tolerance=args.tolerance,
                 settings=args.set,
                 recorded_mode=custom.get("mode", ""),
@@ -904,7 +923,11 @@ def build_parser() -> argparse.ArgumentParser:
         parents=[ros],
     )
     rpl.add_argument("bag", help="rosbag2 directory (the graph's recording)")
-    rpl.add_argument("--node", required=True, choices=BLOCKS)
+    rpl.add_argument(
+        "--node",
+        required=True,
+        help=f"the node to replay: {', '.join(BLOCKS)}; of the quadruped, a leg's: lf/controller, rh/valve_loop ...",
+    )
     rpl.add_argument("--out", help="output directory (default out/replay/BAG-NODE/)")
     rpl.add_argument("--scenario", help="scenario of the node's parameters (default: the one the recorder stored)")
     _add_set(rpl)

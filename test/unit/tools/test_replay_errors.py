@@ -46,7 +46,8 @@ def test_a_directory_that_is_not_a_bag(tmp_path: Path) -> None:
 
 
 def test_an_unknown_node(bag_without_reference: Path) -> None:
-    assert "invalid choice: 'plant'" in _one_error_line(replay(str(bag_without_reference), "--node", "plant"))
+    line = _one_error_line(replay(str(bag_without_reference), "--node", "plant"))
+    assert line == "sapleg replay: error: --node plant: expected one of coordinator, controller, valve_loop"
 
 
 def test_a_bag_without_the_nodes_inputs(bag_without_reference: Path, tmp_path: Path) -> None:
