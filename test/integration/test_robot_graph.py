@@ -141,6 +141,20 @@ def test_the_bag_holds_the_robots_urdf_and_its_frames_at_every_tick(robot_run, r
             assert ((tr.x, tr.y, tr.z), (rot.x, rot.y, rot.z, rot.w)) == (w.translation_m, w.rotation), (k, w.child)
 
 
+def _sapleg(*args: str, timeout: float = 300.0) -> subprocess.CompletedProcess[str]:
+    """``sapleg ARGS`` on a domain of its own."""
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", *args],
+        capture_output=True,
+        text=True,
+        env=graph_env(fresh_domain()),
+        timeout=timeout,
+        check=False,
+    )
+
+
 def _launch_exit(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         ["bash", str(ROOT / "scripts" / "launch_graph.sh"), *args, "--run-dir", str(tmp_path / "run")],
@@ -205,7 +219,8 @@ def test_start_node_refuses_a_robot_node_outside_its_place(tmp_path: Path, node:
     assert result.returncode == 2, result.stderr
     assert result.stderr.strip().splitlines() == [
         f"start_node.sh: the quadruped has no {node} in {namespace} (plant and coordinator in /sap; controller and "
-        "valve_loop in /sap/lf, /sap/rf, /sap/lh, /sap/rh)"
+        "valve_loop in /sap/lf, /sap/rf, /sap/lh, /sap/rh; graph: the whole robot in /sap, one leg's stack in its "
+        "namespace)"
     ]
 
 
@@ -261,16 +276,9 @@ def test_analyze_of_the_robots_bag_gives_the_in_process_robots_metrics(robot_run
     leg equal to the in-process run's written beside them (the pitch through the odometry's quaternion:
     to the last bits)."""
     import json
-    import sys
 
     out = tmp_path / "analysis"
-    result = subprocess.run(
-        [sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(robot_run.bag), "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
+    result = _sapleg("analyze", str(robot_run.bag), "--out", str(out))
     assert result.returncode == 0, result.stderr
     graph = json.loads((out / "metrics.json").read_text())
     in_process = json.loads((out / "in_process_metrics.json").read_text())
@@ -290,26 +298,8 @@ def test_replay_of_one_legs_node_against_the_robots_recording_agrees(robot_run, 
     """``sapleg replay --node LEG/KIND``: the bench's node, fed that leg's recorded inputs, gives that leg's
     recorded outputs to the bit, at every run tick."""
     import json
-    import sys
 
-    result = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "sap_leg.tools.cli",
-            "replay",
-            str(robot_run.bag),
-            "--node",
-            node,
-            "--out",
-            str(tmp_path),
-        ],
-        capture_output=True,
-        text=True,
-        env=graph_env(fresh_domain()),
-        timeout=300,
-        check=False,
-    )
+    result = _sapleg("replay", str(robot_run.bag), "--node", node, "--out", str(tmp_path))
     assert result.returncode == 0, result.stdout + result.stderr
     report = json.loads((tmp_path / "replay.json").read_text())
     runs = int(round(DURATION_S * 1000)) // (3 if node.endswith("controller") else 1) + node.endswith("controller")
@@ -320,16 +310,7 @@ def test_replay_of_one_legs_node_against_the_robots_recording_agrees(robot_run, 
 
 @pytest.mark.parametrize("node", ["xf/controller", "lf/plant", "coordinator"])
 def test_replay_of_a_node_the_robot_cannot_replay_exits_2_with_one_line(robot_run, node: str) -> None:
-    import sys
-
-    result = subprocess.run(
-        [sys.executable, "-m", "sap_leg.tools.cli", "replay", str(robot_run.bag), "--node", node],
-        capture_output=True,
-        text=True,
-        env=graph_env(fresh_domain()),
-        timeout=120,
-        check=False,
-    )
+    result = _sapleg("replay", str(robot_run.bag), "--node", node, timeout=120)
     assert result.returncode == 2
     assert [line for line in result.stderr.splitlines() if "discovery" not in line] == [
         f"sapleg replay: error: --node {node}: the quadruped's replayable nodes are a leg's controller or valve_loop "
