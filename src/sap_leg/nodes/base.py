@@ -93,11 +93,11 @@ class LegNode(Node, abc.ABC):
         """The graph of the wiring table this node is in (graph.robot: the single leg or the quadruped)."""
         try:
             self.role = self.table.node_of(self.get_namespace(), name)
+            """The node's name in the wiring table (sap_leg.core.wiring): ``lf/controller`` for the robot's."""
         except KeyError as exc:
             raise ConfigError(
                 f"{name} in {self.get_namespace()} is not a node of the {self.graph.robot} graph: {exc.args[0]}"
             ) from None
-        """The node's name in the wiring table (sap_leg.core.wiring): ``lf/controller`` for the robot's."""
         self.graph_namespace = self.table.graph_namespace(self.role, self.get_namespace())
         """The namespace of the graph's own nodes (the plant's): /sap/leg, or /sap for the robot's legs."""
         inputs = {self.local(t): message_class(t, self.table) for t in self.table.inputs_of(self.role)}
