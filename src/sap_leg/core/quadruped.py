@@ -15,7 +15,10 @@ keeps its own stage I controller and valve loop, the bench's. The body level rea
 odometry gives it (/sap/body/odometry on the graph): the pitch through the orientation's quaternion, the
 vertical speed through the trunk's frame (sap_leg.core.plant_quadruped.measured_body), in process as on
 the graph. :func:`simulate_quadruped` steps the robot
-on one schedule (sap_leg.core.schedule), as the reference run steps the bench.
+on one schedule (sap_leg.core.schedule), as the reference run steps the bench. A robot scenario's faults
+(sap_leg.core.config.robot.RobotFault) stop one leg's controller or valve loop for a window, and that leg's
+watchdogs act as the bench's reference run's do (sap_leg.core.reference_run): that leg alone goes to its safe
+state.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from sap_leg.core.config import CoordinatorParams, PlantParams
+from sap_leg.core.config import FAULT_BLOCKS, CoordinatorParams, PlantParams
 from sap_leg.core.config.robot import GAIT_OFFSETS, LEGS, RobotParams, RobotScenario
 from sap_leg.core.coordinator import C_L1, C_L2, S_FORCE_DY, S_FORCE_Y, Coordinator, coordinator_kernel
 from sap_leg.core.gait import cycloid_kernel, phase_kernel
@@ -38,11 +41,30 @@ from sap_leg.core.leg import fk_scalar
 from sap_leg.core.metrics import scenario_metrics
 from sap_leg.core.plant_mujoco import leg_measure
 from sap_leg.core.plant_quadruped import BodyState, QuadrupedPlant, measured_body
+from sap_leg.core.reference_run import (
+    _CONTROLLER,
+    _NEVER,
+    _RESTARTING,
+    _RUNNING,
+    _VALVE,
+    FaultWindows,
+    _fault_at,
+    _stale,
+)
 from sap_leg.core.reference_run import write_trace_row
 from sap_leg.core.schedule import Schedule
-from sap_leg.core.signals import GroundEstimate, ParameterEstimate, Phase, Reference, SensorSample, TorqueCommand
+from sap_leg.core.signals import (
+    GroundEstimate,
+    ParameterEstimate,
+    Phase,
+    Reference,
+    SensorSample,
+    TorqueCommand,
+    ValveCommand,
+)
 from sap_leg.core.trace import TRACE_WIDTH, TraceRecorder, trace_from_matrix
 from sap_leg.core.valve_loop import ValveLoop, _valve_kernel, torque_from_pressure
+from sap_leg.core.wiring import ROBOT_GRAPH
 
 __all__ = [
     "BodyLevel",
@@ -222,6 +244,19 @@ class BodyLevel:
         return out
 
 
+_RECOVERY_KEYS = (
+    "safe_state_s",
+    "safe_state_periods",
+    "recovery_s",
+    "recoveries",
+    "fault_windows",
+    "back_on_gait_s",
+    "recovery_time_s",
+    "force_err_last_after_recovery_N",
+)
+"""A leg's metrics of its faults (sap_leg.core.metrics): its safe state, its recovery steps, back on the gait."""
+
+
 @dataclass(frozen=True)
 class QuadrupedResult:
     """Per-leg traces (sap_leg.core.trace fields), the body's trace and the wall time."""
@@ -246,8 +281,26 @@ def _robot_blocks(
     level = BodyLevel.of(scenario, schedule)
     feet = np.array([[x, -scenario.robot.trunk_height_m] for _, x in level.starts])
     plant = QuadrupedPlant(leg.plant, scenario.robot, schedule.tick_s, feet)
-    controllers = [ImpedanceController(leg.controller, schedule.control_period_s, schedule.tick_s) for _ in LEGS]
+    controllers = [
+        ImpedanceController(
+            leg.controller,
+            schedule.control_period_s,
+            schedule.tick_s,
+            ROBOT_GRAPH.reentry_gap_s(f"{name}/controller", leg.safety),  # as that leg's controller node
+        )
+        for name in LEGS
+    ]
     return schedule, schedule.ticks_for(duration_s), level, plant, controllers
+
+
+def robot_fault_windows(scenario: RobotScenario, tick_s: float) -> FaultWindows:
+    """The robot's faults in ticks (sap_leg.core.reference_run.FaultWindows), each block numbered
+    ``3 leg + FAULT_BLOCKS.index(block)``: one leg's controller or valve loop."""
+    windows = FaultWindows.of(
+        dataclasses.replace(scenario.leg, faults=tuple(f.leg_fault() for f in scenario.faults)), tick_s
+    )
+    legs = np.array([LEGS.index(f.leg) for f in scenario.faults], dtype=np.int64)
+    return dataclasses.replace(windows, block=len(FAULT_BLOCKS) * legs + windows.block)
 
 
 class _Frames:
@@ -283,6 +336,8 @@ def simulate_quadruped_blocks(
     """
     leg = scenario.leg
     schedule, n, level, plant, controllers = _robot_blocks(scenario, duration_s)
+    tick_s, safety = schedule.tick_s, leg.safety
+    f = robot_fault_windows(scenario, tick_s)
     valves = [ValveLoop(leg.valve_loop) for _ in LEGS]
     recorders = [TraceRecorder.for_plant(n, schedule.tick_s, leg.plant) for _ in LEGS]
     body_trace = {name: np.zeros(n) for name in ("t", "height", "pitch", "force_sum")}
@@ -291,27 +346,63 @@ def simulate_quadruped_blocks(
     commands: list[dict[int, np.ndarray]] = [{} for _ in LEGS]
     refs: list[Reference] = []  # each leg's latest, set at tick 0 (a control tick)
     grounds: list[GroundEstimate] = []
-    sent: list[TorqueCommand] = []
-    estimates: list[ParameterEstimate] = []
+    sent: list[TorqueCommand] = [TorqueCommand(tick=0, tau_d_n_m=np.zeros(2)) for _ in LEGS]
+    estimates = [ParameterEstimate(tick=0, theta_hat=np.zeros(4), s_m_s=np.zeros(2)) for _ in LEGS]  # before a run
+    outputs = [ValveCommand(tick=0, current_a=np.zeros(2), saturated=np.zeros(2, dtype=bool)) for _ in LEGS]
+    last_cmd, last_cur = [_NEVER] * len(LEGS), [_NEVER] * len(LEGS)
+    safe_output = [False] * len(LEGS)
+    restart_due = np.zeros(len(LEGS) * len(FAULT_BLOCKS), dtype=bool)
     samples = plant.samples()
+
+    def runs(i: int, block: int, k: int) -> bool:
+        """Leg ``i``'s ``block`` is not stopped at ``k``; a restarted controller starts from its start."""
+        b = len(FAULT_BLOCKS) * i + block
+        fault = _fault_at(b, k, f.block, f.first, f.after, f.restart)
+        if fault != _RUNNING:
+            restart_due[b] = restart_due[b] or fault == _RESTARTING
+            return False
+        if restart_due[b]:
+            restart_due[b] = False
+            if block == _CONTROLLER:
+                controllers[i].reset()
+        return True
+
     start = time.perf_counter()
     for k in range(n):
         body = plant.body()
+        running = [(runs(i, _CONTROLLER, k), runs(i, _VALVE, k)) for i in range(len(LEGS))]  # every tick, as compiled
         if schedule.is_control_tick(k):
             refs, grounds = (list(x) for x in zip(*level.step(samples, body.measured())))
-            sent, estimates = (list(x) for x in zip(*(c.step(s, r) for c, s, r in zip(controllers, samples, refs))))
             for i in range(len(LEGS)):
-                commands[i][k] = sent[i].tau_d_n_m
+                if running[i][0]:
+                    sent[i], estimates[i] = controllers[i].step(samples[i], refs[i])
+                    commands[i][k] = sent[i].tau_d_n_m
+                    last_cmd[i] = k
         source = schedule.torque_command_source(k)
         currents = np.zeros((len(LEGS), 2))
         for i in range(len(LEGS)):
-            held = [j for j in commands[i] if source is not None and j <= source]
-            tau_d = None if not held else commands[i][max(held)]
-            for old in [j for j in held if j < max(held)]:
-                del commands[i][old]
-            valve = valves[i].step(tau_d, samples[i])
-            currents[i] = valve.current_a
-            recorders[i].add(samples[i], refs[i], grounds[i], sent[i], estimates[i], valve)
+            if running[i][1]:
+                held = [j for j in commands[i] if source is not None and j <= source]
+                tau_d = None if not held else commands[i][max(held)]
+                for old in [j for j in held if j < max(held)]:
+                    del commands[i][old]
+                safe_output[i] = tau_d is not None and _stale(k - last_cmd[i], tick_s, safety.torque_command_timeout_s)
+                if safe_output[i]:  # its newest command is too old: zero currents, its safe output
+                    outputs[i] = ValveCommand(tick=k, current_a=np.zeros(2), saturated=np.zeros(2, dtype=bool))
+                else:
+                    outputs[i] = valves[i].step(tau_d, samples[i])
+                last_cur[i] = k
+            applied_stale = _stale(k - last_cur[i], tick_s, safety.current_timeout_s)  # the plant's watchdog
+            currents[i] = 0.0 if applied_stale else outputs[i].current_a
+            recorders[i].add(
+                samples[i],
+                refs[i],
+                grounds[i],
+                sent[i],
+                estimates[i],
+                outputs[i],
+                safe_state=applied_stale or safe_output[i],
+            )
         body_trace["t"][k] = k * schedule.tick_s
         body_trace["height"][k], body_trace["pitch"][k] = body.height_m, body.pitch_rad
         body_trace["forces"][k] = level.forces_n
@@ -334,7 +425,7 @@ def quadruped_metrics(result: QuadrupedResult, scenario: RobotScenario, *, durat
     final_h, final_pitch = float(body["height"][-1]), float(body["pitch"][-1])
     legs: dict[str, Any] = {}
     for i, leg in enumerate(LEGS):
-        m = scenario_metrics(result.legs[leg], scenario.leg, duration_s=duration_s, wall_s=result.wall_s)
+        m = scenario_metrics(result.legs[leg], scenario.leg_scenario(leg), duration_s=duration_s, wall_s=result.wall_s)
         # the belt (y = 0) seen from the hip, along the hip frame's -y: (h + x_hip sin theta) / cos theta
         truth = -(final_h + r.hip_x_m[i] * math.sin(final_pitch)) / math.cos(final_pitch)
         y_hat = float(result.legs[leg]["ground_hat"][-1, 1])
@@ -349,6 +440,7 @@ def quadruped_metrics(result: QuadrupedResult, scenario: RobotScenario, *, durat
             "y_e_true_final_m": truth,
             "y_e_error_final_m": y_hat - truth,
             "theta_hat_final": m["theta_hat_final"],
+            **{key: m[key] for key in _RECOVERY_KEYS},
         }
     return {
         "scenario": scenario.name,
@@ -402,6 +494,17 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
     trace,
     body_trace,
     currents,
+    fault_block,
+    fault_first,
+    fault_after,
+    fault_restart,
+    timeouts,
+    last_ticks,
+    safe_output,
+    restart_due,
+    ctrl_start,
+    valve_out,
+    valve_saturated,
 ):
     """One tick of the robot, every leg: its measurement (sap_leg.core.plant_mujoco.leg_measure), on a control
     tick the body level, the coordinators and the controllers, then the valve loops on the newest commands,
@@ -411,11 +514,22 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
     ``sched``: tick (s), control period (ticks), torque command lag (ticks); ``level_state``: the pitch
     integral (rad s), whether forces holds a previous allocation; ``held`` (legs x 30): each leg's latest
     reference (8), phase, step, start, K_e_hat, y_e_hat, prediction error, stage II active (7), tau_d (2),
-    s (2), theta (4), and 7 spare.
+    s (2), theta (4), and 7 spare. The faults (:func:`robot_fault_windows`) stop a leg's controller or valve
+    loop, and the watchdogs act as in sap_leg.core.reference_run's kernel: ``timeouts``: the torque command's
+    and the currents' (s); ``last_ticks`` (legs x 2): each leg's last command and currents (tick);
+    ``safe_output``: a valve loop sending zero (its command stale); ``restart_due`` (3 a leg); ``ctrl_start``:
+    the controllers' start; ``valve_out`` / ``valve_saturated``: each valve loop's last output.
     """
     tick_s, period, lag = sched[0], int(sched[1]), int(sched[2])
     n_legs = leg_dofs.shape[0]
     t = k * tick_s
+    running = np.ones((n_legs, 3), dtype=np.bool_)
+    for leg in range(n_legs):  # stopped blocks; a restarted one starts from its start at its first run
+        for b in (_CONTROLLER, _VALVE):
+            fault = _fault_at(3 * leg + b, k, fault_block, fault_first, fault_after, fault_restart)
+            if fault != _RUNNING:
+                running[leg, b] = False
+                restart_due[3 * leg + b] = restart_due[3 * leg + b] or fault == _RESTARTING
     measured = np.empty((n_legs, 4, 2))
     for leg in range(n_legs):
         leg_measure(
@@ -449,6 +563,11 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
             for i in range(4):
                 hl[2 * i], hl[2 * i + 1] = ref[i, 0], ref[i, 1]
             hl[8], hl[9], hl[10], hl[11], hl[12], hl[13], hl[14] = phase, step, start, k_now, y_now, err, active
+            if not running[leg, _CONTROLLER]:
+                continue
+            if restart_due[3 * leg + _CONTROLLER]:
+                restart_due[3 * leg + _CONTROLLER] = False
+                ctrl_state[leg, :] = ctrl_start[leg]
             tau_d, s, theta_used = controller_kernel(
                 k,
                 phase,
@@ -466,6 +585,7 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
                 hl[19 + i] = theta_used[i]
             commands[leg, k // period, 0], commands[leg, k // period, 1] = tau_d[0], tau_d[1]
             published[leg, k // period] = True
+            last_ticks[leg, 0] = k
         forces[:] = new
         level_state[1] = 1.0
     latest = k - lag
@@ -475,14 +595,33 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
         q, qd, wrench, tau_leg = measured[leg, 0], measured[leg, 1], measured[leg, 2], measured[leg, 3]
         pressure = tau_leg / k0sl
         measured_tau = torque_from_pressure(pressure, valve_vec[7:9])
-        index = (latest - latest % period) // period if latest >= 0 else -1
-        while index >= 0 and not published[leg, index]:
-            index -= 1
-        command = measured_tau if index < 0 else commands[leg, index]  # none yet: hold the present torque
-        current, saturated = _valve_kernel(
-            valve_vec[0], valve_vec[1:3], valve_vec[3:5], valve_vec[5:7], valve_vec[9], command, measured_tau, qd
-        )
-        currents[leg, 0], currents[leg, 1] = current[0], current[1]
+        if running[leg, _VALVE]:
+            index = (latest - latest % period) // period if latest >= 0 else -1
+            while index >= 0 and not published[leg, index]:
+                index -= 1
+            command = measured_tau if index < 0 else commands[leg, index]  # none yet: hold the present torque
+            safe_output[leg] = index >= 0 and _stale(k - last_ticks[leg, 0], tick_s, timeouts[0])
+            if safe_output[leg]:  # its newest command is too old: zero currents, its safe output
+                valve_out[leg, :] = 0.0
+                valve_saturated[leg, :] = False
+            else:
+                out, sat = _valve_kernel(
+                    valve_vec[0],
+                    valve_vec[1:3],
+                    valve_vec[3:5],
+                    valve_vec[5:7],
+                    valve_vec[9],
+                    command,
+                    measured_tau,
+                    qd,
+                )
+                valve_out[leg, :] = out
+                valve_saturated[leg, :] = sat
+            last_ticks[leg, 1] = k
+        applied_stale = _stale(k - last_ticks[leg, 1], tick_s, timeouts[1])  # the plant's watchdog
+        current, saturated = valve_out[leg], valve_saturated[leg]
+        currents[leg, 0] = 0.0 if applied_stale else current[0]
+        currents[leg, 1] = 0.0 if applied_stale else current[1]
         ref = np.empty((4, 2))
         for i in range(4):
             ref[i, 0], ref[i, 1] = hl[2 * i], hl[2 * i + 1]
@@ -512,7 +651,7 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
             hl[12],
             hl[14] != 0.0,
             hl[13],
-            False,
+            applied_stale or safe_output[leg],
         )
         force_sum += wrench[1]
     body_trace[k, 0], body_trace[k, 1], body_trace[k, 2], body_trace[k, 3] = t, height, pitch, force_sum
@@ -544,6 +683,7 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
     coord_state = np.array([c.state for c in level.coordinators])
     ctrl_c = np.array([c.vector for c in controllers])
     ctrl_state = np.array([c.state for c in controllers])
+    ctrl_start = ctrl_state.copy()
     sched = np.array([schedule.tick_s, period, schedule.torque_command_lag_ticks], dtype=np.float64)
     gains = np.array(
         [
@@ -561,6 +701,12 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
     commands = np.zeros((len(LEGS), n // period + 1, 2))
     published = np.zeros((len(LEGS), n // period + 1), dtype=np.bool_)
     currents = np.zeros((len(LEGS), 2))
+    faults = robot_fault_windows(scenario, schedule.tick_s)
+    timeouts = np.array([leg.safety.torque_command_timeout_s, leg.safety.current_timeout_s])
+    last_ticks = np.full((len(LEGS), 2), _NEVER, dtype=np.int64)
+    safe_output = np.zeros(len(LEGS), dtype=np.bool_)
+    restart_due = np.zeros(len(LEGS) * len(FAULT_BLOCKS), dtype=np.bool_)
+    valve_out, valve_saturated = np.zeros((len(LEGS), 2)), np.zeros((len(LEGS), 2), dtype=np.bool_)
     frames = _Frames(frames_every_s, schedule.tick_s)
     d = plant.data
     start = time.perf_counter()
@@ -599,6 +745,17 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
             trace,
             body,
             currents,
+            faults.block,
+            faults.first,
+            faults.after,
+            faults.restart,
+            timeouts,
+            last_ticks,
+            safe_output,
+            restart_due,
+            ctrl_start,
+            valve_out,
+            valve_saturated,
         )
         frames.take(k, plant)
         plant.step_legs(currents)

@@ -141,6 +141,17 @@ def test_quadruped_walk_holds_the_body() -> None:
     assert all(abs(v["force_err_last_N"]) < 0.5 for v in m["legs"].values())
 
 
+def _compiled_equals_blocks(scenario, duration_s: float):  # type: ignore[no-untyped-def]
+    """Assert the compiled run's traces equal the blocks stepped, bit for bit; the blocks' result."""
+    compiled, blocks = simulate_quadruped(scenario, duration_s), simulate_quadruped_blocks(scenario, duration_s)
+    for leg in LEGS:
+        for key in blocks.legs[leg]:
+            assert np.array_equal(compiled.legs[leg][key], blocks.legs[leg][key]), (leg, key)
+    for key in ("t", "height", "pitch", "forces", "force_sum"):
+        assert np.array_equal(compiled.body[key], blocks.body[key]), key
+    return blocks
+
+
 @pytest.mark.parametrize("name", ["quadruped_trot", "quadruped_stage12"])
 def test_the_compiled_tick_equals_the_blocks_stepped(name: str) -> None:
     """The robot's run (one compiled call a tick for the four legs) against its blocks stepped one call at a
@@ -148,12 +159,7 @@ def test_the_compiled_tick_equals_the_blocks_stepped(name: str) -> None:
     scenario = load_robot_scenario(
         name, settings=["plant.encoder_noise_rad=0.0001"] if name == "quadruped_trot" else []
     )
-    compiled, blocks = simulate_quadruped(scenario, 2.5), simulate_quadruped_blocks(scenario, 2.5)
-    for leg in LEGS:
-        for key in blocks.legs[leg]:
-            assert np.array_equal(compiled.legs[leg][key], blocks.legs[leg][key]), (leg, key)
-    for key in ("t", "height", "pitch", "forces", "force_sum"):
-        assert np.array_equal(compiled.body[key], blocks.body[key]), key
+    blocks = _compiled_equals_blocks(scenario, 2.5)
     assert np.any(blocks.legs["lf"]["contact"]) and np.any(blocks.legs["lf"]["phase"] == Phase.SWING)
 
 
@@ -175,6 +181,15 @@ def test_the_same_robot_scenario_twice_gives_identical_traces() -> None:
         ("robot.swing_s=2.5", r"key 'swing_s': value 2\.5 is not allowed; expected < cycle_s"),
         ("robot.hip_x_m=[0.25, 0.25, 0.1, 0.1]", r"key 'hip_x_m'.*hips in front of"),
         ("robot.tail_m=0.3", r"unknown key 'robot\.tail_m'"),
+        ("faults=[{leg: lb, block: valve_loop, from_s: 5, for_s: 1}]", r"key 'leg': value 'lb' is not allowed"),
+        (
+            "faults=[{leg: lf, block: coordinator, from_s: 5, for_s: 1}]",
+            r"key 'block': value 'coordinator' is not allowed; expected one of 'controller', 'valve_loop'",
+        ),
+        ("faults=[{block: valve_loop, from_s: 5, for_s: 1}]", r"missing key 'leg'"),
+        ("faults=[{leg: lf, block: valve_loop, from_s: 5, for_s: 0}]", r"key 'for_s': value 0 is not allowed"),
+        ("faults.0.for_s=2", r"the scenario has 0 faults; faults\.0 does not exist"),
+        ("faults=3", r"expected faults=\[\{leg: lf, block: valve_loop"),
     ],
 )
 def test_a_bad_robot_config_is_refused_naming_the_key(setting: str, message: str) -> None:
@@ -223,3 +238,78 @@ def test_the_odometry_turns_the_nose_up_by_the_pitch_and_reads_back(pitch: float
     back = body_of_odometry(z, y, w, vx, vz, wy)
     assert back == measured_body(0.55, pitch, 0.2, -0.7)
     assert back == pytest.approx((0.55, pitch, 0.2, -0.7), abs=1e-15)
+
+
+# --- one leg's block stopped (faults: the robot's in-process counterpart of a SIGSTOP'd node) -------------
+
+STALL = "faults=[{leg: %s, block: %s, from_s: 5.0, for_s: 0.05, kind: %s}]"
+"""A stall the trot carries (the README's map: 0.05 s anywhere in the cycle keeps the body in its bounds)."""
+
+
+@pytest.fixture(scope="module")
+def trot_8s():  # type: ignore[no-untyped-def]
+    scenario = load_robot_scenario("quadruped_trot")
+    return simulate_quadruped(scenario, 8.0)
+
+
+@pytest.mark.parametrize("leg,block,kind", [("lf", "valve_loop", "freeze"), ("rh", "controller", "restart")])
+def test_a_stopped_block_puts_its_leg_and_no_other_in_the_safe_state(trot_8s, leg, block, kind) -> None:  # type: ignore[no-untyped-def]
+    """The watchdogs' closed form, leg by leg: a valve loop stopped over ticks [F, A) leaves the plant with
+    currents older than current_timeout_s (10 ticks) from F + 10: that leg's safe state is exactly [F + 10,
+    A); a stopped controller's last command (its last control tick before F) goes stale for the valve loop
+    after torque_command_timeout_s, to the restart. The other legs never leave their gait; nothing differs
+    before F from the run without the fault; the leg comes back (force_err_last < 0.5 N) and the body stays
+    in its bounds."""
+    scenario = load_robot_scenario("quadruped_trot", settings=[STALL % (leg, block, kind)])
+    result = simulate_quadruped(scenario, 8.0)
+    safety, period = scenario.leg.safety, scenario.leg.schedule.control_period_ticks
+    first, after = 5000, 5050
+    safe = np.flatnonzero(result.legs[leg]["safe_state"])
+    if block == "valve_loop":
+        assert np.array_equal(safe, np.arange(first + round(safety.current_timeout_s / 1e-3), after))
+    else:
+        last = (first - 1) // period * period  # its last command before the stop
+        stale = last + round(safety.torque_command_timeout_s / 1e-3) + 1  # strictly older than the timeout
+        assert np.array_equal(safe, np.arange(stale, after + (-after) % period))  # to its first run after
+    for other in set(LEGS) - {leg}:
+        assert not np.any(result.legs[other]["safe_state"]), other
+    for name in LEGS:
+        for key in trot_8s.legs[name]:
+            assert np.array_equal(result.legs[name][key][:first], trot_8s.legs[name][key][:first]), (name, key)
+    assert not np.array_equal(result.legs[leg]["i"][first:], trot_8s.legs[leg]["i"][first:])
+    m = quadruped_metrics(result, scenario, duration_s=8.0)
+    assert m["legs"][leg]["safe_state_s"] == pytest.approx(safe.size * 1e-3)
+    assert abs(m["legs"][leg]["force_err_last_N"]) < 0.5
+    assert m["body"]["height_max_abs_error_m"] < 0.01 and m["body"]["pitch_max_abs_deg"] < 2.0
+
+
+def test_the_compiled_tick_equals_the_blocks_stepped_with_faults() -> None:
+    """Stops on two legs at once (a frozen valve loop, a restarted controller that starts again from
+    theta_hat_0): the compiled tick and the blocks stepped give the same traces, bit for bit."""
+    faults = (
+        "faults=[{leg: lf, block: valve_loop, from_s: 1.2, for_s: 0.3},"
+        " {leg: rh, block: controller, from_s: 1.5, for_s: 0.2, kind: restart}]"
+    )
+    scenario = load_robot_scenario("quadruped_stage12", settings=[faults])
+    blocks = _compiled_equals_blocks(scenario, 2.5)
+    assert np.any(blocks.legs["lf"]["safe_state"]) and np.any(blocks.legs["rh"]["safe_state"])
+    theta0 = np.asarray(scenario.leg.controller.theta_hat_0)
+    restarted = blocks.legs["rh"]["theta_hat"][1701]  # its first run after the restart, at 1.701 s
+    assert np.array_equal(restarted, theta0) and not np.array_equal(blocks.legs["rh"]["theta_hat"][1499], theta0)
+
+
+def test_a_leg_scenario_with_faults_is_refused_for_the_robot(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A leg scenario's faults name no leg: the robot's are its own, each naming its leg."""
+    path = tmp_path / "stalled.yaml"
+    path.write_text("leg_scenario: stage12_valve_stall\n")
+    with pytest.raises(ConfigError, match=r"stage12_valve_stall has faults; a robot's faults name their leg"):
+        load_robot_scenario(str(path))
+
+
+def test_the_stall_scenario_stops_its_leg_over_its_window() -> None:
+    """config/robot/quadruped_trot_valve_stall.yaml: lf's valve loop, 1 s from 6.0 s; a --set moves it."""
+    scenario = load_robot_scenario("quadruped_trot_valve_stall", settings=["faults.0.for_s=0.3"])
+    (fault,) = scenario.faults
+    assert (fault.leg, fault.block, fault.from_s, fault.for_s, fault.kind) == ("lf", "valve_loop", 6.0, 0.3, "freeze")
+    assert [f.block for f in scenario.leg_scenario("lf").faults] == ["valve_loop"]
+    assert scenario.leg_scenario("rf").faults == () and scenario.leg.faults == ()

@@ -15,6 +15,7 @@ from sap_leg.core.config.schema import ConfigError, block_from_mapping
 __all__ = [
     "checked",
     "config_dir",
+    "fault_setting",
     "faults_from",
     "load_scenario",
     "read_yaml_mapping",
@@ -129,25 +130,23 @@ def block_with_section(cls: type[Any], block_file: Path, section: Any, path: Pat
     return block_from_mapping(cls, {**values, **section}, f"{path} ({name})")
 
 
-def faults_from(entries: Any, where: str) -> tuple[Fault, ...]:
-    """The ``faults`` list of a scenario: each a mapping of :class:`Fault`'s keys (``kind`` defaults to freeze).
+def faults_from(entries: Any, where: str, cls: type[Any] = Fault) -> tuple[Any, ...]:
+    """The ``faults`` list of a scenario: each a mapping of ``cls``'s keys (:class:`Fault`'s, or a robot's
+    sap_leg.core.config.robot.RobotFault; ``kind`` defaults to freeze).
 
     Raises:
         ConfigError: not a list of mappings, or an entry with an unknown, missing or bad key.
     """
     if entries is None:
         return ()
+    keys = "{" + ", ".join(f.name for f in dataclasses.fields(cls) if f.name != "kind") + "[, kind]}"
     if not isinstance(entries, list):
-        raise ConfigError(
-            f"{where}: key 'faults': expected a list of {{block, from_s, for_s[, kind]}} mappings, got {entries!r}"
-        )
+        raise ConfigError(f"{where}: key 'faults': expected a list of {keys} mappings, got {entries!r}")
     faults = []
     for i, entry in enumerate(entries):
         if not isinstance(entry, dict):
-            raise ConfigError(
-                f"{where}: key 'faults[{i}]': expected a mapping {{block, from_s, for_s[, kind]}}, got {entry!r}"
-            )
-        faults.append(block_from_mapping(Fault, {"kind": "freeze", **entry}, f"{where} (faults[{i}])"))
+            raise ConfigError(f"{where}: key 'faults[{i}]': expected a mapping {keys}, got {entry!r}")
+        faults.append(block_from_mapping(cls, {"kind": "freeze", **entry}, f"{where} (faults[{i}])"))
     return tuple(faults)
 
 
@@ -177,7 +176,7 @@ def with_settings(scenario: Scenario, settings: list[str], where: str = "--set")
         key, sep, text = item.partition("=")
         block, dot, name = key.partition(".")
         if sep and block == "faults":
-            faults = _fault_setting(faults, item, name if dot else None, text, where)
+            faults = fault_setting(faults, item, name if dot else None, text, where)
             continue
         if not sep or not dot or not block or not name:
             raise ConfigError(f"{where} {item!r}: expected block.key=VALUE, e.g. controller.gamma_mass=4.0")
@@ -200,17 +199,23 @@ def with_settings(scenario: Scenario, settings: list[str], where: str = "--set")
     return checked(dataclasses.replace(scenario, **changed), where)
 
 
-def _fault_setting(
-    faults: list[dict[str, Any]], item: str, path: str | None, text: str, where: str
+def fault_setting(
+    faults: list[dict[str, Any]],
+    item: str,
+    path: str | None,
+    text: str,
+    where: str,
+    example: str = "{block: ..., from_s: ..., for_s: ...}",
 ) -> list[dict[str, Any]]:
-    """``faults=[...]`` replaces the list; ``faults.N.key=VALUE`` sets one key of entry N (validated later)."""
+    """``faults=[...]`` replaces the list; ``faults.N.key=VALUE`` sets one key of entry N (validated later).
+    ``example``: an entry as the error shows it."""
     try:
         value = yaml.safe_load(text)
     except yaml.YAMLError:
         value = text
     if path is None:
         if not isinstance(value, list):
-            raise ConfigError(f"{where} {item!r}: expected faults=[{{block: ..., from_s: ..., for_s: ...}}, ...]")
+            raise ConfigError(f"{where} {item!r}: expected faults=[{example}, ...]")
         return [dict(entry) if isinstance(entry, dict) else entry for entry in value]
     index, dot, name = path.partition(".")
     if not index.isdigit() or not dot or not name:

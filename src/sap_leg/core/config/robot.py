@@ -16,10 +16,12 @@ from typing import Any
 
 import yaml
 
-from sap_leg.core.config.blocks import Scenario, _Block
+from sap_leg.core.config.blocks import Fault, Scenario, _Block
 from sap_leg.core.config.loading import (
     block_with_section,
     config_dir,
+    fault_setting,
+    faults_from,
     load_scenario,
     read_yaml_mapping,
     with_settings,
@@ -27,7 +29,16 @@ from sap_leg.core.config.loading import (
 from sap_leg.core.config.schema import ConfigError, block_from_mapping
 from sap_leg.core.config.schema import spec as _spec
 
-__all__ = ["LEGS", "GAIT_OFFSETS", "RobotParams", "RobotScenario", "is_robot_scenario", "load_robot_scenario"]
+__all__ = [
+    "LEGS",
+    "GAIT_OFFSETS",
+    "ROBOT_FAULT_BLOCKS",
+    "RobotFault",
+    "RobotParams",
+    "RobotScenario",
+    "is_robot_scenario",
+    "load_robot_scenario",
+]
 
 LEGS = ("lf", "rf", "lh", "rh")
 """Left front, right front, left hind, right hind: the leg order of every per-leg vector."""
@@ -36,7 +47,9 @@ GAIT_OFFSETS = {
     "walk": (0.25, 0.75, 0.0, 0.5),  # lateral sequence LH, LF, RH, RF: one leg in the air at a time
 }
 """Each leg's first lift-off after the robot's initial phase, as a fraction of the gait cycle."""
-SCENARIO_KEYS = ("description", "leg_scenario", "robot", "leg")
+SCENARIO_KEYS = ("description", "leg_scenario", "robot", "leg", "faults")
+ROBOT_FAULT_BLOCKS = ("controller", "valve_loop")
+"""The blocks one leg owns on the robot (the gait coordinator is every leg's: stopping it is not one leg's fault)."""
 
 
 @dataclass(frozen=True)
@@ -104,14 +117,39 @@ class RobotParams(_Block):
 
 
 @dataclass(frozen=True)
+class RobotFault(_Block):
+    """One leg's block stopped for a window in the robot's reference run, as that leg's node is stopped on
+    the graph (sap_leg.core.config.blocks.Fault, with the leg it stops): its consumers' watchdogs put that
+    leg in its safe state while the other three go on."""
+
+    leg: str = _spec(unit="-", doc="the leg whose block stops", choices=LEGS)
+    block: str = _spec(unit="-", doc="the leg's block that stops", choices=ROBOT_FAULT_BLOCKS)
+    from_s: float = _spec(
+        unit="s", doc="graph time at which it stops (after its first run)", low=0.0, low_open=True, high=86400.0
+    )
+    for_s: float = _spec(unit="s", doc="how long it stays stopped", low=0.0, low_open=True, high=86400.0)
+    kind: str = _spec(unit="-", doc="freeze (state kept) or restart (state reset)", choices=("freeze", "restart"))
+
+    def leg_fault(self) -> Fault:
+        """The same window as the bench's fault of that leg's block."""
+        return Fault(block=self.block, from_s=self.from_s, for_s=self.for_s, kind=self.kind)
+
+
+@dataclass(frozen=True)
 class RobotScenario:
-    """A quadruped run: the robot's values and the leg scenario each of the four legs runs."""
+    """A quadruped run: the robot's values, the leg scenario each of the four legs runs, and the legs' blocks
+    stopped for a window (in process; a graph's faults are real)."""
 
     name: str
     description: str
     source: str
     robot: RobotParams
     leg: Scenario
+    faults: tuple[RobotFault, ...] = ()
+
+    def leg_scenario(self, leg: str) -> Scenario:
+        """The bench's scenario of one leg: the legs' scenario with that leg's faults."""
+        return dataclasses.replace(self.leg, faults=tuple(f.leg_fault() for f in self.faults if f.leg == leg))
 
     @property
     def step_length_m(self) -> float:
@@ -158,8 +196,9 @@ def load_robot_scenario(
         raise ConfigError(f"{path}: key 'leg_scenario': expected the name of a leg scenario (e.g. stage12)")
     robot = block_with_section(RobotParams, robot_dir(base) / "robot.yaml", overrides.get("robot"), path, "robot")
     fields = {f.name for f in dataclasses.fields(RobotParams)}
+    fault_settings = [item for item in settings or [] if item.partition("=")[0].partition(".")[0] == "faults"]
     robot_settings = [item for item in settings or [] if item.startswith("robot.")]
-    leg_settings = [item for item in settings or [] if not item.startswith("robot.")]
+    leg_settings = [item for item in settings or [] if item not in robot_settings + fault_settings]
     if robot_settings:
         changed = dict(dataclasses.asdict(robot))
         for item in robot_settings:
@@ -173,6 +212,23 @@ def load_robot_scenario(
             changed[key] = yaml.safe_load(text)
         robot = block_from_mapping(RobotParams, changed, "--set (robot)")
     leg = load_scenario(overrides["leg_scenario"], base=base)
+    if leg.faults:
+        raise ConfigError(
+            f"{path}: key 'leg_scenario': {leg.name} has faults; a robot's faults name their leg: give them "
+            "in the robot scenario's faults ({leg, block, from_s, for_s[, kind]})"
+        )
+    faults = [dataclasses.asdict(f) for f in faults_from(overrides.get("faults"), str(path), RobotFault)]
+    for item in fault_settings:
+        key, _, text = item.partition("=")
+        faults = fault_setting(
+            faults,
+            item,
+            key.partition(".")[2] or None,
+            text,
+            "--set",
+            "{leg: lf, block: valve_loop, from_s: ..., for_s: ...}",
+        )
+    robot_faults = faults_from(faults, f"{path} faults" if not fault_settings else "--set faults", RobotFault)
     file_settings = []
     leg_section = overrides.get("leg") or {}
     if not isinstance(leg_section, dict):
@@ -199,7 +255,7 @@ def load_robot_scenario(
     _check_reach(robot, leg, stride, path)
     leg = with_settings(leg, gait, f"{path} (the robot's gait)")
     name = path.stem
-    return RobotScenario(name, str(overrides.get("description", "")), str(path), robot, leg)
+    return RobotScenario(name, str(overrides.get("description", "")), str(path), robot, leg, robot_faults)
 
 
 def _check_reach(robot: RobotParams, leg: Scenario, stride: float, path: Path) -> None:
