@@ -6,6 +6,8 @@
   first tick back on the gait);
 - the failure share per value of each key (a run fails with an error, or with |force_err_last| >= 1.5 N);
 - the spread over seeds (standard deviation of force_err_last of the runs that differ only by seed);
+- for a robot scenario's sweep (columns ``body.*`` and ``lf.*`` ...): force_err_last_N is the worst leg's,
+  and the maps are of it, the trunk's worst pitch and its worst height error (the body's bounds);
 - PNGs and ``DIR/report.html`` (self-contained, in the style of ``sapleg report``).
 """
 
@@ -30,12 +32,25 @@ def _varied(frame: Any) -> list[str]:
     """The scenario keys (block.key and faults.N.key columns) that take more than one value."""
     from sap_leg.core.config import Scenario
 
-    keys = [
-        c
-        for c in frame.columns
-        if "." in c and not c.startswith("theta_hat_final") and c.split(".")[0] in Scenario.SCENARIO_KEYS
-    ]
+    blocks = {*Scenario.SCENARIO_KEYS, "robot"}  # a robot scenario's sweep varies robot.KEY too
+    keys = [c for c in frame.columns if "." in c and not c.startswith("theta_hat_final") and c.split(".")[0] in blocks]
     return [k for k in keys if frame[k].nunique() > 1]
+
+
+def _with_worst_leg(frame: Any) -> Any:
+    """A robot's rows (each leg's ``LEG.force_err_last_N``) with ``force_err_last_N``: the worst leg's
+    (largest magnitude, its sign kept); a leg's sweep as it is."""
+    from sap_leg.core.config.robot import LEGS
+
+    columns = [f"{leg}.force_err_last_N" for leg in LEGS]
+    if "force_err_last_N" in frame or not all(c in frame for c in columns):
+        return frame
+    values = frame[columns].to_numpy(dtype=float)
+    worst = np.full(len(frame), np.nan)
+    rows = ~np.all(np.isnan(values), axis=1)
+    picked = np.nanargmax(np.abs(np.where(np.isnan(values), -np.inf, values))[rows], axis=1)
+    worst[rows] = values[rows][np.arange(int(rows.sum())), picked]
+    return frame.assign(force_err_last_N=worst)
 
 
 def _levels(frame: Any, key: str) -> tuple[Any, list[str]]:
@@ -68,7 +83,8 @@ def write_sweep_report(out: Path) -> Path:
 
     from sap_leg.tools.sweep.run import FORCE_LIMIT_N
 
-    frame = pd.read_parquet(out / "results.parquet")
+    frame = _with_worst_leg(pd.read_parquet(out / "results.parquet"))
+    robot = "body.pitch_max_abs_deg" in frame
     ok = frame[frame["error"] == ""]
     frame = frame.assign(
         failed=(frame["error"] != "")
@@ -80,6 +96,9 @@ def write_sweep_report(out: Path) -> Path:
         ia, la = _levels(ok, a)
         ib, lb = _levels(ok, b)
         panels = [("force_err_last_N", 1.0, "N"), ("pos_rms_free_m", 1e3, "mm")]
+        if robot:
+            panels = [("force_err_last_N", 1.0, "N"), ("body.pitch_max_abs_deg", 1.0, "deg")]
+            panels.append(("body.height_max_abs_error_m", 1e3, "mm"))
         if "recovery_time_s" in ok and np.isfinite(ok["recovery_time_s"].to_numpy(dtype=float)).any():
             panels.append(("recovery_time_s", 1.0, "s"))
         fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4.6))
@@ -98,7 +117,8 @@ def write_sweep_report(out: Path) -> Path:
             ax.set_xlabel(a)
             ax.set_ylabel(b)
             ax.set_title(
-                f"{metric}: mean over seeds" + (f" (white: {FORCE_LIMIT_N} N)" if metric.startswith("force") else ""),
+                f"{metric}{' (worst leg)' if robot and metric.startswith('force') else ''}: mean over seeds"
+                + (f" (white: {FORCE_LIMIT_N} N)" if metric.startswith("force") else ""),
                 fontsize=9,
             )
         fig.tight_layout()
@@ -139,16 +159,17 @@ def write_sweep_report(out: Path) -> Path:
             images.append(("spread over seeds", data))
             plt.close(fig)
     page = out / "report.html"
-    page.write_text(_html(frame, keys, images, spread), encoding="utf-8")
+    page.write_text(_html(frame, keys, images, spread, robot), encoding="utf-8")
     return page
 
 
-def _html(frame: Any, keys: list[str], images: list[tuple[str, bytes]], spread: Any) -> str:
+def _html(frame: Any, keys: list[str], images: list[tuple[str, bytes]], spread: Any, robot: bool = False) -> str:
     rows = len(frame)
     errors = int((frame["error"] != "").sum())
     failed = int(frame["failed"].sum())
+    which = " of the worst leg" if robot else ""
     head = (
-        f"<p>{rows} runs; {errors} with an error; {failed} failed (an error, or |force_err_last| &ge; 1.5 N); "
+        f"<p>{rows} runs; {errors} with an error; {failed} failed (an error, or |force_err_last|{which} &ge; 1.5 N); "
         f"varied: {', '.join(html.escape(k) for k in keys) or 'nothing'}; seeds: {frame['seed'].nunique()}; "
         f"wall time per run: median {frame['wall_s'].median():.3f} s</p>"
     )
