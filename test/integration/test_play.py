@@ -5,6 +5,7 @@ wait is on an output line or a process's end."""
 
 from __future__ import annotations
 
+import math
 import re
 import signal
 import subprocess
@@ -118,6 +119,14 @@ def _play_while(
     return measured.stdout + measured.stderr, subprocess.CompletedProcess(player.args, player.returncode, out, err)
 
 
+def _start_ns(bag: Path) -> int:
+    """The bag's first receive time (ns)."""
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        return int(reader.start_time)
+
+
 def _average_rate(text: str) -> float:
     rates = re.findall(r"average rate: ([0-9.]+)", text)
     assert rates, text
@@ -128,18 +137,32 @@ def _average_rate(text: str) -> float:
 def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: float) -> None:
     """Every topic of a realtime recording played (the leg's nine, /diagnostics, /parameter_events, /tf and
     /robot_description); joint_states arrives at 1 kHz x rate (+-2%)."""
-    from bagread import topic_types
+    from bagread import topic_messages, topic_types
 
     topics = topic_types(realtime_bag)
     assert len(topics) == 13 and {"/parameter_events", "/tf", "/robot_description"} <= set(topics)
+    # the bag opens with the nodes' start-up (their /parameter_events, the plant waiting for the graph):
+    # 1.9 s before the first joint_states in a slow phase of the machine, 3.8 s of wall time at -r 0.5,
+    # which a fixed 5 s listen did not get past. The listen is that lead-in at the rate, plus 5 s.
+    lead_in_s = (topic_messages(realtime_bag, "/sap/leg/joint_states")[0][0] - _start_ns(realtime_bag)) * 1e-9
+    listen_s = 5 + math.ceil(lead_in_s / rate)
     measured, player = _play_while(
         realtime_bag,
         fresh_domain(),
         ["-r", str(rate)],
-        # the rate over the last 3 s of a 5 s listen: steady state, past the listener's join (1 in ~8 sessions
+        # the rate over the last 3 s of the listen: steady state, past the listener's join (1 in ~8 sessions
         # the first 4 s read 512-517 Hz at -r 0.5: ~0.1 s of messages late around the join, then caught up;
         # the README's notes)
-        [SAPLEG, "topic", "hz", "/sap/leg/joint_states", "--duration", "5", "--window", str(int(3000 * rate))],
+        [
+            SAPLEG,
+            "topic",
+            "hz",
+            "/sap/leg/joint_states",
+            "--duration",
+            str(listen_s),
+            "--window",
+            str(int(3000 * rate)),
+        ],
     )
     assert player.returncode == 130, player.stderr
     assert "interrupted: played" in player.stdout and "on 13 topics" in player.stdout
