@@ -145,22 +145,30 @@ def test_a_discovery_range_rcl_does_not_know_is_refused_before_anything_starts(t
     assert tool.returncode == 2 and "sapleg topic list: error: ROS_AUTOMATIC_DISCOVERY_RANGE=EVERYWHERE" in tool.stderr
 
 
-def _intrude(run: Launch, topic: str, durability: str) -> int:
+def _intrude(run: Launch, topic: str, durability: str, victim: str | None = None) -> tuple[int, int]:
     """Once the graph controls, intruder.py publishes on ``topic`` at 333 Hz for 2 s (its two readers:
-    the victim and the recorder) and stays, silent, until the run is over; the run must end well.
-    Returns the count it published."""
+    the victim and the recorder) and stays, silent, until the run is over; the run must end well. With
+    ``victim`` (its full name), first until the victim's /diagnostics count one it dropped (its reader
+    matched). Returns the count published in the 2 s and the count before them."""
     intruder = None
+    args = [topic, "333", "2.0", NS, "2", durability, *([victim] if victim else [])]
     try:
         run.controlling()
         intruder = subprocess.Popen(
-            [sys.executable, str(Path(__file__).with_name("intruder.py")), topic, "333", "2.0", NS, "2", durability],
+            [sys.executable, str(Path(__file__).with_name("intruder.py")), *args],
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
             env=run.env,
             preexec_fn=default_sigint,
         )
-        done = next((line for line in intruder.stdout if line.startswith("done ")), "")
+        lines = []
+        for line in intruder.stdout:
+            lines.append(line)
+            if line.startswith("done "):
+                break
+        done = next((line for line in lines if line.startswith("done ")), "")
+        warmup = next((int(line.split()[1]) for line in lines if line.startswith("warmup ")), 0)
         code = run.finish()
     except BaseException:
         run.finish(interrupt=True)
@@ -171,7 +179,7 @@ def _intrude(run: Launch, topic: str, durability: str) -> int:
             _, err = intruder.communicate(timeout=30)
     assert intruder.returncode == 0 and done, err
     assert code == 0, run.err()
-    return int(done.split()[1])
+    return int(done.split()[1]), warmup
 
 
 @pytest.mark.parametrize(
@@ -195,27 +203,29 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
         "--mode",
         "realtime",
         "--duration",
-        "9",
+        "14",
         "--rt-priority",
         "20",
         "--record",
         str(bag),
     )
-    sent = _intrude(run, topic, "volatile")
+    sent, warmup = _intrude(run, topic, "volatile", f"{NS}/{victim}")
     summary = read_summaries(run.run_dir / "logs")[victim]
     (intrusion,) = summary["intruders"]
     assert intrusion["topic"] == topic and intrusion["publisher"] == "/intruder"
-    # the nodes' readers are best effort in realtime: a few may be lost on the way (or sent before the
-    # victim's reader matched the writer); every one that arrived was dropped, and none used (below). 98%:
-    # at SCHED_FIFO 20 the victim drains its socket every period, so only the intruder's first messages,
-    # sent before the victim's reader matched its writer (a few ms of 2 s), can be lost
-    # (0-0.5% measured)
-    assert summary["intruder_messages"] == intrusion["dropped"] and 0.98 * sent <= intrusion["dropped"] <= sent
+    # the nodes' readers are best effort in realtime: a few may be lost on the way; every one that arrived
+    # was dropped, and none used (below). The counted 2 s start once the victim has dropped one (its reader
+    # matched: on a loaded machine it matched up to ~1 s after the writer did, and half of an uncounted
+    # intrusion was lost to that); 98% of them: at SCHED_FIFO 20 the victim drains its socket every period
+    # (0-0.5% lost measured)
+    assert summary["intruder_messages"] == intrusion["dropped"]
+    assert 0.98 * sent <= intrusion["dropped"] <= sent + warmup
     reports = [s for _, m in topic_messages(bag, "/diagnostics") for s in m.status if s.name == f"{NS}/{victim}"]
     flagged = [s for s in reports if s.level == 2 and f"intruder: /intruder publishes on {topic}" in s.message]
-    # reported while it publishes: its 2 s of wall time overlap 2-3 of the victim's 1 Hz diagnostics periods
-    # (also wall time, the behaviour's own clock), +-1 for where they fall; judged from the recorded reports
-    assert 1 <= len(flagged) <= 4, [s.message for s in reports]
+    # reported while it publishes: the warm-up (to the first report) and 2 s of wall time overlap 3-4 of the
+    # victim's 1 Hz diagnostics periods (also wall time, the behaviour's own clock), +-1 for where they fall,
+    # and up to 2 more for a long warm-up; judged from the recorded reports
+    assert 1 <= len(flagged) <= 6, [s.message for s in reports]
 
 
 @pytest.mark.parametrize(
