@@ -23,9 +23,13 @@ from sap_leg.tools.bag.trace import trace_from_bag
 
 STALL_S = 1.0
 """The valve loop's stall (SIGSTOP ... SIGCONT): the fault's length, a stimulus, not a wait on the graph."""
-LIMP_SHARE = 0.01
+LIMP_SHARE = 0.1
 """A leg back under control: fewer than this share of zero (safe-state) currents in the run's last 4 s (a
-limp leg: all of them; a normal-priority machine sees a watchdog trip now and then)."""
+limp leg: all of them). A loaded machine stops the whole graph now and then for 10-40 ms, which every
+node's watchdog sees (README, Recovery: 1-140 zero currents after the fault in 8 of 29 runs of one round of
+bench_recovery); in a slow phase (2026-12-17, the graph's latency p50 3.2 ms against 0.5-1 ms) 1.2-2.7% of
+these 4 s were such zeros in a leg whose force error was back under 0.5 N. 10%: well above those, far under
+a limp leg's 100%."""
 
 
 def _metrics(bag: Path) -> dict:
