@@ -25,6 +25,10 @@ from typing import Any
 
 __all__ = ["FoxgloveError", "serve_bag", "serve_live"]
 
+BACKLOG_MESSAGES = 16384
+"""Messages the server holds for a client that falls behind before it drops the oldest (the SDK's default,
+1024, is half a second of a leg's joint_states and /tf: a client on a machine in a slow phase lost 12% of
+joint_states, and once every /tf, in 5 s). 16384 is ~8 s of the two, ~16 MB at the most a client."""
 DISCOVERY_PERIOD_S = 0.5
 """How often the graph is looked at for new topics (s)."""
 DRAIN_PERIOD_S = 0.01
@@ -84,7 +88,12 @@ def _start(host: str, port: int, listener: Any, name: str) -> Any:
 
     try:
         return foxglove.start_server(
-            name=name, host=host, port=port, capabilities=[Capability.Time], server_listener=listener
+            name=name,
+            host=host,
+            port=port,
+            capabilities=[Capability.Time],
+            server_listener=listener,
+            message_backlog_size=BACKLOG_MESSAGES,
         )
     except Exception as exc:  # the SDK raises a RuntimeError naming the OS error (address in use, ...)
         raise FoxgloveError(
