@@ -307,18 +307,7 @@ def test_a_realtime_stage12_run_analyses_close_to_the_reference(tmp_path: Path) 
 
     from conftest import launch
 
-    run = launch(
-        tmp_path,
-        "--scenario",
-        "stage12",
-        "--mode",
-        "realtime",
-        "--duration",
-        "12",
-        "--rt-priority",
-        "20",
-        "--composed",
-    )
+    run = launch(tmp_path, *"--scenario stage12 --mode realtime --duration 12 --rt-priority 20 --composed".split())
     assert run.returncode == 0, run.stderr
     out = tmp_path / "analysis"
     result = sapleg(graph_env(fresh_domain()), "analyze", str(run.bag), "--out", str(out), timeout=300)

@@ -107,11 +107,11 @@ def build_leg_stack(params_dir: Path, namespace: str, leg: str) -> list[LegNode]
 
 
 def _robot_of(params_dir: Path) -> str:
-    """graph.robot of the params files (leg when the plant's file does not say)."""
-    import yaml
+    """graph.robot of the params files (leg when the plant's file does not say), read by the config loader
+    (a bad file: its one-line ConfigError)."""
+    from sap_leg.core.config import read_yaml_mapping
 
-    data: Any = yaml.safe_load((params_dir / "plant.yaml").read_text(encoding="utf-8")) or {}
-    section: Any = next(iter(data.values()), {}) if isinstance(data, dict) else {}
+    section: Any = next(iter(read_yaml_mapping(params_dir / "plant.yaml").values()), {})
     params: Any = section.get("ros__parameters", {}) if isinstance(section, dict) else {}
     return str(params.get("robot", "leg")) if isinstance(params, dict) else "leg"
 
