@@ -149,10 +149,11 @@ def _plan_recovery(t: float, foot_x: float, foot_y: float, c: np.ndarray, state:
     duration = recovery_duration_s(
         foot_x, foot_y, target_x, target_y, c[C_LIFT], c[C_SPEED_MAX], c[C_ACCEL_MAX], c[C_RECOVERY_FLOOR]
     )
-    cycle = c[C_SWING] + c[C_CONTACT]
-    first = max(0.0, math.ceil((t + duration - c[C_T0]) / cycle - 1e-9))
+    cycle, offset = c[C_SWING] + c[C_CONTACT], c[C_GAIT_OFFSET]
+    # its swings start at T0 + n cycle - offset (a robot leg is offset s into its cycle at T0), from T0 on
+    first = max(math.ceil(offset / cycle - 1e-9), math.ceil((t + duration + offset - c[C_T0]) / cycle - 1e-9))
     state[S_RECOVERING] = 1.0
-    state[S_REC_START], state[S_REC_END] = t, c[C_T0] + first * cycle
+    state[S_REC_START], state[S_REC_END] = t, c[C_T0] + first * cycle - offset
     state[S_REC_P0], state[S_REC_P0 + 1] = foot_x, foot_y
     state[S_REC_P1], state[S_REC_P1 + 1] = target_x, target_y
     state[S_RECOVERIES] += 1.0

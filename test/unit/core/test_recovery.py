@@ -12,6 +12,7 @@ import pytest
 
 from sap_leg.core.coordinator import (
     C_ACCEL_MAX,
+    C_GAIT_OFFSET,
     C_LIFT,
     C_SPEED_MAX,
     REENTRY_GAP,
@@ -252,6 +253,41 @@ def test_the_recovery_step_ends_at_rest_at_the_next_lift_off_within_the_swings_l
     assert back[0][1].phase == Phase.SWING and back[0][0] * TICK_S >= end - 1e-9
     np.testing.assert_allclose(back[0][1].x_d_m, target, atol=2e-4)  # the cycloid goes on from there
     assert all(r.phase == Phase.SWING for _, r in back)
+
+
+@pytest.mark.parametrize("leg", ["lf", "rf"])
+def test_a_robot_legs_recovery_step_ends_where_its_own_gait_lifts_off(leg: str) -> None:
+    """A robot leg enters its gait offset s into the cycle (rf: half a cycle in the trot): its swings start
+    at T0 + n cycle - offset, so its step must end there, where the gait takes the foot on from the target;
+    ending at the bench's lift-offs (T0 + n cycle) put rf's foot 8 cm behind its reference, mid-contact."""
+    from sap_leg.core.config.robot import LEGS, load_robot_scenario
+    from sap_leg.core.gait import phase_kernel
+    from sap_leg.core.quadruped import BodyLevel
+    from sap_leg.core.schedule import Schedule
+
+    scenario = load_robot_scenario("quadruped_trot")
+    coordinator = BodyLevel.of(scenario, Schedule.from_params(scenario.leg.schedule)).coordinators[LEGS.index(leg)]
+    p, offset = coordinator.params, coordinator.vector[C_GAIT_OFFSET]
+    assert offset == pytest.approx({"lf": 0.0, "rf": 1.0}[leg])
+    fall_tick = 4500  # 4.5 s: lf stands (3.8-5.0 s), rf swings (4.0-4.8 s)
+    _on_gait(coordinator, fall_tick)
+    fallen = np.array([-0.12, -0.48])
+    ref, _ = coordinator.step(_sample(fall_tick, fallen, coordinator))
+    assert ref.phase == Phase.RECOVERY
+    end = coordinator.recovery_window_s[1]
+    phase, _, start = phase_kernel(end + offset, p.initial_phase_s, p.swing_s, p.contact_s)
+    assert phase == Phase.SWING and start == pytest.approx(end + offset)  # a lift-off of its own gait
+    target = np.array([p.swing_start_x_m, coordinator.height_hat])
+    foot = fallen
+    back = []
+    for tick in range(fall_tick + 3, int(round(end / TICK_S)) + 30, 3):
+        ref, _ = coordinator.step(_sample(tick, foot, coordinator))
+        foot = ref.x_d_m  # the leg follows its reference now
+        if ref.phase != Phase.RECOVERY:
+            back.append(ref)
+    assert back and all(r.phase == Phase.SWING for r in back)  # on the gait, in its swing, no new recovery
+    np.testing.assert_allclose(back[0].x_d_m, target, atol=2e-4)  # the cycloid goes on from the target
+    assert coordinator.recoveries == 1
 
 
 def test_a_leg_that_still_does_not_follow_is_re_anchored(stage12) -> None:
