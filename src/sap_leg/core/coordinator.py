@@ -17,6 +17,14 @@ next lift-off, then the gait's next swing) when
 - its own runs have a gap longer than its input's timeout (it was stopped, or its samples were);
 - it first runs later than that in the run (a restarted coordinator).
 
+A robot's leg (C_CATCH_UP > 0, built by sap_leg.core.quadruped's body level) differs in three ways: its
+step lands on its gait's contact line as early as a step within C_CATCH_UP times the swing's limits reaches
+(a catch-up, :func:`recovery_plan`), not at the next lift-off; standing and carrying (its force over the
+stage II threshold), it is under control and the tracking test does not judge it (its foot off the
+reference is the trunk moving; the body level judges whether a leg carries); and the body level may ask it
+to hold: instead of lifting off (or while in the air) it stays on the belt, or lands where it is, and
+carries the body level's force, standing in for the other leg at its hip; let go, it catches up.
+
 In a nominal run none of these happens and the references are the gait's, bit for bit.
 """
 
@@ -38,12 +46,14 @@ from sap_leg.core.watchdog import older_than
 
 __all__ = [
     "REENTRY_GAP",
+    "REENTRY_HOLD",
     "REENTRY_RESTART",
     "REENTRY_TRACKING",
     "Coordinator",
     "coordinator_kernel",
     "coordinator_state",
     "coordinator_vector",
+    "recovery_plan",
 ]
 
 # the coordinator's parameters as one float64 vector for the kernel (C_*: entries)
@@ -69,7 +79,11 @@ C_FORCE_EXTERNAL = 29
 # a robot's leg: where in its gait cycle it is at the end of phase (a) (s; 0 on the bench: a swing starts
 # there), and the x its phase (a) ends at (m; the swing's start on the bench)
 C_GAIT_OFFSET, C_XA = 30, 31
-C_SIZE = 32
+# a robot's leg (0 on the bench): its re-entry lands on its gait's contact line within this many times the
+# swing's peak speed and acceleration (a catch-up; the bench's step goes to the next lift-off within 1x), and
+# how long a hold's landing takes (s)
+C_CATCH_UP, C_LANDING = 32, 33
+C_SIZE = 34
 # its state: K_e_hat (N/m), y_e_hat (m), the swing's base height (m), the step whose base that is (-1: none)
 S_STIFFNESS, S_HEIGHT, S_SWING_BASE, S_SWING_STEP = 0, 1, 2, 3
 # the recovery: in one (0/1), its start and end (s), its hold point and target (m), the last tick run
@@ -86,12 +100,16 @@ S_RECOVERING, S_REC_START, S_REC_END, S_REC_P0, S_REC_P1, S_LAST_TICK, S_RECOVER
 )
 # the body level's F_dy (N) and its rate (N/s) for this tick (C_FORCE_EXTERNAL)
 S_FORCE_Y, S_FORCE_DY = 14, 15
-S_SIZE = 16
-REENTRY_TRACKING, REENTRY_GAP, REENTRY_RESTART = 1, 2, 3
-"""Why a recovery was planned: the foot off its reference, a gap in the coordinator's runs, a late first run."""
+# a robot leg's hold (sap_leg.core.quadruped's support): asked for by the body level (0/1), holding (0/1),
+# since when (s), from where the foot was then (m)
+S_HOLD_ASKED, S_HOLD, S_HOLD_T0, S_HOLD_P0 = 16, 17, 18, 19
+S_SIZE = 21
+REENTRY_TRACKING, REENTRY_GAP, REENTRY_RESTART, REENTRY_HOLD = 1, 2, 3, 4
+"""Why a recovery was planned: the foot off its reference, a gap in the coordinator's runs, a late first run,
+the end of a hold (a robot leg that stood in for its hip's other leg goes back to its gait)."""
 RECOVERY_FLOOR_S = 0.2
 """The shortest recovery step (s): even a foot next to its target is brought there at rest, not snapped."""
-_SWING, _CONTACT, _RECOVERY = Phase.SWING, Phase.CONTACT, Phase.RECOVERY
+_INITIAL, _SWING, _CONTACT, _RECOVERY = Phase.INITIAL, Phase.SWING, Phase.CONTACT, Phase.RECOVERY
 
 
 def coordinator_vector(
@@ -102,10 +120,13 @@ def coordinator_vector(
     external_force: bool = False,
     gait_offset_s: float = 0.0,
     phase_a_end_x_m: float | None = None,
+    catch_up: float = 0.0,
+    landing_s: float = 0.1,
 ) -> np.ndarray:
     """Pack ``params`` (and the periods, s; the gap in its runs after which it re-enters, s; whether the
     contact force reference is set from outside, :meth:`Coordinator.set_force`; a robot leg's place in its
-    gait at the end of phase (a), s, and where its phase (a) ends, m) for :func:`coordinator_kernel`."""
+    gait at the end of phase (a), s, and where its phase (a) ends, m; a robot leg's catch-up factor (0: the
+    bench's re-entry) and a hold's landing time, s) for :func:`coordinator_kernel`."""
     p = params
     c = np.zeros(C_SIZE)
     c[C_T0], c[C_SWING], c[C_CONTACT] = p.initial_phase_s, p.swing_s, p.contact_s
@@ -128,6 +149,7 @@ def coordinator_vector(
     c[C_FORCE_EXTERNAL] = 1.0 if external_force else 0.0
     c[C_GAIT_OFFSET] = gait_offset_s
     c[C_XA] = p.swing_start_x_m if phase_a_end_x_m is None else phase_a_end_x_m
+    c[C_CATCH_UP], c[C_LANDING] = catch_up, landing_s
     return c
 
 
@@ -141,19 +163,61 @@ def coordinator_state(params: CoordinatorParams) -> np.ndarray:
     return z
 
 
+CATCH_UP_SCAN_S = 0.01
+"""The grid (s) on which a robot leg's catch-up looks for the earliest landing on its contact line."""
+
+
 @njit(cache=True)
-def _plan_recovery(t: float, foot_x: float, foot_y: float, c: np.ndarray, state: np.ndarray, reason: int) -> None:
-    """Start a recovery at ``t`` (s) from the measured foot (m): hold there, then step to the next
-    lift-off point, arriving at rest when the first swing that leaves time for the step begins."""
-    target_x, target_y = c[C_XS], state[S_HEIGHT]
-    duration = recovery_duration_s(
-        foot_x, foot_y, target_x, target_y, c[C_LIFT], c[C_SPEED_MAX], c[C_ACCEL_MAX], c[C_RECOVERY_FLOOR]
-    )
+def recovery_plan(
+    t: float, foot_x: float, foot_y: float, c: np.ndarray, state: np.ndarray
+) -> tuple[float, float, float]:
+    """The recovery step a coordinator (``c``, ``state``) plans at ``t`` (s) from the foot (m): (target x,
+    target y (m), its end (s)).
+
+    The bench's steps to the next lift-off point, arriving at rest when the first swing that leaves time for
+    the step begins (the gait's swing then goes on from there), within the swing's own peak speed and
+    acceleration. A robot's leg (C_CATCH_UP > 0) lands on its gait's contact line instead (eq 33 at the
+    estimated ground): at the earliest time, on a CATCH_UP_SCAN_S grid in the first half of one of its next
+    contacts, that a step within C_CATCH_UP times the swing's limits reaches; its contact goes on from there.
+    """
+    catch_up = c[C_CATCH_UP] > 0.0
+    factor = c[C_CATCH_UP] if catch_up else 1.0
+    speed_max, accel_max = factor * c[C_SPEED_MAX], factor * c[C_ACCEL_MAX]
     cycle, offset = c[C_SWING] + c[C_CONTACT], c[C_GAIT_OFFSET]
+    height = state[S_HEIGHT]
+    if catch_up:  # its contacts begin at T0 + n cycle - offset + swing, from T0 on
+        belt = c[C_STEP] / c[C_CONTACT]
+        n = max(
+            math.ceil((offset - c[C_SWING]) / cycle - 1e-9), math.floor((t + offset - c[C_SWING] - c[C_T0]) / cycle)
+        )
+        for window in range(n, n + 4):
+            touchdown = c[C_T0] + window * cycle - offset + c[C_SWING]
+            arrive = max(touchdown, t + c[C_RECOVERY_FLOOR])
+            while arrive <= touchdown + 0.5 * c[C_CONTACT] + 1e-9:
+                target_x = c[C_XS] + c[C_STEP] - belt * (arrive - touchdown)
+                duration = recovery_duration_s(
+                    foot_x, foot_y, target_x, height, c[C_LIFT], speed_max, accel_max, c[C_RECOVERY_FLOOR]
+                )
+                if t + duration <= arrive + 1e-9:
+                    return target_x, height, arrive
+                arrive += CATCH_UP_SCAN_S
+    target_x = c[C_XS]
+    duration = recovery_duration_s(
+        foot_x, foot_y, target_x, height, c[C_LIFT], speed_max, accel_max, c[C_RECOVERY_FLOOR]
+    )
     # its swings start at T0 + n cycle - offset (a robot leg is offset s into its cycle at T0), from T0 on
     first = max(math.ceil(offset / cycle - 1e-9), math.ceil((t + duration + offset - c[C_T0]) / cycle - 1e-9))
+    return target_x, height, c[C_T0] + first * cycle - offset
+
+
+@njit(cache=True)
+def _plan_recovery(t: float, foot_x: float, foot_y: float, c: np.ndarray, state: np.ndarray, reason: int) -> None:
+    """Start a recovery at ``t`` (s) from the measured foot (m): hold there, then step as
+    :func:`recovery_plan` says."""
+    target_x, target_y, end = recovery_plan(t, foot_x, foot_y, c, state)
+    state[S_HOLD] = 0.0
     state[S_RECOVERING] = 1.0
-    state[S_REC_START], state[S_REC_END] = t, c[C_T0] + first * cycle - offset
+    state[S_REC_START], state[S_REC_END] = t, end
     state[S_REC_P0], state[S_REC_P0 + 1] = foot_x, foot_y
     state[S_REC_P1], state[S_REC_P1 + 1] = target_x, target_y
     state[S_RECOVERIES] += 1.0
@@ -211,12 +275,24 @@ def coordinator_kernel(
     state[S_LAST_TICK] = tick
     if state[S_RECOVERING] != 0.0 and t >= state[S_REC_END] - 1e-9:
         state[S_RECOVERING] = 0.0
+    if state[S_HOLD] != 0.0 and state[S_HOLD_ASKED] == 0.0:  # released: back to its gait from where it stood
+        _plan_recovery(t, foot_x, foot_y, c, state, REENTRY_HOLD)
     phase, step, start = _gait_reference(t, c, state, ref)
+    if state[S_HOLD] == 0.0 and state[S_HOLD_ASKED] != 0.0 and phase != _CONTACT and phase != _INITIAL:
+        # its gait (or a recovery step) would have the foot in the air: it stays on the belt, or lands, there
+        state[S_HOLD], state[S_RECOVERING], state[S_HOLD_T0] = 1.0, 0.0, t
+        state[S_HOLD_P0], state[S_HOLD_P0 + 1] = foot_x, foot_y
+    if state[S_HOLD] != 0.0:
+        _hold_reference(t, c, state, ref)
+        phase, start = _CONTACT, state[S_HOLD_T0]
     force_y = tare_by_weight(wrench_raw_n, c[C_PAD_WEIGHT])[1]
     error_x, error_y = ref[0, 0] - foot_x, ref[0, 1] - foot_y
     if force_y > c[C_THRESHOLD] and error_y < 0.0:
         error_y = 0.0  # the ground holds the foot above its reference: stage II's business, not a fault
-    if math.hypot(error_x, error_y) > c[C_RECOVERY_ERROR]:
+    # a robot leg that stands and carries is under control: its foot off the reference is the trunk moving
+    # (the body level judges whether a leg carries: sap_leg.core.quadruped.support_kernel)
+    carries = c[C_CATCH_UP] > 0.0 and phase == _CONTACT and force_y > c[C_THRESHOLD]
+    if math.hypot(error_x, error_y) > c[C_RECOVERY_ERROR] and not carries:
         _plan_recovery(t, foot_x, foot_y, c, state, REENTRY_TRACKING)
         phase, step, start = _gait_reference(t, c, state, ref)
     active = c[C_STAGE2] != 0.0 and phase == _CONTACT and force_y > c[C_THRESHOLD]
@@ -235,6 +311,24 @@ def coordinator_kernel(
         f_hat = ground_prediction(k_now, y_now, foot_y)
         err = f_hat - force_y
     return phase, step, start, k_now, y_now, f_hat, err, active
+
+
+@njit(cache=True)
+def _hold_reference(t: float, c: np.ndarray, state: np.ndarray, ref: np.ndarray) -> None:
+    """A held foot's references at ``t`` into ``ref``: from where the foot was when the hold began, back with
+    the belt (eq 33's speed) and down onto the ground line of eq (36) (a rest-to-rest quintic over
+    C_LANDING), with the body level's F_dy."""
+    tau = t - state[S_HOLD_T0]
+    speed = c[C_STEP] / c[C_CONTACT]
+    ref[0, 0], ref[1, 0], ref[2, 0] = state[S_HOLD_P0] - speed * tau, -speed, 0.0
+    f_y, df_y = state[S_FORCE_Y], state[S_FORCE_DY]
+    ground, ground_d = state[S_HEIGHT] - f_y / state[S_STIFFNESS], -df_y / state[S_STIFFNESS]
+    y0 = state[S_HOLD_P0 + 1]
+    b, b_d, b_dd = quintic(0.0, 1.0, c[C_LANDING], tau)
+    ref[0, 1] = y0 + (ground - y0) * b
+    ref[1, 1] = (ground - y0) * b_d + ground_d * b
+    ref[2, 1] = (ground - y0) * b_dd + 2.0 * ground_d * b_d
+    ref[3, 0], ref[3, 1] = 0.0, f_y
 
 
 @njit(cache=True)
@@ -302,15 +396,19 @@ class Coordinator:
         external_force: bool = False,
         gait_offset_s: float = 0.0,
         phase_a_end_x_m: float | None = None,
+        catch_up: float = 0.0,
+        landing_s: float = 0.1,
     ) -> None:
         """``reentry_gap_s``: a gap in its runs longer than this (s; its input's watchdog timeout,
         sap_leg.core.wiring.reentry_gap_s) means it was stopped: it re-enters from the measured foot
         (infinite: never, a block stepped by hand at any ticks). ``external_force``: the contact's F_dy
         is the robot body level's (:meth:`set_force` before each step), not the paper's humps;
         ``gait_offset_s``: a robot leg enters its gait this far into a cycle at the end of phase (a), which
-        ends at ``phase_a_end_x_m`` (default: the swing's start, the bench's)."""
+        ends at ``phase_a_end_x_m`` (default: the swing's start, the bench's); ``catch_up``: a robot leg
+        re-enters on its gait's contact line within this many times the swing's limits (0: the bench's
+        re-entry, at the next lift-off), and lands a hold in ``landing_s`` (s)."""
         self._external_force = external_force
-        self._gait = (gait_offset_s, phase_a_end_x_m)
+        self._gait = (gait_offset_s, phase_a_end_x_m, catch_up, landing_s)
         self.h = control_period_s
         self.tick_s = tick_s
         # the COM positions do not enter the foot position: any fraction will do
@@ -336,6 +434,16 @@ class Coordinator:
         ``external_force``: the robot's body level shares the weight among the stance legs)."""
         self.state[S_FORCE_Y], self.state[S_FORCE_DY] = force_y_n, rate_n_per_s
 
+    def ask_hold(self, asked: bool) -> None:
+        """The body level asks this robot leg to stay on the belt (or land) and carry, or lets it go back
+        to its gait, from the next step."""
+        self.state[S_HOLD_ASKED] = 1.0 if asked else 0.0
+
+    @property
+    def holding(self) -> bool:
+        """Is it holding (standing in for its hip's other leg)?"""
+        return bool(self.state[S_HOLD])
+
     @property
     def recovering(self) -> bool:
         """Is a recovery step running (phase RECOVERY)?"""
@@ -358,6 +466,7 @@ class Coordinator:
             REENTRY_TRACKING: "foot off its reference",
             REENTRY_GAP: "a gap in its runs",
             REENTRY_RESTART: "a late first run",
+            REENTRY_HOLD: "the end of a hold",
         }.get(int(self.state[S_REASON]), "")
 
     @property

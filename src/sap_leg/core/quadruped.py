@@ -18,7 +18,10 @@ the graph. :func:`simulate_quadruped` steps the robot
 on one schedule (sap_leg.core.schedule), as the reference run steps the bench. A robot scenario's faults
 (sap_leg.core.config.robot.RobotFault) stop one leg's controller or valve loop for a window, and that leg's
 watchdogs act as the bench's reference run's do (sap_leg.core.reference_run): that leg alone goes to its safe
-state.
+state. The body level's support (:func:`support_kernel`) finds a leg that does not carry its share (a limp
+one), takes the share off it and has the other leg at its hip stand in (it lands, or stays, on the belt)
+until that leg carries again; a leg off its gait steps back onto its contact line (a catch-up). In a nominal
+run it never acts: the references are the same, bit for bit.
 """
 
 from __future__ import annotations
@@ -34,7 +37,23 @@ from numba import njit
 
 from sap_leg.core.config import FAULT_BLOCKS, CoordinatorParams, PlantParams
 from sap_leg.core.config.robot import GAIT_OFFSETS, LEGS, RobotParams, RobotScenario
-from sap_leg.core.coordinator import C_L1, C_L2, S_FORCE_DY, S_FORCE_Y, Coordinator, coordinator_kernel
+from sap_leg.core.coordinator import (
+    C_CONTACT,
+    C_GAIT_OFFSET,
+    C_L1,
+    C_L2,
+    C_PAD_WEIGHT,
+    C_SWING,
+    C_T0,
+    S_FORCE_DY,
+    S_FORCE_Y,
+    S_HOLD,
+    S_HOLD_ASKED,
+    S_HOLD_T0,
+    S_RECOVERING,
+    Coordinator,
+    coordinator_kernel,
+)
 from sap_leg.core.gait import cycloid_kernel, phase_kernel
 from sap_leg.core.impedance import ImpedanceController, controller_kernel
 from sap_leg.core.leg import fk_scalar
@@ -68,7 +87,11 @@ from sap_leg.core.wiring import ROBOT_GRAPH
 
 __all__ = [
     "BodyLevel",
+    "HIP_PARTNER",
     "allocate_kernel",
+    "support_kernel",
+    "support_limits",
+    "support_state",
     "gait_starts",
     "weight_of",
     "stance_weights_kernel",
@@ -167,6 +190,142 @@ def allocate_kernel(w: np.ndarray, x: np.ndarray, lift_n: float, moment_n_m: flo
         out[i] = max(w[i] * (y0 + x[i] * y1), 0.0)
 
 
+# a leg's support state (support_kernel): does not carry (0/1), control ticks of shortfall so far, on its
+# gait's contact at the last control tick (0/1), its hold began on the belt (1) or in the air (0), its
+# share weight at the last control tick, when it was last found not to carry (s), control ticks it has
+# followed its share at full weight in a row, in a recovery step at the last control tick (0/1), when it
+# last landed from one (s)
+SUP_OUT, SUP_SHORT, SUP_ON, SUP_FROM_BELT, SUP_W, SUP_T_OUT, SUP_OK, SUP_REC, SUP_T_BACK = range(9)
+SUP_SIZE = 9
+HIP_PARTNER = np.array([LEGS.index(x) for x in ("rf", "lf", "rh", "lh")], dtype=np.int64)
+"""Each leg's other leg at its hip (LF-RF, LH-RH): in the sagittal plane the two stand at the same x."""
+L_FORCE, L_RATIO, L_PERIODS, L_LANDING, L_PROBE = range(5)
+"""support_limits' entries."""
+_LONG_AGO_S = -1.0e9
+
+
+def support_limits(r: RobotParams, control_period_s: float) -> np.ndarray:
+    """:func:`support_kernel`'s limits (L_*): the least share judged (N), the fraction of it carried under
+    which a leg does not carry, for how many control periods (limp_detect_s, rounded up), the landing (s),
+    how often a leg that does not carry is given its share again to try (s)."""
+    periods = math.ceil(r.limp_detect_s / control_period_s - 1e-9)
+    return np.array([r.limp_force_n, r.limp_force_ratio, float(max(periods, 1)), r.landing_s, r.limp_probe_s])
+
+
+def support_state(legs: int) -> np.ndarray:
+    """:func:`support_kernel`'s state at the start of a run: every leg carries, standing (phase (a))."""
+    support = np.zeros((legs, SUP_SIZE))
+    support[:, SUP_ON] = 1.0
+    support[:, SUP_T_OUT] = support[:, SUP_T_BACK] = _LONG_AGO_S
+    return support
+
+
+@njit(cache=True)
+def support_kernel(
+    t_s: float,
+    gait_w: np.ndarray,
+    shares_n: np.ndarray,
+    wrench_raw_n: np.ndarray,
+    coord_c: np.ndarray,
+    coord_state: np.ndarray,
+    support: np.ndarray,
+    limits: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """The body level's support, once a control tick before the allocation: which legs carry, which stand
+    in for them, and each leg's share weight into ``out``.
+
+    - From the end of phase (a) (the robot set down on its feet), a leg at full weight whose share
+      (``shares_n``, the last allocation) is at least L_FORCE and which carries (its tared normal force) less
+      than L_RATIO of it for L_PERIODS control periods does not carry (a stopped valve loop or controller
+      leaves it limp): its weight is 0. It is given its share again at its next touchdown on its gait (from a
+      swing or a recovery step) and, while it stands on its gait's contact, every L_PROBE s; each time the
+      same test judges it. It stands in for no other leg.
+    - While a leg does not carry, or is off its gait in a recovery step, the other leg at its hip
+      (:data:`HIP_PARTNER`: in the sagittal plane they stand at one x) is asked to hold
+      (sap_leg.core.coordinator: it stays on the belt, or lands where it is, instead of lifting off) and
+      carries with weight 1 (ramped over the landing, L_LANDING s, when it lands from the air). It is let go
+      once that leg stands on its gait's contact at full weight and has followed its share (within
+      (1 - L_RATIO) / 2 of it: a limp leg's held pressure may push more than L_RATIO of a small share, but does
+      not follow it; a share under L_FORCE counts for a leg that has stepped back onto its gait since it was
+      last found not to carry) for L_PERIODS control periods; it then steps back onto its own gait's contact
+      line (a catch-up, sap_leg.core.coordinator.recovery_plan).
+    - A leg in a recovery step is in the air (its force reference is zero): its weight is 0; from its landing
+      its weight ramps up over L_LANDING (no faster than the gait's own).
+
+    In a run where every leg carries and none leaves its gait, nothing here acts: ``out`` is ``gait_w``.
+
+    Args:
+        t_s: graph time (s).
+        gait_w: the gait's share weights (stance_weights_kernel).
+        shares_n: the last allocation (N); zeros before the first.
+        wrench_raw_n: each leg's raw force reading (N), legs x 2.
+        coord_c, coord_state: the legs' coordinators (sap_leg.core.coordinator), legs x C_SIZE and S_SIZE;
+            each state's S_HOLD_ASKED is set here.
+        support: legs x SUP_SIZE (SUP_*, :func:`support_state` at the start), updated in place.
+        limits: :func:`support_limits`.
+        out: the share weights, legs.
+    """
+    n = gait_w.shape[0]
+    for i in range(n):
+        c, st = coord_c[i], coord_state[i]
+        if t_s < c[C_T0]:
+            on = True
+        else:
+            phase, _, _ = phase_kernel(t_s + c[C_GAIT_OFFSET], c[C_T0], c[C_SWING], c[C_CONTACT])
+            on = phase == _CONTACT
+        on = on and st[S_RECOVERING] == 0.0 and st[S_HOLD] == 0.0  # on its gait's contact
+        landed = on and support[i, SUP_ON] == 0.0
+        if landed and support[i, SUP_REC] != 0.0:
+            support[i, SUP_T_BACK] = t_s
+        if support[i, SUP_OUT] != 0.0 and on:
+            if landed or t_s - support[i, SUP_T_OUT] >= limits[L_PROBE] - 1e-9:  # its share again, to try
+                support[i, SUP_OUT], support[i, SUP_SHORT] = 0.0, 0.0
+        if st[S_HOLD] == 0.0:
+            support[i, SUP_FROM_BELT] = support[i, SUP_ON]  # where a hold that begins at this tick begins
+        support[i, SUP_ON] = 1.0 if on else 0.0
+        support[i, SUP_REC] = st[S_RECOVERING]
+        loaded = support[i, SUP_W] >= 1.0 - 1e-9  # a leg landing or loading is not judged by its share yet
+        carried = wrench_raw_n[i, 1] + c[C_PAD_WEIGHT]
+        settled = t_s >= c[C_T0]  # phase (a) sets the robot down on its feet: no leg carries its share yet
+        judged = support[i, SUP_OUT] == 0.0 and settled and loaded and shares_n[i] >= limits[L_FORCE]
+        if judged and carried < limits[L_RATIO] * shares_n[i]:
+            support[i, SUP_SHORT] += 1.0
+            if support[i, SUP_SHORT] >= limits[L_PERIODS]:
+                support[i, SUP_OUT], support[i, SUP_T_OUT] = 1.0, t_s
+        else:
+            support[i, SUP_SHORT] = 0.0
+        follows = judged and abs(carried - shares_n[i]) <= 0.5 * (1.0 - limits[L_RATIO]) * shares_n[i]
+        # a share too small to judge proves nothing, but a leg that stepped back onto its gait under control
+        # since it was last found not to carry (its step would have been re-planned otherwise) may count it
+        stepped_back = support[i, SUP_T_BACK] > support[i, SUP_T_OUT]
+        small = support[i, SUP_OUT] == 0.0 and settled and loaded and shares_n[i] < limits[L_FORCE] and stepped_back
+        support[i, SUP_OK] = support[i, SUP_OK] + 1.0 if follows or small else 0.0
+    for i in range(n):
+        p, st = HIP_PARTNER[i], coord_state[i]
+        partner_out = support[p, SUP_OUT] != 0.0 or coord_state[p, S_RECOVERING] != 0.0
+        partner_back = (
+            not partner_out
+            and support[p, SUP_ON] != 0.0
+            and gait_w[p] >= 1.0 - 1e-9
+            and support[p, SUP_OK] >= limits[L_PERIODS]
+        )
+        holding = st[S_HOLD] != 0.0
+        asked = support[i, SUP_OUT] == 0.0 and (partner_out or (holding and not partner_back))
+        st[S_HOLD_ASKED] = 1.0 if asked else 0.0
+        if support[i, SUP_OUT] != 0.0 or st[S_RECOVERING] != 0.0:
+            out[i] = 0.0
+        elif not asked:
+            out[i] = min(gait_w[i], _smoothstep((t_s - support[i, SUP_T_BACK]) / limits[L_LANDING]))
+        elif holding and support[i, SUP_FROM_BELT] == 0.0:
+            out[i] = _smoothstep((t_s - st[S_HOLD_T0]) / limits[L_LANDING])
+        elif holding or support[i, SUP_ON] != 0.0 or support[i, SUP_FROM_BELT] != 0.0:
+            out[i] = 1.0  # it stays loaded while the other leg at its hip does not carry
+        else:
+            out[i] = 0.0  # in the air: its hold (a landing) begins at this tick
+        support[i, SUP_W] = out[i]
+
+
 class BodyLevel:
     """``step(samples, body) -> [(Reference, GroundEstimate) a leg]`` once per control period."""
 
@@ -189,6 +348,8 @@ class BodyLevel:
                     external_force=True,
                     gait_offset_s=offset,
                     phase_a_end_x_m=x,
+                    catch_up=r.catch_up_factor,
+                    landing_s=r.landing_s,
                 )
             )
         self.offsets = np.array([offset for offset, _ in self.starts])
@@ -197,6 +358,9 @@ class BodyLevel:
         self._pitch_integral = 0.0  # rad s
         self._h = schedule.control_period_s
         self.forces_n = np.zeros(len(LEGS))
+        self.support = support_state(len(LEGS))
+        """Each leg's support state (:func:`support_kernel`)."""
+        self.limits = support_limits(r, schedule.control_period_s)
 
     @classmethod
     def of(cls, scenario: RobotScenario, schedule: Schedule) -> BodyLevel:
@@ -209,10 +373,13 @@ class BodyLevel:
         stance_weights_kernel(t_s, self.offsets, self.gait, w)
         return w
 
-    def allocate(self, t_s: float, body: BodyState, feet_x_m: np.ndarray) -> np.ndarray:
-        """The stance legs' vertical force references (N) at ``t_s`` for the trunk's state ``body``."""
+    def allocate(
+        self, t_s: float, body: BodyState, feet_x_m: np.ndarray, weights: np.ndarray | None = None
+    ) -> np.ndarray:
+        """The stance legs' vertical force references (N) at ``t_s`` for the trunk's state ``body``, shared by
+        ``weights`` (default: the gait's, :meth:`stance_weights`)."""
         r = self.robot
-        w = self.stance_weights(t_s)
+        w = self.stance_weights(t_s) if weights is None else weights
         height, pitch = body.height_m, body.pitch_rad
         rate, pitch_rate = body.height_rate_m_s, body.pitch_rate_rad_s
         lift = (
@@ -232,7 +399,17 @@ class BodyLevel:
         t = samples[0].tick * self.tick_s
         geom = self.coordinators[0].geom
         feet_x = np.array([fk_scalar(s.q_rad[0], s.q_rad[1], geom[0], geom[1])[0] for s in samples])
-        forces = self.allocate(t, body, feet_x)
+        shares = np.zeros(len(LEGS)) if self._last_forces is None else self._last_forces
+        coord_c = np.array([c.vector for c in self.coordinators])
+        coord_state = np.array([c.state for c in self.coordinators])
+        weights = np.empty(len(LEGS))
+        wrench = np.array([s.wrench_raw_n for s in samples])
+        support_kernel(
+            t, self.stance_weights(t), shares, wrench, coord_c, coord_state, self.support, self.limits, weights
+        )
+        for coordinator, state in zip(self.coordinators, coord_state):
+            coordinator.ask_hold(state[S_HOLD_ASKED] != 0.0)
+        forces = self.allocate(t, body, feet_x, weights)
         self._pitch_integral += self._h * body.pitch_rad
         rates = np.zeros(len(LEGS)) if self._last_forces is None else (forces - self._last_forces) / self._h
         self._last_forces = forces
@@ -505,6 +682,8 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
     ctrl_start,
     valve_out,
     valve_saturated,
+    support,
+    support_limits,
 ):
     """One tick of the robot, every leg: its measurement (sap_leg.core.plant_mujoco.leg_measure), on a control
     tick the body level, the coordinators and the controllers, then the valve loops on the newest commands,
@@ -518,7 +697,8 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
     loop, and the watchdogs act as in sap_leg.core.reference_run's kernel: ``timeouts``: the torque command's
     and the currents' (s); ``last_ticks`` (legs x 2): each leg's last command and currents (tick);
     ``safe_output``: a valve loop sending zero (its command stale); ``restart_due`` (3 a leg); ``ctrl_start``:
-    the controllers' start; ``valve_out`` / ``valve_saturated``: each valve loop's last output.
+    the controllers' start; ``valve_out`` / ``valve_saturated``: each valve loop's last output; ``support`` and
+    ``support_limits``: the body level's support (:func:`support_kernel`).
     """
     tick_s, period, lag = sched[0], int(sched[1]), int(sched[2])
     n_legs = leg_dofs.shape[0]
@@ -538,8 +718,13 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
     height, pitch = body_gains[0] + qpos[0], qpos[1]
     if k % period == 0:
         _, read, read_rate, read_pitch_rate = measured_body(height, pitch, qvel[0], qvel[1])  # as odometry tells it
+        gait_w = np.empty(n_legs)
+        stance_weights_kernel(t, offsets, gait, gait_w)
+        wrench = np.empty((n_legs, 2))
+        for leg in range(n_legs):
+            wrench[leg, 0], wrench[leg, 1] = measured[leg, 2, 0], measured[leg, 2, 1]
         w = np.empty(n_legs)
-        stance_weights_kernel(t, offsets, gait, w)
+        support_kernel(t, gait_w, forces, wrench, coord_c, coord_state, support, support_limits, w)
         x = np.empty(n_legs)
         for leg in range(n_legs):
             x[leg] = (
@@ -756,6 +941,8 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
             ctrl_start,
             valve_out,
             valve_saturated,
+            level.support,
+            level.limits,
         )
         frames.take(k, plant)
         plant.step_legs(currents)

@@ -255,38 +255,62 @@ def test_the_recovery_step_ends_at_rest_at_the_next_lift_off_within_the_swings_l
     assert all(r.phase == Phase.SWING for _, r in back)
 
 
-@pytest.mark.parametrize("leg", ["lf", "rf"])
-def test_a_robot_legs_recovery_step_ends_where_its_own_gait_lifts_off(leg: str) -> None:
-    """A robot leg enters its gait offset s into the cycle (rf: half a cycle in the trot): its swings start
-    at T0 + n cycle - offset, so its step must end there, where the gait takes the foot on from the target;
-    ending at the bench's lift-offs (T0 + n cycle) put rf's foot 8 cm behind its reference, mid-contact."""
+def _robot_coordinator(leg: str) -> Coordinator:
     from sap_leg.core.config.robot import LEGS, load_robot_scenario
-    from sap_leg.core.gait import phase_kernel
     from sap_leg.core.quadruped import BodyLevel
     from sap_leg.core.schedule import Schedule
 
     scenario = load_robot_scenario("quadruped_trot")
-    coordinator = BodyLevel.of(scenario, Schedule.from_params(scenario.leg.schedule)).coordinators[LEGS.index(leg)]
-    p, offset = coordinator.params, coordinator.vector[C_GAIT_OFFSET]
-    assert offset == pytest.approx({"lf": 0.0, "rf": 1.0}[leg])
+    return BodyLevel.of(scenario, Schedule.from_params(scenario.leg.schedule)).coordinators[LEGS.index(leg)]
+
+
+@pytest.mark.parametrize("leg", ["lf", "rf"])
+def test_a_robot_legs_recovery_step_lands_on_its_own_gaits_contact_line_at_the_earliest(leg: str) -> None:
+    """A robot leg's step (a catch-up) ends on its gait's contact line (eq 33 at the estimated ground), in the
+    first half of one of its contacts, at the earliest time on the scan grid that a step within
+    catch_up_factor times the swing's limits reaches; the contact goes on from there. rf enters its gait half
+    a cycle in (its contacts begin at T0 + n cycle - offset + swing): with the bench's clock it would land
+    half a cycle off its own gait."""
+    from sap_leg.core.coordinator import C_CATCH_UP, CATCH_UP_SCAN_S
+    from sap_leg.core.gait import phase_kernel
+
+    coordinator = _robot_coordinator(leg)
+    p, c = coordinator.params, coordinator.vector
+    offset, factor = c[C_GAIT_OFFSET], c[C_CATCH_UP]
+    assert offset == pytest.approx({"lf": 0.0, "rf": 1.0}[leg]) and factor == 3.0
     fall_tick = 4500  # 4.5 s: lf stands (3.8-5.0 s), rf swings (4.0-4.8 s)
     _on_gait(coordinator, fall_tick)
     fallen = np.array([-0.12, -0.48])
     ref, _ = coordinator.step(_sample(fall_tick, fallen, coordinator))
     assert ref.phase == Phase.RECOVERY
-    end = coordinator.recovery_window_s[1]
-    phase, _, start = phase_kernel(end + offset, p.initial_phase_s, p.swing_s, p.contact_s)
-    assert phase == Phase.SWING and start == pytest.approx(end + offset)  # a lift-off of its own gait
-    target = np.array([p.swing_start_x_m, coordinator.height_hat])
-    foot = fallen
-    back = []
+    start, end = coordinator.recovery_window_s
+    phase, _, contact_start = phase_kernel(end + offset + 1e-6, p.initial_phase_s, p.swing_s, p.contact_s)
+    tau = end + offset - contact_start  # 1 us on: a landing at a touchdown lands as the contact begins
+    assert phase == Phase.CONTACT and -1e-6 <= tau <= 0.5 * p.contact_s + 1e-9
+    belt = p.step_length_m / p.contact_s
+    target = np.array([p.swing_start_x_m + p.step_length_m - belt * tau, coordinator.height_hat])
+    speed_max, accel_max = (
+        factor * 2 * p.step_length_m / p.swing_s,
+        factor * 2 * math.pi * p.step_length_m / p.swing_s**2,
+    )
+    lift = p.step_length_m / math.pi
+    assert recovery_duration_s(*fallen, *target, lift, speed_max, accel_max, 0.2) <= end - start + 1e-9
+    earlier = end - CATCH_UP_SCAN_S  # one grid point earlier: not reachable, or not in a contact's first half
+    phase, _, contact_start = phase_kernel(earlier + offset, p.initial_phase_s, p.swing_s, p.contact_s)
+    if phase == Phase.CONTACT:
+        x = p.swing_start_x_m + p.step_length_m - belt * (earlier + offset - contact_start)
+        needed = recovery_duration_s(*fallen, x, coordinator.height_hat, lift, speed_max, accel_max, 0.2)
+        assert needed > earlier - start
+    foot, steps, back = fallen, [], []
     for tick in range(fall_tick + 3, int(round(end / TICK_S)) + 30, 3):
         ref, _ = coordinator.step(_sample(tick, foot, coordinator))
         foot = ref.x_d_m  # the leg follows its reference now
-        if ref.phase != Phase.RECOVERY:
-            back.append(ref)
-    assert back and all(r.phase == Phase.SWING for r in back)  # on the gait, in its swing, no new recovery
-    np.testing.assert_allclose(back[0].x_d_m, target, atol=2e-4)  # the cycloid goes on from the target
+        (steps if ref.phase == Phase.RECOVERY else back).append(ref)
+    assert max(np.hypot(*r.xd_d_m_s) for r in steps) <= speed_max * (1 + 1e-9)
+    assert max(np.hypot(*r.xdd_d_m_s2) for r in steps) <= accel_max * (1 + 1e-9)
+    np.testing.assert_allclose(steps[-1].x_d_m, target, atol=2e-3)
+    assert back and all(r.phase == Phase.CONTACT for r in back)  # on its contact, no new recovery
+    np.testing.assert_allclose(back[0].x_d_m[0], target[0] - belt * (back[0].tick * TICK_S - end), atol=1e-9)
     assert coordinator.recoveries == 1
 
 

@@ -100,6 +100,38 @@ class RobotParams(_Block):
     pitch_integral_n_m_per_rad_s: float = _spec(
         unit="N m/(rad s)", doc="body level: integral of the pitch error to moment", low=0.0, high=1e5
     )
+    limp_force_n: float = _spec(
+        unit="N", doc="support: the least share (N) over which a stance leg's shortfall is judged", low=0.0, high=1e4
+    )
+    limp_force_ratio: float = _spec(
+        unit="-", doc="support: a leg carrying less than this fraction of its share does not carry", low=0.0, high=1.0
+    )
+    limp_detect_s: float = _spec(
+        unit="s",
+        doc="support: how long a shortfall lasts before the leg's share goes to the others",
+        low=0.0,
+        high=10.0,
+    )
+    limp_probe_s: float = _spec(
+        unit="s",
+        doc="support: a leg that does not carry, standing on its gait's contact, is given its share again this often",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
+    landing_s: float = _spec(
+        unit="s",
+        doc="support: the other leg at the hip lands in this long to stand in",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
+    catch_up_factor: float = _spec(
+        unit="-",
+        doc="a leg back to its gait lands on its contact line within this many times the swing's limits",
+        low=1.0,
+        high=10.0,
+    )
 
     @property
     def contact_s(self) -> float:
