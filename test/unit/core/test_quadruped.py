@@ -181,6 +181,18 @@ def test_the_same_robot_scenario_twice_gives_identical_traces() -> None:
         ("robot.swing_s=2.5", r"key 'swing_s': value 2\.5 is not allowed; expected < cycle_s"),
         ("robot.hip_x_m=[0.25, 0.25, 0.1, 0.1]", r"key 'hip_x_m'.*hips in front of"),
         ("robot.tail_m=0.3", r"unknown key 'robot\.tail_m'"),
+        ("robot.limp_force_n=-5", r"key 'limp_force_n': value -5 is not allowed; expected a number in \[0, 10000\]"),
+        (
+            "robot.limp_force_ratio=1.5",
+            r"key 'limp_force_ratio': value 1\.5 is not allowed; expected a number in \[0, 1\]",
+        ),
+        ("robot.limp_detect_s=-0.01", r"key 'limp_detect_s': value -0\.01 is not allowed"),
+        ("robot.limp_probe_s=0", r"key 'limp_probe_s': value 0 is not allowed; expected a number in \(0, 10\]"),
+        ("robot.landing_s=0", r"key 'landing_s': value 0 is not allowed; expected a number in \(0, 10\]"),
+        (
+            "robot.catch_up_factor=0.5",
+            r"key 'catch_up_factor': value 0\.5 is not allowed; expected a number in \[1, 10\]",
+        ),
         ("faults=[{leg: lb, block: valve_loop, from_s: 5, for_s: 1}]", r"key 'leg': value 'lb' is not allowed"),
         (
             "faults=[{leg: lf, block: coordinator, from_s: 5, for_s: 1}]",
