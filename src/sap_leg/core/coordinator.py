@@ -53,6 +53,7 @@ __all__ = [
     "coordinator_kernel",
     "coordinator_state",
     "coordinator_vector",
+    "gait_phase",
     "recovery_plan",
 ]
 
@@ -332,14 +333,20 @@ def _hold_reference(t: float, c: np.ndarray, state: np.ndarray, ref: np.ndarray)
 
 
 @njit(cache=True)
+def gait_phase(t: float, c: np.ndarray) -> tuple[int, int, float]:
+    """The gait's (phase, step index, phase start (s)) at graph time ``t`` for a coordinator ``c``: a robot's
+    leg enters its gait C_GAIT_OFFSET s into a cycle (0 on the bench)."""
+    if t < c[C_T0]:
+        return phase_kernel(t, c[C_T0], c[C_SWING], c[C_CONTACT])
+    phase, step, start = phase_kernel(t + c[C_GAIT_OFFSET], c[C_T0], c[C_SWING], c[C_CONTACT])
+    return phase, step, start - c[C_GAIT_OFFSET]
+
+
+@njit(cache=True)
 def _gait_reference(t: float, c: np.ndarray, state: np.ndarray, ref: np.ndarray) -> tuple[int, int, float]:
     """The references of graph time ``t`` into ``ref``: the recovery step while one runs, else the gait's
     (section 4.1, eqs 33, 36); (phase, step index, phase start (s))."""
-    if t < c[C_T0]:
-        phase, step, start = phase_kernel(t, c[C_T0], c[C_SWING], c[C_CONTACT])
-    else:  # a robot's leg enters its gait C_GAIT_OFFSET s into a cycle (0 on the bench)
-        phase, step, start = phase_kernel(t + c[C_GAIT_OFFSET], c[C_T0], c[C_SWING], c[C_CONTACT])
-        start -= c[C_GAIT_OFFSET]
+    phase, step, start = gait_phase(t, c)
     if state[S_RECOVERING] != 0.0:
         _recovery_reference(t, c, state, ref)
         return _RECOVERY, step, state[S_REC_START]

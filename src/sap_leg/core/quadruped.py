@@ -38,12 +38,9 @@ from numba import njit
 from sap_leg.core.config import FAULT_BLOCKS, CoordinatorParams, PlantParams
 from sap_leg.core.config.robot import GAIT_OFFSETS, LEGS, RobotParams, RobotScenario
 from sap_leg.core.coordinator import (
-    C_CONTACT,
-    C_GAIT_OFFSET,
     C_L1,
     C_L2,
     C_PAD_WEIGHT,
-    C_SWING,
     C_T0,
     S_FORCE_DY,
     S_FORCE_Y,
@@ -53,9 +50,10 @@ from sap_leg.core.coordinator import (
     S_RECOVERING,
     Coordinator,
     coordinator_kernel,
+    gait_phase,
 )
 from sap_leg.core.gait import cycloid_kernel, phase_kernel
-from sap_leg.core.impedance import ImpedanceController, controller_kernel
+from sap_leg.core.impedance import ImpedanceController, controller_kernel, tare_by_weight
 from sap_leg.core.leg import fk_scalar
 from sap_leg.core.metrics import scenario_metrics
 from sap_leg.core.plant_mujoco import leg_measure
@@ -105,6 +103,7 @@ __all__ = [
 
 
 _CONTACT = Phase.CONTACT  # an int numba can freeze
+_INITIAL = Phase.INITIAL
 BODY_SETTLE_S = 1.0  # s: the body's metrics start after the first second (the robot is set down on its feet)
 
 
@@ -269,12 +268,8 @@ def support_kernel(
     n = gait_w.shape[0]
     for i in range(n):
         c, st = coord_c[i], coord_state[i]
-        if t_s < c[C_T0]:
-            on = True
-        else:
-            phase, _, _ = phase_kernel(t_s + c[C_GAIT_OFFSET], c[C_T0], c[C_SWING], c[C_CONTACT])
-            on = phase == _CONTACT
-        on = on and st[S_RECOVERING] == 0.0 and st[S_HOLD] == 0.0  # on its gait's contact
+        phase, _, _ = gait_phase(t_s, c)  # standing in phase (a) counts as on its contact
+        on = (phase == _CONTACT or phase == _INITIAL) and st[S_RECOVERING] == 0.0 and st[S_HOLD] == 0.0
         landed = on and support[i, SUP_ON] == 0.0
         if landed and support[i, SUP_REC] != 0.0:
             support[i, SUP_T_BACK] = t_s
@@ -286,7 +281,7 @@ def support_kernel(
         support[i, SUP_ON] = 1.0 if on else 0.0
         support[i, SUP_REC] = st[S_RECOVERING]
         loaded = support[i, SUP_W] >= 1.0 - 1e-9  # a leg landing or loading is not judged by its share yet
-        carried = wrench_raw_n[i, 1] + c[C_PAD_WEIGHT]
+        carried = tare_by_weight(wrench_raw_n[i], c[C_PAD_WEIGHT])[1]  # as the coordinator tares it
         settled = t_s >= c[C_T0]  # phase (a) sets the robot down on its feet: no leg carries its share yet
         judged = support[i, SUP_OUT] == 0.0 and settled and loaded and shares_n[i] >= limits[L_FORCE]
         if judged and carried < limits[L_RATIO] * shares_n[i]:
