@@ -614,6 +614,8 @@ def quadruped_metrics(result: QuadrupedResult, scenario: RobotScenario, *, durat
             "theta_hat_final": m["theta_hat_final"],
             **{key: m[key] for key in _RECOVERY_KEYS},
         }
+    nan = float("nan")
+    settled_any = bool(height_err.size)  # a run shorter than BODY_SETTLE_S has no settled part: its metrics nan
     return {
         "scenario": scenario.name,
         "gait": r.gait,
@@ -622,10 +624,10 @@ def quadruped_metrics(result: QuadrupedResult, scenario: RobotScenario, *, durat
         "real_time_factor": float(duration_s / result.wall_s) if result.wall_s > 0.0 else None,
         "body": {
             "trunk_height_target_m": r.trunk_height_m,
-            "height_rms_m": float(np.sqrt(np.mean(height_err**2))),
-            "height_max_abs_error_m": float(np.max(np.abs(height_err))),
-            "pitch_rms_deg": float(np.degrees(np.sqrt(np.mean(pitch**2)))),
-            "pitch_max_abs_deg": float(np.degrees(np.max(np.abs(pitch)))),
+            "height_rms_m": float(np.sqrt(np.mean(height_err**2))) if settled_any else nan,
+            "height_max_abs_error_m": float(np.max(np.abs(height_err))) if settled_any else nan,
+            "pitch_rms_deg": float(np.degrees(np.sqrt(np.mean(pitch**2)))) if settled_any else nan,
+            "pitch_max_abs_deg": float(np.degrees(np.max(np.abs(pitch)))) if settled_any else nan,
             "weight_N": robot_weight_n(scenario),
         },
         "legs": legs,

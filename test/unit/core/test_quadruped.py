@@ -17,6 +17,7 @@ from sap_leg.core.gait import phase_kernel
 from sap_leg.core.metrics import scenario_metrics
 from sap_leg.core.plant_quadruped import QuadrupedPlant
 from sap_leg.core.quadruped import (
+    BODY_SETTLE_S,
     BodyLevel,
     leg_starts,
     quadruped_metrics,
@@ -139,6 +140,24 @@ def test_quadruped_walk_holds_the_body() -> None:
     m = quadruped_metrics(simulate_quadruped(scenario, 10.0), scenario, duration_s=10.0)
     assert m["body"]["height_max_abs_error_m"] < 0.01 and m["body"]["pitch_max_abs_deg"] < 2.0
     assert all(abs(v["force_err_last_N"]) < 0.5 for v in m["legs"].values())
+
+
+@pytest.mark.parametrize(("duration_s", "settles"), [(0.5, False), (1.2, True)])
+def test_the_body_metrics_cover_the_settled_part_and_a_shorter_run_has_none(duration_s: float, settles: bool) -> None:
+    """The body's metrics are over t >= BODY_SETTLE_S: a run that ends before it has no settled part, so
+    they are nan (as a leg's metric without its part is), not a crash; a longer one's are its trace's."""
+    scenario = load_robot_scenario("quadruped_trot")
+    result = simulate_quadruped(scenario, duration_s)
+    body = quadruped_metrics(result, scenario, duration_s=duration_s)["body"]
+    settled = result.body["t"] >= BODY_SETTLE_S - 1e-9
+    assert bool(settled.any()) == settles
+    if not settles:
+        assert all(math.isnan(body[key]) for key in ("height_rms_m", "height_max_abs_error_m", "pitch_rms_deg"))
+        assert math.isnan(body["pitch_max_abs_deg"])
+    else:
+        err = result.body["height"][settled] - scenario.robot.trunk_height_m
+        assert body["height_max_abs_error_m"] == float(np.max(np.abs(err)))
+        assert body["pitch_max_abs_deg"] == float(np.degrees(np.max(np.abs(result.body["pitch"][settled]))))
 
 
 def _compiled_equals_blocks(scenario, duration_s: float):  # type: ignore[no-untyped-def]
