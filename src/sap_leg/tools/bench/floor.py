@@ -1,17 +1,30 @@
-"""The messaging floor of the graph: its processes, topics, message sizes, QoS and wake-up pattern with no
-work in them. ``sapleg bench floor [--seconds S] [--domain N]`` runs all five roles, each as its own
-process (``--role ROLE``, the helper's entry), and prints the steady CPU of each from /proc
-(sap_leg.tools.bench.graph prints the same figure beside the graph's).
+"""The messaging floor of a graph: its processes, topics, message sizes, QoS and wake-up pattern with no
+work in them. ``sapleg bench floor [--robot leg|quadruped] [--layout L] [--seconds S] [--domain N]`` runs
+the graph of the wiring table (sap_leg.core.wiring: the single leg's or the quadruped's) in each process
+layout, beside a recorder, and prints the steady CPU of each process from /proc
+(sap_leg.tools.bench.graph prints the single leg's figure beside the graph's). ``--role`` is the helper
+process's entry (one process of a layout).
 
-- plant: sleeps to absolute 1 kHz deadlines, takes what valve_currents holds, publishes joint_states,
-  foot_wrench, actuator_state, contact (pre-serialized bytes, only the stamp rewritten);
-- valve_loop, controller, coordinator: a thread waiting on the last input of their next tick (as
-  sap_leg.core.block_runner), taking every pending message as bytes, reading only its stamp, and
-  publishing pre-serialized outputs stamped with the tick;
-- recorder: takes every message every 10 ms, nothing written.
+Every node of the table publishes what the table says it publishes and subscribes to what it consumes
+(realtime QoS, the picture's /tf included, /clock and the latched /robot_description left out):
 
-No decoding, no checks, no maths, no statistics: what one process per node costs on this machine before
-the first line of the graph's own code runs.
+- plant: sleeps to absolute 1 kHz deadlines, takes what its valve_currents hold, publishes its topics
+  (pre-serialized bytes of the graph's own sizes, only the stamp rewritten);
+- every other node: waits on the last input of its next tick (the last in the table's order of those at
+  its own rate: the valve loop's actuator_state, the controller's reference, the coordinator's last
+  sample), takes every pending message as bytes, reads only the trigger's stamp, and publishes its
+  outputs stamped with the tick on its own ticks (1 kHz, or every control period);
+- recorder: takes every message of every topic every 10 ms, nothing written.
+
+Layouts, as scripts/launch_graph.sh starts the graph: ``nodes`` (one process per node), ``composed-legs``
+(the quadruped: its plant, its coordinator, and one process per leg with that leg's controller and valve
+loop, each on a thread of its own), ``composed`` (every node in one process, one thread: after each tick's
+publishing the plant's thread runs the other nodes in the table's order, as sap_leg.nodes.composed does,
+each taking what Fast DDS delivered to it before ``publish`` returned). The recorder is its own process
+in each.
+
+No decoding, no checks, no maths, no statistics: what the layout costs on this machine before the first
+line of the graph's own code runs.
 """
 
 from __future__ import annotations
@@ -20,72 +33,132 @@ import argparse
 import struct
 import subprocess
 import sys
+import threading
 import time
+from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["ROLES", "main"]
+__all__ = [
+    "LAYOUTS",
+    "SCENARIOS",
+    "Role",
+    "layout_processes",
+    "main",
+    "measure",
+    "measure_layout",
+    "roles_of",
+    "schedule_of",
+]
 
-ROLES = ("plant", "valve_loop", "controller", "coordinator", "recorder")
-INPUTS = {
-    "plant": ("valve_currents",),
-    "valve_loop": ("joint_states", "actuator_state", "torque_command"),
-    "controller": ("joint_states", "foot_wrench", "reference"),
-    "coordinator": ("joint_states", "foot_wrench"),
-}
-OUTPUTS = {
-    "plant": ("joint_states", "foot_wrench", "actuator_state", "contact"),
-    "valve_loop": ("valve_currents",),
-    "controller": ("torque_command", "parameter_estimate"),
-    "coordinator": ("reference", "ground_estimate"),
-}
+RECORDER = "recorder"
+LAYOUTS = {"leg": ("nodes", "composed"), "quadruped": ("nodes", "composed-legs", "composed")}
+"""The process layouts of each robot's graph (scripts/launch_graph.sh: default, --composed-legs, --composed)."""
 _STAMP = struct.Struct("<iI")
 
 
-def _types() -> dict[str, Any]:
-    from geometry_msgs.msg import WrenchStamped
-    from sap_leg_interfaces.msg import (
-        ActuatorState,
-        Contact,
-        GroundEstimate,
-        ParameterEstimate,
-        Reference,
-        TorqueCommand,
-        ValveCurrents,
+@dataclass(frozen=True)
+class Role:
+    """One node of the table as the floor runs it: its rclpy name and namespace, the topics it takes and
+    publishes (names relative to its namespace, with their types), the input it waits on and its period."""
+
+    node: str
+    name: str
+    namespace: str
+    inputs: tuple[tuple[str, str], ...]
+    outputs: tuple[tuple[str, str], ...]
+    trigger: str | None
+    every: int
+
+
+SCENARIOS = {"leg": "stage12", "quadruped": "quadruped_trot"}
+"""The scenario whose schedule (tick, control period) each robot's floor runs at."""
+
+
+def schedule_of(robot: str) -> Any:
+    """The schedule (sap_leg.core.schedule.Schedule) of ``robot``'s scenario in :data:`SCENARIOS`."""
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.config.robot import load_robot_scenario
+    from sap_leg.core.schedule import Schedule
+
+    scenario = load_scenario(SCENARIOS[robot]) if robot == "leg" else load_robot_scenario(SCENARIOS[robot]).leg
+    return Schedule.from_params(scenario.schedule)
+
+
+def roles_of(robot: str) -> dict[str, Role]:
+    """Every node of ``robot``'s wiring table (and the recorder), by its table name."""
+    from sap_leg.core.wiring import CONTROL_PERIOD, graph
+
+    control_period_ticks = schedule_of(robot).control_period_ticks
+
+    table = graph(robot)
+    topics = [t for t in table.topics if not t.lockstep_only and t.qos != "latched"]
+    roles = {}
+    for node in table.nodes:
+        inputs = [t for t in topics if node in t.subscribers]
+        outputs = [t for t in topics if t.publisher == node]
+        own = CONTROL_PERIOD if any(t.every == CONTROL_PERIOD for t in outputs) else outputs[0].every
+        at_own_rate = [t for t in inputs if t.every == own]
+        trigger = (at_own_rate or inputs)[-1].name if node != "plant" else None
+        roles[node] = Role(
+            node,
+            table.kind(node),
+            table.node_namespace(node),
+            tuple((table.local(node, t.name), t.type_name) for t in inputs),
+            tuple((table.local(node, t.name), t.type_name) for t in outputs),
+            None if trigger is None else table.local(node, trigger),
+            control_period_ticks if own == CONTROL_PERIOD else 1,
+        )
+    roles[RECORDER] = Role(
+        RECORDER, RECORDER, table.namespace, tuple((table.full_name(t.name), t.type_name) for t in topics), (), None, 1
     )
-    from sensor_msgs.msg import JointState
-
-    return {
-        "joint_states": JointState,
-        "foot_wrench": WrenchStamped,
-        "actuator_state": ActuatorState,
-        "contact": Contact,
-        "valve_currents": ValveCurrents,
-        "torque_command": TorqueCommand,
-        "reference": Reference,
-        "ground_estimate": GroundEstimate,
-        "parameter_estimate": ParameterEstimate,
-    }
+    return roles
 
 
-def _payload(topic: str) -> bytearray:
-    """A message of the graph's own size on ``topic`` (sap_leg.nodes.wire), to be stamped."""
-    from sap_leg.nodes.topics import TOPICS
-    from sap_leg.nodes.wire import LAYOUTS
+def layout_processes(robot: str, layout: str) -> list[list[str]]:
+    """The processes of ``layout`` (each a list of table nodes), the recorder's last.
 
-    layout = LAYOUTS[next(spec.type_name for spec in TOPICS if spec.name == topic)]
+    Raises:
+        ValueError: a layout that ``robot``'s graph does not have.
+    """
+    from sap_leg.core.wiring import graph
+
+    if layout not in LAYOUTS[robot]:
+        raise ValueError(f"no layout '{layout}' for --robot {robot}; expected one of {', '.join(LAYOUTS[robot])}")
+    table = graph(robot)
+    nodes = list(table.nodes)
+    if layout == "nodes":
+        groups = [[n] for n in nodes]
+    elif layout == "composed":
+        groups = [nodes]
+    else:  # composed-legs: the plant and the coordinator alone, each leg's nodes together
+        groups = [[n] for n in nodes if not table.leg_of(n)]
+        groups += [[n for n in nodes if table.leg_of(n) == leg] for leg in table.legs]
+    return [*groups, [RECORDER]]
+
+
+def _payload(type_name: str, robot: str) -> bytearray:
+    """A message of the graph's own size of type ``type_name`` (sap_leg.nodes.wire), to be stamped."""
+    from sap_leg.nodes import wire
+
+    if type_name == "tf2_msgs/msg/TFMessage":
+        from sap_leg.core.robot_description import robot_tf_pairs, tf_pairs
+
+        layout = wire.TfLayout(robot_tf_pairs() if robot == "quadruped" else tf_pairs()).layout
+    else:
+        layout = wire.LAYOUTS[type_name]
     flags = ("in_contact", "slipping", "saturated", "active")
+    integers = ("sec", "nanosec", "phase", "step_index")
     return bytearray(
         layout.encode(
-            *(
-                False if n.startswith(flags) else 0 if n in ("sec", "nanosec", "phase", "step_index") else 0.0
-                for n in layout.names
-            )
+            *(False if n.startswith(flags) else 0 if n.rpartition(".")[2] in integers else 0.0 for n in layout.names)
         )
     )
 
 
-def _stamped(buffer: bytearray, tick: int) -> bytes:
-    _STAMP.pack_into(buffer, 4, tick // 1000, (tick % 1000) * 1_000_000)
+def _stamped(buffer: bytearray, tick: int, type_name: str) -> bytes:
+    """The message with tick ``tick`` as its stamp (at 1 ms a tick: the stamp is only read back by :func:`_tick`)."""
+    if type_name != "tf2_msgs/msg/TFMessage":  # header first: its stamp at byte 4 (a TFMessage's is not)
+        _STAMP.pack_into(buffer, 4, tick // 1000, (tick % 1000) * 1_000_000)
     return bytes(buffer)
 
 
@@ -94,9 +167,15 @@ def _tick(data: bytes) -> int:
     return sec * 1000 + nanosec // 1_000_000
 
 
-def measure(domain: int, seconds: float = 10.0) -> dict[str, float]:
-    """Steady CPU (cores) of the five roles, each its own process on ``domain``, between 2.5 s after
-    they matched and 1.5 s before they stop."""
+def measure(domain: int, seconds: float = 10.0, robot: str = "leg", layout: str = "nodes") -> dict[str, float]:
+    """Steady CPU (cores) of each process of ``layout`` of ``robot``'s graph on ``domain`` (named by its
+    nodes, joined by '+'), between 2.5 s after they all matched and 1.5 s before they stop."""
+    return measure_layout(domain, seconds, robot, layout)[0]
+
+
+def measure_layout(domain: int, seconds: float, robot: str, layout: str) -> tuple[dict[str, float], dict[str, int]]:
+    """:func:`measure`, and the ticks each node published over its run (the plant's: its ticks; another
+    node's: the ticks it answered), which say whether the floor kept the schedule."""
     from sap_leg.resources import checkout_root
     from sap_leg.tools.bench.common import cpu_s, graph_env
 
@@ -109,14 +188,16 @@ def measure(domain: int, seconds: float = 10.0) -> dict[str, float]:
         },
     )
     procs = {
-        role: subprocess.Popen(
-            [sys.executable, "-m", "sap_leg.tools.bench.floor", "--role", role, "--seconds", str(seconds)],
+        "+".join(group): subprocess.Popen(
+            [sys.executable, "-m", "sap_leg.tools.bench.floor", "--robot", robot, "--layout", layout]
+            + ["--role", ",".join(group), "--seconds", str(seconds)],
             env=env,
             stdout=subprocess.PIPE,
             text=True,
         )
-        for role in ROLES
+        for group in layout_processes(robot, layout)
     }
+    published: dict[str, int] = {}
     try:
         for proc in procs.values():
             assert proc.stdout is not None
@@ -127,8 +208,13 @@ def measure(domain: int, seconds: float = 10.0) -> dict[str, float]:
         last, t1 = {r: cpu_s(p.pid) for r, p in procs.items()}, time.monotonic()
     finally:
         for proc in procs.values():
-            proc.wait(timeout=seconds + 30)
-    return {r: (b - a) / (t1 - t0) for r in ROLES if (a := first[r]) is not None and (b := last[r]) is not None}
+            out, _ = proc.communicate(timeout=seconds + 30)
+            for line in out.splitlines():  # "[role] published N" of each node, at its end
+                if line.startswith("[") and " published " in line:
+                    name, _, count = line[1:].partition("] published ")
+                    published[name] = int(count)
+    cores = {r: (b - a) / (t1 - t0) for r in procs if (a := first[r]) is not None and (b := last[r]) is not None}
+    return cores, published
 
 
 def _seconds(text: str) -> float:
@@ -139,83 +225,172 @@ def _seconds(text: str) -> float:
 
 
 def main(argv: list[str] | None = None, prog: str | None = None) -> int:
-    """``sapleg bench floor``: the five roles' CPU; with ``--role``, run that one role (the helper)."""
+    """``sapleg bench floor``: each layout's CPU; with ``--role``, run those nodes (the helper process)."""
     parser = argparse.ArgumentParser(prog=prog or "sapleg bench floor", description=__doc__.split("\n\n")[0])
     parser.add_argument("--seconds", type=_seconds, default=10.0, help="how long each role runs (s, >= 5; default 10)")
     parser.add_argument("--domain", type=int, default=78, help="ROS_DOMAIN_ID of the measurement (default 78)")
+    parser.add_argument("--robot", choices=tuple(LAYOUTS), default="leg", help="whose graph (default leg)")
     parser.add_argument(
-        "--role", choices=ROLES, help="run only this role until --seconds after its peers matched (the helper process)"
+        "--layout",
+        action="append",
+        help="a process layout to measure (repeatable; default: every layout of the robot's graph: "
+        + "; ".join(f"{r}: {', '.join(ls)}" for r, ls in LAYOUTS.items())
+        + ")",
+    )
+    parser.add_argument(
+        "--role",
+        help="run only these nodes of the table (comma-separated, or 'recorder') as one process of --layout until "
+        "--seconds after its peers matched (the helper process)",
     )
     args = parser.parse_args(sys.argv[1:] if argv is None else argv)
-    if args.role is None:
-        cores = measure(args.domain, args.seconds)
-        print(
-            f"floor: the graph's messages and wake-ups with no work, one process per role: {sum(cores.values()):.2f} "
-            "cores (" + ", ".join(f"{role} {c:.2f}" for role, c in cores.items()) + ")"
+    layouts = args.layout or list(LAYOUTS[args.robot])
+    for layout in layouts:
+        if layout not in LAYOUTS[args.robot]:
+            parser.error(
+                f"no layout '{layout}' for --robot {args.robot}; expected one of {', '.join(LAYOUTS[args.robot])}"
+            )
+    roles = roles_of(args.robot)
+    if args.role is not None:
+        names = args.role.split(",")
+        unknown = [n for n in names if n not in roles]
+        if unknown or len(layouts) != 1:
+            parser.error(
+                f"--role needs one --layout and nodes of the {args.robot} graph ({', '.join(roles)}); got {args.role}"
+            )
+        return _run_process([roles[n] for n in names], args.robot, layouts[0] == "composed", args.seconds)
+    for layout in layouts:
+        cores, published = measure_layout(args.domain, args.seconds, args.robot, layout)
+        ticks = published.get("plant", 0)
+        answered = min(
+            (n / -(-ticks // roles[node].every) for node, n in published.items() if node != "plant"), default=0.0
         )
-        return 0
-    return _run_role(args.role, args.seconds)
+        print(
+            f"floor ({args.robot}, {layout}: {len(cores) - 1} processes + recorder): the graph's messages and wake-ups "
+            f"with no work: {sum(cores.values()):.2f} cores, {sum(c for r, c in cores.items() if r != RECORDER):.2f} "
+            "without the recorder (" + ", ".join(f"{role} {c:.2f}" for role, c in cores.items()) + "); plant "
+            f"{ticks / args.seconds:.1f} ticks/s, every node answered >= {answered:.2%} of its ticks",
+            flush=True,
+        )
+    return 0
 
 
-def _run_role(role: str, seconds: float) -> int:
-    """Run one role for ``seconds`` after its peers are matched."""
+class _Running:
+    """One role's subscriptions, publishers and payloads in this process."""
+
+    def __init__(self, role: Role, robot: str, context: Any) -> None:
+        import rclpy
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        from sap_leg.nodes.topics import qos_for
+
+        self.role = role
+        self.node = rclpy.create_node(role.name, namespace=role.namespace, context=context)
+        writer_qos, reader_qos = qos_for("realtime", 1000), qos_for("realtime", 1000, reader=True)
+        if role.node == RECORDER:
+            reader_qos = writer_qos  # a recorder asks for reliability
+        self.types = {topic: _message_class(type_name) for topic, type_name in role.inputs}
+        self.subs = {}
+        for topic, msg_type in self.types.items():
+            msg_type.__class__.__import_type_support__()
+            self.subs[topic] = _rclpy.Subscription(self.node.handle, msg_type, topic, reader_qos.get_c_qos_profile())
+        self.pubs = [
+            (self.node.create_publisher(_message_class(t), topic, writer_qos).handle.publish_raw, _payload(t, robot), t)
+            for topic, t in role.outputs
+        ]
+        self.wait_set = _rclpy.WaitSet(len(self.subs), 0, 0, 0, 0, 0, context.handle)
+        self.published = 0
+        """Ticks this node published its outputs for."""
+
+    def matched(self) -> bool:
+        return all(h.get_publisher_count() for h in self.subs.values())
+
+    def publish(self, tick: int) -> None:
+        for send, payload, type_name in self.pubs:
+            send(_stamped(payload, tick, type_name))
+        self.published += 1
+
+    def take_all(self) -> int | None:
+        """Take every pending message; the newest tick of the trigger's among them (None: none came)."""
+        newest = None
+        for topic, handle in self.subs.items():
+            while (taken := handle.take_message(self.types[topic], True)) is not None:
+                if topic == self.role.trigger:
+                    newest = _tick(taken[0])
+        return newest
+
+    def serve(self, until: float) -> None:
+        """Wait on the trigger, take, publish on own ticks (or, the recorder, take every 10 ms) until ``until``."""
+        if self.role.node == RECORDER:
+            while time.monotonic() < until:
+                time.sleep(0.01)
+                self.take_all()
+            return
+        assert self.role.trigger is not None
+        trigger = self.subs[self.role.trigger]
+        while time.monotonic() < until:
+            self.wait_set.clear_entities()
+            self.wait_set.add_subscription(trigger)
+            self.wait_set.wait(100_000_000)
+            for topic, handle in self.subs.items():
+                while (taken := handle.take_message(self.types[topic], True)) is not None:
+                    if topic == self.role.trigger and (tick := _tick(taken[0])) % self.role.every == 0:
+                        self.publish(tick)
+
+    def pump(self, tick: int) -> None:
+        """The composed layout's turn after the plant's tick ``tick``: on its own ticks take and publish."""
+        if tick % self.role.every == 0:
+            self.take_all()
+            self.publish(tick)
+
+
+def _message_class(type_name: str) -> Any:
+    import importlib
+
+    package, _, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), name)
+
+
+def _run_process(roles: list[Role], robot: str, chained: bool, seconds: float) -> int:
+    """Run ``roles`` in this process for ``seconds`` after their peers matched: each on a thread of its
+    own, or (``chained``, the composed layout) all on the plant's thread, in the table's order."""
     import rclpy
-    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-    from sap_leg.nodes.topics import qos_for
+    tick_s = schedule_of(robot).tick_s
 
     rclpy.init()
-    node = rclpy.create_node(role, namespace="/sap/leg")
-    types = _types()
-    writer_qos, reader_qos = qos_for("realtime", 1000), qos_for("realtime", 1000, reader=True)
-    if role == "recorder":
-        reader_qos = writer_qos  # a recorder asks for reliability
-    inputs = tuple(types) if role == "recorder" else INPUTS[role]
-    subs = {}
-    for topic in inputs:
-        types[topic].__class__.__import_type_support__()
-        subs[topic] = _rclpy.Subscription(node.handle, types[topic], topic, reader_qos.get_c_qos_profile())
-    pubs = {
-        topic: node.create_publisher(types[topic], topic, writer_qos).handle.publish_raw
-        for topic in OUTPUTS.get(role, ())
-    }
-    payloads = {topic: _payload(topic) for topic in OUTPUTS.get(role, ())}
-    wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, node.context.handle)
-    while not all(h.get_publisher_count() for h in subs.values()):
+    context = rclpy.get_default_context()
+    running = [_Running(role, robot, context) for role in roles]
+    while not all(r.matched() for r in running):
         time.sleep(0.02)
-    print(f"[{role}] matched", flush=True)
+    print(f"[{','.join(r.node for r in roles)}] matched", flush=True)
     time.sleep(0.5)
     start = time.monotonic()
-    if role == "plant":
+    plant = next((r for r in running if r.role.node == "plant"), None)
+    others = [r for r in running if r is not plant]
+    threads = [] if chained else [threading.Thread(target=r.serve, args=(start + seconds + 1.0,)) for r in others]
+    for thread in threads:
+        thread.start()
+    if plant is not None:
         tick = 0
         while (now := time.monotonic()) - start < seconds:
-            delay = start + tick * 1e-3 - now
+            delay = start + tick * tick_s - now
             if delay > 0:
                 time.sleep(delay)
-            while subs["valve_currents"].take_message(types["valve_currents"], True) is not None:
-                pass
-            for topic in OUTPUTS["plant"]:
-                pubs[topic](_stamped(payloads[topic], tick))
+            plant.take_all()  # the valve currents (the composed layout's came before publish returned)
+            plant.publish(tick)
+            if chained:
+                for other in others:
+                    other.pump(tick)
             tick += 1
-    elif role == "recorder":
-        while time.monotonic() - start < seconds + 1.0:
-            time.sleep(0.01)
-            for topic, handle in subs.items():
-                while handle.take_message(types[topic], True) is not None:
-                    pass
-    else:
-        trigger = {"valve_loop": "actuator_state", "controller": "reference", "coordinator": "foot_wrench"}[role]
-        every = 1 if role == "valve_loop" else 3
-        while time.monotonic() - start < seconds + 1.0:
-            wait_set.clear_entities()
-            wait_set.add_subscription(subs[trigger])
-            wait_set.wait(100_000_000)
-            for topic, handle in subs.items():
-                while (taken := handle.take_message(types[topic], True)) is not None:
-                    if topic == trigger and _tick(taken[0]) % every == 0:
-                        for out in OUTPUTS[role]:
-                            pubs[out](_stamped(payloads[out], _tick(taken[0])))
-    node.destroy_node()
+    elif chained:  # only the recorder runs alone when chained is asked of it
+        for other in others:
+            other.serve(start + seconds + 1.0)
+    for thread in threads:
+        thread.join()
+    for r in running:
+        if r.role.node != RECORDER:
+            print(f"[{r.role.node}] published {r.published}", flush=True)
+        r.node.destroy_node()
     rclpy.shutdown()
     return 0
 
