@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from conftest import ROOT, GraphRun, background, fresh_domain, graph_env, launch
@@ -136,7 +137,8 @@ def _average_rate(text: str) -> float:
 @pytest.mark.parametrize("rate", [1.0, 0.5])
 def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: float) -> None:
     """Every topic of a realtime recording played (the leg's nine, /diagnostics, /parameter_events, /tf and
-    /robot_description); joint_states arrives at 1 kHz x rate (+-2%)."""
+    /robot_description); joint_states arrives at the recorded rate x rate (+-2%): 1 kHz x rate when the
+    recorded graph kept its rate."""
     from bagread import topic_messages, topic_types
 
     topics = topic_types(realtime_bag)
@@ -144,8 +146,10 @@ def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: f
     # the bag opens with the nodes' start-up (their /parameter_events, the plant waiting for the graph):
     # 1.9 s before the first joint_states in a slow phase of the machine, 3.8 s of wall time at -r 0.5,
     # which a fixed 5 s listen did not get past. The listen is that lead-in at the rate, plus 5 s.
-    lead_in_s = (topic_messages(realtime_bag, "/sap/leg/joint_states")[0][0] - _start_ns(realtime_bag)) * 1e-9
+    recorded = np.array([t for t, _ in topic_messages(realtime_bag, "/sap/leg/joint_states")], dtype=np.int64)
+    lead_in_s = (recorded[0] - _start_ns(realtime_bag)) * 1e-9
     listen_s = 5 + math.ceil(lead_in_s / rate)
+    window = int(3000 * rate)
     measured, player = _play_while(
         realtime_bag,
         fresh_domain(),
@@ -161,15 +165,21 @@ def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: f
             "--duration",
             str(listen_s),
             "--window",
-            str(int(3000 * rate)),
+            str(window),
         ],
     )
     assert player.returncode == 130, player.stderr
     assert "interrupted: played" in player.stdout and "on 13 topics" in player.stdout
     # the rate is the behaviour: measured from a listener's receive times (topic hz); the player sends at the
     # recorded times scaled, on absolute deadlines (a late wake-up does not shift the rest): the mean over the
-    # window is off by 2% only if its last message is ~80 ms late (measured p99 lateness 3.1 ms, max 33 ms)
-    assert _average_rate(measured) == pytest.approx(1000.0 * rate, rel=0.02)
+    # window is off by 2% only if its last message is ~80 ms late (measured p99 lateness 3.1 ms, max 33 ms).
+    # What it keeps is the recording's own rate: topic hz's figure (window / span of the last window + 1
+    # messages) over each such run of the recording, x rate; a graph that kept 1 kHz recorded 1000 Hz in
+    # each, one that fell behind and caught up under load (2026-12-23: 1070 Hz in one) recorded that
+    spans_s = (recorded[window:] - recorded[:-window]) * 1e-9
+    assert spans_s.size, "the recording is shorter than the window"
+    slowest, fastest = float(window / spans_s.max()), float(window / spans_s.min())
+    assert slowest * rate * 0.98 <= _average_rate(measured) <= fastest * rate * 1.02, (slowest, fastest)
 
 
 def test_play_with_clock_gives_a_sim_time_node_the_bags_time(realtime_bag: Path) -> None:
