@@ -87,6 +87,32 @@ def test_the_gaits_stand_on_what_they_should(gait: str, least: int, most: int) -
     assert GAIT_OFFSETS[gait][0] != GAIT_OFFSETS[gait][1]
 
 
+@pytest.mark.parametrize("gait", ["trot", "walk"])
+def test_each_leg_first_lifts_off_where_its_gait_offset_puts_it(gait: str) -> None:
+    """GAIT_OFFSETS is how far into its cycle a leg is at the end of phase (a): its first lift-off is
+    (1 - offset) mod 1 of a cycle later; the walk's order is LH, RF, RH, LF (a diagonal sequence)."""
+    scenario = load_robot_scenario(
+        "quadruped_trot", settings=[f"robot.gait={gait}"] + (["robot.cycle_s=3.2"] if gait == "walk" else [])
+    )
+    level = BodyLevel.of(scenario, Schedule.from_params(scenario.leg.schedule))
+    r = scenario.robot
+    tick = scenario.leg.schedule.tick_s
+    times = r.initial_phase_s + tick * np.arange(int(round(r.cycle_s / tick)) + 1)
+    for (offset, _), leg, fraction in zip(level.starts, LEGS, GAIT_OFFSETS[gait]):
+        swing = [
+            t for t in times if phase_kernel(t + offset, r.initial_phase_s, r.swing_s, r.contact_s)[0] == Phase.SWING
+        ]
+        assert swing[0] == pytest.approx(r.initial_phase_s + ((1.0 - fraction) % 1.0) * r.cycle_s, abs=tick), leg
+    if gait == "walk":
+        first = {
+            leg: next(
+                t for t in times if phase_kernel(t + o, r.initial_phase_s, r.swing_s, r.contact_s)[0] == Phase.SWING
+            )
+            for (o, _), leg in zip(level.starts, LEGS)
+        }
+        assert sorted(first, key=first.__getitem__) == ["lh", "rf", "rh", "lf"]
+
+
 def test_the_allocation_carries_the_body_at_the_least_weighted_norm() -> None:
     """F = W A^T (A W A^T)^-1 b: sum F = the lift, sum x F = the moment, and F minimises sum F^2 / w."""
     scenario = load_robot_scenario("quadruped_trot")

@@ -44,9 +44,13 @@ LEGS = ("lf", "rf", "lh", "rh")
 """Left front, right front, left hind, right hind: the leg order of every per-leg vector."""
 GAIT_OFFSETS = {
     "trot": (0.0, 0.5, 0.5, 0.0),  # diagonal pairs LF+RH, RF+LH half a cycle apart
-    "walk": (0.25, 0.75, 0.0, 0.5),  # lateral sequence LH, LF, RH, RF: one leg in the air at a time
+    "walk": (0.25, 0.75, 0.0, 0.5),  # lift-offs LH, RF, RH, LF a quarter cycle apart: one leg in the air at a time
 }
-"""Each leg's first lift-off after the robot's initial phase, as a fraction of the gait cycle."""
+"""How far into its gait cycle (swing, then contact) each leg (LF, RF, LH, RH) is when the robot's initial
+phase (a) ends, as a fraction of the cycle (sap_leg.core.coordinator.gait_phase): a leg first lifts off
+(1 - offset) mod 1 of a cycle after the end of phase (a). The trot's diagonal pairs lift off at once and
+half a cycle later; the walk's legs at 0 (LH), 0.25 (RF), 0.5 (RH) and 0.75 (LF) of a cycle, a diagonal
+sequence (checked in a 4 s quadruped_walk: lift-offs at 1.0, 1.8, 2.6 and 3.4 s)."""
 SCENARIO_KEYS = ("description", "leg_scenario", "robot", "leg", "faults")
 ROBOT_FAULT_BLOCKS = ("controller", "valve_loop")
 """The blocks one leg owns on the robot (the gait coordinator is every leg's: stopping it is not one leg's fault)."""
