@@ -8,13 +8,18 @@ from typing import Any
 
 from sap_leg.core.wiring import LEG_GRAPH, TOPICS, Graph
 
-__all__ = ["TOPICS", "latched_qos", "message_class", "qos_for"]
+__all__ = ["TOPICS", "latched_qos", "message_class", "qos_for", "type_class"]
+
+
+def type_class(type_name: str) -> Any:
+    """The rclpy message class of ``type_name`` (``sensor_msgs/msg/JointState``), imported."""
+    package, _, type_ = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.msg"), type_)
 
 
 def message_class(name: str, table: Graph = LEG_GRAPH) -> Any:
     """The rclpy message class of topic ``name`` of ``table`` (its type in the wiring table, imported)."""
-    package, _, type_ = table.topic(name).type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), type_)
+    return type_class(table.topic(name).type_name)
 
 
 def qos_for(mode: str, depth: int, *, reader: bool = False):  # noqa: ANN201 - rclpy type, imported lazily

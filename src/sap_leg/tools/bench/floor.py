@@ -10,8 +10,8 @@ Every node of the table publishes what the table says it publishes and subscribe
 
 - plant: sleeps to absolute 1 kHz deadlines, takes what its valve_currents hold, publishes its topics
   (pre-serialized bytes of the graph's own sizes, only the stamp rewritten);
-- every other node: waits on the last input of its next tick (the last in the table's order of those at
-  its own rate: the valve loop's actuator_state, the controller's reference, the coordinator's last
+- every other node: waits on the last input of its next tick (the last of that tick the schedule has its
+  block consume: the valve loop's actuator_state, the controller's reference, the coordinator's last
   sample), takes every pending message as bytes, reads only the trigger's stamp, and publishes its
   outputs stamped with the tick on its own ticks (1 kHz, or every control period);
 - recorder: takes every message of every topic every 10 ms, nothing written.
@@ -85,28 +85,30 @@ def schedule_of(robot: str) -> Any:
 
 
 def roles_of(robot: str) -> dict[str, Role]:
-    """Every node of ``robot``'s wiring table (and the recorder), by its table name."""
-    from sap_leg.core.wiring import CONTROL_PERIOD, graph
+    """Every node of ``robot``'s wiring table (and the recorder), by its table name. A node's trigger is
+    the last input the schedule has its block consume of the tick itself at the first tick it runs after
+    tick 0 (the valve loop's torque command comes from an earlier tick), its period that tick's number."""
+    from sap_leg.core.wiring import graph
 
-    control_period_ticks = schedule_of(robot).control_period_ticks
-
+    schedule = schedule_of(robot)
     table = graph(robot)
     topics = [t for t in table.topics if not t.lockstep_only and t.qos != "latched"]
     roles = {}
     for node in table.nodes:
-        inputs = [t for t in topics if node in t.subscribers]
-        outputs = [t for t in topics if t.publisher == node]
-        own = CONTROL_PERIOD if any(t.every == CONTROL_PERIOD for t in outputs) else outputs[0].every
-        at_own_rate = [t for t in inputs if t.every == own]
-        trigger = (at_own_rate or inputs)[-1].name if node != "plant" else None
+        trigger, every = None, 1
+        if node != "plant":
+            kind = table.kind(node)
+            every = schedule.next_run_tick(kind, 1)
+            names = tuple(table.local(node, t) for t in table.inputs_of(node))
+            trigger = [name for name, tick in schedule.inputs_of(kind, names)(every) if tick == every][-1]
         roles[node] = Role(
             node,
             table.kind(node),
             table.node_namespace(node),
-            tuple((table.local(node, t.name), t.type_name) for t in inputs),
-            tuple((table.local(node, t.name), t.type_name) for t in outputs),
-            None if trigger is None else table.local(node, trigger),
-            control_period_ticks if own == CONTROL_PERIOD else 1,
+            tuple((table.local(node, t.name), t.type_name) for t in topics if node in t.subscribers),
+            tuple((table.local(node, t.name), t.type_name) for t in topics if t.publisher == node),
+            trigger,
+            every,
         )
     roles[RECORDER] = Role(
         RECORDER, RECORDER, table.namespace, tuple((table.full_name(t.name), t.type_name) for t in topics), (), None, 1
@@ -281,20 +283,20 @@ class _Running:
         import rclpy
         from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
-        from sap_leg.nodes.topics import qos_for
+        from sap_leg.nodes.topics import qos_for, type_class
 
         self.role = role
         self.node = rclpy.create_node(role.name, namespace=role.namespace, context=context)
         writer_qos, reader_qos = qos_for("realtime", 1000), qos_for("realtime", 1000, reader=True)
         if role.node == RECORDER:
             reader_qos = writer_qos  # a recorder asks for reliability
-        self.types = {topic: _message_class(type_name) for topic, type_name in role.inputs}
+        self.types = {topic: type_class(type_name) for topic, type_name in role.inputs}
         self.subs = {}
         for topic, msg_type in self.types.items():
             msg_type.__class__.__import_type_support__()
             self.subs[topic] = _rclpy.Subscription(self.node.handle, msg_type, topic, reader_qos.get_c_qos_profile())
         self.pubs = [
-            (self.node.create_publisher(_message_class(t), topic, writer_qos).handle.publish_raw, _payload(t, robot), t)
+            (self.node.create_publisher(type_class(t), topic, writer_qos).handle.publish_raw, _payload(t, robot), t)
             for topic, t in role.outputs
         ]
         self.wait_set = _rclpy.WaitSet(len(self.subs), 0, 0, 0, 0, 0, context.handle)
@@ -309,14 +311,11 @@ class _Running:
             send(_stamped(payload, tick, type_name))
         self.published += 1
 
-    def take_all(self) -> int | None:
-        """Take every pending message; the newest tick of the trigger's among them (None: none came)."""
-        newest = None
+    def take_all(self) -> None:
+        """Take every pending message."""
         for topic, handle in self.subs.items():
-            while (taken := handle.take_message(self.types[topic], True)) is not None:
-                if topic == self.role.trigger:
-                    newest = _tick(taken[0])
-        return newest
+            while handle.take_message(self.types[topic], True) is not None:
+                pass
 
     def serve(self, until: float) -> None:
         """Wait on the trigger, take, publish on own ticks (or, the recorder, take every 10 ms) until ``until``."""
@@ -343,13 +342,6 @@ class _Running:
             self.publish(tick)
 
 
-def _message_class(type_name: str) -> Any:
-    import importlib
-
-    package, _, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.msg"), name)
-
-
 def _run_process(roles: list[Role], robot: str, chained: bool, seconds: float) -> int:
     """Run ``roles`` in this process for ``seconds`` after their peers matched: each on a thread of its
     own, or (``chained``, the composed layout) all on the plant's thread, in the table's order."""
@@ -367,6 +359,7 @@ def _run_process(roles: list[Role], robot: str, chained: bool, seconds: float) -
     start = time.monotonic()
     plant = next((r for r in running if r.role.node == "plant"), None)
     others = [r for r in running if r is not plant]
+    chained = chained and plant is not None  # the composed layout's recorder runs alone, as in the others
     threads = [] if chained else [threading.Thread(target=r.serve, args=(start + seconds + 1.0,)) for r in others]
     for thread in threads:
         thread.start()
@@ -382,9 +375,6 @@ def _run_process(roles: list[Role], robot: str, chained: bool, seconds: float) -
                 for other in others:
                     other.pump(tick)
             tick += 1
-    elif chained:  # only the recorder runs alone when chained is asked of it
-        for other in others:
-            other.serve(start + seconds + 1.0)
     for thread in threads:
         thread.join()
     for r in running:
