@@ -8,6 +8,7 @@ import itertools
 import os
 import signal
 import subprocess
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -62,6 +63,22 @@ class GraphRun:
     stderr: str
     run_dir: Path
     bag: Path | None
+
+
+def wait_for_log(
+    run_dir: Path, node: str, text: str, timeout: float = 30.0, proc: subprocess.Popen[str] | None = None
+) -> None:
+    """Wait until ``node``'s log in ``run_dir`` holds ``text`` (polling the file, bounded); fail at once
+    if ``proc`` (the graph's launch) ended first."""
+    path = run_dir / "logs" / f"{node}.log"
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.is_file() and text in path.read_text():
+            return
+        if proc is not None and proc.poll() is not None:
+            raise AssertionError(f"the launch ended (status {proc.returncode}) before {node}'s log held {text!r}")
+        time.sleep(0.02)  # polling the log file, not a synchronisation on the graph
+    raise AssertionError(f"{node}'s log has no {text!r} within {timeout} s")
 
 
 def orphans(run_dir: Path) -> list[str]:

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bagread import stamps_ns, topic_messages
-from conftest import ROOT, default_sigint, fresh_domain, graph_env, launch, orphans
+from conftest import ROOT, default_sigint, fresh_domain, graph_env, launch, orphans, wait_for_log
 
 from sap_leg.nodes import wire
 from sap_leg.tools.graph.launch_output import read_until_connected
@@ -77,13 +77,7 @@ class Launch:
 
     def wait_for_log(self, node: str, text: str, timeout: float = 30.0) -> None:
         """Wait until ``node``'s log holds ``text`` (polling the file, bounded)."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            path = self.run_dir / "logs" / f"{node}.log"
-            if path.is_file() and text in path.read_text():
-                return
-            time.sleep(0.02)
-        raise AssertionError(f"{node}'s log has no {text!r} within {timeout} s")
+        wait_for_log(self.run_dir, node, text, timeout)
 
     def controlling(self) -> None:
         """Wait until controller, valve loop and coordinator run on their inputs (each logs its first

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import yaml
 from bagread import raw_by_stamp
-from conftest import ROOT, background, default_sigint, fresh_domain, graph_env, launch, launch_command
+from conftest import ROOT, background, default_sigint, fresh_domain, graph_env, launch, launch_command, wait_for_log
 
 NS = "/sap/leg"
 NODES = ("plant", "controller", "coordinator", "valve_loop")
@@ -51,6 +51,8 @@ def test_dump_of_every_node_starts_a_run_identical_to_the_one_it_was_dumped_from
         tmp_path / "run_a", "--scenario", str(variant), "--duration", "3", "--wait-for-recorders", "1"
     )
     with background(held, env, preexec_fn=default_sigint) as graph:
+        for node in NODES:  # each node's endpoints made (a loaded machine takes seconds to start four)
+            wait_for_log(tmp_path / "run_a", node, "endpoints up", timeout=120.0, proc=graph)
         with background([sys.executable, "-c", FOREIGN], env) as foreign:
             assert foreign.stdout is not None and foreign.stdout.readline().strip() == "up"
             listed = sapleg(env, "node", "list")
