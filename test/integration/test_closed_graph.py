@@ -227,17 +227,19 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
     # was dropped, and none used (below). The counted 2 s start once the victim has dropped one (its reader
     # matched: on a loaded machine it matched up to ~1 s after the writer did, and half of an uncounted
     # intrusion was lost to that); 98% of them: at SCHED_FIFO 20 the victim drains its socket every period
-    # (0-0.5% lost measured), on a machine that runs the graph in realtime. Where it does not, the victim's
-    # own inputs go stale (older than their timeout) in more of its periods than the 2% this allows (the CI
-    # run of dcbbbee: the plant's in 48% of its ticks, and 118 of 240 foreign messages arrived; 0.06% in a
-    # run that holds realtime): the transport is not the one measured, and the share is not judged
-    stale = summary["stale_inputs"] / summary["loops"]
-    if stale > 1 - ARRIVED_SHARE:
-        pytest.skip(
-            f"the graph did not run in realtime: {victim}'s inputs stale in {100 * stale:.1f}% of its periods; "
-            f"{intrusion['dropped']} of {sent} foreign messages arrived"
-        )
-    assert ARRIVED_SHARE * sent <= intrusion["dropped"]
+    # (0-0.5% lost measured), on a machine that runs the graph in realtime. A share below that is a failure
+    # where the victim held realtime, and inconclusive (a skip) where its own inputs went stale (older than
+    # their timeout) in more of its periods than the 2% this allows: then the machine lost the graph's
+    # messages too (the CI run of dcbbbee: the plant's inputs stale in 48% of its ticks, 118 of 240 foreign
+    # messages arrived; 0.06% in a run that holds realtime)
+    if intrusion["dropped"] < ARRIVED_SHARE * sent:
+        stale = summary["stale_inputs"] / summary["loops"]
+        if stale > 1 - ARRIVED_SHARE:
+            pytest.skip(
+                f"{intrusion['dropped']} of {sent} foreign messages arrived, in a run that did not hold realtime: "
+                f"{victim}'s own inputs stale in {100 * stale:.1f}% of its periods"
+            )
+        raise AssertionError(f"{intrusion['dropped']} of {sent} foreign messages arrived at {victim}")
 
 
 @pytest.mark.parametrize(
