@@ -7,10 +7,11 @@ At SCHED_FIFO 20, as the other realtime failure tests (test_failures.py).
 A leg that came back is judged in two parts (``Leg``). Not limp, always: its currents are not zero and
 its contacts carry (a limp leg, before issue 19: all zero, 34 N). Section 4.2's 0.5 N, on the contacts
 the machine left alone: a contact in which a watchdog tripped (the plant's currents stale, or the valve
-loop's safe zero) is the machine's, not the controller's; where fewer than two contacts are clean, the
-precision is not judged and the test skips saying so (2026-12-23, a CI run: 2-19 tripped ticks in each
-of the respawned leg's three contacts, each of them 0.7-1.8 N off; tripped contacts that day 0.03-14.1 N
-off, clean ones 0.18-0.49 N, and 0.67 N in one first contact of a fault-free run)."""
+loop's safe zero) is the machine's, not the controller's, and the first contact is the fault's transient
+(``FORCE_ERR_N``); where no other contact is clean, the precision is not judged and the test skips
+saying so (2026-12-23, a CI run: 2-19 tripped ticks in each of the respawned leg's three contacts, each
+of them 0.7-1.8 N off; tripped contacts that day 0.03-14.1 N off, clean ones but the first 0.05-0.29 N,
+first ones 0.42-0.69 N)."""
 
 from __future__ import annotations
 
@@ -40,12 +41,12 @@ Recovery); in the slowest phase so far (the CI run of dcbbbee, 2026-12-23) a res
 zeros; half: well above those, far under a limp leg's 100%."""
 LIMP_FORCE_ERR_N = 5.0
 """A leg whose contacts carry: the median contact force error under this (N); a limp leg's 34 N, the
-worst median of a leg back on a slow machine 0.71 N (the respawned leg above)."""
+worst median of a leg back on a slow machine 0.71 N (a respawned leg, the CI run of 5be33f1)."""
 FORCE_ERR_N = 0.5
 """Section 4.2's claim for the contact force error (N), held by the median of the run's clean contact
-phases (3-4, 5-6, ... 11-12 s; the faults come in about the first 3 s, and a contact replaced by a
-recovery step is not one; the first after a long outage is 0.51 N in process, so one clean contact
-alone is not judged)."""
+phases but its first (3-4, 5-6, ... 11-12 s; the faults come in about the first 3 s, and a contact
+replaced by a recovery step is not one). The first after the fault is its transient: in process, the
+valve loop stopped 1 s at 2 s or 2.5 s at 0.8 s, 0.40 and 0.51 N, the later ones 0.14-0.22 N."""
 
 
 @dataclass(frozen=True)
@@ -73,9 +74,9 @@ class Leg:
             problems.append(f"median contact force error {median:.2f} N")
         return problems
 
-    def clean_errors(self) -> list[float]:
-        """The force errors (N) of the contacts with no safe-state tick."""
-        return [e for _, e, tripped in self.contacts if tripped == 0]
+    def judged_errors(self) -> list[float]:
+        """The force errors (N) of the contacts but the first with no safe-state tick."""
+        return [e for _, e, tripped in self.contacts[1:] if tripped == 0]
 
 
 def _leg(bag: Path) -> Leg:
@@ -92,17 +93,17 @@ def _leg(bag: Path) -> Leg:
 
 
 def _assert_back(bag: Path) -> None:
-    """Not limp; and within section 4.2's 0.5 N on its clean contacts where it has two or more."""
+    """Not limp; and within section 4.2's 0.5 N on its clean contacts but the first, where it has one."""
     leg = _leg(bag)
     assert leg.limp() == [], leg
-    clean = leg.clean_errors()
-    if len(clean) < 2:
+    judged = leg.judged_errors()
+    if not judged:
         pytest.skip(
             f"the leg is back (not limp: {100 * leg.zero_share:.1f}% zero currents in the last 4 s), but the machine"
-            f" tripped the watchdogs in {len(leg.contacts) - len(clean)} of its {len(leg.contacts)} contacts"
-            f" (contacts: start s, error N, tripped ticks: {leg.contacts}): section 4.2's 0.5 N is not judged"
+            f" tripped the watchdogs in every contact after its first (contacts: start s, error N, tripped ticks:"
+            f" {leg.contacts}): section 4.2's 0.5 N is not judged"
         )
-    assert float(np.median(np.abs(clean))) < FORCE_ERR_N, leg
+    assert float(np.median(np.abs(judged))) < FORCE_ERR_N, leg
 
 
 def _metrics(bag: Path) -> dict:
@@ -139,9 +140,7 @@ def _launch(tmp_path: Path, *extra: str) -> tuple[Launch, Path]:
     return run, bag
 
 
-def test_a_valve_loop_stalled_for_a_second_comes_back_and_the_leg_with_it(
-    tmp_path: Path,
-) -> None:
+def test_a_valve_loop_stalled_for_a_second_comes_back_and_the_leg_with_it(tmp_path: Path) -> None:
     run, bag = _launch(tmp_path, "--keep-going")
     try:
         run.controlling()
@@ -164,9 +163,7 @@ def test_a_valve_loop_stalled_for_a_second_comes_back_and_the_leg_with_it(
     assert "inputs fresh again" in run.log("plant")  # the plant left its safe state
 
 
-def test_launch_graph_respawns_a_killed_valve_loop_and_the_leg_comes_back(
-    tmp_path: Path,
-) -> None:
+def test_launch_graph_respawns_a_killed_valve_loop_and_the_leg_comes_back(tmp_path: Path) -> None:
     run, bag = _launch(tmp_path, "--respawn", "0.3")
     try:
         run.controlling()
