@@ -4,8 +4,9 @@ too. The full table (each node stalled 0.3, 1, 2 s; the controller and the valve
 restarted, five runs each) and the recovery times are the benchmark's (scripts/bench_recovery.sh).
 At SCHED_FIFO 20, as the other realtime failure tests (test_failures.py).
 
-A leg that came back is judged in two parts (``Leg``). Not limp, always: its currents are not zero and
-its contacts carry (a limp leg, before issue 19: all zero, 34 N). Section 4.2's 0.5 N, on the contacts
+A leg that came back is judged in two parts (``Leg``). Not limp, always: its currents are not zero, it
+is back on its gait (contact phases) and its clean contacts carry (a limp leg, before issue 19: all
+zero, 34 N). Section 4.2's 0.5 N, on the contacts
 the machine left alone: a contact in which a watchdog tripped (the plant's currents stale, or the valve
 loop's safe zero) is the machine's, not the controller's, and the first contact is the fault's transient
 (``FORCE_ERR_N``); where no other contact is clean, the precision is not judged and the test skips
@@ -40,8 +41,10 @@ all of them). A machine that stops the whole graph now and then trips every node
 Recovery); in the slowest phase so far (the CI run of dcbbbee, 2026-12-23) a respawned leg had 33% such
 zeros; half: well above those, far under a limp leg's 100%."""
 LIMP_FORCE_ERR_N = 5.0
-"""A leg whose contacts carry: the median contact force error under this (N); a limp leg's 34 N, the
-worst median of a leg back on a slow machine 0.71 N (a respawned leg, the CI run of 5be33f1)."""
+"""A leg whose contacts carry: the median force error of its clean contacts (no watchdog trip in them)
+under this (N); a limp leg's 34 N, the worst clean contact of a leg back 0.69 N. Tripped contacts are
+the machine's: 0.03-14.1 N off on 2026-12-23, and a leg back from its stall, both contacts tripped (120
+and 77 ticks), 5.7 and 4.5 N (the clone of a75d437, whose rule took them all)."""
 FORCE_ERR_N = 0.5
 """Section 4.2's claim for the contact force error (N), held by the median of the run's clean contact
 phases but its first (3-4, 5-6, ... 11-12 s; the faults come in about the first 3 s, and a contact
@@ -62,16 +65,17 @@ class Leg:
     middle 60%) and the safe-state ticks in that window."""
 
     def limp(self) -> list[str]:
-        """Why the leg is limp (empty: it is not)."""
-        errors = [abs(e) for _, e, _ in self.contacts]
-        median = float(np.median(errors)) if errors else float("nan")
+        """Why the leg is limp or off its gait (empty: it is neither)."""
+        clean = [abs(e) for _, e, tripped in self.contacts if tripped == 0]
         problems = []
         if self.samples <= 3900:
             problems.append(f"{self.samples} valve_currents in the last 4 s")
         if not self.zero_share < LIMP_SHARE:
             problems.append(f"{100 * self.zero_share:.1f}% zero currents in the last 4 s")
-        if not median < LIMP_FORCE_ERR_N:
-            problems.append(f"median contact force error {median:.2f} N")
+        if not self.contacts:
+            problems.append("no contact phase after the fault (never back on the gait)")
+        if clean and not float(np.median(clean)) < LIMP_FORCE_ERR_N:
+            problems.append(f"median force error of the clean contacts {float(np.median(clean)):.2f} N")
         return problems
 
     def judged_errors(self) -> list[float]:
