@@ -147,6 +147,9 @@ def _the_legs_picture_came_too(session, js_stamps: list[int]) -> None:
         msg = decode(payload)
         assert [t.child_frame_id for t in msg.transforms] == list(LEG_FRAMES)
         stamps.append(msg.transforms[0].header.stamp.sec * 1_000_000_000 + msg.transforms[0].header.stamp.nanosec)
+    # no frame at all, once in a fresh clone's suite (e255dd1, 2026-12-24), joint_states' 1 kHz complete beside
+    # it: say so with what came, not with an IndexError
+    assert stamps, f"no /tf frame; frames per topic: { {t: len(f) for t, f in session.frames.items()} }"
     span_ticks = (stamps[-1] - stamps[0]) // 1_000_000 + 1
     assert span_ticks > 1000 and len(stamps) >= 0.999 * span_ticks, (len(stamps), span_ticks)
     assert np.median(np.diff(stamps)) == 1_000_000
