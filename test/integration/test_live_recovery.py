@@ -6,13 +6,12 @@ At SCHED_FIFO 20, as the other realtime failure tests (test_failures.py).
 
 A leg that came back is judged in two parts (``Leg``). Not limp, always: its currents are not zero, it
 is back on its gait (contact phases) and its clean contacts carry (a limp leg, before issue 19: all
-zero, 34 N). Section 4.2's 0.5 N, on the contacts
-the machine left alone: a contact in which a watchdog tripped (the plant's currents stale, or the valve
-loop's safe zero) is the machine's, not the controller's, and the first contact is the fault's transient
-(``FORCE_ERR_N``); where no other contact is clean, the precision is not judged and the test skips
-saying so (2026-12-23, a CI run: 2-19 tripped ticks in each of the respawned leg's three contacts, each
-of them 0.7-1.8 N off; tripped contacts that day 0.03-14.1 N off, clean ones but the first 0.05-0.29 N,
-first ones 0.42-0.69 N)."""
+zero, 34 N). Section 4.2's 0.5 N, on the contacts the machine left alone: a contact in which a watchdog
+tripped (the plant's currents stale, or the valve loop's safe zero) is the machine's, not the
+controller's, and the first contact is the fault's transient (``FORCE_ERR_N``); where no other contact
+is clean, the precision is not judged and the test skips saying so (2026-12-23, a CI run: 2-19 tripped
+ticks in each of the respawned leg's three contacts, each of them 0.7-1.8 N off; tripped contacts that
+day 0.03-14.1 N off, clean ones but the first 0.05-0.29 N, first ones 0.42-0.69 N)."""
 
 from __future__ import annotations
 
@@ -83,22 +82,21 @@ class Leg:
         return [e for _, e, tripped in self.contacts[1:] if tripped == 0]
 
 
-def _leg(bag: Path) -> Leg:
+def _leg(bag: Path, trace: dict, metrics: dict) -> Leg:
+    """The run's leg from its bag, its trace and their metrics: each contact's error is the metrics'
+    (force_err_contact_N, one per phase of contact_phases, in its order)."""
     share, samples = _zero_share_at_the_end(bag)
-    scenario = load_scenario("stage12")
-    trace = trace_from_bag(bag, scenario).trace
+    coordinator = load_scenario("stage12").coordinator
+    phases = contact_phases(trace, contact_s=coordinator.contact_s, after_s=coordinator.initial_phase_s)
     contacts = [
-        (start, float(np.mean(trace["F_e"][mask, 1] - trace["F_d"][mask, 1])), int(np.sum(trace["safe_state"][mask])))
-        for start, mask in contact_phases(
-            trace, contact_s=scenario.coordinator.contact_s, after_s=scenario.coordinator.initial_phase_s
-        )
+        (start, float(error), int(np.sum(trace["safe_state"][mask])))
+        for (start, mask), error in zip(phases, metrics["force_err_contact_N"], strict=True)
     ]
     return Leg(share, samples, contacts)
 
 
-def _assert_back(bag: Path) -> None:
+def _assert_back(leg: Leg) -> None:
     """Not limp; and within section 4.2's 0.5 N on its clean contacts but the first, where it has one."""
-    leg = _leg(bag)
     assert leg.limp() == [], leg
     judged = leg.judged_errors()
     if not judged:
@@ -110,10 +108,12 @@ def _assert_back(bag: Path) -> None:
     assert float(np.median(np.abs(judged))) < FORCE_ERR_N, leg
 
 
-def _metrics(bag: Path) -> dict:
+def _analysed(bag: Path) -> tuple[dict, Leg]:
+    """The run's metrics and its leg, from one trace of the bag."""
     scenario = load_scenario("stage12")
     trace = trace_from_bag(bag, scenario).trace
-    return scenario_metrics(trace, scenario, duration_s=float(trace["t"][-1]), wall_s=0.0)
+    metrics = scenario_metrics(trace, scenario, duration_s=float(trace["t"][-1]), wall_s=0.0)
+    return metrics, _leg(bag, trace, metrics)
 
 
 def _zero_share_at_the_end(bag: Path, last_s: float = 4.0) -> tuple[float, int]:
@@ -158,12 +158,12 @@ def test_a_valve_loop_stalled_for_a_second_comes_back_and_the_leg_with_it(tmp_pa
         run.finish(interrupt=True)
         raise
     assert code == 0, run.err()  # no node died
-    metrics = _metrics(bag)
+    metrics, leg = _analysed(bag)
     stalls = [
         (start, end) for kind, start, end in metrics["fault_windows"] if kind == "safe_state" and end - start > 0.5
     ]
     assert len(stalls) == 1 and abs(stalls[0][1] - stalls[0][0] - STALL_S) < 0.15, metrics["fault_windows"]
-    _assert_back(bag)  # before this issue: limp to the end (34 N, all zero)
+    _assert_back(leg)  # before this issue: limp to the end (34 N, all zero)
     assert "inputs fresh again" in run.log("plant")  # the plant left its safe state
 
 
@@ -185,7 +185,7 @@ def test_launch_graph_respawns_a_killed_valve_loop_and_the_leg_comes_back(tmp_pa
     assert "first inputs at" in restarted and "summary valve_loop" in restarted
     row = next(line for line in run.stdout if line.startswith("valve_loop "))
     assert row.split()[-1] == "1"  # the summary's restarts column
-    _assert_back(bag)
+    _assert_back(_analysed(bag)[1])
 
 
 def test_respawn_takes_a_delay_in_seconds(tmp_path: Path) -> None:
