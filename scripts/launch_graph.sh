@@ -3,7 +3,7 @@
 #   scripts/launch_graph.sh --scenario NAME [--mode lockstep|realtime] --duration S [--record DIR]
 #                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
 #                           [--wait-for-recorders N] [--composed] [--network] [--respawn [DELAY_S]]
-#                           [--params-file FILE]... [--robot leg|quadruped]
+#                           [--params-file FILE]... [--robot leg|quadruped] [--fail-on-overrun]
 # --robot quadruped (a scenario of config/robot/): the robot's plant and gait coordinator in /sap, a
 # controller and a valve_loop in each leg's namespace /sap/lf, /sap/rf, /sap/lh, /sap/rh (10 processes);
 # --composed: the whole robot in one process; --composed-legs: one process per leg's stack (6 processes).
@@ -25,11 +25,14 @@
 # --params-file FILE (repeatable): a ROS 2 params file (`sapleg param dump`'s YAML, sections /NS/NODE or
 # /**) whose values replace the scenario's, validated as a scenario's; --mode, --duration and the
 # recorders of this command line still win.
+# The summary's last lines are the run's realtime verdict (realtime_held: true|false and why, against
+# config/realtime.yaml; RUN_DIR/summary.json holds it too); --fail-on-overrun: exit status 3 when a
+# realtime run did not hold it (a node's death still gives 1).
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
-scenario="" robot=leg namespace_given=0 composed_legs=0 mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=()
+scenario="" robot=leg namespace_given=0 composed_legs=0 mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=() fail_on_overrun=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
@@ -45,6 +48,7 @@ while [ $# -gt 0 ]; do
     --composed) composed=1; shift;;
     --composed-legs) composed_legs=1; shift;;
     --network) network=1; shift;;
+    --fail-on-overrun) fail_on_overrun=(--fail-on-overrun); shift;;
     --respawn)
       respawn=0.5; shift
       if [ $# -gt 0 ] && [[ "$1" != -* ]]; then
@@ -243,8 +247,10 @@ stop_nodes
 [ "$died_during_run" = 1 ] && [ "$status_all" = 0 ] && status_all=1  # a node died (--keep-going): not a clean run
 respawned=(); for name in "${!restarts[@]}"; do respawned+=(--restarts "$name=${restarts[$name]}"); done
 # the table reads the nodes' logs only (complete once they are gone): it is printed while the recorder closes
-"$root/.venv/bin/sapleg" graph-summary "$run_dir/logs" ${record:+--bag "$record"} "${respawned[@]}" &
+"$root/.venv/bin/sapleg" graph-summary "$run_dir/logs" ${record:+--bag "$record"} "${respawned[@]}" "${fail_on_overrun[@]}" &
 summary_pid=$!
 stop_all
-wait "$summary_pid"
+wait "$summary_pid"; summary_status=$?
+# a node's death (1) or an interrupt (130) first; then a realtime run that did not hold (--fail-on-overrun: 3)
+[ "$status_all" = 0 ] && [ "$summary_status" = 3 ] && status_all=3
 exit "$status_all"

@@ -29,7 +29,8 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
-from sap_leg.core.config import ConfigError, GraphParams, SafetyParams, ScheduleParams
+from sap_leg.core.config import ConfigError, GraphParams, RealtimeParams, SafetyParams, ScheduleParams
+from sap_leg.core.realtime import TimingCounter
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.sources import SourceFilter
@@ -85,10 +86,13 @@ class LegNode(Node, abc.ABC):
         self.clock_s: Callable[[], float] = time.monotonic
         """Monotonic clock (s) of the watchdogs and statistics (a test may replace it)."""
         blocks = declare_blocks(
-            self, [*block_classes, ScheduleParams, GraphParams, SafetyParams], cli_args, dict(prefixes or {})
+            self,
+            [*block_classes, ScheduleParams, GraphParams, SafetyParams, RealtimeParams],
+            cli_args,
+            dict(prefixes or {}),
         )
-        self.blocks = blocks[:-3]
-        schedule_params, self.graph, self.safety = blocks[-3], blocks[-2], blocks[-1]
+        self.blocks = blocks[:-4]
+        schedule_params, self.graph, self.safety, self.realtime_bounds = blocks[-4:]
         self.table = wiring_graph(self.graph.robot)
         """The graph of the wiring table this node is in (graph.robot: the single leg or the quadruped)."""
         try:
@@ -111,6 +115,19 @@ class LegNode(Node, abc.ABC):
         self.last_rejection = ""
         self.output_faults = 0
         self.stats = LoopStats(period_s=(period_ticks or 1) * self.schedule.tick_s)
+        total_ticks = self.schedule.ticks_for(self.graph.duration_s) if self.graph.duration_s > 0 else None
+        self.timing: TimingCounter | None = (
+            None
+            if self.lockstep
+            else TimingCounter(
+                self.role,
+                period_ticks or self.schedule.control_period_ticks,
+                self.realtime_bounds,
+                self.schedule.tick_s,
+                total_ticks,
+            )
+        )
+        """Realtime: the node's figures for the realtime verdict (sap_leg.core.realtime); None in lockstep."""
         self.graph_tick = 0
         """The newest tick the node has handled (its diagnostics are stamped with its graph time)."""
         self.exit_code: int | None = None
@@ -326,6 +343,8 @@ class LegNode(Node, abc.ABC):
             {"topic": i.topic, "publisher": i.name, "dropped": i.count} for i in self.sources.intrusions.values()
         ]
         s.update(self.extra_summary())
+        if self.timing is not None:
+            s["timing"] = self.timing.total().as_dict()
         return f"summary {self.role} " + json.dumps(
             {k: (None if isinstance(v, float) and v != v else v) for k, v in s.items()}
         )
@@ -393,6 +412,8 @@ class LegNode(Node, abc.ABC):
             values["latency_p99_ms"] = f"{1e3 * s['latency_p99_s']:.3f}"
         values.update(self.extra_diagnostics())
         level, message = self.diagnostic_state(rejected_since)
+        if self.timing is not None:
+            level, message = self._realtime_state(level, message, values)
         status = DiagnosticStatus(
             level=level,
             name=self.get_fully_qualified_name(),
@@ -408,6 +429,26 @@ class LegNode(Node, abc.ABC):
     def extra_diagnostics(self) -> dict[str, str]:
         """Node-specific key/values of /diagnostics."""
         return {}
+
+    def _realtime_state(self, level: bytes, message: str, values: dict[str, str]) -> tuple[bytes, str]:
+        """Realtime: judge the period just ended against the run's bounds (sap_leg.core.realtime): WARN
+        "realtime not held: ..." while a bound breaks (a fault's ERROR stays), OK again once it holds; the
+        run's own judgement so far in ``values``."""
+        assert self.timing is not None
+        broken = self.timing.period().problems(self.realtime_bounds)
+        run = self.timing.total(percentiles=False).problems(
+            self.realtime_bounds
+        )  # the counts; percentiles: the period's
+        values["realtime_held_period"] = "false" if broken else "true"
+        values["realtime_held_run"] = "false" if run else "true"
+        if run:
+            values["realtime_run_reasons"] = "; ".join(run)
+        if not broken:
+            return level, message
+        text = "realtime not held: " + "; ".join(broken)
+        if level == DiagnosticStatus.OK:
+            return DiagnosticStatus.WARN, text
+        return level, f"{message}; {text}"
 
 
 def _warm_up_statistics() -> None:

@@ -31,6 +31,7 @@ class CoordinatorNode(SampleDrivenNode):
     """Gait, force profile and ground estimation."""
 
     block = "coordinator"
+    safe_publishes = False  # its safe state publishes no reference
 
     def __init__(self, cli_args: list[str] | None = None) -> None:
         super().__init__(

@@ -34,6 +34,7 @@ class GaitCoordinatorNode(SampleDrivenNode):
     """The robot's coordinator: gait, force shares and every leg's stage II."""
 
     block = "coordinator"
+    safe_publishes = False  # its safe state publishes no reference
 
     def __init__(self, cli_args: list[str] | None = None) -> None:
         super().__init__(

@@ -18,6 +18,7 @@ READ_ONLY_WHY = {
     "ScheduleParams": "read only: it shapes the graph (ticks, periods, lags); a new run takes a new value",
     "GraphParams": "read only: it shapes the graph (mode, topics, QoS, timeouts); a new run takes a new value",
     "SafetyParams": "read only: the nodes' input bounds and watchdogs; a new run takes a new value",
+    "RealtimeParams": "read only: the bounds the run's realtime verdict is judged by; a new run takes a new value",
 }
 """Why a block's parameters cannot change on the running node (their descriptors say it)."""
 READ_ONLY_BLOCK_WHY = (

@@ -37,6 +37,9 @@ from sap_leg.nodes.topics import message_class
 
 __all__ = ["PlantNode", "main"]
 
+PUBLISHED_KEPT = 1000
+"""Ticks a sample's publication time is kept for its answer's latency (realtime: an answer a stalled valve
+loop sends a second late is still measured)."""
 READINESS_PERIOD_S = 0.02
 """How often the plant looks whether the graph is connected before the first tick (s)."""
 
@@ -221,6 +224,8 @@ class PlantNode(LegNode):
                     return
 
     def _count_current(self, current: tuple[float, float]) -> None:
+        if self.timing is not None:
+            self.timing.integrated(self.plant.tick, limp=not np.any(current))
         if self.watchdog.stale:
             self.currents_used["zero"] += 1
         elif self.latest_current_tick == self.plant.tick:
@@ -239,13 +244,15 @@ class PlantNode(LegNode):
         if values is None:
             return
         tick = self.tick_of(values)
+        sent = self.published_at.pop(tick, None)
+        if sent is not None:
+            self.stats.latency(arrival_s - sent)  # sample published -> its currents back (a late answer too)
+            if self.timing is not None:
+                self.timing.latency(tick, arrival_s - sent)
         problem = self._stamp_problem(tick)
         if problem is not None:
             self.reject(topic, problem)
             return
-        sent = self.published_at.pop(tick, None)
-        if sent is not None:
-            self.stats.latency(arrival_s - sent)  # sample published -> its currents back
         self.current_arrival_s = arrival_s
         if tick > self.latest_current_tick:
             self.latest_current, self.latest_current_tick = (values[2], values[3]), tick
@@ -295,11 +302,18 @@ class PlantNode(LegNode):
             self.send_tf, self.tf_layout.encode(sample.tick, leg_transforms(self.params, q1, q2), self.tick_ns)
         )
         self.stats.loop(now)
+        self.note_published(sample.tick, now)
         self.published_at[sample.tick] = now
-        self.published_at.pop(sample.tick - 50, None)  # never answered (realtime): forget it
+        self.published_at.pop(sample.tick - PUBLISHED_KEPT, None)  # never answered (realtime): forget it
         self.graph_tick = sample.tick
         if self.after_publish is not None:
             self.after_publish(sample.tick)
+
+    def note_published(self, tick: int, now_s: float) -> None:
+        """Realtime: the verdict's lateness of sample ``tick`` published at ``now_s`` (monotonic s) against its
+        deadline on the plant's grid (tick 0 at the run's start)."""
+        if self.timing is not None and self.started:
+            self.timing.lateness(tick, now_s - (self.run_started + tick * self.schedule.tick_s))
 
     def _advance(self, current: tuple[float, float]) -> None:
         sample = self.plant.step(np.array(current))

@@ -28,7 +28,7 @@ from sap_leg.core.stamps import realtime_stamp_problem
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import LegNode, raw_sender
-from sap_leg.nodes.plant import PlantNode
+from sap_leg.nodes.plant import PUBLISHED_KEPT, PlantNode
 from sap_leg.nodes.runner import run_node
 from sap_leg.nodes.topics import message_class
 
@@ -124,6 +124,8 @@ class RobotPlantNode(PlantNode):
             sent = self.published_at.pop(tick, None)
             if sent is not None:
                 self.stats.latency(arrival_s - sent)  # samples published -> the last leg's currents back
+                if self.timing is not None:
+                    self.timing.latency(tick, arrival_s - sent)
 
     def _leg_stamp_problem(self, topic: str, tick: int) -> str | None:
         if self.lockstep:
@@ -147,6 +149,8 @@ class RobotPlantNode(PlantNode):
         return currents
 
     def _count_current(self, current: Any) -> None:
+        if self.timing is not None:  # a leg with zero current: the robot's limp tick
+            self.timing.integrated(self.plant.tick, limp=bool(np.any(~np.any(np.asarray(current) != 0.0, axis=1))))
         if self.watchdog.stale:
             self.currents_used["zero"] += 1
         elif self.answered():
@@ -182,8 +186,9 @@ class RobotPlantNode(PlantNode):
         )
         self.publish_for_tools(self.send_tf, self.tf_layout.encode(tick, frames, self.tick_ns))
         self.stats.loop(now)
+        self.note_published(tick, now)
         self.published_at[tick] = now
-        self.published_at.pop(tick - 50, None)  # never answered (realtime): forget it
+        self.published_at.pop(tick - PUBLISHED_KEPT, None)  # never answered (realtime): forget it
         self.graph_tick = tick
         if self.after_publish is not None:
             self.after_publish(tick)

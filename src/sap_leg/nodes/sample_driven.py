@@ -19,8 +19,9 @@ from typing import Any
 
 from sap_leg.core.block_runner import BlockRunner, Due
 from sap_leg.core.config import ConfigError, live_fields
+from sap_leg.core.realtime import output_timeouts
 from sap_leg.core.stamps import SampleClock
-from sap_leg.core.watchdog import Watchdog
+from sap_leg.core.watchdog import Watchdog, older_than
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import IDLE_WAIT_S, PRIME_PERIOD_S, LegNode
 from sap_leg.nodes.params import changed_block
@@ -38,6 +39,8 @@ class SampleDrivenNode(LegNode):
 
     block = ""
     optional: tuple[str, ...] = ()
+    safe_publishes = True
+    """Does :meth:`safe_output` publish (an output the realtime verdict counts as answered, not normal)?"""
 
     def __init__(
         self,
@@ -58,6 +61,9 @@ class SampleDrivenNode(LegNode):
             optional=self.optional,
             inputs=tuple(self.local(t) for t in self.table.inputs_of(self.role)),
         )
+        self.answer_timeout_s = output_timeouts(self.table, self.safety)[self.block]
+        """The watchdog timeout of this block's output's consumers (s): an answer later than that after its
+        sample came is late (the realtime verdict, sap_leg.core.realtime)."""
         self.arrival: dict[int, float] = {}
         """tick -> arrival (monotonic s) of the joint_states of pending ticks (latency statistics)."""
         self._primed = False
@@ -149,6 +155,8 @@ class SampleDrivenNode(LegNode):
         stamp_readable = len(data) >= 12 and data[1] == 1  # little-endian CDR with a stamp at bytes 4..12
         if stamp_readable:
             tick = wire.tick_of_bytes(data, self.tick_ns)
+            if self.timing is not None and topic == self.runner.sample_topic:
+                self.timing.seen(tick)
             if not self._stamp_ok(topic, tick, arrival_s) or not self.runner.wants(topic, tick):
                 return
         values = self.accept(topic, data)
@@ -190,6 +198,7 @@ class SampleDrivenNode(LegNode):
             stale = self.runner.check(now)
             if self.note_stale(stale) and self.runner.pending is not None:
                 self.safe_output(self.runner.pending)  # the safe answer of the tick it would run next
+                self._counted(self.runner.pending, safe=True)
 
     def _run(self, due: Due, now: float) -> None:
         if self.stats.loops == 0:
@@ -212,9 +221,20 @@ class SampleDrivenNode(LegNode):
         arrived = self.arrival.pop(due.tick, None)
         if arrived is not None:
             self.stats.latency(self.clock_s() - arrived)  # sample in -> outputs out, in this node
+        # late: past the watchdog of its consumers since the tick's deadline on the plant's grid (the arrival
+        # of a sample a stopped process takes later is the time it took it, not when it came)
+        deadline_s = self.sample_clock.origin_s + due.tick * self.schedule.tick_s
+        self._counted(
+            due.tick, safe=bool(due.stale), late=older_than(self.clock_s() - deadline_s, self.answer_timeout_s)
+        )
         if len(self.arrival) > 16:  # samples of ticks run with a substitute, or skipped
             for tick in [t for t in self.arrival if t < due.tick]:
                 del self.arrival[tick]
+
+    def _counted(self, tick: int, *, safe: bool, late: bool = False) -> None:
+        """Realtime: the verdict's count of an output for ``tick`` (sap_leg.core.realtime)."""
+        if self.timing is not None and (not safe or self.safe_publishes):
+            self.timing.output(tick, safe=safe, late=late)
 
     def pump(self) -> None:
         """Take what has arrived and run what is due, without waiting (sap_leg.nodes.composed)."""

@@ -16,6 +16,7 @@ __all__ = [
     "CoordinatorParams",
     "GraphParams",
     "PlantParams",
+    "RealtimeParams",
     "SafetyParams",
     "Scenario",
     "ScheduleParams",
@@ -479,6 +480,53 @@ class SafetyParams(_Block):
         return None
 
 
+@dataclass(frozen=True)
+class RealtimeParams(_Block):
+    """The bounds of the realtime verdict (sap_leg.core.realtime): whether a realtime run held the timing it
+    asked for. Judged on the ticks between the start-up and the shut-down; lockstep runs are not judged
+    (graph time waits for every input there)."""
+
+    startup_s: float = _spec(
+        unit="s",
+        doc="graph time at the start of a run that is not judged (each connection's first messages)",
+        low=0.0,
+        high=60.0,
+    )
+    end_margin_s: float = _spec(
+        unit="s",
+        doc="graph time before the plant's last tick that is not judged (the answers the stop cuts off)",
+        low=0.0,
+        high=60.0,
+    )
+    limp_ticks_max: int = _spec(
+        unit="ticks",
+        doc="plant: most ticks integrated with zero current (stale currents or the valve loop's safe zeros)",
+        low=0,
+        high=10_000_000,
+    )
+    missed_share_max: float = _spec(
+        unit="-",
+        doc="valve loop, controller, coordinator: largest share of their own ticks without their normal output "
+        "in time (late, a safe-state output, or none)",
+        low=0.0,
+        high=1.0,
+    )
+    latency_p99_max_s: float = _spec(
+        unit="s",
+        doc="plant: largest 99th percentile of sample published -> its valve currents back",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
+    lateness_p99_max_s: float = _spec(
+        unit="s",
+        doc="plant: largest 99th percentile of a sample's publication after its tick's wall-clock deadline",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
+
+
 FAULT_BLOCKS = ("coordinator", "controller", "valve_loop")
 """The blocks a scenario's fault can stop (the plant is the hardware: its clock never stops)."""
 
@@ -506,6 +554,7 @@ BLOCKS: dict[str, type[Any]] = {
     "schedule": ScheduleParams,
     "graph": GraphParams,
     "safety": SafetyParams,
+    "realtime": RealtimeParams,
 }
 
 
@@ -523,6 +572,7 @@ class Scenario:
     schedule: ScheduleParams
     graph: GraphParams
     safety: SafetyParams
+    realtime: RealtimeParams
     faults: tuple[Fault, ...] = ()
     """Blocks stopped for a window in the reference run (in process only; a graph's faults are real)."""
 

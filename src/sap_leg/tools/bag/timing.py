@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -16,7 +17,7 @@ from sap_leg.core.schedule import SAMPLE_TOPIC
 from sap_leg.core.wiring import TOPICS
 from sap_leg.nodes import wire
 
-__all__ = ["RealtimeFigures", "realtime_figures"]
+__all__ = ["RealtimeFigures", "bag_verdict", "realtime_figures"]
 
 RATE_TOPICS = (SAMPLE_TOPIC, *(t.name for t in TOPICS if t.subscribers and t.publisher != "plant"))
 """Topics whose rate is judged: the sample that marks each tick, and each block's output another node
@@ -91,3 +92,115 @@ def realtime_figures(
     decoded = [wire.VALVE_CURRENTS.decode(raw) for raw, keep in zip(vc_raw, in_vc.tolist()) if keep]
     out.zero_currents = sum(1 for v in decoded if v is not None and v[2] == 0.0 and v[3] == 0.0)
     return out
+
+
+def _streams(bag: Path, topics: list[str], tick_ns: int) -> dict[str, tuple[np.ndarray, np.ndarray, list[bytes]]]:
+    """topic -> (stamps as ticks, receive times (s), CDR bytes) of each of ``topics`` (empty where absent)."""
+    from rosbags.rosbag2 import Reader
+
+    rows: dict[str, list[tuple[bytes, int]]] = {topic: [] for topic in topics}
+    with Reader(bag) as reader:
+        conns = [c for c in reader.connections if c.topic in rows]
+        for conn, t, raw in reader.messages(connections=conns):
+            rows[conn.topic].append((raw, t))
+    return {
+        topic: (
+            np.array([wire.tick_of_bytes(raw, tick_ns) for raw, _ in got], dtype=np.int64),
+            np.array([t for _, t in got], dtype=np.float64) * 1e-9,
+            [raw for raw, _ in got],
+        )
+        for topic, got in rows.items()
+    }
+
+
+def _all_zero(layout: Any, raws: list[bytes], first: int) -> np.ndarray:
+    """Per message: are its values from index ``first`` on (after the stamp) all exactly zero?"""
+    out = []
+    for raw in raws:
+        values = layout.decode(raw)
+        out.append(values is not None and all(v == 0.0 for v in values[first : first + 2]))
+    return np.array(out, dtype=bool)
+
+
+def bag_verdict(bag: Path, graph: Any, scenario: Any, *, from_s: float | None = None, to_s: float | None = None) -> Any:
+    """The realtime verdict of a realtime recording from the bag alone (sap_leg.core.realtime): the figures
+    its nodes count live, from the stamps, the receive times and the values of the samples and of each
+    block's output another node consumes.
+
+    Args:
+        bag: the rosbag2 directory.
+        graph: the run's graph of the wiring table (sap_leg.core.wiring.Graph: the single leg's or the
+            quadruped's; its namespace is the recording's).
+        scenario: the run's sap_leg.core.config.Scenario (a robot's: its leg's): the realtime bounds, the
+            schedule and the watchdogs.
+        from_s, to_s: judge only the ticks of graph time [from_s, to_s) (a window after a fault, say); None:
+            the run's judged span (its start-up and shut-down left out, as live).
+    """
+    from sap_leg.core.realtime import consumer_timing, judge, judged_ticks, output_timeouts, plant_timing
+
+    bounds, tick_s, control_period_ticks = (
+        scenario.realtime,
+        scenario.schedule.tick_s,
+        scenario.schedule.control_period_ticks,
+    )
+    timeouts = output_timeouts(graph, scenario.safety)
+    current_timeout_s = scenario.safety.current_timeout_s
+    tick_ns = int(round(tick_s * 1e9))
+    at = {leg: f"{leg}/" if leg else "" for leg in graph.legs}
+    topics = ("joint_states", "valve_currents", "torque_command", "reference")
+    name = {(leg, topic): graph.full_name(f"{at[leg]}{topic}") for leg in graph.legs for topic in topics}
+    data = _streams(bag, sorted(set(name.values())), tick_ns)
+    samples = data[name[graph.legs[0], "joint_states"]][0]  # the first leg's sample marks each tick
+    first, last = judged_ticks(bounds, tick_s, int(samples.max()) + 1 if samples.size else 0)
+    end = first if last is None else last
+    if from_s is not None:
+        first = max(first, int(round(from_s / tick_s)))
+    if to_s is not None:
+        end = min(end, int(round(to_s / tick_s)))
+    span = (first, max(first, end))
+    timings, currents = [], []
+    first_samples = data[name[graph.legs[0], "joint_states"]][:2]
+    for leg in graph.legs:
+        js = data[name[leg, "joint_states"]][:2]
+        vc_ticks, vc_times, vc_raw = data[name[leg, "valve_currents"]]
+        vc_zero = _all_zero(wire.VALVE_CURRENTS, vc_raw, 2)  # the valve loop's safe state: zero currents
+        currents.append((vc_ticks, vc_times, vc_zero))
+        tc_ticks, tc_times, tc_raw = data[name[leg, "torque_command"]]
+        tc_zero = _all_zero(wire.TORQUE_COMMAND, tc_raw, 2)  # the controller's: zero torque
+        timings.append(
+            consumer_timing(
+                f"{at[leg]}valve_loop",
+                1,
+                js,
+                (vc_ticks, vc_times, vc_zero),
+                span=span,
+                tick_s=tick_s,
+                timeout_s=timeouts["valve_loop"],
+            )
+        )
+        timings.append(
+            consumer_timing(
+                f"{at[leg]}controller",
+                control_period_ticks,
+                js,
+                (tc_ticks, tc_times, tc_zero),
+                span=span,
+                tick_s=tick_s,
+                timeout_s=timeouts["controller"],
+            )
+        )
+    ref_ticks, ref_times, _ = data[name[graph.legs[0], "reference"]]  # the coordinator's safe state: none
+    timings.append(
+        consumer_timing(
+            "coordinator",
+            control_period_ticks,
+            first_samples,
+            (ref_ticks, ref_times, np.zeros(ref_ticks.size, dtype=bool)),
+            span=span,
+            tick_s=tick_s,
+            timeout_s=timeouts["coordinator"],
+        )
+    )
+    js_ticks, js_times, _ = data[name[graph.legs[0], "joint_states"]]
+    plant = plant_timing(js_ticks, js_times, currents, span=span, tick_s=tick_s, current_timeout_s=current_timeout_s)
+    return judge([plant, *timings], bounds)

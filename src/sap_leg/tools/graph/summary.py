@@ -1,15 +1,25 @@
 """The one-screen summary of a graph run, from the ``summary NODE {json}`` lines the nodes print at exit:
-``sapleg graph-summary LOG_DIR [--bag DIR]``."""
+``sapleg graph-summary LOG_DIR [--bag DIR] [--fail-on-overrun]``. Its last lines are the run's realtime
+verdict (sap_leg.core.realtime), judged against the bounds of the run's own params files (RUN_DIR/params);
+the table and the verdict go to RUN_DIR/summary.json too."""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import sys
 from pathlib import Path
+from typing import Any
 
-from sap_leg.core.wiring import ROBOT_GRAPH
+from sap_leg.core.config import ConfigError, RealtimeParams, block_from_mapping
+from sap_leg.core.realtime import NodeTiming, Verdict, judge, not_judged
+from sap_leg.core.wiring import LEG_GRAPH, ROBOT_GRAPH
 
-__all__ = ["main", "read_summaries"]
+__all__ = ["OVERRUN_STATUS", "main", "read_summaries", "run_verdict"]
+
+OVERRUN_STATUS = 3
+"""Exit status of ``--fail-on-overrun`` (launch_graph.sh's too) when a realtime run did not hold."""
 
 
 def read_summaries(log_dir: Path) -> dict[str, dict]:
@@ -23,6 +33,31 @@ def read_summaries(log_dir: Path) -> dict[str, dict]:
     return out
 
 
+def run_verdict(run_dir: Path, summaries: dict[str, dict[str, Any]]) -> Verdict:
+    """The realtime verdict of the run in ``run_dir`` from its nodes' summaries, against the bounds and mode
+    of its params files (``run_dir/params/plant.yaml``, as sapleg params wrote them).
+
+    Raises:
+        ConfigError: no readable params file, or bounds it refuses (one line).
+    """
+    from sap_leg.tools.ros.params_files import params_entry
+
+    path = run_dir / "params" / "plant.yaml"
+    _, values = params_entry(path, "/**")
+    mode = values.get("mode")
+    if mode != "realtime":
+        return not_judged(f"{mode} run: graph time waits for every input, nothing to hold")
+    fields = [f.name for f in dataclasses.fields(RealtimeParams)]
+    bounds = block_from_mapping(RealtimeParams, {k: values[k] for k in fields if k in values}, f"{path} (realtime)")
+    table = ROBOT_GRAPH if values.get("robot") == "quadruped" else LEG_GRAPH
+    timings = [NodeTiming.from_dict({**summaries[n]["timing"], "node": n}) for n in table.nodes if _timed(summaries, n)]
+    return judge(timings, bounds, missing=[n for n in table.nodes if not _timed(summaries, n)])
+
+
+def _timed(summaries: dict[str, dict[str, Any]], node: str) -> bool:
+    return isinstance(summaries.get(node, {}).get("timing"), dict)
+
+
 def _ms(value: object) -> str:
     return f"{1e3 * float(value):8.3f}" if isinstance(value, (int, float)) else f"{'-':>8}"
 
@@ -34,6 +69,11 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--bag")
     parser.add_argument(
         "--restarts", action="append", default=[], metavar="NODE=N", help="times launch_graph --respawn restarted NODE"
+    )
+    parser.add_argument(
+        "--fail-on-overrun",
+        action="store_true",
+        help=f"exit {OVERRUN_STATUS} when a realtime run did not hold its realtime bounds (config/realtime.yaml)",
     )
     args = parser.parse_args(argv)
     summaries = read_summaries(args.log_dir)
@@ -68,4 +108,18 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     )
     if args.bag:
         print(f"bag: {args.bag}")
+    run_dir = Path(args.log_dir).resolve().parent
+    try:
+        verdict = run_verdict(run_dir, summaries)
+    except ConfigError as exc:
+        print(f"sapleg graph-summary: error: {exc}", file=sys.stderr)
+        return 2
+    (run_dir / "summary.json").write_text(
+        json.dumps({"nodes": summaries, "restarts": restarts, "bag": args.bag, **verdict.as_dict()}, indent=2) + "\n",
+        encoding="utf-8",
+    )
+    for line in verdict.lines():
+        print(line)
+    if args.fail_on_overrun and verdict.held is False:
+        return OVERRUN_STATUS
     return 0

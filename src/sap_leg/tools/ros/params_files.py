@@ -1,7 +1,7 @@
 """ROS 2 params files for the nodes, written from a validated scenario (one file per node).
 
 Each file is ``/**: ros__parameters: {...}`` so it applies whatever the namespace; it holds the node's
-own block, the schedule, graph and safety blocks, and ``use_sim_time`` (false: every node computes from the
+own block, the schedule, graph, safety and realtime blocks, and ``use_sim_time`` (false: every node computes from the
 stamps of its inputs, which carry graph time, and stamps its /diagnostics with the graph time of the tick
 it handled last; /clock, published by the plant in lockstep, is for the tools).
 """
@@ -78,7 +78,7 @@ def node_parameters(
     """
     if node not in NODES:
         raise ConfigError(f"unknown node '{node}'; expected one of {', '.join(NODES)}")
-    blocks = [scenario.block(node), scenario.schedule, scenario.graph, scenario.safety]
+    blocks = [scenario.block(node), scenario.schedule, scenario.graph, scenario.safety, scenario.realtime]
     values = [dataclasses.asdict(b) for b in blocks]
     wheres = ["the scenario"] * len(blocks)
     full = f"{namespace.rstrip('/')}/{node}"
