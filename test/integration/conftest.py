@@ -13,6 +13,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -135,3 +136,43 @@ def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
     run = launch(tmp_path_factory.mktemp("lockstep"), "--scenario", "stage12", "--mode", "lockstep", "--duration", "8")
     assert run.returncode == 0, run.stderr
     return run
+
+
+def live_verdict(run_dir: Path):
+    """The realtime verdict launch_graph.sh's summary wrote for the run in ``run_dir`` (summary.json)."""
+    import json
+
+    from sap_leg.core.realtime import Verdict
+
+    return Verdict.from_dict(json.loads((run_dir / "summary.json").read_text(encoding="utf-8")))
+
+
+def recorded_verdict(
+    bag: Path, *, from_s: float | None = None, to_s: float | None = None, scenario: str = "stage12", robot: str = "leg"
+):
+    """The realtime verdict of a recording, from the bag alone, over the graph time [from_s, to_s) (None: the
+    run's judged span)."""
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.wiring import graph
+    from sap_leg.tools.bag.timing import bag_verdict
+
+    return bag_verdict(bag, graph(robot), load_scenario(scenario), from_s=from_s, to_s=to_s)
+
+
+def require_held(verdict, what: str) -> None:
+    """Skip the rest of a test where the machine did not hold realtime (``what``: the run or window judged),
+    with the verdict's reasons: those assertions judge what only a run that held realtime can show."""
+    if verdict.held is False:
+        pytest.skip(f"realtime not held ({what}): " + "; ".join(verdict.reasons))
+
+
+def graph_time_at(bag: Path, unix_ns: int) -> float:
+    """The graph time (s) of the newest sample the recorder had received by the wall-clock time ``unix_ns``
+    (the moment of a fault a test caused, on the graph's clock)."""
+    from bagread import stamps_ns, topic_messages
+
+    samples = topic_messages(bag, "/sap/leg/joint_states")
+    received = np.array([t for t, _ in samples], dtype=np.int64)
+    stamps = stamps_ns(samples)
+    before = stamps[received <= unix_ns]
+    return float(before.max()) * 1e-9 if before.size else 0.0

@@ -20,6 +20,7 @@ receive times; :func:`judge` turns any of them into one :class:`Verdict` with it
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
@@ -224,20 +225,32 @@ class TimingCounter:
         bounds: the run's realtime bounds (the judged span).
         tick_s: the plant's tick (s).
         total_ticks: the run's length in ticks (None: until stopped).
+        settle_ticks: a consumer's ticks a sample's answer may still take (its output's timeout): a period
+            judges the ticks up to that many before the newest sample seen, with their answers, so that an
+            answer on its way is not counted missing.
     """
 
     def __init__(
-        self, node: str, period_ticks: int, bounds: RealtimeParams, tick_s: float, total_ticks: int | None
+        self,
+        node: str,
+        period_ticks: int,
+        bounds: RealtimeParams,
+        tick_s: float,
+        total_ticks: int | None,
+        settle_ticks: int = 0,
     ) -> None:
         self.node = node
         self.period_ticks = period_ticks
         self.bounds = bounds
+        self.settle_ticks = settle_ticks
         self.first, self.end = judged_ticks(bounds, tick_s, total_ticks)
         self._run = _Span()
         self._period = _Span()
         self._last_output = -1
         self._newest = -1
         self._period_from = self.first
+        self._unjudged: deque[tuple[int, bool, bool]] = deque()
+        """A consumer's outputs (tick, safe, late) not yet in a period's judged ticks."""
 
     def judged(self, tick: int) -> bool:
         """Is ``tick`` in the judged span?"""
@@ -254,14 +267,14 @@ class TimingCounter:
         if tick <= self._last_output or not self.judged(tick):
             return
         self._last_output = tick
-        for span in (self._run, self._period):
-            span.answered += 1
-            span.safe += int(safe)
-            span.late += int(late and not safe)
+        self._run.answered += 1
+        self._run.safe += int(safe)
+        self._run.late += int(late and not safe)
+        self._unjudged.append((tick, safe, late and not safe))
 
-    def _due(self, first: int) -> int:
-        last = self._newest if self.end is None else min(self._newest, self.end - 1)
-        return _own_ticks(first, last, self.period_ticks)
+    def _last_due(self, settle_ticks: int) -> int:
+        last = self._newest - settle_ticks
+        return last if self.end is None else min(last, self.end - 1)
 
     # --- the plant -------------------------------------------------------------------------------
     def integrated(self, tick: int, *, limp: bool) -> None:
@@ -289,28 +302,45 @@ class TimingCounter:
                 samples.append(seconds)
 
     # --- figures ---------------------------------------------------------------------------------
-    def _timing(self, span: _Span, first: int, percentiles: bool = True) -> NodeTiming:
-        if self.node.rpartition("/")[2] == PLANT:
-            return NodeTiming(
-                self.node,
-                ticks=span.ticks,
-                limp=span.limp,
-                latency_p99_s=_p99(span.latency) if percentiles else math.nan,
-                lateness_p99_s=_p99(span.lateness) if percentiles else math.nan,
-            )
-        return NodeTiming(self.node, ticks=self._due(first), answered=span.answered, safe=span.safe, late=span.late)
+    def _plant_timing(self, span: _Span, percentiles: bool = True) -> NodeTiming:
+        return NodeTiming(
+            self.node,
+            ticks=span.ticks,
+            limp=span.limp,
+            latency_p99_s=_p99(span.latency) if percentiles else math.nan,
+            lateness_p99_s=_p99(span.lateness) if percentiles else math.nan,
+        )
+
+    def _is_plant(self) -> bool:
+        return self.node.rpartition("/")[2] == PLANT
 
     def total(self, *, percentiles: bool = True) -> NodeTiming:
         """The figures of the run so far (``percentiles``: False leaves the plant's out, NaN: a long run's
         would hold the interpreter for milliseconds beside a 1 kHz loop)."""
-        return self._timing(self._run, self.first, percentiles)
+        if self._is_plant():
+            return self._plant_timing(self._run, percentiles)
+        ticks = _own_ticks(self.first, self._last_due(0), self.period_ticks)
+        run = self._run
+        return NodeTiming(self.node, ticks=ticks, answered=run.answered, safe=run.safe, late=run.late)
 
     def period(self) -> NodeTiming:
-        """The figures since the last call (a /diagnostics period), and a new period from here."""
-        timing = self._timing(self._period, self._period_from)
-        self._period = _Span()
-        self._period_from = max(self._period_from, self._newest + 1)
-        return timing
+        """The figures since the last call (a /diagnostics period), and a new period from here: the plant's
+        ticks integrated in it; a consumer's ticks from the last period's on, up to ``settle_ticks`` before
+        the newest sample, with the answers of those ticks."""
+        if self._is_plant():
+            timing = self._plant_timing(self._period)
+            self._period = _Span()
+            return timing
+        last = self._last_due(self.settle_ticks)
+        span = _Span(ticks=_own_ticks(self._period_from, last, self.period_ticks))
+        while self._unjudged and self._unjudged[0][0] <= last:
+            tick, safe, late = self._unjudged.popleft()
+            if tick >= self._period_from:  # an answer for a tick an earlier period judged missing stays so
+                span.answered += 1
+                span.safe += int(safe)
+                span.late += int(late)
+        self._period_from = max(self._period_from, last + 1)
+        return NodeTiming(self.node, ticks=span.ticks, answered=span.answered, safe=span.safe, late=span.late)
 
 
 def consumer_timing(

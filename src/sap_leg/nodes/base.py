@@ -30,7 +30,7 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 
 from sap_leg.core.config import ConfigError, GraphParams, RealtimeParams, SafetyParams, ScheduleParams
-from sap_leg.core.realtime import TimingCounter
+from sap_leg.core.realtime import TimingCounter, output_timeouts
 from sap_leg.core.schedule import Schedule
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.sources import SourceFilter
@@ -116,6 +116,9 @@ class LegNode(Node, abc.ABC):
         self.output_faults = 0
         self.stats = LoopStats(period_s=(period_ticks or 1) * self.schedule.tick_s)
         total_ticks = self.schedule.ticks_for(self.graph.duration_s) if self.graph.duration_s > 0 else None
+        self.answer_timeout_s = output_timeouts(self.table, self.safety).get(self.table.kind(self.role), 0.0)
+        """The watchdog timeout of the consumers of this node's output (s; the plant: 0): an answer later than
+        that after its tick's deadline is late (the realtime verdict, sap_leg.core.realtime)."""
         self.timing: TimingCounter | None = (
             None
             if self.lockstep
@@ -125,6 +128,7 @@ class LegNode(Node, abc.ABC):
                 self.realtime_bounds,
                 self.schedule.tick_s,
                 total_ticks,
+                settle_ticks=int(round(self.answer_timeout_s / self.schedule.tick_s)),
             )
         )
         """Realtime: the node's figures for the realtime verdict (sap_leg.core.realtime); None in lockstep."""

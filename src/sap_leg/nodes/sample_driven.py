@@ -19,7 +19,6 @@ from typing import Any
 
 from sap_leg.core.block_runner import BlockRunner, Due
 from sap_leg.core.config import ConfigError, live_fields
-from sap_leg.core.realtime import output_timeouts
 from sap_leg.core.stamps import SampleClock
 from sap_leg.core.watchdog import Watchdog, older_than
 from sap_leg.nodes import wire
@@ -61,9 +60,6 @@ class SampleDrivenNode(LegNode):
             optional=self.optional,
             inputs=tuple(self.local(t) for t in self.table.inputs_of(self.role)),
         )
-        self.answer_timeout_s = output_timeouts(self.table, self.safety)[self.block]
-        """The watchdog timeout of this block's output's consumers (s): an answer later than that after its
-        sample came is late (the realtime verdict, sap_leg.core.realtime)."""
         self.arrival: dict[int, float] = {}
         """tick -> arrival (monotonic s) of the joint_states of pending ticks (latency statistics)."""
         self._primed = False

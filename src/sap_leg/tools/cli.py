@@ -403,7 +403,11 @@ def _cmd_bag_reindex(args: argparse.Namespace) -> int:
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
     from sap_leg.core.config import ConfigError, load_scenario
+    from sap_leg.core.metrics import scenario_metrics
+    from sap_leg.core.reference_run import simulate
+    from sap_leg.core.wiring import LEG_GRAPH
     from sap_leg.tools.bag.repair import BagRepairError
+    from sap_leg.tools.outputs.realtime_report import recording_verdict, write_report
     from sap_leg.tools.bag.trace import BagError, parameter_changes, trace_from_bag
     from sap_leg.tools.outputs.run import write_run_outputs
 
@@ -436,20 +440,29 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     trace = result.trace
     duration = float(trace["t"][-1] - trace["t"][0] + scenario.schedule.tick_s) if trace["t"].size else 0.0
     out_dir = Path(args.out)
+    mode = custom.get("mode", "graph")
+    verdict = recording_verdict(bag, LEG_GRAPH, scenario, mode, namespace)
+    title = f"{scenario.name} ({mode} bag)"
     metrics = write_run_outputs(
         out_dir,
         trace,
         scenario,
         duration_s=duration,
         wall_s=result.wall_s,
-        title=f"{scenario.name} ({custom.get('mode', 'graph')} bag)",
+        title=title if verdict.held is not False else f"{title}: REALTIME NOT HELD",
         gain_changes=changes,
+        extra={"realtime": verdict.as_dict()},
     )
+    ran = simulate(scenario=scenario, duration_s=duration)
+    reference = scenario_metrics(ran.trace, scenario, duration_s=duration, wall_s=ran.wall_s)
+    write_report(out_dir, title, verdict, metrics, reference)
     print(
         f"{bag}: {trace['t'].size} ticks ({duration:g} s of graph time, {result.wall_s:.2f} s recorded); "
         f"pos_rms_free {1e3 * (metrics['pos_rms_free_m'] or float('nan')):.2f} mm, "
         f"force_err_last {_or_nan(metrics['force_err_last_N']):.2f} N; wrote {out_dir}/"
     )
+    for line in verdict.lines():
+        print(line)
     return 0
 
 
@@ -465,7 +478,9 @@ def _analyze_robot(args: argparse.Namespace, bag: Path, custom: dict[str, str], 
     from sap_leg.tools.bag.repair import BagRepairError
     from sap_leg.tools.bag.robot import robot_result_from_bag
     from sap_leg.tools.bag.trace import BagError
+    from sap_leg.core.wiring import ROBOT_GRAPH
     from sap_leg.tools.outputs.quadruped import write_quadruped_outputs
+    from sap_leg.tools.outputs.realtime_report import recording_verdict
 
     who = "sapleg analyze"
     if args.namespace not in (None, "/sap"):
@@ -486,7 +501,13 @@ def _analyze_robot(args: argparse.Namespace, bag: Path, custom: dict[str, str], 
     )
     reference = quadruped_metrics(simulate_quadruped(scenario, duration), scenario, duration_s=duration)
     (out_dir / "in_process_metrics.json").write_text(json.dumps(reference, indent=2) + "\n", encoding="utf-8")
+    verdict = recording_verdict(bag, ROBOT_GRAPH, scenario.leg, custom.get("mode", "graph"), "/sap")
+    metrics_path = out_dir / "metrics.json"
+    written = json.loads(metrics_path.read_text(encoding="utf-8"))
+    metrics_path.write_text(json.dumps({**written, "realtime": verdict.as_dict()}, indent=2) + "\n", encoding="utf-8")
     print(f"{bag}: {t.size} ticks ({duration:g} s of graph time); wrote {out_dir}/")
+    for line in verdict.lines():
+        print(line)
     print(f"{'':<28}{'graph':>12}{'in process':>12}")
     rows = [
         (

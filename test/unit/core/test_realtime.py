@@ -246,3 +246,22 @@ def test_a_bad_bound_is_refused_naming_its_key() -> None:
         ConfigError, match=r"key 'lateness_p99_max_s': value \.nan is not allowed|key 'lateness_p99_max_s'"
     ):
         with_settings(scenario, ["realtime.lateness_p99_max_s=.nan"])
+
+
+def test_a_period_judges_the_ticks_whose_answers_can_have_come() -> None:
+    """At a period's end the consumer has seen samples whose answers are still on their way: a period judges
+    the ticks up to settle_ticks before the newest sample, with their answers (so none counts more answers
+    than ticks); an answer later than that is missing in its period and stays so."""
+    periods = {}
+    for settle in (2, 0):
+        live = TimingCounter("valve_loop", 1, dataclasses.replace(BOUNDS, startup_s=0.0), TICK_S, None, settle)
+        periods[settle] = []
+        for tick in range(3000):
+            live.seen(tick)
+            if tick >= 2:
+                live.output(tick - 2, safe=False)  # answers two samples behind
+            if tick % 1000 == 999:
+                periods[settle].append(live.period())
+        assert live.total().answered == 2998
+    assert [(p.ticks, p.answered) for p in periods[2]] == [(998, 998), (1000, 1000), (1000, 1000)]
+    assert [(p.ticks, p.answered) for p in periods[0]] == [(1000, 998), (1000, 998), (1000, 998)]

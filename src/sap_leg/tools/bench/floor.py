@@ -210,7 +210,11 @@ def measure_layout(domain: int, seconds: float, robot: str, layout: str) -> tupl
         last, t1 = {r: cpu_s(p.pid) for r, p in procs.items()}, time.monotonic()
     finally:
         for proc in procs.values():
-            out, _ = proc.communicate(timeout=seconds + 30)
+            try:
+                out, _ = proc.communicate(timeout=seconds + 30)
+            except subprocess.TimeoutExpired:  # a helper that never finished: none is left behind
+                proc.kill()
+                out, _ = proc.communicate()
             for line in out.splitlines():  # "[role] published N" of each node, at its end
                 if line.startswith("[") and " published " in line:
                     name, _, count = line[1:].partition("] published ")
@@ -342,6 +346,10 @@ class _Running:
             self.publish(tick)
 
 
+MATCH_TIMEOUT_S = 60.0
+"""How long a helper process waits for its peers to match before it gives up (s; discovery takes 1-3 s)."""
+
+
 def _run_process(roles: list[Role], robot: str, chained: bool, seconds: float) -> int:
     """Run ``roles`` in this process for ``seconds`` after their peers matched: each on a thread of its
     own, or (``chained``, the composed layout) all on the plant's thread, in the table's order."""
@@ -352,7 +360,12 @@ def _run_process(roles: list[Role], robot: str, chained: bool, seconds: float) -
     rclpy.init()
     context = rclpy.get_default_context()
     running = [_Running(role, robot, context) for role in roles]
+    given_up = time.monotonic() + MATCH_TIMEOUT_S
     while not all(r.matched() for r in running):
+        if time.monotonic() > given_up:
+            print(f"[{','.join(r.node for r in roles)}] peers not matched within {MATCH_TIMEOUT_S:g} s", flush=True)
+            rclpy.shutdown()
+            return 2
         time.sleep(0.02)
     print(f"[{','.join(r.node for r in roles)}] matched", flush=True)
     time.sleep(0.5)

@@ -60,6 +60,12 @@ def _figure(
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
+def _realtime_mark(metrics: dict[str, Any]) -> str:
+    """The column heading's mark of a realtime recording that did not hold realtime (analyze's verdict)."""
+    held = metrics.get("realtime", {}).get("realtime_held")
+    return "<br>(realtime NOT held)" if held is False else ""
+
+
 def write_report(runs: list[tuple[str, Path]], out_dir: Path) -> Path:
     """Write ``out_dir/report.html`` for ``(name, run directory)`` pairs; returns its path."""
     loaded: list[tuple[str, dict[str, Any], dict[str, np.ndarray]]] = []
@@ -84,7 +90,14 @@ def write_report(runs: list[tuple[str, Path]], out_dir: Path) -> Path:
             [("theta_hat", "m1_hat", "kg", 1, None), ("theta_hat", "m2_hat", "kg", 3, None)],
         ),
     ]
-    head = "".join(f"<th>{html.escape(name)}</th>" for name, _, _ in loaded)
+    head = "".join(f"<th>{html.escape(name)}{_realtime_mark(metrics)}</th>" for name, metrics, _ in loaded)
+    not_held = [name for name, metrics, _ in loaded if _realtime_mark(metrics)]
+    warning = (
+        f"<p><strong>Realtime not held in {html.escape(', '.join(not_held))}</strong>: those runs' figures are not the"
+        " hardware's (their metrics.json holds the verdict's reasons).</p>"
+        if not_held
+        else ""
+    )
     body = []
     for key, label, unit, scale in ROWS:
         cells = []
@@ -109,7 +122,7 @@ td,th{{border:1px solid #ccc;padding:4px 10px;text-align:right}} th{{background:
 img{{max-width:100%}}</style></head>
 <body><h1>SAP leg: runs side by side</h1>
 <p>Tzafestas, M'Sirdi, Manamani (1997), section 4. Runs: {html.escape(", ".join(f"{n} ({p})" for n, p in runs))}.</p>
-<h2>Metrics</h2><table><tr><th></th>{head}</tr>{"".join(body)}</table>
+{warning}<h2>Metrics</h2><table><tr><th></th>{head}</tr>{"".join(body)}</table>
 <h2>Figures</h2>{"".join(f'<p><img alt="figure" src="{src}"></p>' for src in figures)}
 </body></html>
 """

@@ -25,13 +25,15 @@ def write_run_outputs(
     wall_s: float,
     title: str,
     gain_changes: list[dict[str, Any]] | None = None,
+    extra: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Write metrics.json, trace.npz and the PNG figures into ``out_dir``; returns the metrics.
     ``gain_changes``: live parameter changes of a recorded run ({t_s, node, parameters}), listed in the
-    metrics and marked in the figures."""
+    metrics and marked in the figures; ``extra``: more keys of metrics.json (a recording's realtime verdict)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = scenario_metrics(trace, scenario, duration_s=duration_s, wall_s=wall_s)
     metrics["gain_changes"] = list(gain_changes or [])  # the reference run: none
+    metrics.update(extra or {})
     (out_dir / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n", encoding="utf-8")
     np.savez_compressed(out_dir / "trace.npz", **trace)  # type: ignore[arg-type]  # numpy's stub reads **kwds as allow_pickle
     p = scenario.plant
