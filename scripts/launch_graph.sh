@@ -132,8 +132,12 @@ stop_group() {  # pids: SIGINT to all at once, then SIGTERM, then SIGKILL to tho
   for pid in "$@"; do wait "$pid" 2> /dev/null; done
   return 0
 }
-stop_nodes() {  # the nodes together
+stop_nodes() {  # the plant (the clock) first, then the other nodes together: their last samples answered,
+  # a stop ends the run without a watchdog's false alarm (the realtime verdict judges what the plant ran)
   local name pids=()
+  for name in plant graph; do
+    [ -n "${pid_of[$name]:-}" ] && stop_group "${pid_of[$name]}"
+  done
   for name in "${!pid_of[@]}"; do
     [ "$name" != recorder ] && pids+=("${pid_of[$name]}")
   done

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bagread import stamps_ns, topic_messages
-from conftest import ROOT, default_sigint, graph_env, launch
+from conftest import ROOT, default_sigint, graph_env, launch, live_verdict, require_held
 from test_failures import NS, SAPLEG, Launch
 
 from sap_leg.tools.graph.summary import read_summaries
@@ -228,17 +228,11 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
     # matched: on a loaded machine it matched up to ~1 s after the writer did, and half of an uncounted
     # intrusion was lost to that); 98% of them: at SCHED_FIFO 20 the victim drains its socket every period
     # (0-0.5% lost measured), on a machine that runs the graph in realtime. A share below that is a failure
-    # where the victim held realtime, and inconclusive (a skip) where its own inputs went stale (older than
-    # their timeout) in more of its periods than the 2% this allows: then the machine lost the graph's
-    # messages too (the CI run of dcbbbee: the plant's inputs stale in 48% of its ticks, 118 of 240 foreign
-    # messages arrived; 0.06% in a run that holds realtime)
+    # where the run held realtime (its verdict, launch_graph's summary), and inconclusive (a skip with the
+    # verdict's reasons) where it did not: then the machine lost the graph's messages too (the CI run of
+    # dcbbbee: the plant's inputs stale in 48% of its ticks, 118 of 240 foreign messages arrived)
     if intrusion["dropped"] < ARRIVED_SHARE * sent:
-        stale = summary["stale_inputs"] / summary["loops"]
-        if stale > 1 - ARRIVED_SHARE:
-            pytest.skip(
-                f"{intrusion['dropped']} of {sent} foreign messages arrived, in a run that did not hold realtime: "
-                f"{victim}'s own inputs stale in {100 * stale:.1f}% of its periods"
-            )
+        require_held(live_verdict(run.run_dir), f"{intrusion['dropped']} of {sent} foreign messages arrived")
         raise AssertionError(f"{intrusion['dropped']} of {sent} foreign messages arrived at {victim}")
 
 

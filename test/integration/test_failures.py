@@ -19,7 +19,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bagread import stamps_ns, topic_messages
-from conftest import ROOT, default_sigint, fresh_domain, graph_env, launch, orphans, wait_for_log
+from conftest import (
+    ROOT,
+    default_sigint,
+    fresh_domain,
+    graph_env,
+    graph_time_at,
+    launch,
+    orphans,
+    recorded_verdict,
+    require_held,
+    wait_for_log,
+)
 
 from sap_leg.nodes import wire
 from sap_leg.tools.graph.launch_output import read_until_connected
@@ -150,7 +161,7 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
         # kill in steady control, past the start (the first ticks' messages may arrive tens of ms late
         # together: a command delivered late is fresh by its arrival, which the watchdog judges)
         run.bag_holds(bag, 700_000)  # ~1 s recorded and flushed
-        killed_at = time.monotonic()
+        killed_at, killed_unix_ns = time.monotonic(), time.time_ns()
         os.kill(run.pids[victim], signal.SIGKILL)
         noticed = run.wait_for_stderr(f"{victim} (pid {run.pids[victim]}) died: killed by signal KILL") - killed_at
         # launch_graph waits in `wait -n` and reports a death as bash reaps it: 16-63 ms measured; 1 s is
@@ -181,14 +192,16 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
         after = t_i > last + 0.020
         assert after.sum() > 1000 and np.all(current[after] == 0.0)  # limp from 20 ms after the last command to the end
         first_zero = t_i[(t_i > last) & np.all(current == 0.0, axis=1)][0]
-        # by the recorder's receive times: the 10 ms watchdog, then the valve loop's next sample (1 ms), and
-        # the recorder's own receive jitter at SCHED_FIFO 20 (measured 11.6-13.8 ms in all): the behaviour
-        # is the watchdog's, so it is asserted, with 20 ms as the bound of the design
-        assert first_zero - last <= 0.020, first_zero - last
         assert (
             len(t_js) == 12000 and _sorted(bag, f"{NS}/reference", "force")[0][-1] > 11.9
         )  # plant, coordinator ran on
         assert "stale input: torque_command" in run.log("valve_loop")
+        # by the recorder's receive times: the 10 ms watchdog, then the valve loop's next sample (1 ms), and
+        # the recorder's own receive jitter at SCHED_FIFO 20 (measured 11.6-13.8 ms in all): the behaviour
+        # is the watchdog's, so it is asserted, with 20 ms as the bound of the design, where the machine held
+        # realtime up to the kill (the recording's verdict)
+        require_held(recorded_verdict(bag, to_s=graph_time_at(bag, killed_unix_ns)), "up to the kill")
+        assert first_zero - last <= 0.020, first_zero - last
     if victim == "coordinator":
         last = _sorted(bag, f"{NS}/reference", "force")[0][-1]
         after = t_tau > last + 0.020

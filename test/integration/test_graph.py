@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bagread import raw_by_stamp, stamps_ns, topic_messages, topic_types
-from conftest import ROOT, launch
+from conftest import ROOT, launch, live_verdict, require_held
 
 from sap_leg.core.wiring import CONTROL_PERIOD, DIAGNOSTICS, ONCE, TICK, TOPICS
 from sap_leg.tools.graph.launch_output import read_until_connected
@@ -199,12 +199,13 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
     js, answered, zero = _answers(run.bag)
     np.testing.assert_array_equal(np.sort(js), np.arange(5000))  # every tick published, none twice
     ticks, counts = np.unique(answered, return_counts=True)
+    repeated = ticks[counts > 1]
+    assert all(zero[answered == t].any() for t in repeated), repeated[:10]  # a repeat is only the safe state's
+    require_held(live_verdict(run.run_dir), "the run")  # the shares below are what a run that held shows
     # from its first answer on (a reader Fast DDS matches a few ms after the plant's first samples misses
     # those: realtime does not replay), every sample answered, up to the last few the stop may cut off
     expected = set(range(int(ticks[0]), 4990))
     assert ticks[0] < 100 and len(expected & set(ticks.tolist())) >= ANSWERED_SHARE * len(expected)
-    repeated = ticks[counts > 1]
-    assert all(zero[answered == t].any() for t in repeated), repeated[:10]  # a repeat is only the safe state's
     for topic, field in (("torque_command", "torque"), ("reference", None)):
         messages = topic_messages(run.bag, f"{NS}/{topic}")
         control = stamps_ns(messages) // 1_000_000

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 from bagread import raw_by_stamp, stamps_ns, topic_messages
-from conftest import background, default_sigint, fresh_domain, graph_env, launch_command
+from conftest import background, default_sigint, fresh_domain, graph_env, launch_command, live_verdict, require_held
 
 from sap_leg.tools.bag.trace import parameter_changes
 from sap_leg.tools.graph.launch_output import read_until_connected
@@ -42,7 +42,15 @@ def _run_with_a_change(tmp_path: Path, mode: str, duration: str) -> dict:
         got = sapleg(env, "param", "get", f"{NS}/controller", STIFFNESS)
         _, err = graph.communicate(timeout=300)
     assert graph.returncode == 0, err
-    return {"env": env, "bag": bag, "bad": bad, "good": good, "got": got, "set_window_ns": (t0, t1)}
+    return {
+        "env": env,
+        "bag": bag,
+        "bad": bad,
+        "good": good,
+        "got": got,
+        "set_window_ns": (t0, t1),
+        "run_dir": tmp_path / "run",
+    }
 
 
 def _checked_set(run: dict) -> int:
@@ -97,4 +105,7 @@ def test_a_realtime_change_applies_from_the_next_control_tick(tmp_path: Path) ->
     ticks = stamps_ns(samples) // 1_000_000
     t0, t1 = run["set_window_ns"]
     newest_at = lambda t: int(ticks[received <= t].max())  # noqa: E731
-    assert newest_at(t0) <= tick <= newest_at(t1) + 3 + 10, (newest_at(t0), tick, newest_at(t1))
+    assert tick >= newest_at(t0), (newest_at(t0), tick)  # never before the set: whatever the machine
+    # how soon after the set: the samples in flight, where the machine held realtime (the run's verdict)
+    require_held(live_verdict(run["run_dir"]), "the run")
+    assert tick <= newest_at(t1) + 3 + 10, (newest_at(t0), tick, newest_at(t1))

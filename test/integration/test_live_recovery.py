@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bagread import stamps_ns, topic_messages
-from conftest import ROOT, fresh_domain, graph_env
+from conftest import ROOT, fresh_domain, graph_env, recorded_verdict, require_held
 from test_failures import NS, Launch
 
 from sap_leg.core.config import load_scenario
@@ -49,6 +49,11 @@ FORCE_ERR_N = 0.5
 phases but its first (3-4, 5-6, ... 11-12 s; the faults come in about the first 3 s, and a contact
 replaced by a recovery step is not one). The first after the fault is its transient: in process, the
 valve loop stopped 1 s at 2 s or 2.5 s at 0.8 s, 0.40 and 0.51 N, the later ones 0.14-0.22 N."""
+
+
+RECOVERY_S = 1.0
+"""After the fault's end (its safe-state window in the recording), the time the leg is given to be back on
+its gait before the machine's realtime is judged (the recovery step ends at a lift-off: under 1 s)."""
 
 
 @dataclass(frozen=True)
@@ -95,9 +100,11 @@ def _leg(bag: Path, trace: dict, metrics: dict) -> Leg:
     return Leg(share, samples, contacts)
 
 
-def _assert_back(leg: Leg) -> None:
-    """Not limp; and within section 4.2's 0.5 N on its clean contacts but the first, where it has one."""
+def _assert_back(leg: Leg, bag: Path, fault_end_s: float) -> None:
+    """Not limp; and, where the machine held realtime after the fault (the recording's verdict from
+    RECOVERY_S after its end), within section 4.2's 0.5 N on its clean contacts but the first."""
     assert leg.limp() == [], leg
+    require_held(recorded_verdict(bag, from_s=fault_end_s + RECOVERY_S), f"from {fault_end_s + RECOVERY_S:.2f} s on")
     judged = leg.judged_errors()
     if not judged:
         pytest.skip(
@@ -163,7 +170,7 @@ def test_a_valve_loop_stalled_for_a_second_comes_back_and_the_leg_with_it(tmp_pa
         (start, end) for kind, start, end in metrics["fault_windows"] if kind == "safe_state" and end - start > 0.5
     ]
     assert len(stalls) == 1 and abs(stalls[0][1] - stalls[0][0] - STALL_S) < 0.15, metrics["fault_windows"]
-    _assert_back(leg)  # before this issue: limp to the end (34 N, all zero)
+    _assert_back(leg, bag, stalls[0][1])  # before this issue: limp to the end (34 N, all zero)
     assert "inputs fresh again" in run.log("plant")  # the plant left its safe state
 
 
@@ -185,7 +192,10 @@ def test_launch_graph_respawns_a_killed_valve_loop_and_the_leg_comes_back(tmp_pa
     assert "first inputs at" in restarted and "summary valve_loop" in restarted
     row = next(line for line in run.stdout if line.startswith("valve_loop "))
     assert row.split()[-1] == "1"  # the summary's restarts column
-    _assert_back(_analysed(bag)[1])
+    metrics, leg = _analysed(bag)
+    gone = [end for kind, start, end in metrics["fault_windows"] if kind == "safe_state" and end - start > 0.2]
+    assert gone, metrics["fault_windows"]  # the leg without its valve loop: until the new one answered
+    _assert_back(leg, bag, gone[0])
 
 
 def test_respawn_takes_a_delay_in_seconds(tmp_path: Path) -> None:

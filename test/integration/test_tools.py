@@ -161,9 +161,15 @@ def test_bag_record_duration_records_that_many_seconds_of_data(live_graph, tmp_p
     with Reader(bag) as reader:
         times = np.array([t for _, t, _ in reader.messages()], dtype=np.int64)
         topics = {c.topic for c in reader.connections}
+        conns = [c for c in reader.connections if c.topic == f"{NS}/joint_states"]
+        samples = np.array([t for _, t, _ in reader.messages(connections=conns)], dtype=np.int64)
     assert times.size > 0, result.stdout + result.stderr
     span_s = (times.max() - times.min()) / 1e9
     assert 3.9 <= span_s <= 4.0, span_s
+    # every topic recorded from the same start, whatever discovery took: 4 s of joint_states too (3.65 s
+    # before issue 31: the clock ran from the first message of any topic, joint_states's reader matched later)
+    samples_s = (samples.max() - samples.min()) / 1e9
+    assert 3.9 <= samples_s <= 4.0, (samples_s, result.stdout)
     assert set(REALTIME_TOPICS) <= topics
     assert "received after the stop were not written" in result.stdout  # the graph went on publishing
 

@@ -264,8 +264,8 @@ class TimingCounter:
     def output(self, tick: int, *, safe: bool, late: bool = False) -> None:
         """The consumer published its output for ``tick``: its safe state's (``safe``), or its normal one,
         ``late`` when it went out after its watchdog timeout; only a tick's first output counts."""
-        if tick <= self._last_output or not self.judged(tick):
-            return
+        if tick <= self._last_output or tick > self._newest or not self.judged(tick):
+            return  # a tick answered already, not judged, or whose sample never came (a safe output ahead)
         self._last_output = tick
         self._run.answered += 1
         self._run.safe += int(safe)

@@ -378,6 +378,11 @@ def _cmd_bag_play(args: argparse.Namespace) -> int:
         f"{'interrupted: ' if result.interrupted else ''}played {total} messages on {len(result.counts)} topics "
         f"({result.bag_span_s:.3f} s of the bag) in {result.wall_s:.3f} s wall at rate {args.rate:g}{timing}"
     )
+    if result.first_sent_s is not None:
+        print(
+            f"first message sent {result.first_sent_s:.2f} s after the player's process started (imports, ROS start, "
+            f"the matching wait: up to --wait-for-matching-timeout)"
+        )
     for topic, count in sorted(result.counts.items()):
         print(f"  {topic}: {count}")
     return 130 if result.interrupted else 0

@@ -26,7 +26,7 @@ import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -244,6 +244,23 @@ class PlayResult:
     bag_span_s: float
     lateness_s: list[float]
     interrupted: bool = False
+    first_sent_s: float | None = None
+    """When the first message went out (s after the player's process started: the interpreter and its
+    imports, the ROS start, the matching wait, the bag read; None: none went out)."""
+
+
+def _process_age_s() -> float:
+    """How long ago this process started (s; the kernel's start time, 10 ms resolution; 0 off Linux)."""
+    import os
+
+    try:
+        with open("/proc/self/stat", encoding="ascii") as stat:
+            start_ticks = int(stat.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime", encoding="ascii") as uptime:
+            up_s = float(uptime.read().split()[0])
+    except (OSError, ValueError, IndexError):
+        return 0.0
+    return max(0.0, up_s - start_ticks / os.sysconf("SC_CLK_TCK"))
 
 
 def _selected(reader: Any, options: PlayOptions) -> list[Any]:
@@ -277,6 +294,7 @@ def play(options: PlayOptions, out: Any = sys.stderr) -> PlayResult:
     from sap_leg.tools.bag.trace import open_bag
     from sap_leg.tools.ros.topic import message_class
 
+    began = time.monotonic() - _process_age_s()
     bag = options.bag
     reader = open_bag(bag, PlayError)
     try:
@@ -303,7 +321,8 @@ def play(options: PlayOptions, out: Any = sys.stderr) -> PlayResult:
             )
         stop_ns = None if options.duration_s is None else start_ns + int(round(options.duration_s * 1e9))
         bag_has_clock = any(c.topic == "/clock" for c in connections)
-        return _play(options, reader, connections, classes, overrides, start_ns, stop_ns, bag_has_clock, out)
+        result = _play(options, reader, connections, classes, overrides, start_ns, stop_ns, bag_has_clock, out)
+        return result if result.first_sent_s is None else replace(result, first_sent_s=result.first_sent_s - began)
     finally:
         reader.close()
 
@@ -395,6 +414,7 @@ def _play(
     keyboard = _Keyboard(controls)
     counts = {name: 0 for name in publishers}
     lateness: list[float] = []
+    first_sent: float | None = None
     span_ns = min(reader.end_time, stop_ns or reader.end_time) - start_ns
     total_s = max(0.0, span_ns / 1e9)
     started = time.monotonic()
@@ -431,6 +451,8 @@ def _play(
                 name = options.remap.get(connection.topic, connection.topic)
                 publishers[name].publish(raw)
                 now = time.monotonic()
+                if first_sent is None:
+                    first_sent = now
                 if not state.stepping:
                     lateness.append(now - state.wall_of(log_ns))
                 state.stepping = False
@@ -455,6 +477,7 @@ def _play(
         bag_span_s=total_s,
         lateness_s=lateness,
         interrupted=interrupted["flag"],
+        first_sent_s=first_sent,  # monotonic here; play() makes it relative to its start
     )
 
 

@@ -1,8 +1,10 @@
 """``sapleg bag record``: record topics of a live ROS 2 graph into a rosbag2 directory (MCAP by default,
 split into several storage files with ``-d``).
 
-``--duration S`` writes what was received in S seconds from the first message; on any stop, what the
-middleware received before it is still written and what it received after is not.
+``--duration S`` writes what was received in the S seconds from the moment every topic found is being
+recorded (each subscription matched its publishers: discovery's time is not counted; MATCH_WAIT_S at the
+most), so each topic's data spans S seconds; on any stop, what the middleware received before it is still
+written and what it received after is not.
 
 Messages are taken as serialized bytes (raw subscriptions, drained every DRAIN_PERIOD_S without an
 executor) and written straight into a rosbags Writer with the middleware's receive time as log time;
@@ -44,6 +46,11 @@ recorder stopped while its publishers run; launch_graph.sh stops its recorder on
 they sent has arrived and one drain period is enough)"""
 DRAIN_MAX_S = 3.0
 """...or this long has passed (s)."""
+MATCH_WAIT_S = 5.0
+"""--duration: the longest wait (s) for every subscription to match before the S seconds start anyway."""
+TOPICS_SETTLED_S = 1.0
+"""--duration: no new topic found for this long (s, 20 discovery passes), and every one matched: the graph
+the recorder sees is whole, its S seconds start."""
 FLUSH_PERIOD_S = 0.5
 """Wall time (s) after which what was recorded is written to the storage file (MCAP chunk, sqlite3 commit)."""
 
@@ -229,7 +236,8 @@ def record(options: RecordOptions) -> int:
     held: list[tuple[int, str, bytes]] = []
     stop = {"flag": False}
     first: dict[str, int | None] = {"ns": None}
-    """Receive time (ns) of the first message written."""
+    """--duration: when its S seconds start (every subscription matched); otherwise the first message's receive
+    time (ns)."""
 
     stop_ns: dict[str, int | None] = {"at": None}
 
@@ -266,6 +274,12 @@ def record(options: RecordOptions) -> int:
             while (taken := handle.take_message(msg_type, True)) is not None:
                 held.append((taken[1]["received_timestamp"], topic, taken[0]))
         held.sort(key=lambda item: item[0])
+        if span_ns is not None:  # --duration: what came before its S seconds began is not in them
+            start = first["ns"]
+            early = len(held) if start is None else bisect.bisect_left(held, start, key=lambda item: item[0])
+            if start is None:
+                return 0  # held until the S seconds begin (then sorted out against their start)
+            del held[:early]
         n = len(held) if cutoff_ns is None else bisect.bisect_right(held, cutoff_ns, key=lambda item: item[0])
         if n and first["ns"] is None:
             first["ns"] = held[0][0]
@@ -286,14 +300,27 @@ def record(options: RecordOptions) -> int:
         return None if span_ns is None or first["ns"] is None else first["ns"] + span_ns
 
     started = time.monotonic()
-    next_discovery = started
+    next_discovery = last_new = started
     print(f"[record] recording into {options.output} ({options.storage})", flush=True)
     try:
         while not stop["flag"]:
             now = time.monotonic()
             if now >= next_discovery:
+                known = len(subscriptions)
                 subscribe_new()
                 next_discovery = now + DISCOVERY_PERIOD_S
+                if len(subscriptions) > known:
+                    last_new = now
+            if span_ns is not None and first["ns"] is None and subscriptions:
+                matched = [topic for topic, sub in subscriptions.items() if sub.get_publisher_count() > 0]
+                settled = len(matched) == len(subscriptions) and now - last_new >= TOPICS_SETTLED_S
+                if settled or now - started >= MATCH_WAIT_S:
+                    first["ns"] = time.time_ns()
+                    print(
+                        f"[record] {len(matched)} of {len(subscriptions)} topics matched after {now - started:.2f} s:"
+                        f" recording {options.duration_s:g} s from now",
+                        flush=True,
+                    )
             end = end_ns()
             cutoff = time.time_ns() - margin_ns
             drain(cutoff if end is None else min(cutoff, end))

@@ -7,7 +7,9 @@ Records a realtime stage12 run (default 14 s) and a lockstep one (8 s) at normal
 - ``sapleg replay`` of the 8 s lockstep recording, per node: wall time of the command (process start
   included) and of the tick-by-tick feeding alone, and whether it agreed;
 - ``sapleg foxglove`` beside a realtime graph: its CPU (cores) with no client and with a client
-  subscribed to every topic of the graph, and the joint_states frames that client got per second.
+  subscribed to every topic of the graph, and the joint_states frames that client got per second;
+- ``bag play``'s time to its first message (from its process's start: the interpreter, the imports, the
+  ROS start, the matching wait), cold (the page cache dropped first, where this user may) and warm.
 """
 
 from __future__ import annotations
@@ -196,6 +198,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--realtime-duration", type=float, default=14.0)
     parser.add_argument("--domain", type=int, default=79)
     parser.add_argument("--port", type=int, default=8797)
+    parser.add_argument("--first-message-runs", type=int, default=3, help="cold and warm runs of bag play's start")
     args = parser.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="sapleg-bench-play-") as tmp:
         work = Path(tmp)
@@ -205,4 +208,41 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             _bench_play(realtime, rate, args.domain)
         _bench_replay(lockstep, work, args.domain)
         _bench_foxglove(work, args.domain, args.port)
+        _bench_first_message(realtime, args.domain, runs=args.first_message_runs)
     return 0
+
+
+def _drop_page_cache() -> bool:
+    """Drop the kernel's page cache (root only): the next start reads its libraries from disk."""
+    try:
+        os.sync()
+        Path("/proc/sys/vm/drop_caches").write_text("3\n")
+    except OSError:
+        return False
+    return True
+
+
+def _bench_first_message(bag: Path, domain: int, runs: int) -> None:
+    """``bag play``'s first message, from its process's start (its own report), cold and warm."""
+    env = graph_env(domain)
+    figures: dict[str, list[float]] = {"cold": [], "warm": []}
+    for i in range(2 * runs):
+        kind = "cold" if i % 2 == 0 and _drop_page_cache() else "warm"
+        done = subprocess.run(
+            [*SAPLEG, "bag", "play", str(bag), "--playback-duration", "0.2"],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        found = re.search(r"first message sent ([0-9.]+) s", done.stdout)
+        if found:
+            figures[kind].append(float(found.group(1)))
+    for kind, values in figures.items():
+        if values:
+            shown = ", ".join(f"{v:.2f}" for v in values)
+            print(
+                f"bag play, first message ({kind}): median {sorted(values)[len(values) // 2]:.2f} s after its process "
+                f"started ({shown} s; the matching wait is 1.5-2 s of it)"
+            )
