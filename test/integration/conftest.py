@@ -176,3 +176,17 @@ def graph_time_at(bag: Path, unix_ns: int) -> float:
     stamps = stamps_ns(samples)
     before = stamps[received <= unix_ns]
     return float(before.max()) * 1e-9 if before.size else 0.0
+
+
+REALTIME_FIXTURES = ("live_graph", "realtime_bag")
+"""Fixtures that bring up a realtime graph: the tests that use one are realtime tests too."""
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark every test that runs a realtime graph (``-m "not realtime"``: scripts/test.sh --quick leaves them
+    out), and each test of test_install.py (a fresh venv) ``install``."""
+    for item in items:
+        if any(name in getattr(item, "fixturenames", ()) for name in REALTIME_FIXTURES):
+            item.add_marker(pytest.mark.realtime)
+        if item.path.name == "test_install.py":
+            item.add_marker(pytest.mark.install)

@@ -60,6 +60,7 @@ def _shared_memory_ports(pid: int) -> list[str]:
     return [line for line in Path(f"/proc/{pid}/maps").read_text().splitlines() if "/dev/shm/fastrtps_" in line]
 
 
+@pytest.mark.realtime
 def test_a_graph_started_without_a_discovery_variable_stays_on_this_machine_and_the_tools_see_it(
     tmp_path: Path,
 ) -> None:
@@ -185,6 +186,7 @@ def _intrude(run: Launch, topic: str, durability: str, victim: str | None = None
     return int(done.split()[1]), warmup
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize(
     ("topic", "victim"), [("torque_command", "valve_loop"), ("reference", "controller"), ("valve_currents", "plant")]
 )

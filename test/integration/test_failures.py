@@ -139,6 +139,7 @@ def _sorted(bag: Path, topic: str, field: str) -> tuple[np.ndarray, np.ndarray]:
     return stamps[order], values[order]
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("victim", ["controller", "coordinator", "valve_loop", "plant"])
 def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_path: Path, victim: str) -> None:
     bag = tmp_path / "bag"
@@ -218,6 +219,7 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
             assert "stale input" in run.log(node), node
 
 
+@pytest.mark.realtime
 def test_launch_graph_stops_the_rest_when_a_realtime_node_dies(tmp_path: Path) -> None:
     bag = tmp_path / "bag"
     run = Launch(
@@ -259,6 +261,7 @@ def _ticks(messages: list) -> np.ndarray:
     return wire.tick_of_ns(stamps_ns(messages), 1_000_000)
 
 
+@pytest.mark.realtime
 def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: Path) -> None:
     """--keep-going, kill -9 of the controller, scripts/start_node.sh controller again: the valve loop
     resumes; the new controller's first outputs answer its first complete inputs' tick and no older
@@ -336,6 +339,7 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     assert "inputs fresh again" in run.log("valve_loop")
 
 
+@pytest.mark.realtime
 def test_a_killed_recorder_leaves_a_bag_that_info_and_analyze_read(tmp_path: Path) -> None:
     run_dir, bag = tmp_path / "run", tmp_path / "bag"
     run = Launch(

@@ -72,6 +72,7 @@ def _decodes_an_instance_of_its_type(session, channel: dict) -> None:
         assert (got.sec, got.nanosec) == (7, 123), channel["topic"]
 
 
+@pytest.mark.realtime
 def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(tmp_path: Path) -> None:
     env = graph_env(fresh_domain())
     launch_cmd = [

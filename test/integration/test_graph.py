@@ -175,6 +175,7 @@ ANSWERED_SHARE = 0.995
 target of the realtime issues (>= 99.5%); measured 100.00% at normal priority (scripts/bench_graph.sh)."""
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("composed", [False, True], ids=["one_process_per_node", "composed"])
 def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, composed: bool) -> None:
     """5 s realtime at normal priority: the plant publishes every tick on its own deadlines; the valve loop

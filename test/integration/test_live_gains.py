@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from bagread import raw_by_stamp, stamps_ns, topic_messages
 from conftest import background, default_sigint, fresh_domain, graph_env, launch_command, live_verdict, require_held
 
@@ -94,6 +95,7 @@ def test_a_lockstep_change_applies_at_its_stamped_tick_and_replays_exactly(tmp_p
     ]
 
 
+@pytest.mark.realtime
 def test_a_realtime_change_applies_from_the_next_control_tick(tmp_path: Path) -> None:
     """Realtime 8 s at normal priority: the change's tick is the controller's next control tick after the
     set: no earlier than the newest sample the recorder had when the set started, no later than one

@@ -151,6 +151,7 @@ def _launch(tmp_path: Path, *extra: str) -> tuple[Launch, Path]:
     return run, bag
 
 
+@pytest.mark.realtime
 def test_a_valve_loop_stalled_for_a_second_comes_back_and_the_leg_with_it(tmp_path: Path) -> None:
     run, bag = _launch(tmp_path, "--keep-going")
     try:
@@ -174,6 +175,7 @@ def test_a_valve_loop_stalled_for_a_second_comes_back_and_the_leg_with_it(tmp_pa
     assert "inputs fresh again" in run.log("plant")  # the plant left its safe state
 
 
+@pytest.mark.realtime
 def test_launch_graph_respawns_a_killed_valve_loop_and_the_leg_comes_back(tmp_path: Path) -> None:
     run, bag = _launch(tmp_path, "--respawn", "0.3")
     try:

@@ -81,6 +81,7 @@ def _zero_ticks(bag: Path, run_dir: Path) -> int:
     return int(np.sum(zero & judged)) + int(plant["ticks_with_zero_currents"])
 
 
+@pytest.mark.realtime
 def test_a_nominal_realtime_run_judges_itself_and_its_recording_says_the_same(tmp_path: Path) -> None:
     run, bag = _launch(tmp_path)
     code = run.finish()
@@ -121,6 +122,7 @@ def _stall(pid: int, connected: float) -> None:
         os.kill(pid, signal.SIGCONT)
 
 
+@pytest.mark.realtime
 def test_a_valve_loop_stopped_every_second_breaks_the_verdict_live_in_the_bag_and_on_diagnostics(
     tmp_path: Path,
 ) -> None:

@@ -303,6 +303,7 @@ def test_sqlite3_recording_analyses_like_mcap(tmp_path: Path) -> None:
         assert results["mcap"][key] == results["sqlite3"][key], key
 
 
+@pytest.mark.realtime
 def test_a_realtime_stage12_run_analyses_close_to_the_reference(tmp_path: Path) -> None:
     """12 s realtime, recorded, analysed: the last contact's force error stays under 1.5 N. The graph runs
     composed (its four nodes in one process, still a realtime recording over DDS): what this tests is the
