@@ -439,14 +439,14 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
                 }
                 for tick, node, values in parameter_changes(readable, namespace, tick_ns, BagError)
             ]
+            mode = custom.get("mode", "graph")
+            verdict = recording_verdict(readable, LEG_GRAPH, scenario, mode, namespace)
     except (ConfigError, BagError, BagRepairError) as exc:
         print(f"sapleg analyze: error: {exc}", file=sys.stderr)
         return 2
     trace = result.trace
     duration = float(trace["t"][-1] - trace["t"][0] + scenario.schedule.tick_s) if trace["t"].size else 0.0
     out_dir = Path(args.out)
-    mode = custom.get("mode", "graph")
-    verdict = recording_verdict(bag, LEG_GRAPH, scenario, mode, namespace)
     title = f"{scenario.name} ({mode} bag)"
     metrics = write_run_outputs(
         out_dir,
@@ -495,6 +495,7 @@ def _analyze_robot(args: argparse.Namespace, bag: Path, custom: dict[str, str], 
         scenario = load_robot_scenario(name)
         with _readable(bag, who) as readable:
             result = robot_result_from_bag(readable, scenario)
+            verdict = recording_verdict(readable, ROBOT_GRAPH, scenario.leg, custom.get("mode", "graph"), "/sap")
     except (ConfigError, BagError, BagRepairError) as exc:
         print(f"{who}: error: {exc}", file=sys.stderr)
         return 2
@@ -506,7 +507,6 @@ def _analyze_robot(args: argparse.Namespace, bag: Path, custom: dict[str, str], 
     )
     reference = quadruped_metrics(simulate_quadruped(scenario, duration), scenario, duration_s=duration)
     (out_dir / "in_process_metrics.json").write_text(json.dumps(reference, indent=2) + "\n", encoding="utf-8")
-    verdict = recording_verdict(bag, ROBOT_GRAPH, scenario.leg, custom.get("mode", "graph"), "/sap")
     metrics_path = out_dir / "metrics.json"
     written = json.loads(metrics_path.read_text(encoding="utf-8"))
     metrics_path.write_text(json.dumps({**written, "realtime": verdict.as_dict()}, indent=2) + "\n", encoding="utf-8")
