@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # Set up (if needed), run the gates (ruff, mypy) and the test suite; extra arguments go to pytest.
-#   scripts/test.sh           the whole suite (what CI runs: .ci/run)
-#   scripts/test.sh --quick   between edits: no realtime graph, no fresh install (-m "not realtime and not install")
-# Exit status is pytest's, except that "no tests collected" (pytest's 5) counts as a failure. The 15 slowest
-# tests are listed at the end (--durations).
+#   scripts/test.sh           the whole suite (what CI runs: .ci/run), in two parts: every test but the
+#                             realtime ones on both cores (pytest-xdist, -n 2), then the realtime ones alone
+#                             (a realtime graph beside another test would not hold realtime: its verdict says so)
+#   scripts/test.sh --quick   between edits: the unit tests and one lockstep graph (-m "unit or smoke", -n 2)
+# Exit status: 0 when every part passed, else 1 (a gate, a part that failed, or nothing collected at all).
+# Each part lists its 15 slowest tests (--durations) and says how long it took.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-quick=()
+quick=0
 if [ "${1:-}" = --quick ]; then
-  quick=(-m "not realtime and not install"); shift
+  quick=1; shift
 fi
 "$root/scripts/setup.sh" || exit 1
 cd "$root"
@@ -21,12 +23,24 @@ for gate in "ruff check ." "ruff format --check ." "mypy --strict src/sap_leg/co
     exit 1
   fi
 done
-started=$(date +%s)
-"$root/.venv/bin/python" -m pytest test --durations=15 "${quick[@]}" "$@"
-status=$?
-echo "[test] pytest took $(( $(date +%s) - started )) s${quick:+ (--quick)}"
-if [ "$status" -eq 5 ]; then
+failed=0 collected=0
+part() {  # name, pytest arguments...: one run of pytest; a part that collects nothing is not a failure
+  local name=$1 started status; shift
+  started=$(date +%s)
+  echo "[test] $name: pytest $*"
+  "$root/.venv/bin/python" -m pytest test --durations=15 "$@"
+  status=$?
+  echo "[test] $name: pytest status $status in $(( $(date +%s) - started )) s"
+  case "$status" in 0) collected=1;; 5) ;; *) collected=1; failed=1;; esac
+}
+if [ "$quick" = 1 ]; then
+  part quick -n 2 -m "unit or smoke" "$@"
+else
+  part "everything but realtime" -n 2 -m "not realtime" "$@"
+  part realtime -m realtime "$@"
+fi
+if [ "$collected" = 0 ]; then
   echo "[test] pytest collected no tests: counted as a failure" >&2
   exit 1
 fi
-exit "$status"
+exit "$failed"

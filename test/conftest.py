@@ -4,6 +4,7 @@ integration tests import theirs by that name, so the unit tests keep their fixtu
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -14,6 +15,22 @@ from sap_leg.core.config import Scenario, load_scenario
 from sap_leg.core.plant import plant_parameter_vector
 from sap_leg.core.reference_run import simulate
 from sap_leg.tools.ros.params_files import write_params_files
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Under pytest-xdist (scripts/test.sh), each worker's in-process nodes in a ROS domain of their own
+    (224 + its index; the graphs of test/integration take 101-220, sap_leg's recorder error test 231)."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if worker.startswith("gw") and worker[2:].isdigit():
+        os.environ["ROS_DOMAIN_ID"] = str(224 + int(worker[2:]) % 7)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Mark the tests of test/unit ``unit`` (scripts/test.sh --quick: ``-m "unit or smoke"``)."""
+    unit = Path(__file__).parent / "unit"
+    for item in items:
+        if unit in item.path.parents:
+            item.add_marker(pytest.mark.unit)
 
 
 @pytest.fixture(scope="session")

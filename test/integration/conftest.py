@@ -21,8 +21,11 @@ _domains = itertools.count(0)
 
 
 def fresh_domain() -> int:
-    """A domain id no other graph of this test session uses (Fast DDS allows 0..232)."""
-    return 101 + (os.getpid() % 8) * 15 + next(_domains) % 15
+    """A domain id no other graph of this test session uses (Fast DDS allows 0..232): 15 a worker, in turn;
+    with pytest-xdist (scripts/test.sh runs two workers) each worker (gw0, gw1, ...) has its own 15."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    slot = int(worker[2:]) if worker.startswith("gw") and worker[2:].isdigit() else os.getpid()
+    return 101 + (slot % 8) * 15 + next(_domains) % 15
 
 
 def default_sigint() -> None:
@@ -180,13 +183,25 @@ def graph_time_at(bag: Path, unix_ns: int) -> float:
 
 REALTIME_FIXTURES = ("live_graph", "realtime_bag")
 """Fixtures that bring up a realtime graph: the tests that use one are realtime tests too."""
+SMOKE = (
+    "test_launch_reports_every_process_and_the_summary",
+    "test_lockstep_run_equals_the_reference_run_at_every_tick",
+    "test_lockstep_bag_analyses_to_the_reference_metrics",
+    "test_bag_holds_every_topic_of_the_design_with_its_type",
+    "test_each_node_reproduces_its_lockstep_outputs_exactly",
+)
+"""The graph's tests scripts/test.sh --quick runs beside the unit tests: one lockstep launch (the session's
+lockstep_run), equal to the reference run at every tick, analysed, every topic in its bag, each node replayed."""
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Mark every test that runs a realtime graph (``-m "not realtime"``: scripts/test.sh --quick leaves them
-    out), and each test of test_install.py (a fresh venv) ``install``."""
+    """Mark every test that runs a realtime graph ``realtime`` (scripts/test.sh runs them alone, after the
+    others; --quick leaves them out), each test of test_install.py (a fresh venv) ``install``, and the
+    lockstep tests of :data:`SMOKE` ``smoke``."""
     for item in items:
         if any(name in getattr(item, "fixturenames", ()) for name in REALTIME_FIXTURES):
             item.add_marker(pytest.mark.realtime)
         if item.path.name == "test_install.py":
             item.add_marker(pytest.mark.install)
+        if getattr(item, "originalname", item.name) in SMOKE:
+            item.add_marker(pytest.mark.smoke)
