@@ -7,3 +7,4 @@ lockstep_timeout_s: 2.0     # s, wall time the plant waits for a tick's input be
 expected_recorders: 0       # -, recorders the plant waits for on every topic before the first tick (launch_graph --record: 1)
 qos_depth: 5000             # messages, reliable history depth (5 s at 1 kHz: a reader behind by a 2 s writer stall still gets every sample re-sent); transient-local in lockstep so a late reader still gets tick 0
 diagnostics_period_s: 1.0   # s, /diagnostics period (wall clock)
+tf_period_s: 0.02           # s, /tf (every frame of the leg, for Foxglove's or RViz's 3D view) every 20 ms of graph time, 50 Hz: a 3D panel redraws at 60 Hz at most; robot_state_publisher's convention, the joint rate, would be 1 kHz here, 20x the sends and recorded messages for pictures no one sees. A viewer loses the frames between (each frame is its tick's exact pose); joint_states keeps every tick for plots

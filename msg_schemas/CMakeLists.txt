@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GroundEstimate.msg"
   "msg/ParameterEstimate.msg"
   "msg/Contact.msg"
+  "msg/LegState.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -453,7 +453,7 @@ def test_two_graphs_side_by_side_never_exchange_a_message(tmp_path: Path, refere
         tf_ns = np.array(
             [m.transforms[0].header.stamp.sec * 1_000_000_000 + m.transforms[0].header.stamp.nanosec for _, m in frames]
         )
-        np.testing.assert_array_equal(np.sort(tf_ns), np.arange(ticks) * 1_000_000, err_msg=key)  # its own leg only
+        np.testing.assert_array_equal(np.sort(tf_ns), np.arange(0, ticks, 20) * 1_000_000, err_msg=key)  # its leg only
         js = topic_messages(bag, f"{namespace}/joint_states")
         q = np.array([m.position for _, m in js])[np.argsort(stamps_ns(js))]
         expected = (reference_stage12 if scenario == "stage12" else fixed)["q"][:ticks]

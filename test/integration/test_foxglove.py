@@ -130,8 +130,8 @@ def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(t
 
 def _the_legs_picture_came_too(session, js_stamps: list[int]) -> None:
     """/robot_description (latched: published long before the client subscribed) once, the config's URDF,
-    which parses with every link and joint; /tf with every frame of the leg, at the plant's rate: a
-    message for each tick the client listened, stamped as joint_states."""
+    which parses with every link and joint; /tf with every frame of the leg, at the viewers' rate: a message
+    for every 20th tick the client listened (graph.tf_period_s), stamped as joint_states."""
     import io
 
     import yourdfpy
@@ -153,9 +153,9 @@ def _the_legs_picture_came_too(session, js_stamps: list[int]) -> None:
     # no frame at all, once in a fresh clone's suite (e255dd1, 2026-12-24), joint_states' 1 kHz complete beside
     # it: say so with what came, not with an IndexError
     assert stamps, f"no /tf frame; frames per topic: { {t: len(f) for t, f in session.frames.items()} }"
-    span_ticks = (stamps[-1] - stamps[0]) // 1_000_000 + 1
-    assert span_ticks > 1000 and len(stamps) >= 0.999 * span_ticks, (len(stamps), span_ticks)
-    assert np.median(np.diff(stamps)) == 1_000_000
+    frames = (stamps[-1] - stamps[0]) // 20_000_000 + 1
+    assert frames > 50 and len(stamps) >= 0.99 * frames, (len(stamps), frames)
+    assert np.median(np.diff(stamps)) == 20_000_000 and all(s % 20_000_000 == 0 for s in stamps)
     assert len(set(stamps) & set(js_stamps)) >= 0.99 * len(stamps)  # the same ticks as joint_states'
 
 

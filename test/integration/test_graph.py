@@ -13,16 +13,21 @@ import pytest
 from bagread import raw_by_stamp, stamps_ns, topic_messages, topic_types
 from conftest import ROOT, launch, live_verdict, require_held
 
-from sap_leg.core.wiring import CONTROL_PERIOD, DIAGNOSTICS, ONCE, TICK, TOPICS
+from sap_leg.core.wiring import CONTROL_PERIOD, DIAGNOSTICS, ONCE, TICK, TOPICS, VIEWER_PERIOD
 from sap_leg.tools.graph.launch_output import read_until_connected
 
 NS = "/sap/leg"
 DESIGN_TOPICS = {(t.name if t.name.startswith("/") else f"{NS}/{t.name}"): t.type_name for t in (*TOPICS, DIAGNOSTICS)}
 EXPECTED_COUNT = {
-    (t.name if t.name.startswith("/") else f"{NS}/{t.name}"): {TICK: 8000, CONTROL_PERIOD: 2667, ONCE: 1}[t.every]
+    (t.name if t.name.startswith("/") else f"{NS}/{t.name}"): {
+        TICK: 8000,
+        CONTROL_PERIOD: 2667,
+        VIEWER_PERIOD: 400,
+        ONCE: 1,
+    }[t.every]
     for t in TOPICS
 }
-"""Messages of each data topic in 8 s of the paper's schedule (1 ms tick, h = 3 ms)."""
+"""Messages of each data topic in 8 s of the paper's schedule (1 ms tick, h = 3 ms; /tf every 20 ms)."""
 
 
 def test_launch_reports_every_process_and_the_summary(lockstep_run) -> None:
@@ -88,15 +93,14 @@ def test_bag_holds_every_topic_of_the_design_with_its_type(lockstep_run) -> None
     types = topic_types(lockstep_run.bag)
     for topic, msgtype in DESIGN_TOPICS.items():
         assert types.get(topic) == msgtype, topic
-    for topic in (f"{NS}/torque_command", f"{NS}/reference", f"{NS}/parameter_estimate", f"{NS}/ground_estimate"):
-        assert len(topic_messages(lockstep_run.bag, topic)) == 2667, topic
-    for topic in (f"{NS}/foot_wrench", f"{NS}/actuator_state", f"{NS}/contact", f"{NS}/valve_currents", "/clock"):
-        assert len(topic_messages(lockstep_run.bag, topic)) == 8000, topic
+    for topic, count in EXPECTED_COUNT.items():
+        assert len(topic_messages(lockstep_run.bag, topic)) == count, topic
 
 
-def test_the_bag_holds_the_legs_urdf_once_and_its_frames_at_every_tick(lockstep_run) -> None:
-    """/robot_description: the config's URDF, once. /tf: one message a tick, stamped as that tick's
-    joint_states, holding exactly sap_leg.core.robot_description's frames at its joint angles; and the
+def test_the_bag_holds_the_legs_urdf_once_and_its_frames_at_the_viewers_rate(lockstep_run) -> None:
+    """/robot_description: the config's URDF, once. /tf: one message every 20th tick (graph.tf_period_s),
+    stamped as that tick's joint_states, holding exactly sap_leg.core.robot_description's frames at its
+    joint angles; and the
     recorded URDF (parsed by yourdfpy) at the recorded angles puts the pad at the paper's G(q), which
     REP 103 writes (g_x, 0, g_y) under base_link."""
     import io
@@ -116,7 +120,7 @@ def test_the_bag_holds_the_legs_urdf_once_and_its_frames_at_every_tick(lockstep_
     tf_at = {
         m.transforms[0].header.stamp.sec * 1_000_000_000 + m.transforms[0].header.stamp.nanosec: m for _, m in frames
     }
-    assert len(frames) == 8000 and sorted(tf_at) == sorted(q_at)
+    assert len(frames) == 400 and sorted(tf_at) == [stamp for stamp in sorted(q_at) if stamp % 20_000_000 == 0]
     for stamp, msg in tf_at.items():
         q = q_at[stamp]
         want = [(t.parent, t.child, t.translation_m, t.rotation) for t in leg_transforms(plant, q[0], q[1])]

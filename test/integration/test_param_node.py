@@ -60,7 +60,7 @@ def test_dump_of_every_node_starts_a_run_identical_to_the_one_it_was_dumped_from
             assert listed.stdout.split() == ["/elsewhere/foreign", *sorted(f"{NS}/{n}" for n in NODES)]
             ours = sapleg(env, "node", "info", f"{NS}/controller").stdout
             assert ours.startswith(
-                f"{NS}/controller\n  Subscribers:\n    {NS}/foot_wrench: geometry_msgs/msg/WrenchStamped\n"
+                f"{NS}/controller\n  Subscribers:\n    {NS}/leg_state: sap_leg_interfaces/msg/LegState\n"
             )
             assert f"    {NS}/torque_command: sap_leg_interfaces/msg/TorqueCommand\n" in ours
             assert f"    {NS}/controller/set_parameters: rcl_interfaces/srv/SetParameters\n" in ours

@@ -136,13 +136,13 @@ def _average_rate(text: str) -> float:
 
 @pytest.mark.parametrize("rate", [1.0, 0.5])
 def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: float) -> None:
-    """Every topic of a realtime recording played (the leg's nine, /diagnostics, /parameter_events, /tf and
+    """Every topic of a realtime recording played (the leg's ten, /diagnostics, /parameter_events, /tf and
     /robot_description); joint_states arrives at the recorded rate x rate (+-2%): 1 kHz x rate when the
     recorded graph kept its rate."""
     from bagread import topic_messages, topic_types
 
     topics = topic_types(realtime_bag)
-    assert len(topics) == 13 and {"/parameter_events", "/tf", "/robot_description"} <= set(topics)
+    assert len(topics) == 14 and {"/parameter_events", "/tf", "/robot_description"} <= set(topics)
     # the bag opens with the nodes' start-up (their /parameter_events, the plant waiting for the graph):
     # 1.9 s before the first joint_states in a slow phase of the machine, 3.8 s of wall time at -r 0.5,
     # which a fixed 5 s listen did not get past. The listen is that lead-in at the rate, plus 5 s.
@@ -169,7 +169,7 @@ def test_play_of_a_realtime_recording_keeps_its_rate(realtime_bag: Path, rate: f
         ],
     )
     assert player.returncode == 130, player.stderr
-    assert "interrupted: played" in player.stdout and "on 13 topics" in player.stdout
+    assert "interrupted: played" in player.stdout and "on 14 topics" in player.stdout
     # the rate is the behaviour: measured from a listener's receive times (topic hz); the player sends at the
     # recorded times scaled, on absolute deadlines (a late wake-up does not shift the rest): the mean over the
     # window is off by 2% only if its last message is ~80 ms late (measured p99 lateness 3.1 ms, max 33 ms).

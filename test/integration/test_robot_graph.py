@@ -115,9 +115,10 @@ def test_each_leg_has_the_single_legs_topics_and_types_in_its_namespace(robot_ru
     }
 
 
-def test_the_bag_holds_the_robots_urdf_and_its_frames_at_every_tick(robot_run, robot_reference) -> None:
-    """/robot_description: the robot's URDF, once; /tf: every frame of the trunk and the legs at each tick,
-    exactly sap_leg.core.robot_description's at the recorded joint angles and the trunk's true state."""
+def test_the_bag_holds_the_robots_urdf_and_its_frames_at_the_viewers_rate(robot_run, robot_reference) -> None:
+    """/robot_description: the robot's URDF, once; /tf: every frame of the trunk and the legs every 20th tick
+    (graph.tf_period_s), exactly sap_leg.core.robot_description's at the recorded joint angles and the
+    trunk's true state."""
     from sap_leg.core.robot_description import robot_transforms, robot_urdf
 
     scenario, reference = robot_reference
@@ -128,13 +129,15 @@ def test_the_bag_holds_the_robots_urdf_and_its_frames_at_every_tick(robot_run, r
         m.transforms[0].header.stamp.sec * 1_000_000_000 + m.transforms[0].header.stamp.nanosec for _, m in messages
     ]
     frames = [messages[i][1] for i in np.argsort(stamps, kind="stable")]
-    assert sorted(stamps) == [k * 1_000_000 for k in range(int(round(DURATION_S * 1000)))]
-    for k in range(0, len(frames), 50):
+    ticks = list(range(0, int(round(DURATION_S * 1000)), 20))
+    assert sorted(stamps) == [k * 1_000_000 for k in ticks]
+    for i in range(0, len(frames), 5):
+        k = ticks[i]
         q = [tuple(reference.legs[leg]["q"][k]) for leg in LEGS]
         want = robot_transforms(
             scenario.leg.plant, scenario.robot, reference.body["height"][k], reference.body["pitch"][k], q
         )
-        got = frames[k].transforms
+        got = frames[i].transforms
         assert [(t.header.frame_id, t.child_frame_id) for t in got] == [(w.parent, w.child) for w in want], k
         for t, w in zip(got, want):
             tr, rot = t.transform.translation, t.transform.rotation

@@ -85,14 +85,12 @@ def test_topic_list_shows_every_topic_with_its_type(live_graph) -> None:
 
 
 def test_topic_info_counts_publishers_and_subscribers(live_graph) -> None:
-    result = sapleg(live_graph["env"], "topic", "info", f"{NS}/joint_states")
+    result = sapleg(live_graph["env"], "topic", "info", f"{NS}/leg_state")
     assert result.returncode == 0, result.stderr
-    assert result.stdout.splitlines()[0] == "Type: sensor_msgs/msg/JointState"
+    assert result.stdout.splitlines()[0] == "Type: sap_leg_interfaces/msg/LegState"
     assert "Publisher count: 1" in result.stdout
     subscribers = int(result.stdout.split("Subscription count: ")[1].split()[0])
-    assert (
-        subscribers >= 4
-    )  # coordinator, controller, valve_loop, recorder (+ CLI nodes of earlier tests DDS has not dropped yet)
+    assert subscribers >= 3  # coordinator, controller, recorder (+ CLI nodes of earlier tests DDS has not dropped yet)
 
 
 def test_topic_hz_reports_the_rate_the_recorder_saw(live_graph, tmp_path: Path) -> None:

@@ -13,7 +13,9 @@ Realtime mode (the plant ticks on the wall clock) adds two things on the same pa
   has been seen, the pending tick runs with the freshest value held of each input still missing (counted
   in ``substituted``). A tick whose own sample never came (rejected, lost), or whose required input was
   never received at all, is skipped (counted in ``skipped``). So every sample is answered once, in
-  order, and no answer waits for one that would come too late to matter.
+  order, and no answer waits for one that would come too late to matter; and a pending tick more than
+  its sample's watchdog timeout behind the newest sample is skipped with those between (a stopped
+  process's backlog: its answers would come too late to be used).
 - The watchdog (sap_leg.core.watchdog) judges the watched inputs by the arrival times of their accepted
   messages and by their stamps against the newest sample's (a torque command of a sample older than
   its timeout is stale even if it arrived just now): a tick run while one is stale carries it in
@@ -31,7 +33,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
-from sap_leg.core.schedule import SAMPLE_TOPIC, Schedule, TickInbox
+from sap_leg.core.schedule import Schedule, TickInbox, sample_topic
 from sap_leg.core.watchdog import Watchdog
 
 __all__ = ["BlockRunner", "Due"]
@@ -96,8 +98,9 @@ class BlockRunner:
         self._every_tick = self.block == "valve_loop"
         self._step = 1 if self._every_tick else self.schedule.control_period_ticks
         self._inputs = self.schedule.inputs_of(self.block, self.inputs)
-        self.sample_topic = SAMPLE_TOPIC if self.inputs is None else self.inputs[0]
-        """The input that marks each tick (joint_states; the robot's gait coordinator: its first leg's)."""
+        self.sample_topic = sample_topic(self.block) if self.inputs is None else self.inputs[0]
+        """The input that marks each tick (the block's first: the valve loop's actuator_state, the control
+        blocks' leg_state; the robot's gait coordinator: its first leg's)."""
 
     # --- input ---------------------------------------------------------------------------------
     def wants(self, topic: str, tick: int) -> bool:
@@ -136,6 +139,7 @@ class BlockRunner:
     def due(self, now_s: float) -> list[Due]:
         """The ticks to run now, in order (the pending tick moves past each)."""
         out: list[Due] = []
+        self._catch_up()
         while self.pending is not None:
             needed = self._inputs(self.pending)
             missing = self.inbox.missing(needed)
@@ -161,6 +165,21 @@ class BlockRunner:
             self.runs += 1
             self._advance()
         return out
+
+    def _catch_up(self) -> None:
+        """Realtime: a pending tick further behind the newest sample than the sample's timeout is one no answer
+        can still serve (the plant refuses currents that old; a stopped process finds a second of samples
+        the kernel held for it): go on from the oldest run tick within the timeout, the ticks before skipped."""
+        timeout_s = self.watchdog.timeouts_s.get(self.sample_topic)
+        if not self.realtime or timeout_s is None or self.pending is None or self.newest_sample_tick is None:
+            return
+        oldest = self.newest_sample_tick - int(timeout_s / self.schedule.tick_s + 1e-9)
+        if self.pending >= oldest:
+            return
+        resume = self.schedule.next_run_tick(self.block, oldest)
+        self.skipped += len(range(self.pending, resume, self._step))
+        self.pending = resume
+        self._prune()
 
     def _freshest(
         self, needed: list[tuple[str, int]], missing: list[tuple[str, int]]

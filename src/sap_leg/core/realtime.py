@@ -37,6 +37,7 @@ __all__ = [
     "consumer_timing",
     "judge",
     "judged_ticks",
+    "limp_ticks",
     "not_judged",
     "output_timeouts",
     "plant_timing",
@@ -373,6 +374,30 @@ def consumer_timing(
     return NodeTiming(node, ticks=len(due), answered=len(answers), safe=n_safe, late=late)
 
 
+def limp_ticks(
+    sample_ticks: np.ndarray,
+    sample_times_s: np.ndarray,
+    current_ticks: np.ndarray,
+    current_times_s: np.ndarray,
+    current_zero: np.ndarray,
+    *,
+    current_timeout_s: float,
+    tick_s: float,
+) -> dict[int, bool]:
+    """Tick -> did the plant integrate it with zero current, judged from a realtime recording's receive times as
+    :func:`plant_timing` judges (every tick whose next sample was recorded): what a realtime plant applied,
+    which the stamps alone cannot tell (a stopped valve loop's late answers carry the stamps of ticks long
+    integrated without them)."""
+    js_ticks = np.asarray(sample_ticks, dtype=np.int64)
+    js_times = np.asarray(sample_times_s, dtype=np.float64)
+    first: dict[int, float] = {}
+    for tick, t in zip(js_ticks.tolist(), js_times.tolist(), strict=True):
+        first[tick] = min(t, first.get(tick, math.inf))
+    judged = [(k, first[k + 1]) for k in sorted(first) if k + 1 in first]
+    flags = _limp_of_one_leg(judged, current_ticks, current_times_s, current_zero, current_timeout_s, tick_s)
+    return {k: bool(flag) for (k, _), flag in zip(judged, flags, strict=True)}
+
+
 def plant_timing(
     sample_ticks: np.ndarray,
     sample_times_s: np.ndarray,
@@ -404,7 +429,7 @@ def plant_timing(
     limp = np.zeros(len(judged), dtype=bool)
     answers: dict[int, float] = {}
     for i, (ticks, times, zero) in enumerate(currents):
-        limp |= _limp_of_one_leg(judged, ticks, times, zero, current_timeout_s)
+        limp |= _limp_of_one_leg(judged, ticks, times, zero, current_timeout_s, tick_s)  # as limp_ticks judges
         leg: dict[int, float] = {}
         for tick, t in zip(np.asarray(ticks).tolist(), np.asarray(times).tolist(), strict=True):
             if first <= tick < end and tick in published and tick not in leg:
@@ -424,9 +449,15 @@ def plant_timing(
 
 
 def _limp_of_one_leg(
-    judged: list[tuple[int, float]], ticks: np.ndarray, times: np.ndarray, zero: np.ndarray, timeout_s: float
+    judged: list[tuple[int, float]],
+    ticks: np.ndarray,
+    times: np.ndarray,
+    zero: np.ndarray,
+    timeout_s: float,
+    tick_s: float,
 ) -> np.ndarray:
-    """Per judged (tick, moment of its integration): is one leg's current zero then? (plant_timing)"""
+    """Per judged (tick, moment of its integration): is one leg's current zero then? Currents stamped more
+    than ``timeout_s`` before the tick are refused, as the plant refuses them (sap_leg.core.stamps)."""
     order = np.argsort(np.asarray(times, dtype=np.float64), kind="stable")
     vc_ticks = np.asarray(ticks, dtype=np.int64)[order].tolist()
     vc_times = np.asarray(times, dtype=np.float64)[order].tolist()
@@ -441,6 +472,8 @@ def _limp_of_one_leg(
             j += 1
         for m in [m for m in ahead if vc_ticks[m] <= k]:
             ahead.remove(m)
+            if (k - vc_ticks[m]) * tick_s > timeout_s + 1e-9:
+                continue  # too old by its stamp: refused
             arrival = max(arrival, vc_times[m])
             if vc_ticks[m] > held_tick:
                 held_tick, held_zero = vc_ticks[m], vc_zero[m]

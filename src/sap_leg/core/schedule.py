@@ -28,12 +28,16 @@ from typing import Any
 from sap_leg.core.config import ScheduleParams
 from sap_leg.core.wiring import inputs_of
 
-__all__ = ["BLOCKS", "SAMPLE_TOPIC", "Schedule", "TickInbox", "WallSchedule"]
+__all__ = ["BLOCKS", "Schedule", "TickInbox", "WallSchedule", "sample_topic"]
 
 BLOCKS = ("coordinator", "controller", "valve_loop")
 """The blocks that run on the plant's samples (the plant runs on the valve currents)."""
-SAMPLE_TOPIC = "joint_states"
-"""The topic that marks each tick: the plant publishes it first, every tick."""
+
+
+def sample_topic(block: str) -> str:
+    """The input that marks each of ``block``'s ticks: its first in the wiring table, the plant's sample of
+    the tick in the form the block reads (the valve loop's actuator_state, the control blocks' leg_state)."""
+    return inputs_of(block)[0]
 
 
 @dataclass(frozen=True)

@@ -77,10 +77,17 @@ def check_wrench(force_n: Sequence[float], torque_n_m: Sequence[float], limits: 
     return None
 
 
-def check_actuator_state(pressure_pa: Sequence[float], torque_n_m: Sequence[float], limits: SafetyParams) -> str | None:
-    """actuator_state: differential pressures and torques within the actuators'."""
-    return _vector("pressure", pressure_pa, 2, limits.pressure_max_pa, "Pa") or _vector(
-        "torque", torque_n_m, 2, limits.joint_torque_max_n_m, "N m"
+def check_actuator_state(
+    pressure_pa: Sequence[float],
+    torque_n_m: Sequence[float],
+    limits: SafetyParams,
+    velocity_rad_s: Sequence[float] = (0.0, 0.0),
+) -> str | None:
+    """actuator_state: differential pressures, torques and shaft speeds within the actuators'."""
+    return (
+        _vector("pressure", pressure_pa, 2, limits.pressure_max_pa, "Pa")
+        or _vector("torque", torque_n_m, 2, limits.joint_torque_max_n_m, "N m")
+        or _vector("velocity", velocity_rad_s, 2, limits.joint_speed_max_rad_s, "rad/s")
     )
 
 
@@ -128,7 +135,8 @@ def check_odometry(pose: Sequence[float], twist: Sequence[float]) -> str | None:
 
 
 def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple[Any, ...]], str | None]]:
-    """Per topic, the check of its decoded values with ``limits`` bound: values -> reason or None.
+    """Per message type (``pkg/msg/Name``, a topic's type in the wiring table: sap_leg.core.wiring), the check
+    of its decoded values (sap_leg.nodes.wire's layout) with ``limits`` bound: values -> reason or None.
 
     Each first tries chained comparisons of the plain floats against the limits (a NaN fails every
     comparison, an infinity every bound), and only for a message that fails works the reason out with the
@@ -173,9 +181,24 @@ def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple[Any, ...]],
         return check_wrench(x[2:5], x[5:8], limits)
 
     def actuator_state(x: tuple[Any, ...]) -> str | None:
-        if -p <= x[2] <= p and -p <= x[3] <= p and -t <= x[4] <= t and -t <= x[5] <= t:
+        if (
+            -p <= x[2] <= p
+            and -p <= x[3] <= p
+            and -t <= x[4] <= t
+            and -t <= x[5] <= t
+            and -v <= x[6] <= v
+            and -v <= x[7] <= v
+        ):
             return None
-        return check_actuator_state(x[2:4], x[4:6], limits)
+        return check_actuator_state(x[2:4], x[4:6], limits, x[6:8])
+
+    def leg_state(x: tuple[Any, ...]) -> str | None:
+        joints = joint_states(x[:8])
+        if joints is not None:
+            return joints
+        if x[8] * x[8] + x[9] * x[9] <= f2:
+            return None
+        return check_wrench((x[8], x[9], 0.0), (0.0, 0.0, 0.0), limits)
 
     def torque_command(x: tuple[Any, ...]) -> str | None:
         if -tc <= x[2] <= tc and -tc <= x[3] <= tc:
@@ -206,11 +229,12 @@ def values_checks(limits: SafetyParams) -> dict[str, Callable[[tuple[Any, ...]],
         return check_odometry(x[2:9], x[45:51])
 
     return {
-        "joint_states": joint_states,
-        "odometry": odometry,
-        "foot_wrench": foot_wrench,
-        "actuator_state": actuator_state,
-        "torque_command": torque_command,
-        "reference": reference,
-        "valve_currents": valve_currents,
+        "sensor_msgs/msg/JointState": joint_states,
+        "nav_msgs/msg/Odometry": odometry,
+        "geometry_msgs/msg/WrenchStamped": foot_wrench,
+        "sap_leg_interfaces/msg/ActuatorState": actuator_state,
+        "sap_leg_interfaces/msg/LegState": leg_state,
+        "sap_leg_interfaces/msg/TorqueCommand": torque_command,
+        "sap_leg_interfaces/msg/Reference": reference,
+        "sap_leg_interfaces/msg/ValveCurrents": valve_currents,
     }

@@ -33,6 +33,7 @@ __all__ = [
     "graph",
     "ONCE",
     "TICK",
+    "VIEWER_PERIOD",
     "DIAGNOSTICS",
     "NODES",
     "TOPICS",
@@ -49,7 +50,13 @@ __all__ = [
 NODES = ("plant", "coordinator", "controller", "valve_loop")
 """The leg's nodes (each runs the block of its name)."""
 
-TICK, CONTROL_PERIOD, DIAGNOSTICS_PERIOD, ONCE = "tick", "control period", "diagnostics period", "once"
+TICK, CONTROL_PERIOD, VIEWER_PERIOD, DIAGNOSTICS_PERIOD, ONCE = (
+    "tick",
+    "control period",
+    "viewer period",
+    "diagnostics period",
+    "once",
+)
 
 
 @dataclass(frozen=True)
@@ -61,8 +68,9 @@ class Topic:
         type_name: ROS 2 message type.
         publisher: the node that publishes it (``every node`` for /diagnostics).
         subscribers: the leg's nodes that consume it (tools may read any topic).
-        every: ``tick`` (1 kHz at tick_s = 1 ms), ``control period`` (h = 3 ms: 333 Hz), ``diagnostics period``
-            or ``once`` (at start: /robot_description).
+        every: ``tick`` (1 kHz at tick_s = 1 ms), ``control period`` (h = 3 ms: 333 Hz), ``viewer period``
+            (graph.tf_period_s: the picture's /tf for viewers, 50 Hz), ``diagnostics period`` or ``once``
+            (at start: /robot_description).
         qos: ``graph``: reliable, transient-local in lockstep, depth graph.qos_depth (sap_leg.nodes.topics.qos_for;
             the nodes' own readers best effort in realtime); ``diagnostics``: reliable, volatile, depth 10;
             ``latched``: reliable, transient-local, depth 1 in both modes (a viewer started late gets it).
@@ -83,15 +91,25 @@ class Topic:
     lockstep_only: bool = False
     picture: bool = False
 
-    def rate_hz(self, tick_s: float, control_period_ticks: int, diagnostics_period_s: float) -> float:
-        """The topic's nominal rate (Hz) on a schedule (tick (s), control period (ticks)) and diagnostics period (s)."""
+    def rate_hz(
+        self, tick_s: float, control_period_ticks: int, diagnostics_period_s: float, viewer_period_ticks: int
+    ) -> float:
+        """The topic's nominal rate (Hz) on a schedule (tick (s), control period (ticks)), diagnostics period
+        (s) and the viewers' period (ticks: :meth:`period_ticks` of graph.tf_period_s)."""
         if self.every == TICK:
             return 1.0 / tick_s
         if self.every == CONTROL_PERIOD:
             return 1.0 / (tick_s * control_period_ticks)
+        if self.every == VIEWER_PERIOD:
+            return 1.0 / (tick_s * viewer_period_ticks)
         if self.every == ONCE:
             return 0.0
         return 1.0 / diagnostics_period_s
+
+    def period_ticks(self, control_period_ticks: int, viewer_period_ticks: int) -> int | None:
+        """Ticks between two messages of a topic the plant's ticks pace (None: the diagnostics' wall clock, or
+        once)."""
+        return {TICK: 1, CONTROL_PERIOD: control_period_ticks, VIEWER_PERIOD: viewer_period_ticks}.get(self.every)
 
 
 _SENSOR = "sensor_timeout_s"
@@ -105,26 +123,24 @@ def _leg_rows(leg: str, plant: str, coordinator: str) -> dict[str, tuple[Topic, 
     at = f"{leg}/" if leg else ""
     controller, valve = f"{at}controller", f"{at}valve_loop"
     return {
+        # what each block reads of a tick comes in one message at its own rate (DESIGN.md section 3, the
+        # message budget): the control blocks' leg_state on control ticks, the valve loop's actuator_state
+        # every tick; joint_states and foot_wrench, the standard types at the sensors' 1 kHz, are for the
+        # recorder, the tools and the viewers
         "sample": (
             Topic(
-                f"{at}joint_states",
-                "sensor_msgs/msg/JointState",
-                plant,
-                (coordinator, controller, valve),
-                TICK,
-                watchdog=_SENSOR,
-            ),
-            Topic(
-                f"{at}foot_wrench",
-                "geometry_msgs/msg/WrenchStamped",
+                f"{at}leg_state",
+                "sap_leg_interfaces/msg/LegState",
                 plant,
                 (coordinator, controller),
-                TICK,
+                CONTROL_PERIOD,
                 watchdog=_SENSOR,
             ),
             Topic(
                 f"{at}actuator_state", "sap_leg_interfaces/msg/ActuatorState", plant, (valve,), TICK, watchdog=_SENSOR
             ),
+            Topic(f"{at}joint_states", "sensor_msgs/msg/JointState", plant, (), TICK),
+            Topic(f"{at}foot_wrench", "geometry_msgs/msg/WrenchStamped", plant, (), TICK),
             Topic(f"{at}contact", "sap_leg_interfaces/msg/Contact", plant, (), TICK),
         ),
         "plan": (
@@ -166,7 +182,7 @@ def _leg_rows(leg: str, plant: str, coordinator: str) -> dict[str, tuple[Topic, 
 
 _CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "plant", (), TICK, lockstep_only=True)
 _PICTURE = (
-    Topic("/tf", "tf2_msgs/msg/TFMessage", "plant", (), TICK, picture=True),
+    Topic("/tf", "tf2_msgs/msg/TFMessage", "plant", (), VIEWER_PERIOD, picture=True),
     Topic("/robot_description", "std_msgs/msg/String", "plant", (), ONCE, qos="latched", picture=True),
 )
 _ODOMETRY = Topic("body/odometry", "nav_msgs/msg/Odometry", "plant", ("coordinator",), TICK, watchdog=_SENSOR)

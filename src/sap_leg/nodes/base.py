@@ -153,9 +153,12 @@ class LegNode(Node, abc.ABC):
         them after the whole control chain of a tick); False: they go out at once."""
         self._tool_outputs: list[tuple[Any, bytes]] = []
         self.context.on_shutdown(self._on_shutdown)
-        self._layouts = {topic: wire.LAYOUTS[_type_name(cls)] for topic, cls in inputs.items()}
+        types = {self.local(t): self.table.topic(t).type_name for t in self.table.inputs_of(self.role)}
+        self._types = types
+        """Input (as this node names it) -> its message type in the wiring table."""
+        self._layouts = {topic: wire.LAYOUTS[type_name] for topic, type_name in types.items()}
         checks = values_checks(self.safety)
-        self._checks = {topic: checks[topic.rpartition("/")[2]] for topic in inputs}  # lf/joint_states: joint_states
+        self._checks = {topic: checks[type_name] for topic, type_name in types.items()}
         self._classes = dict(inputs)
         self.io = TakeSubscriptions(self, inputs, qos_for(self.graph.mode, self.graph.qos_depth, reader=True))
         self._resolved = {topic: self.resolve_topic_name(topic) for topic in inputs}
@@ -225,9 +228,9 @@ class LegNode(Node, abc.ABC):
             except Exception as exc:  # noqa: BLE001 - whatever rclpy raises for bytes it cannot read
                 problem = f"cannot be deserialized: {exc}"
             else:
-                problem = message_problem(topic, msg, self.safety)
+                problem = message_problem(self._types[topic], msg, self.safety)
                 if problem is None:
-                    values = flat_values(topic, msg)
+                    values = flat_values(self._types[topic], msg)
         if problem is None:
             return values
         self.reject(topic, problem)
@@ -473,12 +476,6 @@ UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"
 def _full_name(namespace: str, name: str) -> str:
     """``/ns/name`` of a node."""
     return f"{namespace.rstrip('/')}/{name}"
-
-
-def _type_name(msg_class: Any) -> str:
-    """``pkg/msg/Name`` of a generated message class."""
-    module = msg_class.__module__.split(".")
-    return f"{module[0]}/msg/{msg_class.__name__}"
 
 
 def resting_sample(q_rad: Any, tick: int = 0) -> SensorSample:

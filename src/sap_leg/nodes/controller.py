@@ -1,6 +1,6 @@
 """The leg-level controller node: impedance law (16), (18)-(19) and stage I (30), every h = 3 ms.
 
-Consumes joint_states, foot_wrench and reference; publishes torque_command and parameter_estimate.
+Consumes leg_state (its control tick's sample) and reference; publishes torque_command and parameter_estimate.
 Both modes: each control tick runs once that tick's sample and reference have arrived (the reference
 comes last, so the node is woken once per control tick: sap_leg.core.block_runner); in realtime a late
 reference is replaced by the freshest one held once the next sample is in, and with a stale sample
@@ -76,7 +76,7 @@ class ControllerNode(SampleDrivenNode):
         copy.deepcopy(self.core).step(resting_sample(q), ref)
 
     def process(self, tick: int, values: dict[str, Any]) -> None:
-        sample = wire.sample_of(tick, values["joint_states"], fw=values["foot_wrench"])
+        sample = wire.leg_state_sample(tick, values["leg_state"])
         reference = wire.reference_of(tick, values["reference"])
         command, estimate = self.core.step(sample, reference)
         self._recovery_from_s = reference.phase_start_s if reference.phase == Phase.RECOVERY else None

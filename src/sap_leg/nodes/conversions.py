@@ -11,9 +11,11 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
+from rclpy.serialization import serialize_message
 from sap_leg_interfaces.msg import (
     ActuatorState,
     Contact,
+    LegState,
     ValveCurrents,
 )
 from sap_leg_interfaces.msg import GroundEstimate as GroundEstimateMsg
@@ -29,6 +31,7 @@ from sap_leg.core.validation import (
     check_actuator_state,
     check_currents,
     check_joint_state,
+    check_odometry,
     check_reference,
     check_torque_command,
     check_wrench,
@@ -39,6 +42,7 @@ __all__ = [
     "PLATFORM_FRAME",
     "flat_values",
     "ground_estimate_to_msg",
+    "leg_state_to_msg",
     "message_problem",
     "parameter_estimate_to_msg",
     "reference_to_msg",
@@ -60,7 +64,7 @@ def stamp_of_tick(tick: int, tick_ns: int) -> Time:
 
 
 def sample_to_msgs(sample: SensorSample, tick_ns: int) -> tuple[JointState, WrenchStamped, ActuatorState, Contact]:
-    """The plant's four sensor messages for one tick."""
+    """The plant's four sensor messages of every tick."""
     stamp = stamp_of_tick(sample.tick, tick_ns)
     js = JointState()
     js.header.stamp = stamp
@@ -77,12 +81,24 @@ def sample_to_msgs(sample: SensorSample, tick_ns: int) -> tuple[JointState, Wren
     act.header.stamp = stamp
     act.pressure = sample.pressure_pa
     act.torque = sample.tau_n_m
+    act.velocity = sample.qd_rad_s
     contact = Contact()
     contact.header.stamp = stamp
     contact.in_contact = sample.in_contact
     contact.slipping = sample.slipping
     contact.belt_position = sample.belt_position_m
     return js, fw, act, contact
+
+
+def leg_state_to_msg(sample: SensorSample, tick_ns: int) -> LegState:
+    """The plant's leg_state of a control tick."""
+    msg = LegState()
+    msg.header.stamp = stamp_of_tick(sample.tick, tick_ns)
+    msg.position = sample.q_rad
+    msg.velocity = sample.qd_rad_s
+    msg.effort = sample.tau_n_m
+    msg.force = sample.wrench_raw_n
+    return msg
 
 
 def reference_to_msg(ref: Reference, tick_ns: int) -> ReferenceMsg:
@@ -137,38 +153,55 @@ def valve_command_to_msg(cmd: ValveCommand, tick_ns: int) -> ValveCurrents:
     return msg
 
 
-def message_problem(topic: str, msg: Any, limits: SafetyParams) -> str | None:
-    """Why the message of ``topic`` (relative name) must not be used, or None (sap_leg.core.validation)."""
-    if topic == "joint_states":
+def message_problem(type_name: str, msg: Any, limits: SafetyParams) -> str | None:
+    """Why a message of type ``type_name`` (a topic's in the wiring table) must not be used, or None
+    (sap_leg.core.validation)."""
+    if type_name == "sensor_msgs/msg/JointState":
         return check_joint_state(msg.position, msg.velocity, msg.effort, limits)
-    if topic == "foot_wrench":
+    if type_name == "geometry_msgs/msg/WrenchStamped":
         f, t = msg.wrench.force, msg.wrench.torque
         return check_wrench([f.x, f.y, f.z], [t.x, t.y, t.z], limits)
-    if topic == "actuator_state":
-        return check_actuator_state(msg.pressure, msg.torque, limits)
-    if topic == "torque_command":
+    if type_name == "sap_leg_interfaces/msg/ActuatorState":
+        return check_actuator_state(msg.pressure, msg.torque, limits, msg.velocity)
+    if type_name == "sap_leg_interfaces/msg/LegState":
+        return check_joint_state(msg.position, msg.velocity, msg.effort, limits) or check_wrench(
+            [msg.force[0], msg.force[1], 0.0], [0.0, 0.0, 0.0], limits
+        )
+    if type_name == "sap_leg_interfaces/msg/TorqueCommand":
         return check_torque_command(msg.torque, limits)
-    if topic == "reference":
+    if type_name == "sap_leg_interfaces/msg/Reference":
         return check_reference(msg.position, msg.velocity, msg.acceleration, msg.force, limits)
-    if topic == "valve_currents":
+    if type_name == "sap_leg_interfaces/msg/ValveCurrents":
         return check_currents(msg.current, limits)
-    raise ValueError(f"no validity check for topic '{topic}'")
+    if type_name == "nav_msgs/msg/Odometry":
+        pose, twist = msg.pose.pose, msg.twist.twist
+        p, o, v, w = pose.position, pose.orientation, twist.linear, twist.angular
+        return check_odometry([p.x, p.y, p.z, o.x, o.y, o.z, o.w], [v.x, v.y, v.z, w.x, w.y, w.z])
+    raise ValueError(f"no validity check for type '{type_name}'")
 
 
-def flat_values(topic: str, msg: Any) -> tuple[Any, ...]:
-    """The values of a (checked) message as sap_leg.nodes.wire decodes them, for a message that did not
-    come in the graph's own layout (a foreign publisher's)."""
+def flat_values(type_name: str, msg: Any) -> tuple[Any, ...]:
+    """The values of a (checked) message of ``type_name`` as sap_leg.nodes.wire decodes them, for a message
+    that did not come in the graph's own layout (a foreign publisher's)."""
     stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-    if topic == "joint_states":
+    if type_name == "sensor_msgs/msg/JointState":
         return (*stamp, *map(float, msg.position), *map(float, msg.velocity), *map(float, msg.effort))
-    if topic == "foot_wrench":
+    if type_name == "geometry_msgs/msg/WrenchStamped":
         f, t = msg.wrench.force, msg.wrench.torque
         return (*stamp, f.x, f.y, f.z, t.x, t.y, t.z)
-    if topic == "actuator_state":
-        return (*stamp, *map(float, msg.pressure), *map(float, msg.torque))
-    if topic == "torque_command":
+    if type_name == "sap_leg_interfaces/msg/ActuatorState":
+        return (*stamp, *map(float, msg.pressure), *map(float, msg.torque), *map(float, msg.velocity))
+    if type_name == "sap_leg_interfaces/msg/LegState":
+        return (
+            *stamp,
+            *map(float, msg.position),
+            *map(float, msg.velocity),
+            *map(float, msg.effort),
+            *map(float, msg.force),
+        )
+    if type_name == "sap_leg_interfaces/msg/TorqueCommand":
         return (*stamp, *map(float, msg.torque))
-    if topic == "reference":
+    if type_name == "sap_leg_interfaces/msg/Reference":
         return (
             *stamp,
             *map(float, msg.position),
@@ -179,6 +212,8 @@ def flat_values(topic: str, msg: Any) -> tuple[Any, ...]:
             int(msg.step_index),
             float(msg.phase_start),
         )
-    if topic == "valve_currents":
+    if type_name == "sap_leg_interfaces/msg/ValveCurrents":
         return (*stamp, *map(float, msg.current), *map(bool, msg.saturated))
-    raise ValueError(f"no flat values for topic '{topic}'")
+    if type_name == "nav_msgs/msg/Odometry":
+        return wire.ODOMETRY.decode(serialize_message(msg)) or ()
+    raise ValueError(f"no flat values for type '{type_name}'")

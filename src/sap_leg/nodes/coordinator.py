@@ -1,7 +1,8 @@
 """The coordinator node (Fig. 6, upper level): references x_d, F_d and stage II, every h = 3 ms.
 
-Consumes joint_states and foot_wrench; publishes reference and ground_estimate. Both modes: each control
-tick runs once that tick's joint_states and foot_wrench have arrived (sap_leg.core.block_runner); in
+Consumes leg_state (the control tick's joints and foot force, 333 Hz); publishes reference and
+ground_estimate. Both modes: each control tick runs once that tick's leg_state has arrived
+(sap_leg.core.block_runner); in
 realtime, with a stale sample (sensor_timeout_s) it publishes nothing and does not adapt (the controller,
 its reference growing old, commands zero torque). It brings the leg back onto the gait from the measured
 foot after it was off its reference, after a gap in its own runs and when started again mid-run (a
@@ -55,7 +56,7 @@ class CoordinatorNode(SampleDrivenNode):
         self.status_message = "running"
 
     def process(self, tick: int, values: dict[str, Any]) -> None:
-        ref, ground = self.core.step(wire.sample_of(tick, values["joint_states"], fw=values["foot_wrench"]))
+        ref, ground = self.core.step(wire.leg_state_sample(tick, values["leg_state"]))
         self.send_ref(wire.encode_reference(ref, self.tick_ns))
         self.publish_for_tools(self.send_ground, wire.encode_ground_estimate(ground, self.tick_ns))
 

@@ -2,8 +2,8 @@
 (sap_leg.core.quadruped.BodyLevel: the gait, the stance legs' share of the weight and of the trunk's
 height and pitch correction) and each leg's trajectory generator and stage II estimator, every h = 3 ms.
 
-In namespace /sap it consumes each leg's joint_states and foot_wrench (lf/joint_states: /sap/lf/...) and
-the trunk's body/odometry; it publishes each leg's reference and ground_estimate, in that leg's
+In namespace /sap it consumes each leg's leg_state (lf/leg_state: /sap/lf/leg_state, 333 Hz) and the
+trunk's body/odometry; it publishes each leg's reference and ground_estimate, in that leg's
 namespace, which its controller reads as the bench's controller reads the bench's coordinator. Each control
 tick runs once every leg's sample and the odometry of that tick are in (sap_leg.core.block_runner); in
 realtime, with a stale input it publishes nothing and adapts nothing (the legs' controllers, their
@@ -58,7 +58,7 @@ class GaitCoordinatorNode(SampleDrivenNode):
         self.status_message = "running"
 
     def process(self, tick: int, values: dict[str, Any]) -> None:
-        samples = [wire.sample_of(tick, values[f"{leg}/joint_states"], fw=values[f"{leg}/foot_wrench"]) for leg in LEGS]
+        samples = [wire.leg_state_sample(tick, values[f"{leg}/leg_state"]) for leg in LEGS]
         body = BodyState(*body_of_odometry(*wire.odometry_of(values["body/odometry"])))
         for leg, (ref, ground) in zip(LEGS, self.level.step(samples, body)):
             self.send_ref[leg](wire.encode_reference(ref, self.tick_ns))

@@ -1,7 +1,8 @@
 """The plant node: leg + actuators + sensor pad + belt (sap_leg.core.plant), the only holder of the
-true parameters. Publishes joint_states, foot_wrench, actuator_state, contact, /tf (every frame of the leg,
-sap_leg.core.robot_description) (1 kHz) and, in lockstep, /clock; /robot_description (the URDF) once, latched;
-consumes valve_currents.
+true parameters. Publishes leg_state (the control blocks' sample, every control tick), actuator_state (the
+valve loop's, every tick), joint_states, foot_wrench and contact (1 kHz, for the tools), /tf (every frame of
+the leg, sap_leg.core.robot_description, at the viewers' graph.tf_period_s) and, in lockstep, /clock;
+/robot_description (the URDF) once, latched; consumes valve_currents.
 
 Its data thread waits until the whole graph is connected, then paces the run:
 lockstep: owns the clock: publishes tick k, waits for the valve_currents of tick k, integrates one tick,
@@ -54,10 +55,12 @@ class PlantNode(LegNode):
         self.plant = make_plant(self.params, self.schedule.tick_s)
         copy.deepcopy(self.plant).step(np.zeros(2))  # loads the numba kernels before the graph starts
         self.total_ticks = self.schedule.ticks_for(self.graph.duration_s) if self.graph.duration_s > 0 else None
+        self.pub_leg = self.advertise("leg_state")
         self.pub_js = self.advertise("joint_states")
         self.pub_fw = self.advertise("foot_wrench")
         self.pub_act = self.advertise("actuator_state")
         self.pub_contact = self.advertise("contact")
+        self.tf_every = self.picture_period_ticks()
         # the leg's picture for viewers (Foxglove, RViz): the URDF once (transient-local), its frames each tick
         self.pub_description = self.advertise("/robot_description")
         self.pub_description.publish(message_class("/robot_description")(data=leg_urdf(self.params)))
@@ -67,8 +70,8 @@ class PlantNode(LegNode):
         # graph time for the tools in lockstep, as deep as the data (a recorder behind loses none); in
         # realtime the wall clock is the clock and the stamps count ticks
         self.pub_clock = self.advertise("/clock") if self.lockstep else None
-        self.send_js, self.send_fw, self.send_act, self.send_contact = (
-            raw_sender(p) for p in (self.pub_js, self.pub_fw, self.pub_act, self.pub_contact)
+        self.send_leg, self.send_js, self.send_fw, self.send_act, self.send_contact = (
+            raw_sender(p) for p in (self.pub_leg, self.pub_js, self.pub_fw, self.pub_act, self.pub_contact)
         )
         self.send_clock = raw_sender(self.pub_clock) if self.pub_clock is not None else None
         self.published_at: dict[int, float] = {}
@@ -119,6 +122,7 @@ class PlantNode(LegNode):
     def own_writers(self) -> dict[str, Any]:
         """The plant's writers of the data topics, by table name (their matched readers are counted)."""
         return {
+            "leg_state": self.pub_leg,
             "joint_states": self.pub_js,
             "foot_wrench": self.pub_fw,
             "actuator_state": self.pub_act,
@@ -225,7 +229,7 @@ class PlantNode(LegNode):
 
     def _count_current(self, current: tuple[float, float]) -> None:
         if self.timing is not None:
-            self.timing.integrated(self.plant.tick, limp=not np.any(current))
+            self.timing.integrated(self.plant.tick, limp=current[0] == 0.0 and current[1] == 0.0)
         if self.watchdog.stale:
             self.currents_used["zero"] += 1
         elif self.latest_current_tick == self.plant.tick:
@@ -289,18 +293,23 @@ class PlantNode(LegNode):
         sample = self.plant.sample() if sample is None else sample
         js, fw, act, contact = wire.encode_sample(sample, self.tick_ns)
         now = time.monotonic()
-        self.send_js(js)
-        self.send_fw(fw)
+        # first what the next hop waits for: on a control tick the control chain's leg_state (coordinator,
+        # controller, then the valve loop, which waits for that tick's command), then the valve loop's own
+        if self.schedule.is_control_tick(sample.tick):
+            self.send_leg(wire.encode_leg_state(sample, self.tick_ns))
         self.send_act(act)
-        # the tick's clock (lockstep) and contact are for the tools only: sent after the samples the other
-        # nodes wait for, so that their sends are not on the tick's critical path
+        # the rest is for the tools only (the 1 kHz standard types, the clock in lockstep, the ground truth, the
+        # picture at the viewers' rate): sent after, off the tick's critical path
+        self.publish_for_tools(self.send_js, js)
+        self.publish_for_tools(self.send_fw, fw)
         if self.send_clock is not None:
             self.publish_for_tools(self.send_clock, wire.encode_clock(sample.tick, self.tick_ns))
         self.publish_for_tools(self.send_contact, contact)
-        q1, q2 = sample.q_rad.tolist()
-        self.publish_for_tools(
-            self.send_tf, self.tf_layout.encode(sample.tick, leg_transforms(self.params, q1, q2), self.tick_ns)
-        )
+        if sample.tick % self.tf_every == 0:
+            q1, q2 = sample.q_rad.tolist()
+            self.publish_for_tools(
+                self.send_tf, self.tf_layout.encode(sample.tick, leg_transforms(self.params, q1, q2), self.tick_ns)
+            )
         self.stats.loop(now)
         self.note_published(sample.tick, now)
         self.published_at[sample.tick] = now
@@ -308,6 +317,10 @@ class PlantNode(LegNode):
         self.graph_tick = sample.tick
         if self.after_publish is not None:
             self.after_publish(sample.tick)
+
+    def picture_period_ticks(self) -> int:
+        """Ticks between two /tf messages (graph.tf_period_s, a whole number of ticks, at least one)."""
+        return max(1, int(round(self.graph.tf_period_s / self.schedule.tick_s)))
 
     def note_published(self, tick: int, now_s: float) -> None:
         """Realtime: the verdict's lateness of sample ``tick`` published at ``now_s`` (monotonic s) against its

@@ -1,9 +1,10 @@
 """The quadruped's plant node: the trunk and four legs on MuJoCo (sap_leg.core.plant_quadruped), the
-only holder of the robot's true parameters. In namespace /sap it publishes each leg's joint_states,
-foot_wrench, actuator_state and contact in that leg's namespace (lf/joint_states is /sap/lf/joint_states:
-what the bench's plant publishes in /sap/leg), the trunk's body/odometry (nav_msgs/Odometry, REP 103/105),
-/tf (the trunk in odom, every leg's frames) and, in lockstep, /clock, each tick; /robot_description (the
-robot's URDF) once, latched; it consumes each leg's valve_currents.
+only holder of the robot's true parameters. In namespace /sap it publishes each leg's leg_state (control
+ticks), actuator_state, joint_states, foot_wrench and contact in that leg's namespace (lf/joint_states is
+/sap/lf/joint_states: what the bench's plant publishes in /sap/leg), the trunk's body/odometry
+(nav_msgs/Odometry, REP 103/105) and, in lockstep, /clock, each tick; /tf (the trunk in odom, every leg's
+frames) at the viewers' rate; /robot_description (the robot's URDF) once, latched; it consumes each leg's
+valve_currents.
 
 It paces the graph as the bench's plant does (sap_leg.nodes.plant): lockstep, tick k + 1 once every leg's
 valve_currents of tick k are in; realtime, on its own 1 kHz deadlines, each leg with the freshest currents
@@ -34,7 +35,7 @@ from sap_leg.nodes.topics import message_class
 
 __all__ = ["RobotPlantNode", "main"]
 
-_SAMPLE_TOPICS = ("joint_states", "foot_wrench", "actuator_state", "contact")
+_SAMPLE_TOPICS = ("leg_state", "actuator_state", "joint_states", "foot_wrench", "contact")
 
 
 class RobotPlantNode(PlantNode):
@@ -71,6 +72,7 @@ class RobotPlantNode(PlantNode):
         self.pub_tf = self.advertise("/tf")
         self.send_tf = raw_sender(self.pub_tf)
         self.tf_layout = wire.TfLayout(robot_tf_pairs())
+        self.tf_every = self.picture_period_ticks()
         self.pub_clock = self.advertise("/clock") if self.lockstep else None
         self.send_clock = raw_sender(self.pub_clock) if self.pub_clock is not None else None
         self.current_topics = tuple(f"{leg}/valve_currents" for leg in LEGS)
@@ -150,7 +152,7 @@ class RobotPlantNode(PlantNode):
 
     def _count_current(self, current: Any) -> None:
         if self.timing is not None:  # a leg with zero current: the robot's limp tick
-            self.timing.integrated(self.plant.tick, limp=bool(np.any(~np.any(np.asarray(current) != 0.0, axis=1))))
+            self.timing.integrated(self.plant.tick, limp=any(i0 == 0.0 and i1 == 0.0 for i0, i1 in current.tolist()))
         if self.watchdog.stale:
             self.currents_used["zero"] += 1
         elif self.answered():
@@ -170,21 +172,28 @@ class RobotPlantNode(PlantNode):
         tick = self.plant.tick
         now = time.monotonic()
         encoded = [wire.encode_sample(s, self.tick_ns) for s in samples]
-        for leg, (js, fw, act, _) in zip(LEGS, encoded):
-            sends = self.leg_sends[leg]
-            sends["joint_states"](js)
-            sends["foot_wrench"](fw)
-            sends["actuator_state"](act)
         body = self.plant.body()
+        # first what the next hops wait for (the bench's plant's order, sap_leg.nodes.plant): each leg's
+        # leg_state and the trunk on a control tick (the gait coordinator), each leg's actuator_state
+        control = self.schedule.is_control_tick(tick)
+        if control:
+            for leg, sample in zip(LEGS, samples):
+                self.leg_sends[leg]["leg_state"](wire.encode_leg_state(sample, self.tick_ns))
         self.send_odometry(wire.encode_odometry(tick, body.odometry(), self.tick_ns))
+        for leg, (_, _, act, _) in zip(LEGS, encoded):
+            self.leg_sends[leg]["actuator_state"](act)
+        for leg, (js, fw, _, contact) in zip(LEGS, encoded):
+            sends = self.leg_sends[leg]
+            self.publish_for_tools(sends["joint_states"], js)
+            self.publish_for_tools(sends["foot_wrench"], fw)
+            self.publish_for_tools(sends["contact"], contact)
         if self.send_clock is not None:
             self.publish_for_tools(self.send_clock, wire.encode_clock(tick, self.tick_ns))
-        for leg, (_, _, _, contact) in zip(LEGS, encoded):
-            self.publish_for_tools(self.leg_sends[leg]["contact"], contact)
-        frames = robot_transforms(
-            self.params, self.robot, body.height_m, body.pitch_rad, [tuple(s.q_rad.tolist()) for s in samples]
-        )
-        self.publish_for_tools(self.send_tf, self.tf_layout.encode(tick, frames, self.tick_ns))
+        if tick % self.tf_every == 0:
+            frames = robot_transforms(
+                self.params, self.robot, body.height_m, body.pitch_rad, [tuple(s.q_rad.tolist()) for s in samples]
+            )
+            self.publish_for_tools(self.send_tf, self.tf_layout.encode(tick, frames, self.tick_ns))
         self.stats.loop(now)
         self.note_published(tick, now)
         self.published_at[tick] = now

@@ -1,6 +1,6 @@
 """The servovalve loop node: eq (7) at 1 kHz, currents saturated at the limit.
 
-Consumes joint_states (q'), actuator_state (pressures) and torque_command; publishes valve_currents,
+Consumes actuator_state (pressures and q') and torque_command; publishes valve_currents,
 stamped with the tick of the sample they answer. Both modes: each tick runs once its sample and the
 torque command the schedule names have arrived (sap_leg.core.block_runner); in realtime a command that is
 late when the next sample is in is replaced by the freshest one held, and with no fresh torque_command for
@@ -45,7 +45,7 @@ class ValveLoopNode(SampleDrivenNode):
         self.status_message = "running"
 
     def process(self, tick: int, values: dict[str, Any]) -> None:
-        sample = wire.sample_of(tick, values["joint_states"], act=values["actuator_state"])
+        sample = wire.actuator_sample(tick, values["actuator_state"])
         command = values.get("torque_command")
         tau_d = None if command is None else np.array(command[2:4])
         out = self.core.step(tau_d, sample)

@@ -29,6 +29,9 @@ __all__ = [
     "LAYOUTS",
     "PLATFORM_FRAME",
     "FixedLayout",
+    "actuator_sample",
+    "encode_leg_state",
+    "leg_state_sample",
     "TfLayout",
     "encode_clock",
     "encode_odometry",
@@ -40,7 +43,6 @@ __all__ = [
     "encode_torque_command",
     "encode_valve_currents",
     "reference_of",
-    "sample_of",
     "stamp_ns",
     "stamp_of",
     "tick_of_bytes",
@@ -212,8 +214,23 @@ LAYOUTS: dict[str, FixedLayout] = {
         ),
         FixedLayout(
             "sap_leg_interfaces/msg/ActuatorState",
-            [("header", ""), ("f64", 2), ("f64", 2)],
-            (*_HEADER, "pressure0", "pressure1", "torque0", "torque1"),
+            [("header", ""), ("f64", 2), ("f64", 2), ("f64", 2)],
+            (*_HEADER, "pressure0", "pressure1", "torque0", "torque1", "velocity0", "velocity1"),
+        ),
+        FixedLayout(
+            "sap_leg_interfaces/msg/LegState",
+            [("header", ""), ("f64", 2), ("f64", 2), ("f64", 2), ("f64", 2)],
+            (
+                *_HEADER,
+                "position0",
+                "position1",
+                "velocity0",
+                "velocity1",
+                "effort0",
+                "effort1",
+                "force0",
+                "force1",
+            ),
         ),
         FixedLayout(
             "sap_leg_interfaces/msg/Contact",
@@ -282,6 +299,7 @@ per set of frames) and /robot_description (one string, published once)."""
 JOINT_STATE = LAYOUTS["sensor_msgs/msg/JointState"]
 WRENCH = LAYOUTS["geometry_msgs/msg/WrenchStamped"]
 ACTUATOR_STATE = LAYOUTS["sap_leg_interfaces/msg/ActuatorState"]
+LEG_STATE = LAYOUTS["sap_leg_interfaces/msg/LegState"]
 CONTACT = LAYOUTS["sap_leg_interfaces/msg/Contact"]
 VALVE_CURRENTS = LAYOUTS["sap_leg_interfaces/msg/ValveCurrents"]
 TORQUE_COMMAND = LAYOUTS["sap_leg_interfaces/msg/TorqueCommand"]
@@ -299,7 +317,7 @@ def stamp_of(tick: int, tick_ns: int) -> tuple[int, int]:
 
 
 def encode_sample(sample: SensorSample, tick_ns: int) -> tuple[bytes, bytes, bytes, bytes]:
-    """The plant's four messages of one tick: joint_states, foot_wrench, actuator_state, contact."""
+    """The plant's four messages of every tick: joint_states, foot_wrench, actuator_state, contact."""
     sec, nsec = stamp_of(sample.tick, tick_ns)
     q, qd, tau, z, f = (
         v.tolist() for v in (sample.q_rad, sample.qd_rad_s, sample.tau_n_m, sample.pressure_pa, sample.wrench_raw_n)
@@ -307,23 +325,44 @@ def encode_sample(sample: SensorSample, tick_ns: int) -> tuple[bytes, bytes, byt
     return (
         JOINT_STATE.encode(sec, nsec, *q, *qd, *tau),
         WRENCH.encode(sec, nsec, f[0], f[1], 0.0, 0.0, 0.0, 0.0),
-        ACTUATOR_STATE.encode(sec, nsec, *z, *tau),
+        ACTUATOR_STATE.encode(sec, nsec, *z, *tau, *qd),
         CONTACT.encode(sec, nsec, sample.in_contact, sample.slipping, sample.belt_position_m),
     )
 
 
-def sample_of(
-    tick: int, js: Sequence[Any], fw: Sequence[Any] | None = None, act: Sequence[Any] | None = None
-) -> SensorSample:
-    """A SensorSample from decoded joint_states (and foot_wrench, actuator_state) values; parts not
-    given are zero, as a node sees only the topics it subscribes to."""
+def encode_leg_state(sample: SensorSample, tick_ns: int) -> bytes:
+    """The plant's leg_state of a control tick: the joints of its joint_states and the force of its foot_wrench."""
+    sec, nsec = stamp_of(sample.tick, tick_ns)
+    q, qd, tau, f = (v.tolist() for v in (sample.q_rad, sample.qd_rad_s, sample.tau_n_m, sample.wrench_raw_n))
+    return LEG_STATE.encode(sec, nsec, *q, *qd, *tau, *f)
+
+
+def leg_state_sample(tick: int, values: Sequence[Any]) -> SensorSample:
+    """A SensorSample from decoded leg_state values (what the controller and the coordinator see of a control
+    tick; the pressures and the ground truth, which they do not read, zero)."""
     return SensorSample(
         tick=tick,
-        q_rad=np.array(js[2:4]),
-        qd_rad_s=np.array(js[4:6]),
-        tau_n_m=np.array(js[6:8]),
-        pressure_pa=np.array(act[2:4]) if act is not None else np.zeros(2),
-        wrench_raw_n=np.array(fw[2:4]) if fw is not None else np.zeros(2),
+        q_rad=np.array(values[2:4]),
+        qd_rad_s=np.array(values[4:6]),
+        tau_n_m=np.array(values[6:8]),
+        pressure_pa=np.zeros(2),
+        wrench_raw_n=np.array(values[8:10]),
+        in_contact=False,
+        slipping=False,
+        belt_position_m=0.0,
+    )
+
+
+def actuator_sample(tick: int, values: Sequence[Any]) -> SensorSample:
+    """A SensorSample from decoded actuator_state values (what the valve loop sees of a tick: pressures,
+    torques, joint velocities; the joint angles, force and ground truth, which it does not read, zero)."""
+    return SensorSample(
+        tick=tick,
+        q_rad=np.zeros(2),
+        qd_rad_s=np.array(values[6:8]),
+        tau_n_m=np.array(values[4:6]),
+        pressure_pa=np.array(values[2:4]),
+        wrench_raw_n=np.zeros(2),
         in_contact=False,
         slipping=False,
         belt_position_m=0.0,

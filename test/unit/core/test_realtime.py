@@ -20,6 +20,7 @@ from sap_leg.core.realtime import (
     judged_ticks,
     not_judged,
     output_timeouts,
+    limp_ticks,
     plant_timing,
 )
 from sap_leg.core.wiring import LEG_GRAPH, ROBOT_GRAPH
@@ -265,3 +266,21 @@ def test_a_period_judges_the_ticks_whose_answers_can_have_come() -> None:
         assert live.total().answered == 2998
     assert [(p.ticks, p.answered) for p in periods[2]] == [(998, 998), (1000, 1000), (1000, 1000)]
     assert [(p.ticks, p.answered) for p in periods[0]] == [(1000, 998), (1000, 998), (1000, 998)]
+
+
+def test_late_answers_are_refused_as_the_plant_refuses_them() -> None:
+    """A valve loop stopped from tick 300 to 900 answers samples 300-320 when it runs again (received at
+    0.90 s, stamped 0.30-0.32 s): the plant refused them (more than 10 ms older than its tick), so the
+    recording says limp from tick 309 (10 ms after the last currents it took) to the first fresh answer."""
+    js_ticks = np.arange(1000)
+    js_times = 10.0 + js_ticks * TICK_S
+    on_time = np.arange(300)
+    late = np.arange(300, 321)
+    fresh = np.arange(901, 1000)
+    vc_ticks = np.concatenate([on_time, late, fresh])
+    vc_times = np.concatenate([10.0 + on_time * TICK_S + 6e-4, np.full(late.size, 10.9), 10.0 + fresh * TICK_S + 6e-4])
+    flags = limp_ticks(
+        js_ticks, js_times, vc_ticks, vc_times, np.zeros(vc_ticks.size, bool), current_timeout_s=0.010, tick_s=TICK_S
+    )
+    limp = sorted(k for k, f in flags.items() if f)
+    assert limp == list(range(309, 901))  # tick 901's answer, received at 901.6 ms, is there before 902's sample

@@ -54,13 +54,12 @@ def test_the_sample_clock_judges_age_by_the_newest_sample_and_ahead_by_the_plant
 def test_lockstep_a_processed_tick_or_a_second_message_for_a_held_tick_is_rejected() -> None:
     schedule = Schedule(tick_s=TICK_S, control_period_ticks=3, torque_command_lag_ticks=0)
     runner = BlockRunner(schedule, "controller", realtime=False)
-    assert runner.lockstep_stamp_problem("joint_states", 0) is None
-    assert runner.wants("joint_states", 0)  # as the node asks: the first sample sets the first tick
-    runner.put("joint_states", 0, "q0", 0.0)
-    assert runner.lockstep_stamp_problem("joint_states", 0) == "a second message for tick 0"
-    for topic in ("foot_wrench", "reference"):
-        runner.put(topic, 0, topic, 0.0)
+    assert runner.lockstep_stamp_problem("leg_state", 0) is None
+    assert runner.wants("leg_state", 0)  # as the node asks: the first sample sets the first tick
+    runner.put("leg_state", 0, "q0", 0.0)
+    assert runner.lockstep_stamp_problem("leg_state", 0) == "a second message for tick 0"
+    runner.put("reference", 0, "reference", 0.0)
     assert [d.tick for d in runner.due(0.0)] == [0]
     assert runner.lockstep_stamp_problem("reference", 0) == "for tick 0, already processed (the block is at tick 3)"
-    assert runner.lockstep_stamp_problem("joint_states", 1) is None  # between control ticks: not consumed, not judged
-    assert runner.lockstep_stamp_problem("joint_states", 3) is None
+    assert runner.lockstep_stamp_problem("reference", 1) is None  # between control ticks: not consumed, not judged
+    assert runner.lockstep_stamp_problem("leg_state", 3) is None

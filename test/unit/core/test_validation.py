@@ -128,22 +128,32 @@ def test_the_nodes_fast_checks_agree_with_the_detailed_ones_on_every_topic() -> 
 
     limits = load_scenario("stage12").safety
     detailed = {
-        "joint_states": lambda x: check_joint_state(x[2:4], x[4:6], x[6:8], limits),
-        "foot_wrench": lambda x: check_wrench(x[2:5], x[5:8], limits),
-        "actuator_state": lambda x: check_actuator_state(x[2:4], x[4:6], limits),
-        "torque_command": lambda x: check_torque_command(x[2:4], limits),
-        "reference": lambda x: check_reference(x[2:4], x[4:6], x[6:8], x[8:10], limits),
-        "valve_currents": lambda x: check_currents(x[2:4], limits),
+        "sensor_msgs/msg/JointState": lambda x: check_joint_state(x[2:4], x[4:6], x[6:8], limits),
+        "geometry_msgs/msg/WrenchStamped": lambda x: check_wrench(x[2:5], x[5:8], limits),
+        "sap_leg_interfaces/msg/ActuatorState": lambda x: check_actuator_state(x[2:4], x[4:6], limits, x[6:8]),
+        "sap_leg_interfaces/msg/LegState": lambda x: (
+            check_joint_state(x[2:4], x[4:6], x[6:8], limits)
+            or check_wrench((x[8], x[9], 0.0), (0.0, 0.0, 0.0), limits)
+        ),
+        "sap_leg_interfaces/msg/TorqueCommand": lambda x: check_torque_command(x[2:4], limits),
+        "sap_leg_interfaces/msg/Reference": lambda x: check_reference(x[2:4], x[4:6], x[6:8], x[8:10], limits),
+        "sap_leg_interfaces/msg/ValveCurrents": lambda x: check_currents(x[2:4], limits),
     }
     scale = {
-        "joint_states": [3.2, 3.2, 100, 100, 50, 50],
-        "foot_wrench": [2000, 2000, 2000, 1, 1, 1],
-        "actuator_state": [1e6, 1e6, 50, 50],
-        "torque_command": [100, 100],
-        "reference": [1, 1, 10, 10, 1000, 1000, 2000, 2000],
-        "valve_currents": [0.04, 0.04],
+        "sensor_msgs/msg/JointState": [3.2, 3.2, 100, 100, 50, 50],
+        "geometry_msgs/msg/WrenchStamped": [2000, 2000, 2000, 1, 1, 1],
+        "sap_leg_interfaces/msg/ActuatorState": [1e6, 1e6, 50, 50, 100, 100],
+        "sap_leg_interfaces/msg/LegState": [3.2, 3.2, 100, 100, 50, 50, 1500, 1500],
+        "sap_leg_interfaces/msg/TorqueCommand": [100, 100],
+        "sap_leg_interfaces/msg/Reference": [1, 1, 10, 10, 1000, 1000, 2000, 2000],
+        "sap_leg_interfaces/msg/ValveCurrents": [0.04, 0.04],
     }
     fast = values_checks(limits)
+    # every type a node reads (the wiring table) has its check
+    from sap_leg.core.wiring import LEG_GRAPH, ROBOT_GRAPH
+
+    read = {t.type_name for g in (LEG_GRAPH, ROBOT_GRAPH) for t in g.topics if t.subscribers}
+    assert read <= set(fast) and set(scale) | {"nav_msgs/msg/Odometry"} == set(fast)
     rng = np.random.default_rng(3)
     specials = [math.nan, math.inf, -math.inf, 0.0, -0.0]
     for topic, sizes in scale.items():
@@ -155,7 +165,7 @@ def test_the_nodes_fast_checks_agree_with_the_detailed_ones_on_every_topic() -> 
             if rng.random() < 0.2:
                 j = int(rng.integers(len(values)))
                 values[j] = math.copysign(float(sizes[j]), values[j])  # exactly at the limit
-            x = (0, 0, *values, 0, 0, 0.0) if topic == "reference" else (0, 0, *values)
+            x = (0, 0, *values, 0, 0, 0.0) if topic.endswith("/Reference") else (0, 0, *values)
             want = detailed[topic](x)
             assert fast[topic](x) == want, (topic, x)
             judged[want is None] += 1
@@ -182,7 +192,7 @@ def test_odometry_rejections(pose: list[float], twist: list[float], reason: str)
 
     problem = check_odometry(pose, twist)
     assert problem is not None and re.search(reason, problem), problem
-    assert values_checks(LIMITS)["odometry"](_odometry_values(pose, twist)) == problem
+    assert values_checks(LIMITS)["nav_msgs/msg/Odometry"](_odometry_values(pose, twist)) == problem
 
 
 def test_the_odometry_of_a_pitched_trunk_passes() -> None:
@@ -191,4 +201,4 @@ def test_the_odometry_of_a_pitched_trunk_passes() -> None:
 
     z, qy, qw, vx, vz, wy = odometry_of_body(0.52, 0.3, -0.4, 2.0)
     values = _odometry_values([0.0, 0.0, z, 0.0, qy, 0.0, qw], [vx, 0.0, vz, 0.0, wy, 0.0])
-    assert values_checks(LIMITS)["odometry"](values) is None
+    assert values_checks(LIMITS)["nav_msgs/msg/Odometry"](values) is None

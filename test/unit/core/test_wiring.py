@@ -45,20 +45,31 @@ def test_every_type_of_ours_has_its_msg_file() -> None:
 
 def test_rates_on_the_papers_schedule() -> None:
     s = load_scenario("stage12")
+    viewer = round(s.graph.tf_period_s / s.schedule.tick_s)
     rates = {
-        t.name: t.rate_hz(s.schedule.tick_s, s.schedule.control_period_ticks, s.graph.diagnostics_period_s)
+        t.name: t.rate_hz(s.schedule.tick_s, s.schedule.control_period_ticks, s.graph.diagnostics_period_s, viewer)
         for t in (*TOPICS, DIAGNOSTICS)
     }
-    assert rates["joint_states"] == pytest.approx(1000.0) and rates["valve_currents"] == pytest.approx(1000.0)
-    assert rates["reference"] == pytest.approx(1000.0 / 3) and rates["torque_command"] == pytest.approx(1000.0 / 3)
-    assert rates["/diagnostics"] == pytest.approx(1.0)
+    for sensor in ("joint_states", "foot_wrench", "actuator_state", "contact", "valve_currents"):
+        assert rates[sensor] == pytest.approx(1000.0), sensor  # the hardware's 1 kHz
+    for control in ("leg_state", "reference", "torque_command", "ground_estimate", "parameter_estimate"):
+        assert rates[control] == pytest.approx(1000.0 / 3), control  # h = 3 ms
+    assert rates["/tf"] == pytest.approx(50.0) and rates["/diagnostics"] == pytest.approx(1.0)
+    assert topic("/tf").period_ticks(3, viewer) == 20 and topic("/diagnostics").period_ticks(3, viewer) is None
 
 
-def test_each_node_consumes_what_fig6_wires_to_it_and_watches_every_input() -> None:
-    assert inputs_of("coordinator") == ("joint_states", "foot_wrench")
-    assert inputs_of("controller") == ("joint_states", "foot_wrench", "reference")
-    assert inputs_of("valve_loop") == ("joint_states", "actuator_state", "torque_command")
+def test_each_node_receives_what_it_uses_at_the_rate_it_uses_it() -> None:
+    """DESIGN.md section 3's message budget: the control blocks read their tick's joints and foot force in
+    one leg_state at the control rate, the valve loop its pressures and joint velocities in one
+    actuator_state a tick; the 1 kHz standard types go to no node (the recorder, the tools, viewers)."""
+    assert inputs_of("coordinator") == ("leg_state",)
+    assert inputs_of("controller") == ("leg_state", "reference")
+    assert inputs_of("valve_loop") == ("actuator_state", "torque_command")
     assert inputs_of("plant") == ("valve_currents",)
+    for name in ("joint_states", "foot_wrench", "contact", "/tf"):
+        assert topic(name).subscribers == (), name
+    deliveries = sum(len(t.subscribers) / (3 if t.every == "control period" else 1) for t in TOPICS)
+    assert deliveries == pytest.approx(1 + 2 / 3 + 1 + 1 / 3 + 1 / 3)  # per tick between nodes: 3.33, was 7.67
     for node in NODES:
         assert set(watched_of(node)) == set(inputs_of(node))
     assert watched_of("valve_loop")["torque_command"] == "torque_command_timeout_s"
@@ -84,7 +95,8 @@ def test_the_schedule_takes_its_inputs_from_the_table(block: str) -> None:
 def test_an_unknown_topic_is_named() -> None:
     with pytest.raises(
         KeyError,
-        match="no topic 'joint_state' in the wiring table of the leg graph; expected one of /clock, joint_states",
+        match="no topic 'joint_state' in the wiring table of the leg graph; expected one of /clock, leg_state, "
+        "actuator_state, joint_states",
     ):
         topic("joint_state")
 
@@ -102,6 +114,7 @@ def test_each_robot_leg_has_the_single_legs_topics_and_types_in_its_namespace() 
         }
         assert own == single, leg
         assert ROBOT_GRAPH.full_name(f"{leg}/joint_states") == f"/sap/{leg}/joint_states"
+        assert ROBOT_GRAPH.full_name(f"{leg}/leg_state") == f"/sap/{leg}/leg_state"
 
 
 @pytest.mark.parametrize("leg", ROBOT_LEGS)
@@ -117,15 +130,12 @@ def test_a_robot_legs_nodes_see_the_single_legs_inputs_outputs_and_watchdogs(leg
 
 def test_the_robots_plant_and_gait_coordinator_serve_every_leg() -> None:
     legs = ROBOT_LEGS
-    assert ROBOT_GRAPH.inputs_of("coordinator") == (
-        *(f"{leg}/{name}" for leg in legs for name in ("joint_states", "foot_wrench")),
-        "body/odometry",
-    )
+    assert ROBOT_GRAPH.inputs_of("coordinator") == (*(f"{leg}/leg_state" for leg in legs), "body/odometry")
     assert ROBOT_GRAPH.published_by("coordinator") == tuple(
         f"{leg}/{name}" for leg in legs for name in ("reference", "ground_estimate")
     )
     assert ROBOT_GRAPH.inputs_of("plant") == tuple(f"{leg}/valve_currents" for leg in legs)
-    samples = ("joint_states", "foot_wrench", "actuator_state", "contact")
+    samples = ("leg_state", "actuator_state", "joint_states", "foot_wrench", "contact")
     assert ROBOT_GRAPH.published_by("plant") == (
         "/clock",
         *(f"{leg}/{name}" for leg in legs for name in samples),

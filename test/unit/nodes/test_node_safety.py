@@ -38,8 +38,9 @@ def _sample(tick: int) -> SensorSample:
 
 
 def _sensors(tick: int) -> dict[str, bytes]:
-    js, fw, act, _ = wire.encode_sample(_sample(tick), TICK_NS)
-    return {"joint_states": js, "foot_wrench": fw, "actuator_state": act}
+    """The plant's samples of ``tick`` as the nodes read them: leg_state (a control tick's) and actuator_state."""
+    _, _, act, _ = wire.encode_sample(_sample(tick), TICK_NS)
+    return {"leg_state": wire.encode_leg_state(_sample(tick), TICK_NS), "actuator_state": act}
 
 
 def _torque_command(tick: int, tau: list[float]) -> bytes:
@@ -115,7 +116,7 @@ def test_valve_loop_goes_limp_after_10_ms_without_torque_command_and_resumes(nod
     # ticks 0, 1, 2 use the command of tick 0; the sensors stay fresh, the command grows old
     for tick, dt, zero in ((0, 0.0, False), (1, timeout - 1e-4, False), (2, timeout + 1e-4, True)):
         clock.t = start + dt
-        _feed(node, _sensors(tick), ("joint_states", "actuator_state"), clock.t)
+        _feed(node, _sensors(tick), ("actuator_state",), clock.t)
         node.step()
         assert _tick(sent[-1]) == tick  # each sample answered, stamped with its tick
         current = np.array(sent[-1][2:4])
@@ -128,7 +129,7 @@ def test_valve_loop_goes_limp_after_10_ms_without_torque_command_and_resumes(nod
     assert "zero valve currents" in status.message and values["watchdog_trips"] == "1"
     clock.t = start + timeout + 2e-3  # the controller is back
     node.receive("torque_command", _torque_command(3, [-3.0, -6.0]), clock.t)
-    _feed(node, _sensors(3), ("joint_states", "actuator_state"), clock.t)
+    _feed(node, _sensors(3), ("actuator_state",), clock.t)
     node.step()
     assert _tick(sent[-1]) == 3
     np.testing.assert_allclose(np.array(sent[-1][2:4]), expected, rtol=1e-12)
@@ -144,7 +145,7 @@ def test_valve_loop_goes_limp_without_fresh_sensor_samples(nodes, monkeypatch) -
     node = nodes("valve_loop", "ValveLoopNode", clock)
     sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
     start = clock.t
-    _feed(node, _inputs(0), ("joint_states", "actuator_state", "torque_command"), start)
+    _feed(node, _inputs(0), ("actuator_state", "torque_command"), start)
     node.step()
     assert np.any(np.array(sent[-1][2:4]) != 0.0)
     clock.t = start + SCENARIO.safety.sensor_timeout_s + 1e-4
@@ -152,24 +153,24 @@ def test_valve_loop_goes_limp_without_fresh_sensor_samples(nodes, monkeypatch) -
     node.step()  # no sample to answer: the watchdog's own look
     assert len(sent) == 2 and _tick(sent[-1]) == 1  # the safe output, once, for the tick it would answer next
     np.testing.assert_array_equal(np.array(sent[-1][2:4]), [0.0, 0.0])
-    assert set(node.runner.watchdog.stale) == {"joint_states", "actuator_state"}
+    assert set(node.runner.watchdog.stale) == {"actuator_state"}
     node.step()
     assert len(sent) == 2  # and not again while the state lasts
 
 
-@pytest.mark.parametrize("silent", ["joint_states", "foot_wrench", "reference"])
+@pytest.mark.parametrize("silent", ["leg_state", "reference"])
 def test_controller_commands_zero_torque_and_stops_adapting_on_a_stale_input(nodes, monkeypatch, silent: str) -> None:
     clock = FakeClock()
     node = nodes("controller", "ControllerNode", clock)
     sent = _capture(node, "send_tau", wire.TORQUE_COMMAND, monkeypatch)
     start = clock.t
-    _feed(node, _inputs(0), ("joint_states", "foot_wrench", "reference"), start)
+    _feed(node, _inputs(0), ("leg_state", "reference"), start)
     node.step()
     assert np.any(np.array(sent[-1][2:4]) != 0.0)
     theta = node.core.theta_hat.copy()
     timeout = SCENARIO.safety.reference_timeout_s if silent == "reference" else SCENARIO.safety.sensor_timeout_s
     clock.t = start + timeout + 1e-4
-    _feed(node, _inputs(3), {"joint_states", "foot_wrench", "reference"} - {silent}, clock.t)
+    _feed(node, _inputs(3), {"leg_state", "reference"} - {silent}, clock.t)
     node.step()
     np.testing.assert_array_equal(np.array(sent[-1][2:4]), [0.0, 0.0])
     assert _tick(sent[-1]) == 3  # a control tick: the one it would run next
@@ -182,12 +183,12 @@ def test_coordinator_publishes_nothing_from_a_stale_sample(nodes, monkeypatch) -
     node = nodes("coordinator", "CoordinatorNode", clock)
     sent = _capture(node, "send_ref", wire.REFERENCE, monkeypatch)
     start = clock.t
-    _feed(node, _inputs(0), ("joint_states", "foot_wrench"), start)
+    _feed(node, _inputs(0), ("leg_state",), start)
     node.step()
     assert len(sent) == 1
     clock.t = start + SCENARIO.safety.sensor_timeout_s + 1e-4
     node.step()
-    assert len(sent) == 1 and set(node.runner.watchdog.stale) == {"joint_states", "foot_wrench"}
+    assert len(sent) == 1 and set(node.runner.watchdog.stale) == {"leg_state"}
 
 
 def test_a_late_reference_is_replaced_by_the_freshest_once_the_next_sample_is_in(nodes, monkeypatch) -> None:
@@ -196,14 +197,14 @@ def test_a_late_reference_is_replaced_by_the_freshest_once_the_next_sample_is_in
     clock = FakeClock()
     node = nodes("controller", "ControllerNode", clock)
     sent = _capture(node, "send_tau", wire.TORQUE_COMMAND, monkeypatch)
-    _feed(node, _inputs(0), ("joint_states", "foot_wrench", "reference"), clock.t)
+    _feed(node, _inputs(0), ("leg_state", "reference"), clock.t)
     node.step()
     clock.t += 3e-3
-    _feed(node, _inputs(3), ("joint_states", "foot_wrench"), clock.t)
+    _feed(node, _inputs(3), ("leg_state",), clock.t)
     node.step()
     assert [_tick(v) for v in sent] == [0]  # tick 3 waits for its reference
-    clock.t += 1e-3
-    node.receive("joint_states", _sensors(4)["joint_states"], clock.t)  # the next sample
+    clock.t += 3e-3
+    node.receive("leg_state", _sensors(6)["leg_state"], clock.t)  # the next control tick's sample
     node.step()
     assert [_tick(v) for v in sent] == [0, 3] and node.runner.substituted == 1
     assert np.any(np.array(sent[-1][2:4]) != 0.0)  # a command from the held reference, not the safe state
@@ -226,12 +227,16 @@ def _bad(topic: str, tick: int) -> bytes:
     """A message of ``topic`` with a value no hardware gives."""
     s = _sample(tick)
     sec, nsec = wire.stamp_of(tick, TICK_NS)
-    if topic == "joint_states":
-        return wire.JOINT_STATE.encode(sec, nsec, math.nan, 1.4, *s.qd_rad_s.tolist(), *s.tau_n_m.tolist())
-    if topic == "foot_wrench":
-        return wire.WRENCH.encode(sec, nsec, 0.0, 3.0e6, 0.0, 0.0, 0.0, 0.0)
+    if topic == "leg_state":  # an angle no joint reaches
+        return wire.LEG_STATE.encode(sec, nsec, math.nan, 1.4, *s.qd_rad_s.tolist(), *s.tau_n_m.tolist(), 0.0, 0.0)
+    if topic == "leg_state_force":  # a force beyond the sensor's range
+        return wire.LEG_STATE.encode(
+            sec, nsec, *s.q_rad.tolist(), *s.qd_rad_s.tolist(), *s.tau_n_m.tolist(), 0.0, 3.0e6
+        )
     if topic == "actuator_state":
-        return wire.ACTUATOR_STATE.encode(sec, nsec, math.inf, 0.0, *s.tau_n_m.tolist())
+        return wire.ACTUATOR_STATE.encode(sec, nsec, math.inf, 0.0, *s.tau_n_m.tolist(), *s.qd_rad_s.tolist())
+    if topic == "actuator_state_speed":  # a shaft speed beyond any joint's
+        return wire.ACTUATOR_STATE.encode(sec, nsec, *s.pressure_pa.tolist(), *s.tau_n_m.tolist(), 0.0, 1.0e3)
     if topic == "torque_command":
         return _torque_command(tick, [math.nan, 0.0])
     if topic == "reference":
@@ -240,24 +245,26 @@ def _bad(topic: str, tick: int) -> bytes:
 
 
 @pytest.mark.parametrize(
-    ("module", "cls", "topic", "sender", "layout"),
+    ("module", "cls", "bad", "sender", "layout"),
     [
-        ("valve_loop", "ValveLoopNode", "joint_states", "send_i", "VALVE_CURRENTS"),
         ("valve_loop", "ValveLoopNode", "actuator_state", "send_i", "VALVE_CURRENTS"),
+        ("valve_loop", "ValveLoopNode", "actuator_state_speed", "send_i", "VALVE_CURRENTS"),
         ("valve_loop", "ValveLoopNode", "torque_command", "send_i", "VALVE_CURRENTS"),
-        ("controller", "ControllerNode", "joint_states", "send_tau", "TORQUE_COMMAND"),
-        ("controller", "ControllerNode", "foot_wrench", "send_tau", "TORQUE_COMMAND"),
+        ("controller", "ControllerNode", "leg_state", "send_tau", "TORQUE_COMMAND"),
+        ("controller", "ControllerNode", "leg_state_force", "send_tau", "TORQUE_COMMAND"),
         ("controller", "ControllerNode", "reference", "send_tau", "TORQUE_COMMAND"),
-        ("coordinator", "CoordinatorNode", "joint_states", "send_ref", "REFERENCE"),
-        ("coordinator", "CoordinatorNode", "foot_wrench", "send_ref", "REFERENCE"),
+        ("coordinator", "CoordinatorNode", "leg_state", "send_ref", "REFERENCE"),
+        ("coordinator", "CoordinatorNode", "leg_state_force", "send_ref", "REFERENCE"),
     ],
 )
 def test_a_bad_message_is_rejected_counted_and_never_reaches_an_output(
-    nodes, monkeypatch, module: str, cls: str, topic: str, sender: str, layout: str
+    nodes, monkeypatch, module: str, cls: str, bad: str, sender: str, layout: str
 ) -> None:
     """Node A and twin B get the good inputs of ticks 0 and 3; A also gets a bad message of tick 3
     before the good one: both publish the same numbers, bit for bit, and A keeps its last good input."""
     from diagnostic_msgs.msg import DiagnosticStatus
+
+    topic = bad.removesuffix("_force").removesuffix("_speed")
 
     clock = FakeClock()
     node = nodes(module, cls, clock)
@@ -269,7 +276,7 @@ def test_a_bad_message_is_rejected_counted_and_never_reaches_an_output(
         n.step()
         if who == "node":
             held = n.runner.latest[topic]
-            n.receive(topic, _bad(topic, 3), clock.t + 3e-3)
+            n.receive(topic, _bad(bad, 3), clock.t + 3e-3)
             assert n.runner.latest[topic] is held  # the last good message is kept
         _feed(n, _inputs(3), n.io.handles, clock.t + 3e-3)  # tick 3, 3 ms later (its stamp is checked too)
         n.step()
@@ -297,9 +304,8 @@ def test_lockstep_a_bad_message_does_not_replace_the_good_one_of_its_tick(nodes,
     node = nodes("valve_loop", "ValveLoopNode", clock, lockstep=True)
     sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
     sensors = _sensors(0)
-    node.receive("joint_states", sensors["joint_states"], clock.t)
-    node.receive("joint_states", _bad("joint_states", 0), clock.t)  # same stamp (tick 0), arrives later
     node.receive("actuator_state", sensors["actuator_state"], clock.t)
+    node.receive("actuator_state", _bad("actuator_state", 0), clock.t)  # same stamp (tick 0), arrives later
     node.step()
     assert not sent  # tick 0 also waits for its torque command
     node.receive("torque_command", _torque_command(0, [-3.0, -6.0]), clock.t)
@@ -310,36 +316,35 @@ def test_lockstep_a_bad_message_does_not_replace_the_good_one_of_its_tick(nodes,
 
 
 def test_a_message_of_a_foreign_layout_is_read_through_rclpy_and_judged_alike(nodes, monkeypatch) -> None:
-    """A JointState from another publisher (a frame_id, three joints) does not fit the graph's fixed
-    layout: rclpy deserializes it; a good one is used as ours would be, a bad one is rejected."""
+    """A LegState from another publisher (a frame_id) does not fit the graph's fixed layout: rclpy
+    deserializes it; a good one is used as ours would be, a bad one is rejected with the same reason."""
     from rclpy.serialization import serialize_message
-    from sensor_msgs.msg import JointState
+    from sap_leg_interfaces.msg import LegState
 
     clock = FakeClock()
-    node = nodes("valve_loop", "ValveLoopNode", clock)
-    twin = nodes("valve_loop", "ValveLoopNode", clock)
+    node = nodes("controller", "ControllerNode", clock)
+    twin = nodes("controller", "ControllerNode", clock)
     out = {
-        "node": _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch),
-        "twin": _capture(twin, "send_i", wire.VALVE_CURRENTS, monkeypatch),
+        "node": _capture(node, "send_tau", wire.TORQUE_COMMAND, monkeypatch),
+        "twin": _capture(twin, "send_tau", wire.TORQUE_COMMAND, monkeypatch),
     }
-    foreign = JointState()
+    foreign = LegState()
     foreign.header.stamp.sec, foreign.header.stamp.nanosec = 0, 0
     foreign.header.frame_id = "sap_leg_base"
-    foreign.name = ["hip", "knee"]
-    foreign.position, foreign.velocity, foreign.effort = (
-        v.tolist() for v in (CORE_SAMPLE.q_rad, CORE_SAMPLE.qd_rad_s, CORE_SAMPLE.tau_n_m)
+    foreign.position, foreign.velocity, foreign.effort, foreign.force = (
+        v.tolist() for v in (CORE_SAMPLE.q_rad, CORE_SAMPLE.qd_rad_s, CORE_SAMPLE.tau_n_m, CORE_SAMPLE.wrench_raw_n)
     )
     data = serialize_message(foreign)
-    assert wire.JOINT_STATE.decode(data) is None
-    for n, js in ((node, data), (twin, _sensors(0)["joint_states"])):
-        n.receive("joint_states", js, clock.t)
-        _feed(n, _inputs(0), ("actuator_state", "torque_command"), clock.t)
+    assert wire.LEG_STATE.decode(data) is None
+    for n, sample in ((node, data), (twin, _sensors(0)["leg_state"])):
+        n.receive("leg_state", sample, clock.t)
+        _feed(n, _inputs(0), ("reference",), clock.t)
         n.step()
     assert out["node"] == out["twin"] and len(out["node"]) == 1
-    foreign.name, foreign.position = ["hip", "knee", "ankle"], [*foreign.position, 0.0]
-    foreign.header.stamp.nanosec = TICK_NS  # tick 1, the one the node waits for
-    node.receive("joint_states", serialize_message(foreign), clock.t)
-    assert node.last_rejection == "joint_states: position has 3 values, expected 2"
+    foreign.position = [math.nan, *foreign.position[1:]]
+    foreign.header.stamp.nanosec = 3 * TICK_NS  # tick 3, the one the node waits for
+    node.receive("leg_state", serialize_message(foreign), clock.t)
+    assert node.last_rejection == "leg_state: position[0] = nan is not finite"
 
 
 def test_bytes_that_are_no_message_are_rejected_and_counted(nodes, monkeypatch) -> None:
@@ -358,13 +363,13 @@ def test_realtime_a_future_stamped_command_is_rejected_and_counted(nodes, monkey
     clock = FakeClock()
     node = nodes("valve_loop", "ValveLoopNode", clock)
     sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
-    _feed(node, _inputs(0), ("joint_states", "actuator_state", "torque_command"), clock.t)
+    _feed(node, _inputs(0), ("actuator_state", "torque_command"), clock.t)
     node.step()
     clock.t += 1e-3
     node.receive("torque_command", _torque_command(1000, [30.0, 30.0]), clock.t)
     assert node.stats.rejected_messages == 1 and node.rejected_by_topic == {"torque_command": 1}
     assert node.last_rejection == "torque_command: stamped 999.0 ticks ahead of the graph's time"
-    _feed(node, _sensors(1), ("joint_states", "actuator_state"), clock.t)
+    _feed(node, _sensors(1), ("actuator_state",), clock.t)
     node.step()
     loop = ValveLoop(SCENARIO.valve_loop)
     loop.step(np.array([-3.0, -6.0]), _sample(0))
@@ -376,28 +381,47 @@ def test_realtime_a_replayed_old_command_is_rejected_and_counted(nodes, monkeypa
     """The command of tick 0 sent again 20 ms later (older than its 10 ms timeout) is not used."""
     clock = FakeClock()
     node = nodes("controller", "ControllerNode", clock)
-    _feed(node, _inputs(0), ("joint_states", "foot_wrench", "reference"), clock.t)
+    _feed(node, _inputs(0), ("leg_state", "reference"), clock.t)
     node.step()
     clock.t += 0.020
-    node.receive("joint_states", _sensors(20)["joint_states"], clock.t)
+    node.receive("leg_state", _sensors(20)["leg_state"], clock.t)  # the graph's time, as samples tell it
     node.receive("reference", _reference(0), clock.t)
     assert node.rejected_by_topic == {"reference": 1}
     assert node.last_rejection == "reference: stamped 20.0 ms before the graph's time (its timeout: 10 ms)"
+
+
+def test_realtime_a_stopped_valve_loop_answers_none_of_its_backlog_beyond_the_timeout(nodes, monkeypatch) -> None:
+    """A valve loop stopped (SIGSTOP) for 60 ms finds, when it runs again, the 60 samples the kernel held for
+    it: it skips those more than the sample's 10 ms timeout behind the newest (their currents would come
+    too late for the plant), answers the last ten with its safe state (its command is 60 ms old by now),
+    counted; nothing of the backlog goes out as a normal answer."""
+    clock = FakeClock()
+    node = nodes("valve_loop", "ValveLoopNode", clock)
+    sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
+    start = clock.t
+    _feed(node, _inputs(0), ("actuator_state", "torque_command"), start)
+    node.step()
+    clock.t = start + 0.060
+    for tick in range(1, 61):
+        node.receive("actuator_state", _sensors(tick)["actuator_state"], start + 1e-3 * tick)
+    node.step()
+    assert [_tick(v) for v in sent] == [0, *range(50, 60)] and node.runner.skipped == 49
+    assert all(v[2:4] == (0.0, 0.0) for v in sent[1:])  # the safe state's: the command is stale
 
 
 def test_lockstep_a_replayed_or_repeated_message_is_rejected_and_counted(nodes, monkeypatch) -> None:
     clock = FakeClock()
     node = nodes("valve_loop", "ValveLoopNode", clock, lockstep=True)
     sent = _capture(node, "send_i", wire.VALVE_CURRENTS, monkeypatch)
-    _feed(node, _inputs(0), ("joint_states", "actuator_state", "torque_command"), clock.t)
+    _feed(node, _inputs(0), ("actuator_state", "torque_command"), clock.t)
     node.step()
     assert [_tick(v) for v in sent] == [0]
-    node.receive("joint_states", _sensors(0)["joint_states"], clock.t)  # tick 0 again: already answered
-    assert node.last_rejection == "joint_states: for tick 0, already processed (the block is at tick 1)"
-    node.receive("joint_states", _sensors(1)["joint_states"], clock.t)
-    node.receive("joint_states", _sensors(1)["joint_states"], clock.t)  # a second one for tick 1
-    assert node.last_rejection == "joint_states: a second message for tick 1"
-    assert node.rejected_by_topic == {"joint_states": 2}
+    node.receive("actuator_state", _sensors(0)["actuator_state"], clock.t)  # tick 0 again: already answered
+    assert node.last_rejection == "actuator_state: for tick 0, already processed (the block is at tick 1)"
+    node.receive("actuator_state", _sensors(1)["actuator_state"], clock.t)
+    node.receive("actuator_state", _sensors(1)["actuator_state"], clock.t)  # a second one for tick 1
+    assert node.last_rejection == "actuator_state: a second message for tick 1"
+    assert node.rejected_by_topic == {"actuator_state": 2}
 
 
 def test_plant_rejects_valve_currents_stamped_ahead_of_its_tick(nodes, monkeypatch) -> None:

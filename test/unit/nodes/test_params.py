@@ -47,7 +47,7 @@ def test_controller_node_declares_and_loads_its_parameters(ros, params_dir: Path
         assert not gamma.floating_point_range and "a number in [0, 1000]" in gamma.additional_constraints
         topics = {p.topic_name for p in node.publishers}
         assert {"/sap/leg/torque_command", "/sap/leg/parameter_estimate", "/diagnostics"} <= topics
-        assert _subscribed(node) >= {"/sap/leg/joint_states", "/sap/leg/foot_wrench", "/sap/leg/reference"}
+        assert _subscribed(node) == {"/sap/leg/leg_state", "/sap/leg/reference"}
     finally:
         node.destroy_node()
 
@@ -135,9 +135,14 @@ def test_a_bad_params_file_is_reported_against_the_file(ros, params_dir: Path, e
 @pytest.mark.parametrize(
     ("module", "cls", "publishes", "subscribes"),
     [
-        ("plant", "PlantNode", {"joint_states", "foot_wrench", "actuator_state", "contact"}, {"valve_currents"}),
-        ("coordinator", "CoordinatorNode", {"reference", "ground_estimate"}, {"joint_states", "foot_wrench"}),
-        ("valve_loop", "ValveLoopNode", {"valve_currents"}, {"joint_states", "actuator_state", "torque_command"}),
+        (
+            "plant",
+            "PlantNode",
+            {"leg_state", "joint_states", "foot_wrench", "actuator_state", "contact"},
+            {"valve_currents"},
+        ),
+        ("coordinator", "CoordinatorNode", {"reference", "ground_estimate"}, {"leg_state"}),
+        ("valve_loop", "ValveLoopNode", {"valve_currents"}, {"actuator_state", "torque_command"}),
     ],
 )
 def test_every_node_wires_the_topics_of_the_design(
@@ -149,7 +154,7 @@ def test_every_node_wires_the_topics_of_the_design(
     node = getattr(importlib.import_module(f"sap_leg.nodes.{module}"), cls)()
     try:
         assert {f"/sap/leg/{t}" for t in publishes} <= {p.topic_name for p in node.publishers}
-        assert {f"/sap/leg/{t}" for t in subscribes} <= _subscribed(node)
+        assert {f"/sap/leg/{t}" for t in subscribes} == _subscribed(node)  # nothing it does not use
     finally:
         node.destroy_node()
 

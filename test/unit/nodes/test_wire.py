@@ -201,15 +201,16 @@ def test_signals_round_trip_through_bytes_exactly() -> None:
         belt_position_m=-0.4321,
     )
     js, fw, act, contact = wire.encode_sample(sample, TICK_NS)
-    back = wire.sample_of(
-        wire.tick_of_bytes(js, TICK_NS),
-        wire.JOINT_STATE.decode(js),
-        fw=wire.WRENCH.decode(fw),
-        act=wire.ACTUATOR_STATE.decode(act),
-    )
-    assert back.tick == 4321
-    for name in ("q_rad", "qd_rad_s", "tau_n_m", "pressure_pa", "wrench_raw_n"):
-        np.testing.assert_array_equal(getattr(back, name), getattr(sample, name), err_msg=name)
+    assert wire.JOINT_STATE.decode(js)[2:] == (*sample.q_rad, *sample.qd_rad_s, *sample.tau_n_m)
+    assert wire.WRENCH.decode(fw)[2:4] == tuple(sample.wrench_raw_n)
+    leg = wire.encode_leg_state(sample, TICK_NS)
+    controls = wire.leg_state_sample(wire.tick_of_bytes(leg, TICK_NS), wire.LEG_STATE.decode(leg))
+    valves = wire.actuator_sample(wire.tick_of_bytes(act, TICK_NS), wire.ACTUATOR_STATE.decode(act))
+    assert controls.tick == valves.tick == 4321
+    for name in ("q_rad", "qd_rad_s", "tau_n_m", "wrench_raw_n"):  # what the control blocks read
+        np.testing.assert_array_equal(getattr(controls, name), getattr(sample, name), err_msg=name)
+    for name in ("qd_rad_s", "tau_n_m", "pressure_pa"):  # what the valve loop reads
+        np.testing.assert_array_equal(getattr(valves, name), getattr(sample, name), err_msg=name)
     assert wire.CONTACT.decode(contact)[2:] == (True, False, -0.4321)
     ref = Reference(
         tick=3003,

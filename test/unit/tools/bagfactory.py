@@ -53,6 +53,7 @@ def reference_messages(seconds: float) -> tuple[dict, list[tuple[str, int, bytes
         ):
             put(name, k, msg)
         if k % 3 == 0:
+            put("leg_state", k, cv.leg_state_to_msg(sample, tick_ns))
             put(
                 "reference",
                 k,

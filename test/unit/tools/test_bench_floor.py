@@ -36,8 +36,11 @@ def test_each_role_takes_and_publishes_what_the_table_says(robot: str) -> None:
         role = roles[node]
         assert role.namespace == table.node_namespace(node) and role.name == table.kind(node)
         assert [name for name, _ in role.inputs] == [table.local(node, t.name) for t in data if node in t.subscribers]
-        assert [name for name, _ in role.outputs] == [table.local(node, t.name) for t in data if t.publisher == node]
-        assert all(type_name == table.topic(table.global_name(node, n)).type_name for n, type_name in role.outputs)
+        assert [name for name, _, _ in role.outputs] == [table.local(node, t.name) for t in data if t.publisher == node]
+        for name, type_name, period in role.outputs:
+            spec = table.topic(table.global_name(node, name))
+            assert type_name == spec.type_name
+            assert period == {"tick": 1, "control period": 3, "viewer period": 20}[spec.every], name  # each at its rate
     recorder = roles[RECORDER]
     assert [name for name, _ in recorder.inputs] == [table.full_name(t.name) for t in data]
     assert "/tf" in [name for name, _ in recorder.inputs] and not recorder.outputs

@@ -32,10 +32,7 @@ def test_the_valve_loop_gets_each_tick_s_sample_and_each_command_once_when_first
     assert substituted == {}
     assert [t for t, _ in plan] == list(range(lag, 30))  # every tick asked for, in order
     for tick, messages in plan:
-        expected = [
-            ("joint_states", recorded["joint_states"][tick]),
-            ("actuator_state", recorded["actuator_state"][tick]),
-        ]
+        expected = [("actuator_state", recorded["actuator_state"][tick])]
         source = schedule.torque_command_source(tick)
         if tick == lag or (tick - lag) % 3 == 0:  # a new command becomes due
             expected.append(("torque_command", recorded["torque_command"][source]))
@@ -48,7 +45,7 @@ def test_the_controller_gets_its_sample_and_reference_on_control_ticks(recorded:
     plan, _ = feed_plan(schedule, "controller", ticks, recorded, TICK_NS)
     assert [t for t, _ in plan] == ticks
     for tick, messages in plan:
-        assert messages == [(topic, recorded[topic][tick]) for topic in ("joint_states", "foot_wrench", "reference")]
+        assert messages == [(topic, recorded[topic][tick]) for topic in ("leg_state", "reference")]
 
 
 def test_a_missing_input_is_the_last_one_restamped_and_counted(recorded: dict) -> None:

@@ -387,6 +387,13 @@ class GraphParams(_Block):
     diagnostics_period_s: float = _spec(
         unit="s", doc="period of /diagnostics (wall clock)", low=0.0, low_open=True, high=60.0
     )
+    tf_period_s: float = _spec(
+        unit="s",
+        doc="graph time between two /tf messages of the plant (the picture for viewers; rounded to whole ticks)",
+        low=0.0,
+        low_open=True,
+        high=10.0,
+    )
 
 
 @dataclass(frozen=True)

@@ -13,15 +13,15 @@ from typing import Any
 
 import numpy as np
 
-from sap_leg.core.schedule import SAMPLE_TOPIC
 from sap_leg.core.wiring import TOPICS
 from sap_leg.nodes import wire
 
 __all__ = ["RealtimeFigures", "bag_verdict", "realtime_figures"]
 
-RATE_TOPICS = (SAMPLE_TOPIC, *(t.name for t in TOPICS if t.subscribers and t.publisher != "plant"))
-"""Topics whose rate is judged: the sample that marks each tick, and each block's output another node
-consumes (reference, torque_command, valve_currents; their nominal rates are in the wiring table)."""
+RATE_TOPICS = ("joint_states", *(t.name for t in TOPICS if t.subscribers and t.publisher != "plant"))
+"""Topics whose rate is judged: the plant's 1 kHz joint_states, whose stamps mark each tick of a recording,
+and each block's output another node consumes (reference, torque_command, valve_currents; their nominal
+rates are in the wiring table)."""
 
 
 @dataclass

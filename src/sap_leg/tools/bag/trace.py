@@ -73,6 +73,30 @@ def _held(messages: dict[int, Any], ticks: np.ndarray) -> list[Any]:
     return [messages[int(keys[i])] if i >= 0 else None for i in index]
 
 
+def _zero(currents: Any) -> bool:
+    """Are valve currents all zero (the safe state's)?"""
+    return all(float(v) == 0.0 for v in currents.current)
+
+
+def _applied_zero(
+    received: dict[str, list[tuple[int, float, bool]]], timeout_s: float, tick_s: float
+) -> dict[int, bool]:
+    """Tick -> did a realtime plant integrate it with zero current (sap_leg.core.realtime.limp_ticks)."""
+    from sap_leg.core.realtime import limp_ticks
+
+    js = np.array(received["joint_states"], dtype=np.float64).reshape(-1, 3)
+    vc = np.array(received["valve_currents"], dtype=np.float64).reshape(-1, 3)
+    return limp_ticks(
+        js[:, 0].astype(np.int64),
+        js[:, 1],
+        vc[:, 0].astype(np.int64),
+        vc[:, 1],
+        vc[:, 2].astype(bool),
+        current_timeout_s=timeout_s,
+        tick_s=tick_s,
+    )
+
+
 def bag_custom_data(bag: Path) -> dict[str, str]:
     """The ``custom_data`` of a bag's metadata.yaml (the recorder stores scenario, mode, namespace); of
     an unclosed bag, the recorder's marker."""
@@ -124,16 +148,18 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
         torque_command_from_msg,
         valve_command_from_msg,
     )
-    from sap_leg.tools.bag.schemas import typestore
+    from sap_leg.tools.bag.schemas import typestore_of
 
     if not (bag / "metadata.yaml").is_file():
         raise BagError(f"{bag}: not a rosbag2 directory (no metadata.yaml)")
-    store = typestore()
     tick_ns = int(round(scenario.schedule.tick_s * 1e9))
     names = {f"{namespace.rstrip('/')}/{name}": name for name in (*SENSOR_TOPICS, *HELD_TOPICS)}
     msgs: dict[str, dict[int, Any]] = {name: {} for name in names.values()}
+    received: dict[str, list[tuple[int, float, bool]]] = {"joint_states": [], "valve_currents": []}
+    """(tick, receive time s, all zero) of the samples and currents: what a realtime plant applied."""
     try:
         with Reader(bag) as reader:
+            store = typestore_of(reader.connections)
             present = {c.topic for c in reader.connections}
             missing = [topic for topic in names if topic not in present]
             if missing:
@@ -143,9 +169,12 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
             connections = [c for c in reader.connections if c.topic in names]
             total = sum(c.msgcount for c in connections)
             show = total > PROGRESS_MIN_MESSAGES
-            for done, (connection, _, raw) in enumerate(reader.messages(connections=connections), start=1):
+            for done, (connection, received_ns, raw) in enumerate(reader.messages(connections=connections), start=1):
                 msg = store.deserialize_cdr(raw, connection.msgtype)
-                msgs[names[connection.topic]][tick_of_stamp(msg.header.stamp, tick_ns)] = msg
+                name, tick = names[connection.topic], tick_of_stamp(msg.header.stamp, tick_ns)
+                msgs[name][tick] = msg
+                if name in ("joint_states", "valve_currents"):
+                    received[name].append((tick, received_ns * 1e-9, name == "valve_currents" and _zero(msg)))
                 if show and (done % 5000 == 0 or done == total):
                     _progress(done, total)
             wall_s = reader.duration / 1e9
@@ -164,6 +193,10 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
     recorder = TraceRecorder.for_plant(len(ticks), scenario.schedule.tick_s, scenario.plant)
     held = {name: _held(msgs[name], ticks) for name in HELD_TOPICS}
     tick_s, current_timeout_s = scenario.schedule.tick_s, scenario.safety.current_timeout_s
+    # realtime: the plant's safe state as its receive times tell (sap_leg.core.realtime); lockstep: by the
+    # stamps, exact there (the plant waits for each tick's currents)
+    realtime = bag_custom_data(bag).get("mode") == "realtime"
+    applied = _applied_zero(received, current_timeout_s, tick_s) if realtime else {}
     for i, tick in enumerate(ticks):
         if any(
             held[name][i] is None for name in ("reference", "ground_estimate", "parameter_estimate", "valve_currents")
@@ -180,7 +213,7 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
         command = held["torque_command"][i]
         currents = held["valve_currents"][i]
         age_s = (k - tick_of_stamp(currents.header.stamp, tick_ns)) * tick_s
-        safe = older_than(age_s, current_timeout_s) or all(float(v) == 0.0 for v in currents.current)
+        safe = applied.get(k, older_than(age_s, current_timeout_s) or _zero(currents))
         recorder.add(
             sample,
             reference_from_msg(held["reference"][i], tick_ns),

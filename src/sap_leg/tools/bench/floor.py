@@ -8,12 +8,13 @@ process's entry (one process of a layout).
 Every node of the table publishes what the table says it publishes and subscribes to what it consumes
 (realtime QoS, the picture's /tf included, /clock and the latched /robot_description left out):
 
-- plant: sleeps to absolute 1 kHz deadlines, takes what its valve_currents hold, publishes its topics
-  (pre-serialized bytes of the graph's own sizes, only the stamp rewritten);
+- plant: sleeps to absolute 1 kHz deadlines, takes what its valve_currents hold, publishes its topics, each
+  at its own rate (pre-serialized bytes of the graph's own sizes, only the stamp rewritten);
 - every other node: waits on the last input of its next tick (the last of that tick the schedule has its
-  block consume: the valve loop's actuator_state, the controller's reference, the coordinator's last
-  sample), takes every pending message as bytes, reads only the trigger's stamp, and publishes its
-  outputs stamped with the tick on its own ticks (1 kHz, or every control period);
+  block consume: the valve loop's actuator_state, the controller's reference, the coordinator's leg_state,
+  the robot's gait coordinator's odometry), takes every pending message as bytes, reads only the
+  trigger's stamp, and publishes its outputs stamped with the tick on its own ticks (1 kHz, or every
+  control period);
 - recorder: takes every message of every topic every 10 ms, nothing written.
 
 Layouts, as scripts/launch_graph.sh starts the graph: ``nodes`` (one process per node), ``composed-legs``
@@ -65,7 +66,8 @@ class Role:
     name: str
     namespace: str
     inputs: tuple[tuple[str, str], ...]
-    outputs: tuple[tuple[str, str], ...]
+    outputs: tuple[tuple[str, str, int], ...]
+    """(topic, type, ticks between two messages of it)."""
     trigger: str | None
     every: int
 
@@ -74,14 +76,23 @@ SCENARIOS = {"leg": "stage12", "quadruped": "quadruped_trot"}
 """The scenario whose schedule (tick, control period) each robot's floor runs at."""
 
 
-def schedule_of(robot: str) -> Any:
-    """The schedule (sap_leg.core.schedule.Schedule) of ``robot``'s scenario in :data:`SCENARIOS`."""
+def _scenario(robot: str) -> Any:
     from sap_leg.core.config import load_scenario
     from sap_leg.core.config.robot import load_robot_scenario
+
+    return load_scenario(SCENARIOS[robot]) if robot == "leg" else load_robot_scenario(SCENARIOS[robot]).leg
+
+
+def schedule_of(robot: str) -> Any:
+    """The schedule (sap_leg.core.schedule.Schedule) of ``robot``'s scenario in :data:`SCENARIOS`."""
     from sap_leg.core.schedule import Schedule
 
-    scenario = load_scenario(SCENARIOS[robot]) if robot == "leg" else load_robot_scenario(SCENARIOS[robot]).leg
-    return Schedule.from_params(scenario.schedule)
+    return Schedule.from_params(_scenario(robot).schedule)
+
+
+def viewer_period_ticks(robot: str) -> int:
+    """Ticks between two /tf messages in ``robot``'s scenario (graph.tf_period_s, as the plant rounds it)."""
+    return max(1, int(round(_scenario(robot).graph.tf_period_s / schedule_of(robot).tick_s)))
 
 
 def roles_of(robot: str) -> dict[str, Role]:
@@ -91,6 +102,7 @@ def roles_of(robot: str) -> dict[str, Role]:
     from sap_leg.core.wiring import graph
 
     schedule = schedule_of(robot)
+    viewer = viewer_period_ticks(robot)
     table = graph(robot)
     topics = [t for t in table.topics if not t.lockstep_only and t.qos != "latched"]
     roles = {}
@@ -106,7 +118,11 @@ def roles_of(robot: str) -> dict[str, Role]:
             table.kind(node),
             table.node_namespace(node),
             tuple((table.local(node, t.name), t.type_name) for t in topics if node in t.subscribers),
-            tuple((table.local(node, t.name), t.type_name) for t in topics if t.publisher == node),
+            tuple(
+                (table.local(node, t.name), t.type_name, t.period_ticks(schedule.control_period_ticks, viewer) or 1)
+                for t in topics
+                if t.publisher == node
+            ),
             trigger,
             every,
         )
@@ -300,8 +316,13 @@ class _Running:
             msg_type.__class__.__import_type_support__()
             self.subs[topic] = _rclpy.Subscription(self.node.handle, msg_type, topic, reader_qos.get_c_qos_profile())
         self.pubs = [
-            (self.node.create_publisher(type_class(t), topic, writer_qos).handle.publish_raw, _payload(t, robot), t)
-            for topic, t in role.outputs
+            (
+                self.node.create_publisher(type_class(t), topic, writer_qos).handle.publish_raw,
+                _payload(t, robot),
+                t,
+                period,
+            )
+            for topic, t, period in role.outputs
         ]
         self.wait_set = _rclpy.WaitSet(len(self.subs), 0, 0, 0, 0, 0, context.handle)
         self.published = 0
@@ -311,8 +332,9 @@ class _Running:
         return all(h.get_publisher_count() for h in self.subs.values())
 
     def publish(self, tick: int) -> None:
-        for send, payload, type_name in self.pubs:
-            send(_stamped(payload, tick, type_name))
+        for send, payload, type_name, period in self.pubs:
+            if tick % period == 0:
+                send(_stamped(payload, tick, type_name))
         self.published += 1
 
     def take_all(self) -> None:

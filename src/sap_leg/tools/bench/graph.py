@@ -135,13 +135,15 @@ def _launch(
     return {"wall_s": time.monotonic() - start, "cores": cores, "bag": bag, "run_dir": run_dir}
 
 
-def _analysis(bag: Path, work: Path) -> dict[str, float]:
+def _analysis(bag: Path, work: Path, variant: Variant) -> dict[str, float]:
+    """``sapleg analyze`` of a variant's bag, by the variant's own code (its messages are its own)."""
     out = work / (bag.name + "-analysis")
     subprocess.run(
         [sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(bag), "--out", str(out)],
         check=True,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        env=graph_env(0, {"PYTHONPATH": variant.pythonpath} if variant.pythonpath else None),
     )
     metrics = json.loads((out / "metrics.json").read_text())
     nan = float("nan")  # a metric the run gives no window for is null in metrics.json
@@ -169,7 +171,7 @@ def _realtime_row(variant: Variant, rt: int, args: argparse.Namespace, work: Pat
 
     run = _launch(variant, "realtime", args.duration, rt, work, args.domain, cpu_window=True)
     figures = realtime_figures(run["bag"], args.duration)
-    return {"run": run, "figures": figures, "analysis": _analysis(run["bag"], work)}
+    return {"run": run, "figures": figures, "analysis": _analysis(run["bag"], work, variant)}
 
 
 def _lockstep_row(variant: Variant, work: Path, args: argparse.Namespace, q_ref: np.ndarray) -> dict[str, Any]:
@@ -522,7 +524,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             t = _tools_beside(args, work)
             stage12 = load_scenario("stage12")
             nominal = topic("joint_states").rate_hz(
-                stage12.schedule.tick_s, stage12.schedule.control_period_ticks, stage12.graph.diagnostics_period_s
+                stage12.schedule.tick_s,
+                stage12.schedule.control_period_ticks,
+                stage12.graph.diagnostics_period_s,
+                max(1, int(round(stage12.graph.tf_period_s / stage12.schedule.tick_s))),
             )
             print(
                 f"\ntools beside a normal-priority realtime graph (one process per node): topic hz {t['hz']:.1f} Hz "

@@ -179,7 +179,7 @@ def replay(
     Raises:
         ReplayError: a bag without the node's topics (NodeFailure: a node that did not start or answer).
     """
-    from sap_leg.core.schedule import Schedule
+    from sap_leg.core.schedule import Schedule, sample_topic
     from sap_leg.core.wiring import signals_of
     from sap_leg.nodes.topics import TOPICS
 
@@ -191,9 +191,10 @@ def replay(
     outputs = list(signals_of(node))
     inputs = [s.name for s in TOPICS if node in s.subscribers]
     recorded = _read_bag(bag, namespace, inputs + outputs, tick_ns)
-    samples = sorted(recorded["joint_states"])
+    sample = sample_topic(node)
+    samples = sorted(recorded[sample])
     if not samples:
-        raise ReplayError(f"{bag}: no {namespace.rstrip('/')}/joint_states message: nothing to replay")
+        raise ReplayError(f"{bag}: no {namespace.rstrip('/')}/{sample} message: nothing to replay")
     answered = [min(recorded[t]) for t in outputs if recorded[t]]
     if not answered:
         raise ReplayError(f"{bag}: the bag has no output of the {node} ({', '.join(outputs)}): nothing to compare with")
