@@ -15,7 +15,8 @@
 # Logs: RUN_DIR/logs/.
 # --wait-for-recorders N: the plant also waits for N recorders started by you (on every topic and /clock;
 # not on /tf and /robot_description, the picture for viewers: latched, or in lockstep transient-local).
-# --composed: the four nodes in one process ("graph", sap_leg.nodes.composed) instead of one each.
+# --composed: the four nodes in one process ("graph", sap_leg.nodes.composed) instead of one each; with
+# --record that process records the graph itself (no recorder process: sap_leg.tools.bag.inprocess).
 # --network: discoverable from the network (SUBNET); default: this machine only (LOCALHOST), or the
 # ROS_AUTOMATIC_DISCOVERY_RANGE you set.
 # --respawn [DELAY_S]: a coordinator, controller or valve_loop that dies is started again after DELAY_S
@@ -30,7 +31,7 @@
 # realtime run did not hold it (a node's death still gives 1).
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,30p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,32p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
 scenario="" robot=leg namespace_given=0 composed_legs=0 mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=() fail_on_overrun=()
 while [ $# -gt 0 ]; do
@@ -92,7 +93,10 @@ sapleg_discovery launch_graph.sh "$network"
 py="$root/.venv/bin/python"
 [ -n "$run_dir" ] || run_dir="$root/out/graph/$(date +%Y%m%d-%H%M%S)-$scenario-$mode-$$"
 mkdir -p "$run_dir/logs"
-recorders=$external_recorders; [ -n "$record" ] && recorders=$((recorders + 1))
+# --composed --record: the graph's one process records itself (sap_leg.tools.bag.inprocess, as rosbag2's
+# composable recorder records intra-process); otherwise a recorder process of its own, one the plant waits for
+in_process=0; [ -n "$record" ] && [ "$composed" = 1 ] && in_process=1
+recorders=$external_recorders; [ -n "$record" ] && [ "$in_process" = 0 ] && recorders=$((recorders + 1))
 "$root/.venv/bin/sapleg" params --scenario "$scenario" --robot "$robot" --out-dir "$run_dir/params" --mode "$mode" \
   --duration "$duration" --expected-recorders "$recorders" --namespace "$namespace" "${params_files[@]}" > /dev/null || exit 2
 
@@ -112,8 +116,9 @@ kind_of() {  # launch name -> start_node.sh's node (lf/stack: one leg's stack, s
   local kind=${1##*/}; [ "$kind" = stack ] && kind=graph
   echo "$kind"
 }
-start_node() {  # node, log name
-  start "$1" "$2" "$root/scripts/start_node.sh" "$(kind_of "$1")" --namespace "$(node_namespace "$1")" --params-dir "$run_dir/params" --rt-priority "$rt_priority"
+start_node() {  # node, log name, start_node.sh's options...
+  local name=$1 log=$2; shift 2
+  start "$name" "$log" "$root/scripts/start_node.sh" "$(kind_of "$name")" --namespace "$(node_namespace "$name")" --params-dir "$run_dir/params" --rt-priority "$rt_priority" "$@"
 }
 alive() { kill -0 "$1" 2> /dev/null; }
 stop_group() {  # pids: SIGINT to all at once, then SIGTERM, then SIGKILL to those left, bounded waits (5, 3, 3 s)
@@ -160,19 +165,25 @@ trap 'interrupted=1' INT TERM HUP
 trap '' PIPE
 trap 'stop_all' EXIT
 
+record_args=()
 if [ -n "$record" ]; then
   mkdir -p "$(dirname "$record")"
-  recorder_prefix=()
-  # with --rt-priority the recorder runs at the nodes' priority: one step below, it was starved on two
-  # cores, fell behind the writers' histories (1000 deep then) and lost messages
-  if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
+  record=$(cd "$(dirname "$record")" && pwd)/$(basename "$record")
   # parameter events: live gain changes; /tf and /robot_description: the leg's picture (a bag replays the 3D view)
   topics="^(${namespace}/|/clock\$|/diagnostics\$|/parameter_events\$|/tf\$|/robot_description\$)"
   # its clock, diagnostics and picture are in the namespace (start_node.sh); the quadruped's are the default's
   [ "$namespace" != /sap/leg ] && [ "$robot" != quadruped ] && topics="^${namespace}/"
+  custom=(--custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace" --custom "robot=$robot")
+  [ "$in_process" = 1 ] && record_args=(--record "$record" --record-regex "$topics" "${custom[@]}")
+fi
+if [ -n "$record" ] && [ "$in_process" = 0 ]; then
+  recorder_prefix=()
+  # with --rt-priority the recorder runs at the nodes' priority: one step below, it was starved on two
+  # cores, fell behind the writers' histories (1000 deep then) and lost messages
+  if [ "$rt_priority" -gt 0 ] && chrt -f "$rt_priority" true 2> /dev/null; then recorder_prefix=(chrt -f "$rt_priority"); fi
   # --stop-quiet: it is stopped once the nodes are gone (stop_all), when what they sent has arrived
   start recorder recorder "${recorder_prefix[@]}" "$root/.venv/bin/sapleg" bag record -o "$record" -e "$topics" \
-    --custom "scenario=$scenario" --custom "mode=$mode" --custom "namespace=$namespace" --custom "robot=$robot" --stop-quiet 0.05
+    "${custom[@]}" --stop-quiet 0.05
 fi
 nodes=(coordinator controller valve_loop plant); [ "$composed" = 1 ] && nodes=(graph)
 if [ "$robot" = quadruped ] && [ "$composed" = 0 ]; then
@@ -180,7 +191,7 @@ if [ "$robot" = quadruped ] && [ "$composed" = 0 ]; then
   [ "$composed_legs" = 1 ] && nodes=(coordinator lf/stack rf/stack lh/stack rh/stack plant)
 fi
 for node in "${nodes[@]}"; do
-  start_node "$node" "${node//\//.}"
+  if [ "$node" = graph ]; then start_node "$node" "${node//\//.}" "${record_args[@]}"; else start_node "$node" "${node//\//.}"; fi
 done
 log_of_plant="$run_dir/logs/plant.log"; [ "$composed" = 1 ] && log_of_plant="$run_dir/logs/graph.log"
 

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Start one node of the graph in the foreground with a scenario's parameters.
 #   scripts/start_node.sh NODE [--scenario NAME] [--mode lockstep|realtime] [--namespace NS]
-#                         [--duration S] [--params-dir DIR] [--rt-priority N] [--network] [-- extra ros args]
+#                         [--duration S] [--params-dir DIR] [--rt-priority N] [--network]
+#                         [--record DIR --record-regex REGEX [--custom KEY=VALUE]...] [-- extra ros args]
 # NODE: plant | controller | coordinator | valve_loop, or graph: the four nodes in one process
-# (sap_leg.nodes.composed). Defaults: stage12, lockstep, /sap/leg. The quadruped's nodes (a robot scenario,
+# (sap_leg.nodes.composed); --record: the graph's process records itself into DIR, the topics matching REGEX
+# (sap_leg.tools.bag.inprocess; graph only). Defaults: stage12, lockstep, /sap/leg. The quadruped's nodes (a robot scenario,
 # or params files of graph.robot quadruped): plant and coordinator in /sap, one leg's controller or
 # valve_loop with --namespace /sap/lf (rf, lh, rh); graph: the whole robot (/sap) or one leg's stack.
 # Outside /sap/leg the graph's /clock, /diagnostics and /parameter_events are NS/clock, NS/diagnostics
@@ -14,12 +16,12 @@
 # Discovery: this machine only (LOCALHOST) unless --network (SUBNET) or your ROS_AUTOMATIC_DISCOVERY_RANGE.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
 [ $# -ge 1 ] || usage
 node=$1; shift
 case "$node" in plant|controller|coordinator|valve_loop|graph) ;; *) echo "start_node.sh: unknown node '$node'; expected plant, controller, coordinator, valve_loop or graph" >&2; exit 2;; esac
-scenario=stage12 mode=lockstep namespace=/sap/leg duration="" params_dir="" rt_priority=${SAPLEG_RT_PRIORITY:-} network=0 extra=()
+scenario=stage12 mode=lockstep namespace=/sap/leg duration="" params_dir="" rt_priority=${SAPLEG_RT_PRIORITY:-} network=0 extra=() record=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:?}; shift 2;;
@@ -29,10 +31,14 @@ while [ $# -gt 0 ]; do
     --params-dir) params_dir=${2:?}; shift 2;;
     --rt-priority) rt_priority=${2:?}; shift 2;;
     --network) network=1; shift;;
+    --record) record+=(--record "${2:?}"); shift 2;;
+    --record-regex) record+=(--regex "${2:?}"); shift 2;;
+    --custom) record+=(--custom "${2:?}"); shift 2;;
     --) shift; extra=("$@"); break;;
     *) echo "start_node.sh: unknown argument '$1'" >&2; usage;;
   esac
 done
+[ ${#record[@]} -eq 0 ] || [ "$node" = graph ] || { echo "start_node.sh: --record is the composed graph's (NODE graph), not $node's" >&2; exit 2; }
 sapleg_discovery "start_node.sh $node" "$network"
 [ -x "$root/.venv/bin/sapleg" ] || "$root/scripts/setup.sh" >&2
 if [ -z "$params_dir" ]; then
@@ -70,7 +76,8 @@ own=()
   -r "/tf:=$namespace/tf" -r "/robot_description:=$namespace/robot_description")
 if [ "$node" = graph ]; then
   leg=(); [ "${extra[0]:-}" = --leg ] && { leg=("${extra[@]:0:2}"); extra=("${extra[@]:2}"); }
-  exec "${prefix[@]}" "$root/.venv/bin/sapleg-graph" --params-dir "$params_dir" "${leg[@]}" \
+  entry=sapleg-graph; [ ${#record[@]} -gt 0 ] && entry=sapleg-graph-recorded
+  exec "${prefix[@]}" "$root/.venv/bin/$entry" "${record[@]}" --params-dir "$params_dir" "${leg[@]}" \
     --ros-args -r "__ns:=$namespace" "${own[@]}" "${extra[@]}"
 fi
 entry=${node//_/-}

@@ -226,10 +226,13 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
 
 def test_composed_lockstep_run_equals_the_reference_run_at_every_tick(tmp_path: Path, reference_stage12) -> None:
     """The four nodes in one process (--composed) run the same code on the same schedule: the same
-    numbers as the reference run, to the bit, and every topic of the design in the bag."""
+    numbers as the reference run, to the bit, and every topic of the design in the bag, which that process
+    recorded itself (no recorder process), each topic's messages as many as the separate recorder's."""
     run = launch(tmp_path, "--scenario", "stage12", "--mode", "lockstep", "--duration", "8", "--composed")
     assert run.returncode == 0, run.stderr
-    assert [line.split()[1] for line in run.stdout.splitlines() if line.startswith("started ")] == ["recorder", "graph"]
+    assert [line.split()[1] for line in run.stdout.splitlines() if line.startswith("started ")] == ["graph"]
+    for topic, count in EXPECTED_COUNT.items():
+        assert len(topic_messages(run.bag, topic)) == count, topic
     messages = topic_messages(run.bag, f"{NS}/joint_states")
     order = np.argsort(stamps_ns(messages))
     np.testing.assert_array_equal(stamps_ns(messages)[order], np.arange(8000) * 1_000_000)

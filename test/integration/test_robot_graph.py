@@ -230,8 +230,8 @@ def test_start_node_refuses_a_robot_node_outside_its_place(tmp_path: Path, node:
 @pytest.mark.parametrize(
     ("layout", "processes"),
     [
-        ("--composed", ["graph"]),
-        ("--composed-legs", ["coordinator", "lf/stack", "rf/stack", "lh/stack", "rh/stack", "plant"]),
+        ("--composed", ["graph"]),  # it records itself: no recorder process
+        ("--composed-legs", ["recorder", "coordinator", "lf/stack", "rf/stack", "lh/stack", "rh/stack", "plant"]),
     ],
 )
 def test_each_process_layout_equals_the_in_process_robot(tmp_path: Path, robot_reference, layout, processes) -> None:
@@ -242,10 +242,7 @@ def test_each_process_layout_equals_the_in_process_robot(tmp_path: Path, robot_r
         tmp_path, "--robot", "quadruped", "--scenario", "quadruped_trot", "--duration", str(DURATION_S), layout
     )
     assert run.returncode == 0, run.stderr
-    assert [line.split()[1] for line in run.stdout.splitlines() if line.startswith("started ")] == [
-        "recorder",
-        *processes,
-    ]
+    assert [line.split()[1] for line in run.stdout.splitlines() if line.startswith("started ")] == processes
     for leg in LEGS:
         q = np.array([m.position for m in _by_stamp(run.bag, f"/sap/{leg}/joint_states")])
         i = np.array([m.current for m in _by_stamp(run.bag, f"/sap/{leg}/valve_currents")])

@@ -7,6 +7,8 @@ static equilibrium: the pad hanging under its weight, the actuators holding the 
 
 from __future__ import annotations
 
+import math
+
 from typing import Any
 
 import numpy as np
@@ -185,7 +187,7 @@ class Plant:
 
     def step(self, current_a: np.ndarray) -> SensorSample:
         """Integrate one tick with the valve currents (A) held; returns the next tick's sample."""
-        if not np.all(np.isfinite(current_a)):
+        if not all(math.isfinite(c) for c in current_a):  # two floats: numpy's reduction costs 8 us a tick here
             raise ValueError(f"valve currents must be finite, got {current_a}")
         if stiffness_steps_at(self.tick, self.tick_s, self.params.ground_stiffness_step_s):
             self.P[P_KE] = self.params.ground_stiffness_after_step_n_per_m

@@ -152,6 +152,8 @@ class LegNode(Node, abc.ABC):
         """Hold the outputs only tools read until :meth:`flush_tool_outputs` (sap_leg.nodes.composed sends
         them after the whole control chain of a tick); False: they go out at once."""
         self._tool_outputs: list[tuple[Any, bytes]] = []
+        self.tap: Callable[[str, bytes], None] | None = None
+        """Sees (full topic name, bytes) of every message the node sends through :meth:`sender` (None: none)."""
         self.context.on_shutdown(self._on_shutdown)
         types = {self.local(t): self.table.topic(t).type_name for t in self.table.inputs_of(self.role)}
         self._types = types
@@ -197,6 +199,18 @@ class LegNode(Node, abc.ABC):
             )
         qos = latched_qos() if self.table.topic(name).qos == "latched" else self.qos
         return self.create_publisher(message_class(name, self.table), topic, qos)
+
+    def sender(self, publisher: Any) -> Callable[[bytes], None]:
+        """``publisher``'s send of serialized bytes (:func:`raw_sender`), and of each message sent, a copy to
+        :attr:`tap` when one is set (an in-process recorder: sap_leg.tools.bag.inprocess)."""
+        send, topic = raw_sender(publisher), publisher.topic_name
+
+        def send_and_tap(data: bytes) -> None:
+            send(data)
+            if self.tap is not None:
+                self.tap(topic, data)
+
+        return send_and_tap
 
     def local(self, name: str) -> str:
         """Topic ``name`` of the wiring table as this node names it (relative to its namespace)."""

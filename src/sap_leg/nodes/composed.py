@@ -21,6 +21,7 @@ one process per leg stack, as a robot with a computer per leg).
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -40,8 +41,9 @@ ORDER = (("coordinator", CoordinatorNode), ("controller", ControllerNode), ("val
 """The sample-driven blocks in the order the schedule runs them within a tick."""
 
 
-def build(params_dir: Path) -> list[LegNode]:
-    """The plant (first: it drives) and the other three nodes, each with its own params file."""
+def build(params_dir: Path, after_tick: Callable[[int], None] | None = None) -> list[LegNode]:
+    """The plant (first: it drives) and the other three nodes, each with its own params file; ``after_tick``
+    runs after each tick's blocks and tool outputs (an in-process recorder writes there)."""
 
     def own(name: str) -> list[str]:
         return ["--ros-args", "--params-file", str(params_dir / f"{name}.yaml")]
@@ -60,12 +62,14 @@ def build(params_dir: Path) -> list[LegNode]:
                 consumer.pump()
         for node in nodes:
             node.flush_tool_outputs()
+        if after_tick is not None:
+            after_tick(tick)
 
     plant.after_publish = run_blocks
     return nodes
 
 
-def build_robot(params_dir: Path, namespace: str) -> list[LegNode]:
+def build_robot(params_dir: Path, namespace: str, after_tick: Callable[[int], None] | None = None) -> list[LegNode]:
     """The whole quadruped in one process (``--composed``): its plant (first: it drives), gait coordinator
     and every leg's controller and valve loop, each leg's in that leg's namespace under ``namespace``."""
     from sap_leg.nodes.gait_coordinator import GaitCoordinatorNode
@@ -91,6 +95,8 @@ def build_robot(params_dir: Path, namespace: str) -> list[LegNode]:
                 consumer.pump()
         for node in nodes:
             node.flush_tool_outputs()
+        if after_tick is not None:
+            after_tick(tick)
 
     plant.after_publish = run_blocks
     return nodes
@@ -126,9 +132,15 @@ def _take(args: list[str], flag: str) -> str | None:
     return value
 
 
-def main(argv: list[str] | None = None) -> int:
+Recording = Callable[[], Callable[[list[LegNode]], tuple[Callable[[int], None], Callable[[], None]]]]
+"""An in-process recorder: started before the nodes are built (it hears them from their start), it takes
+the built nodes and gives its hooks: (what runs after each tick, what closes it)."""
+
+
+def main(argv: list[str] | None = None, recording: Recording | None = None) -> int:
     """Console entry point ``sapleg-graph``: the leg's four nodes; with params files of the quadruped, the
-    whole robot, or with ``--leg LEG`` one leg's controller and valve loop."""
+    whole robot, or with ``--leg LEG`` one leg's controller and valve loop. ``recording``: the whole graph
+    records itself (sap_leg.tools.bag.inprocess; not with ``--leg``)."""
     args = list(sys.argv if argv is None else argv)
     given = _take(args, "--params-dir")
     if given is None:
@@ -150,6 +162,22 @@ def main(argv: list[str] | None = None) -> int:
             )
             return 2
         return run_nodes(lambda: build_leg_stack(params_dir, ROBOT_NAMESPACE, leg), args, threads=True)
+    hooks: dict[str, Any] = {}
+
+    def after_tick(tick: int) -> None:
+        hooks["tick"](tick)
+
+    def built(make: Callable[[], list[LegNode]]) -> list[LegNode]:
+        attach = recording() if recording is not None else None
+        nodes = make()
+        if attach is not None:
+            hooks["tick"], hooks["close"] = attach(nodes)
+        return nodes
+
+    tick_hook = after_tick if recording is not None else None
+    finished = (lambda: hooks["close"]()) if recording is not None else None
     if robot == "quadruped":
-        return run_nodes(lambda: build_robot(params_dir, ROBOT_NAMESPACE), args)
-    return run_nodes(lambda: build(params_dir), args)
+        return run_nodes(
+            lambda: built(lambda: build_robot(params_dir, ROBOT_NAMESPACE, tick_hook)), args, finished=finished
+        )
+    return run_nodes(lambda: built(lambda: build(params_dir, tick_hook)), args, finished=finished)

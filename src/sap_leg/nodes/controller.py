@@ -25,7 +25,7 @@ from sap_leg.core.signals import Phase
 from sap_leg.core.signals import Reference as ReferenceSignal
 from sap_leg.core.wiring import reentry_gap_s
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import raw_sender, resting_sample
+from sap_leg.nodes.base import resting_sample
 from sap_leg.nodes.runner import run_node
 from sap_leg.nodes.sample_driven import SampleDrivenNode
 
@@ -53,7 +53,7 @@ class ControllerNode(SampleDrivenNode):
         self._warm_up()
         self.pub_tau = self.advertise("torque_command")
         self.pub_theta = self.advertise("parameter_estimate")
-        self.send_tau, self.send_theta = raw_sender(self.pub_tau), raw_sender(self.pub_theta)
+        self.send_tau, self.send_theta = self.sender(self.pub_tau), self.sender(self.pub_theta)
         self.published_theta: np.ndarray | None = None
         """theta_hat of the last parameter_estimate published (kg m^2, kg)."""
         self._recovery_from_s: float | None = None

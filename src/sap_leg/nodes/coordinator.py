@@ -21,7 +21,7 @@ from sap_leg.core.coordinator import Coordinator
 from sap_leg.core.leg import inverse_kinematics
 from sap_leg.core.wiring import reentry_gap_s
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import raw_sender, resting_sample
+from sap_leg.nodes.base import resting_sample
 from sap_leg.nodes.runner import run_node
 from sap_leg.nodes.sample_driven import SampleDrivenNode
 
@@ -52,7 +52,7 @@ class CoordinatorNode(SampleDrivenNode):
         )
         self.pub_ref = self.advertise("reference")
         self.pub_ground = self.advertise("ground_estimate")
-        self.send_ref, self.send_ground = raw_sender(self.pub_ref), raw_sender(self.pub_ground)
+        self.send_ref, self.send_ground = self.sender(self.pub_ref), self.sender(self.pub_ground)
         self.status_message = "running"
 
     def process(self, tick: int, values: dict[str, Any]) -> None:

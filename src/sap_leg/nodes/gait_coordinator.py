@@ -23,7 +23,7 @@ from sap_leg.core.leg import inverse_kinematics
 from sap_leg.core.plant_quadruped import BodyState, body_of_odometry
 from sap_leg.core.quadruped import BodyLevel, weight_of
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import raw_sender, resting_sample
+from sap_leg.nodes.base import resting_sample
 from sap_leg.nodes.runner import run_node
 from sap_leg.nodes.sample_driven import SampleDrivenNode
 
@@ -53,8 +53,8 @@ class GaitCoordinatorNode(SampleDrivenNode):
         warm = copy.deepcopy(self.level)
         q = inverse_kinematics(np.array(self.params.initial_foot_position_m), warm.coordinators[0].geom)
         warm.step([resting_sample(q) for _ in LEGS], BodyState(self.robot.trunk_height_m, 0.0, 0.0, 0.0))
-        self.send_ref = {leg: raw_sender(self.advertise(f"{leg}/reference")) for leg in LEGS}
-        self.send_ground = {leg: raw_sender(self.advertise(f"{leg}/ground_estimate")) for leg in LEGS}
+        self.send_ref = {leg: self.sender(self.advertise(f"{leg}/reference")) for leg in LEGS}
+        self.send_ground = {leg: self.sender(self.advertise(f"{leg}/ground_estimate")) for leg in LEGS}
         self.status_message = "running"
 
     def process(self, tick: int, values: dict[str, Any]) -> None:

@@ -32,7 +32,7 @@ from sap_leg.core.stamps import realtime_stamp_problem
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import IDLE_WAIT_S, UNKNOWN_NODE, LegNode, raw_sender
+from sap_leg.nodes.base import IDLE_WAIT_S, UNKNOWN_NODE, LegNode
 from sap_leg.nodes.runner import run_node
 from sap_leg.nodes.topics import message_class
 
@@ -65,15 +65,15 @@ class PlantNode(LegNode):
         self.pub_description = self.advertise("/robot_description")
         self.pub_description.publish(message_class("/robot_description")(data=leg_urdf(self.params)))
         self.pub_tf = self.advertise("/tf")
-        self.send_tf = raw_sender(self.pub_tf)
+        self.send_tf = self.sender(self.pub_tf)
         self.tf_layout = wire.TfLayout(tf_pairs())
         # graph time for the tools in lockstep, as deep as the data (a recorder behind loses none); in
         # realtime the wall clock is the clock and the stamps count ticks
         self.pub_clock = self.advertise("/clock") if self.lockstep else None
         self.send_leg, self.send_js, self.send_fw, self.send_act, self.send_contact = (
-            raw_sender(p) for p in (self.pub_leg, self.pub_js, self.pub_fw, self.pub_act, self.pub_contact)
+            self.sender(p) for p in (self.pub_leg, self.pub_js, self.pub_fw, self.pub_act, self.pub_contact)
         )
-        self.send_clock = raw_sender(self.pub_clock) if self.pub_clock is not None else None
+        self.send_clock = self.sender(self.pub_clock) if self.pub_clock is not None else None
         self.published_at: dict[int, float] = {}
         self.latest_current = (0.0, 0.0)
         self.latest_current_tick = -1

@@ -28,7 +28,7 @@ from sap_leg.core.signals import SensorSample
 from sap_leg.core.stamps import realtime_stamp_problem
 from sap_leg.core.watchdog import Watchdog
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import LegNode, raw_sender
+from sap_leg.nodes.base import LegNode
 from sap_leg.nodes.plant import PUBLISHED_KEPT, PlantNode
 from sap_leg.nodes.runner import run_node
 from sap_leg.nodes.topics import message_class
@@ -61,20 +61,20 @@ class RobotPlantNode(PlantNode):
         self.total_ticks = self.schedule.ticks_for(self.graph.duration_s) if self.graph.duration_s > 0 else None
         self.leg_writers = {leg: {name: self.advertise(f"{leg}/{name}") for name in _SAMPLE_TOPICS} for leg in LEGS}
         self.leg_sends = {
-            leg: {n: raw_sender(w) for n, w in writers.items()} for leg, writers in self.leg_writers.items()
+            leg: {n: self.sender(w) for n, w in writers.items()} for leg, writers in self.leg_writers.items()
         }
         self.pub_odometry = self.advertise("body/odometry")
-        self.send_odometry = raw_sender(self.pub_odometry)
+        self.send_odometry = self.sender(self.pub_odometry)
         self.pub_description = self.advertise("/robot_description")
         self.pub_description.publish(
             message_class("/robot_description", self.table)(data=robot_urdf(self.params, self.robot))
         )
         self.pub_tf = self.advertise("/tf")
-        self.send_tf = raw_sender(self.pub_tf)
+        self.send_tf = self.sender(self.pub_tf)
         self.tf_layout = wire.TfLayout(robot_tf_pairs())
         self.tf_every = self.picture_period_ticks()
         self.pub_clock = self.advertise("/clock") if self.lockstep else None
-        self.send_clock = raw_sender(self.pub_clock) if self.pub_clock is not None else None
+        self.send_clock = self.sender(self.pub_clock) if self.pub_clock is not None else None
         self.current_topics = tuple(f"{leg}/valve_currents" for leg in LEGS)
         self.published_at: dict[int, float] = {}
         self.currents = np.zeros((len(LEGS), 2))

@@ -85,11 +85,18 @@ def run_node(factory: Callable[[], LegNode], argv: list[str] | None = None) -> i
     return run_nodes(lambda: [factory()], argv)
 
 
-def run_nodes(build: Callable[[], list[LegNode]], argv: list[str] | None = None, *, threads: bool = False) -> int:
+def run_nodes(
+    build: Callable[[], list[LegNode]],
+    argv: list[str] | None = None,
+    *,
+    threads: bool = False,
+    finished: Callable[[], None] | None = None,
+) -> int:
     """:func:`run_node` for the nodes ``build`` makes in one process; the first one's data thread drives
     the process (sap_leg.nodes.composed: the plant, which runs the other blocks after each sample), or with
     ``threads`` every node runs its own data thread (one leg's stack: nothing drives the others) and the
-    process ends with the first. The exit code is the first non-zero one of the nodes."""
+    process ends with the first. ``finished`` runs once the nodes have stopped and flushed, before they are
+    destroyed (an in-process recorder closes its bag). The exit code is the first non-zero one of the nodes."""
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
@@ -157,6 +164,8 @@ def run_nodes(build: Callable[[], list[LegNode]], argv: list[str] | None = None,
             if node.exit_message:
                 print(f"[{node.get_name()}] {node.exit_message}", file=sys.stderr if code else sys.stdout, flush=True)
             print(node.summary_line(), flush=True)
+        if finished is not None:
+            finished()
         return next((c for c in codes if c), 0)
     finally:
         for node in nodes:

@@ -17,7 +17,7 @@ import numpy as np
 from sap_leg.core.config import ValveLoopParams
 from sap_leg.core.valve_loop import ValveLoop
 from sap_leg.nodes import wire
-from sap_leg.nodes.base import raw_sender, resting_sample
+from sap_leg.nodes.base import resting_sample
 from sap_leg.nodes.runner import run_node
 from sap_leg.nodes.sample_driven import SampleDrivenNode
 
@@ -40,7 +40,7 @@ class ValveLoopNode(SampleDrivenNode):
         self.core = ValveLoop(self.params)
         self.core.step(np.zeros(2), resting_sample(np.zeros(2)))  # loads the numba kernel before the graph starts
         self.pub_i = self.advertise("valve_currents")
-        self.send_i = raw_sender(self.pub_i)
+        self.send_i = self.sender(self.pub_i)
         self.saturated_ticks = 0
         self.status_message = "running"
 
