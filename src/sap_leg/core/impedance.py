@@ -140,8 +140,16 @@ def controller_kernel(
     :func:`impedance_step`.
 
     Args:
-        tick: the control tick; phase, phase_start_s: the reference's (sap_leg.core.signals.Phase, s).
-        q, qd, tau_n_m, f_raw, ref, c, z: as :func:`impedance_step`.
+        tick: the control tick.
+        phase: the reference's phase (sap_leg.core.signals.Phase).
+        phase_start_s: the reference's phase start (s).
+        q: as :func:`impedance_step`.
+        qd: as :func:`impedance_step`.
+        tau_n_m: as :func:`impedance_step`.
+        f_raw: as :func:`impedance_step`.
+        ref: as :func:`impedance_step`.
+        c: as :func:`impedance_step`.
+        z: as :func:`impedance_step`.
     """
     last = z[Z_LAST_TICK]
     reenter = last >= 0.0 and older_than((tick - last) * c[K_TICK], c[K_GAP])
@@ -176,7 +184,8 @@ def impedance_step(
     argument for (30) holds and theta_hat cannot drift out (e.g. to a negative mass).
 
     Args:
-        q, qd: measured joint angles (rad) and velocities (rad/s), shape (2,).
+        q: measured joint angles (rad), shape (2,).
+        qd: measured joint velocities (rad/s), shape (2,).
         tau_n_m: measured actuator torques (eq 3, N m), shape (2,): the anti-windup's check of delivery.
         f_raw: the raw sensor reading (N), shape (2,): the pad's weight in it (tared here for e_F).
         ref: x_d (m), x_d' (m/s), x_d'' (m/s^2), F_d (N), shape (4, 2).
