@@ -76,7 +76,7 @@ fi
 project_key=$(digest "$root/pyproject.toml")
 if ! fresh project "$project_key" || [ ! -x "$venv/bin/sapleg" ]; then
   say "installing sap_leg (editable)"
-  "$py" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e "$root[ros,sweep,foxglove,mujoco]" \
+  "$py" -m pip install --disable-pip-version-check -q --no-deps --no-build-isolation -e "$root[ros,sweep,foxglove,mujoco,docs]" \
     > "$logdir/project.log" 2>&1 || fail project "$logdir/project.log"
   stamp project "$project_key"
 fi

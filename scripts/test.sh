@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Set up (if needed), run the gates (ruff, mypy) and the test suite; extra arguments go to pytest.
+# Set up (if needed), run the gates (ruff, mypy, the docs' strict build) and the test suite; extra arguments go to pytest.
 #   scripts/test.sh           the whole suite (what CI runs: .ci/run), in two parts: every test but the
 #                             realtime ones on both cores (pytest-xdist, -n 2), then the realtime ones alone
 #                             (a realtime graph beside another test would not hold realtime: its verdict says so)
@@ -23,6 +23,13 @@ for gate in "ruff check ." "ruff format --check ." "mypy --strict src/sap_leg/co
     exit 1
   fi
 done
+# the documentation site, strictly: a broken link or anchor, a page out of the navigation, a config key with
+# no meaning or unit, a docstring of sap_leg.core the API reference cannot read
+echo "[test] scripts/docs.sh --build"
+if ! "$root/scripts/docs.sh" --build; then
+  echo "[test] the docs' strict build failed: its WARNING lines say where" >&2
+  exit 1
+fi
 failed=0 collected=0
 part() {  # name, pytest arguments...: one run of pytest; a part that collects nothing is not a failure
   local name=$1 started status; shift

@@ -1,0 +1,131 @@
+"""Pages of the documentation site generated from the code (docs/hooks.py puts them into the pages at build
+time, so nothing is written twice): the configuration reference from the blocks' schema and their base
+files, and the wiring table of the single leg's graph. No ROS import."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+from typing import Any
+
+from sap_leg.core.config import BLOCKS, Fault, config_dir, describe_allowed, field_kinds, kind_word, read_yaml_mapping
+from sap_leg.core.config.robot import RobotFault, RobotParams, robot_dir
+from sap_leg.core.wiring import DIAGNOSTICS, LEG_GRAPH
+
+__all__ = ["config_keys", "config_reference", "wiring_reference"]
+
+_COMMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):[^#]*#\s*(.*)$")
+
+
+def _reasons(path: Path) -> dict[str, str]:
+    """Key -> the trailing comment of its line in a base file (its unit and the reason for its value)."""
+    reasons = {}
+    for line in path.read_text(encoding="utf-8").splitlines():
+        match = _COMMENT.match(line)
+        if match:
+            reasons[match.group(1)] = match.group(2).strip()
+    return reasons
+
+
+def _cell(text: Any) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _value(value: Any) -> str:
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def _blocks() -> list[tuple[str, type[Any], Path | None, str]]:
+    """(setting prefix, block class, base file or None, what it is) of every block a scenario sets."""
+    base = config_dir()
+    rows: list[tuple[str, type[Any], Path | None, str]] = [
+        (name, cls, base / f"{name}.yaml", (cls.__doc__ or "").strip()) for name, cls in BLOCKS.items()
+    ]
+    rows.append(("faults[i]", Fault, None, (Fault.__doc__ or "").strip()))
+    rows.append(("robot", RobotParams, robot_dir() / "robot.yaml", (RobotParams.__doc__ or "").strip()))
+    rows.append(("faults[i] (robot)", RobotFault, None, (RobotFault.__doc__ or "").strip()))
+    return rows
+
+
+def config_keys() -> list[tuple[str, str, str]]:
+    """(prefix, key, allowed) of every key a scenario, a robot scenario or ``--set`` accepts, with the
+    description of its allowed values that the validation's errors print (schema.describe_allowed)."""
+    keys = []
+    for prefix, cls, _, _ in _blocks():
+        kinds = field_kinds(cls)
+        for f in dataclasses.fields(cls):
+            keys.append((prefix, f.name, describe_allowed(f.metadata, kind_word(kinds[f.name]))))
+    return keys
+
+
+def config_reference() -> str:
+    """Markdown: one section a block, one row a key: unit, base value, allowed values, live or not, meaning
+    and the base file's reason for the value."""
+    out = []
+    for prefix, cls, path, what in _blocks():
+        kinds = field_kinds(cls)
+        base = read_yaml_mapping(path) if path is not None else {}
+        reasons = _reasons(path) if path is not None else {}
+        where = f"`{path.relative_to(path.parents[1])}`" if path is not None else "a scenario's `faults:` list"
+        out += [f"### `{prefix}`", "", " ".join(what.split()), "", f"Base values: {where}.", ""]
+        out += [
+            "| key | unit | base value | allowed | live | meaning | why this value |",
+            "| --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for f in dataclasses.fields(cls):
+            meta = f.metadata
+            if not meta.get("doc") or not meta.get("unit"):
+                raise ValueError(f"config reference: {prefix}.{f.name} has no meaning or no unit in its spec()")
+            value = _value(base[f.name]) if f.name in base else "(required)" if path is None else ""
+            out.append(
+                "| "
+                + " | ".join(
+                    _cell(c)
+                    for c in (
+                        f"`{f.name}`",
+                        meta["unit"],
+                        value,
+                        describe_allowed(meta, kind_word(kinds[f.name])),
+                        "yes" if meta["live"] else "",
+                        meta["doc"],
+                        reasons.get(f.name, ""),
+                    )
+                )
+                + " |"
+            )
+        out.append("")
+    return "\n".join(out)
+
+
+def wiring_reference() -> str:
+    """Markdown: the single leg's topics (sap_leg.core.wiring), in the order a tick produces them."""
+    out = [
+        "| topic | type | publisher | subscribers (nodes) | every | QoS | watchdog |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for t in (*LEG_GRAPH.topics, DIAGNOSTICS):
+        name = t.name if t.name.startswith("/") else f"{LEG_GRAPH.namespace}/{t.name}"
+        out.append(
+            "| "
+            + " | ".join(
+                _cell(c)
+                for c in (
+                    f"`{name}`",
+                    f"`{t.type_name}`",
+                    t.publisher,
+                    ", ".join(t.subscribers) or "(tools only)",
+                    t.every + (" (lockstep only)" if t.lockstep_only else ""),
+                    t.qos,
+                    t.watchdog or "",
+                )
+            )
+            + " |"
+        )
+    return "\n".join(out) + "\n"
