@@ -20,7 +20,7 @@ What a robot needs beside the paper's law (DESIGN.md section 9; none of it acts 
   coordinator's ``recovery_error_m`` it re-anchors the reference on the foot (a recovery step), and the
   controller re-enters there. (A bound on |s| would lock in a large error of theta_hat_0, whose error
   it is stage I's job to remove; no adaptation during a recovery step kept a restarted controller from
-  learning its masses: both measured, see the README.)
+  learning its masses: both measured, see docs/getting-started.md.)
 - re-entry from the measured state (:func:`controller_kernel`): after a gap in its runs longer than
   its input's timeout (it was stopped, or in its safe state), and at the start of each recovery step of
   the coordinator (phase RECOVERY, a new phase start), the s integrator starts again at zero, so s is

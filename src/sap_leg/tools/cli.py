@@ -12,11 +12,11 @@ Sub-commands:
     topic     list, info, echo, hz: the ros2 topic commands for any graph on the domain.
     param     get, set, describe: the ros2 param commands (every parameter of ours is read-only).
     report    several runs side by side in one HTML page; summary: their metrics as one table.
-    robustness  stage12 against noise, delay, ground stiffness and offset: the README's table.
+    robustness  stage12 against noise, delay, ground stiffness and offset: the table of docs/faults.md.
     graph-summary  the table launch_graph.sh prints at the end of a run, from its logs.
-    crosscheck  the paper's scenarios on both plant backends (numba, mujoco): the README's table.
-    bench     the benchmarks (simulate, backends, graph, floor, play, tools, checks, failures, recovery;
-              scripts/bench_*.sh).
+    crosscheck  the paper's scenarios on both plant backends (numba, mujoco): the table of docs/robot.md.
+    bench     the benchmarks (simulate, backends, graph, robot, quadruped, floor, play, tools, checks, failures,
+              recovery; scripts/bench_*.sh).
 """
 
 from __future__ import annotations
@@ -1061,9 +1061,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 PROGRAMS = {
     "summary": "the metrics of several run directories side by side as one table",
-    "robustness": "stage12 against sensor noise, delay, a stiffness step and a ground offset (README table)",
+    "robustness": "stage12 against sensor noise, delay, a stiffness step and a ground offset (docs/faults.md)",
     "graph-summary": "the end-of-run table of launch_graph.sh, from a run's logs (and bag)",
-    "crosscheck": "the paper's four scenarios on the numba and the mujoco plant, side by side (README table)",
+    "crosscheck": "the paper's four scenarios on the numba and the mujoco plant, side by side (docs/robot.md)",
 }
 _PROGRAM_MODULES = {
     "summary": "outputs.summary",
@@ -1071,7 +1071,19 @@ _PROGRAM_MODULES = {
     "graph-summary": "graph.summary",
     "crosscheck": "outputs.crosscheck",
 }
-BENCHMARKS = ("simulate", "backends", "graph", "robot", "floor", "play", "tools", "checks", "failures", "recovery")
+BENCHMARKS = (
+    "simulate",
+    "backends",
+    "graph",
+    "robot",
+    "quadruped",
+    "floor",
+    "play",
+    "tools",
+    "checks",
+    "failures",
+    "recovery",
+)
 
 
 def _run_module(module: str, prog: str, argv: list[str]) -> int:
