@@ -26,8 +26,10 @@ from sap_leg.core.config.blocks import (
     ValveLoopParams,
 )
 from sap_leg.core.config.loading import (
+    MissingSection,
     config_dir,
     load_scenario,
+    params_entry,
     read_yaml_mapping,
     resolve_scenario_path,
     with_settings,
@@ -45,6 +47,7 @@ __all__ = [
     "BLOCKS",
     "FAULT_BLOCKS",
     "ConfigError",
+    "MissingSection",
     "ControllerParams",
     "CoordinatorParams",
     "Fault",
@@ -62,6 +65,7 @@ __all__ = [
     "kind_word",
     "live_fields",
     "load_scenario",
+    "params_entry",
     "read_yaml_mapping",
     "resolve_scenario_path",
     "with_settings",

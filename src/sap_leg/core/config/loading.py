@@ -13,11 +13,13 @@ from sap_leg.core.config.blocks import BLOCKS, Fault, Scenario
 from sap_leg.core.config.schema import ConfigError, block_from_mapping
 
 __all__ = [
+    "MissingSection",
     "checked",
     "config_dir",
     "fault_setting",
     "faults_from",
     "load_scenario",
+    "params_entry",
     "read_yaml_mapping",
     "resolve_scenario_path",
     "with_settings",
@@ -228,3 +230,25 @@ def fault_setting(
     out = [dict(entry) for entry in faults]
     out[int(index)][name] = value
     return out
+
+
+class MissingSection(ConfigError):
+    """A params file without a section for the node asked for (one line, naming the sections it has)."""
+
+
+def params_entry(path: Path, node_name: str) -> tuple[str, dict[str, Any]]:
+    """(section name, its ``ros__parameters``) of ``node_name`` (its full name, else ``/**``) in a ROS 2
+    params file.
+
+    Raises:
+        MissingSection: the file has no section for the node.
+        ConfigError: a missing or unreadable file, or one that is not a mapping (one line).
+    """
+    data = read_yaml_mapping(path)
+    for key in (node_name, node_name.lstrip("/"), "/**"):
+        entry = data.get(key)
+        if isinstance(entry, dict) and isinstance(entry.get("ros__parameters"), dict):
+            return key, dict(entry["ros__parameters"])
+    raise MissingSection(
+        f"{path}: no 'ros__parameters' for {node_name} (sections: {', '.join(map(str, data)) or 'none'})"
+    )

@@ -40,7 +40,7 @@ def run_verdict(run_dir: Path, summaries: dict[str, dict[str, Any]]) -> Verdict:
     Raises:
         ConfigError: no readable params file, or bounds it refuses (one line).
     """
-    from sap_leg.tools.ros.params_files import params_entry
+    from sap_leg.core.config import params_entry
 
     path = run_dir / "params" / "plant.yaml"
     _, values = params_entry(path, "/**")

@@ -199,7 +199,7 @@ def load(node_name: str, path: str) -> int:
     skipped and said (it takes a restart: ``launch_graph.sh --params-file``). Exit 1 when a set was
     refused."""
     from sap_leg.core.config import ConfigError
-    from sap_leg.tools.ros.params_files import params_entry
+    from sap_leg.core.config import params_entry
 
     try:
         _, section = params_entry(Path(path), node_name)

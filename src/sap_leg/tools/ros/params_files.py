@@ -14,9 +14,9 @@ from typing import Any
 
 import yaml
 
-from sap_leg.core.config import BLOCKS, ConfigError, Scenario, block_from_mapping, read_yaml_mapping
+from sap_leg.core.config import BLOCKS, ConfigError, MissingSection, Scenario, block_from_mapping, params_entry
 
-__all__ = ["NODES", "RCLPY_PARAMETERS", "MissingSection", "node_parameters", "params_entry", "write_params_files"]
+__all__ = ["NODES", "RCLPY_PARAMETERS", "node_parameters", "write_params_files"]
 
 NODES = ("plant", "controller", "coordinator", "valve_loop")
 """The leg's nodes; each takes the scenario block of its name."""
@@ -25,28 +25,6 @@ NODES = ("plant", "controller", "coordinator", "valve_loop")
 RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
 """Parameters rclpy declares on every node: a dump holds them, a run keeps its own, and a set of them (a dump
 loaded back) is no gain change."""
-
-
-class MissingSection(ConfigError):
-    """A params file without a section for the node asked for (one line, naming the sections it has)."""
-
-
-def params_entry(path: Path, node_name: str) -> tuple[str, dict[str, Any]]:
-    """(section name, its ``ros__parameters``) of ``node_name`` (its full name, else ``/**``) in a ROS 2
-    params file.
-
-    Raises:
-        MissingSection: the file has no section for the node.
-        ConfigError: a missing or unreadable file, or one that is not a mapping (one line).
-    """
-    data = read_yaml_mapping(path)
-    for key in (node_name, node_name.lstrip("/"), "/**"):
-        entry = data.get(key)
-        if isinstance(entry, dict) and isinstance(entry.get("ros__parameters"), dict):
-            return key, dict(entry["ros__parameters"])
-    raise MissingSection(
-        f"{path}: no 'ros__parameters' for {node_name} (sections: {', '.join(map(str, data)) or 'none'})"
-    )
 
 
 def _has_section(path: Path, node_name: str) -> bool:
