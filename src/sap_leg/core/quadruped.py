@@ -64,6 +64,7 @@ from sap_leg.core.reference_run import (
     _RESTARTING,
     _RUNNING,
     _VALVE,
+    FaultGate,
     FaultWindows,
     _fault_at,
     _stale,
@@ -523,21 +524,12 @@ def simulate_quadruped_blocks(
     outputs = [ValveCommand(tick=0, current_a=np.zeros(2), saturated=np.zeros(2, dtype=bool)) for _ in LEGS]
     last_cmd, last_cur = [_NEVER] * len(LEGS), [_NEVER] * len(LEGS)
     safe_output = [False] * len(LEGS)
-    restart_due = np.zeros(len(LEGS) * len(FAULT_BLOCKS), dtype=bool)
     samples = plant.samples()
+    gate = FaultGate(f, {len(FAULT_BLOCKS) * i + _CONTROLLER: controllers[i].reset for i in range(len(LEGS))})
 
     def runs(i: int, block: int, k: int) -> bool:
         """Leg ``i``'s ``block`` is not stopped at ``k``; a restarted controller starts from its start."""
-        b = len(FAULT_BLOCKS) * i + block
-        fault = _fault_at(b, k, f.block, f.first, f.after, f.restart)
-        if fault != _RUNNING:
-            restart_due[b] = restart_due[b] or fault == _RESTARTING
-            return False
-        if restart_due[b]:
-            restart_due[b] = False
-            if block == _CONTROLLER:
-                controllers[i].reset()
-        return True
+        return gate.runs(len(FAULT_BLOCKS) * i + block, k)
 
     start = time.perf_counter()
     for k in range(n):

@@ -19,6 +19,7 @@ run without faults no input is ever that old: the nominal run is the same with o
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -37,7 +38,7 @@ from sap_leg.core.valve_loop import ValveLoop, _valve_kernel, torque_from_pressu
 from sap_leg.core.watchdog import older_than
 from sap_leg.core.wiring import reentry_gap_s
 
-__all__ = ["FaultWindows", "RunResult", "simulate", "simulate_blocks", "warm_up"]
+__all__ = ["FaultGate", "FaultWindows", "RunResult", "simulate", "simulate_blocks", "warm_up"]
 
 _COORDINATOR, _CONTROLLER, _VALVE = (FAULT_BLOCKS.index(b) for b in ("coordinator", "controller", "valve_loop"))
 _NEVER = -(10**9)
@@ -87,6 +88,32 @@ def _fault_at(
         if fault_block[i] == block and first[i] <= tick < after[i]:
             state = max(state, _RESTARTING if restart[i] != 0 else _FROZEN)
     return state
+
+
+class FaultGate:
+    """The block paths' (simulate_blocks, the robot's simulate_quadruped_blocks) rule of the fault windows:
+    whether a block runs at a tick, and a restarted block reset (``resets[block]()``) at its first run after
+    its window, as the compiled kernels do with _fault_at and their restart flags."""
+
+    def __init__(self, windows: FaultWindows, resets: Mapping[int, Callable[[], None]]) -> None:
+        self.windows = windows
+        self.resets = resets
+        self.restart_due: set[int] = set()
+
+    def runs(self, block: int, k: int) -> bool:
+        """Block ``block`` (its number in the windows) is not stopped at tick ``k``."""
+        f = self.windows
+        fault = _fault_at(block, k, f.block, f.first, f.after, f.restart)
+        if fault != _RUNNING:
+            if fault == _RESTARTING:
+                self.restart_due.add(block)
+            return False
+        if block in self.restart_due:
+            self.restart_due.discard(block)
+            reset = self.resets.get(block)
+            if reset is not None:
+                reset()
+        return True
 
 
 @njit(cache=True)
@@ -191,23 +218,9 @@ def simulate_blocks(*, scenario: Scenario, duration_s: float) -> RunResult:
     commands: dict[int, np.ndarray] = {}
     last_ref_tick = last_cmd_tick = last_cur_tick = _NEVER
     safe_output = False
-    restart_due = [False, False, False]
     sample = plant.sample()
     start = time.perf_counter()
-
-    def runs(block: int, k: int) -> bool:
-        """Not stopped at ``k``; a restarted block starts from its configured start at its first run."""
-        fault = _fault_at(block, k, f.block, f.first, f.after, f.restart)
-        if fault != _RUNNING:
-            restart_due[block] = restart_due[block] or fault == _RESTARTING
-            return False
-        if restart_due[block]:
-            restart_due[block] = False
-            if block == _COORDINATOR:
-                coordinator.reset()
-            elif block == _CONTROLLER:
-                controller.reset()
-        return True
+    runs = FaultGate(f, {_COORDINATOR: coordinator.reset, _CONTROLLER: controller.reset}).runs
 
     for k in range(n):
         if schedule.is_control_tick(k):
