@@ -626,6 +626,15 @@ def quadruped_metrics(result: QuadrupedResult, scenario: RobotScenario, *, durat
     }
 
 
+# a leg's row of _robot_tick's ``held``: what its coordinator and controller computed on the last control
+# tick, for the trace rows of the ticks between
+H_REF = 0  # x_d, x_d', x_d'', F_d (m, m/s, m/s^2, N): 4 x 2, row by row
+H_PHASE, H_STEP, H_START = 8, 9, 10  # the reference's phase, step index, phase start (s)
+H_KE, H_YE, H_ERR, H_ACTIVE = 11, 12, 13, 14  # stage II: K_e_hat (N/m), y_e_hat (m), prediction error (N), active
+H_TAU, H_S, H_THETA = 15, 17, 19  # the controller's tau_d (N m, 2), s (m/s, 2), theta_hat used (4)
+HELD_WIDTH = 23
+
+
 @njit(cache=True)
 def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays of simulate_quadruped
     k,
@@ -680,9 +689,9 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
     same order: :func:`simulate_quadruped_blocks` is the check.
 
     ``sched``: tick (s), control period (ticks), torque command lag (ticks); ``level_state``: the pitch
-    integral (rad s), whether forces holds a previous allocation; ``held`` (legs x 30): each leg's latest
-    reference (8), phase, step, start, K_e_hat, y_e_hat, prediction error, stage II active (7), tau_d (2),
-    s (2), theta (4), and 7 spare. The faults (:func:`robot_fault_windows`) stop a leg's controller or valve
+    integral (rad s), whether forces holds a previous allocation; ``held`` (legs x HELD_WIDTH): each leg's latest
+    reference, phase, step, start, K_e_hat, y_e_hat, prediction error, stage II active, tau_d, s and theta
+    (the H_* columns). The faults (:func:`robot_fault_windows`) stop a leg's controller or valve
     loop, and the watchdogs act as in sap_leg.core.reference_run's kernel: ``timeouts``: the torque command's
     and the currents' (s); ``last_ticks`` (legs x 2): each leg's last command and currents (tick);
     ``safe_output``: a valve loop sending zero (its command stale); ``restart_due`` (3 a leg); ``ctrl_start``:
@@ -735,8 +744,9 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
             )
             hl = held[leg]
             for i in range(4):
-                hl[2 * i], hl[2 * i + 1] = ref[i, 0], ref[i, 1]
-            hl[8], hl[9], hl[10], hl[11], hl[12], hl[13], hl[14] = phase, step, start, k_now, y_now, err, active
+                hl[H_REF + 2 * i], hl[H_REF + 2 * i + 1] = ref[i, 0], ref[i, 1]
+            hl[H_PHASE], hl[H_STEP], hl[H_START] = phase, step, start
+            hl[H_KE], hl[H_YE], hl[H_ERR], hl[H_ACTIVE] = k_now, y_now, err, active
             if not running[leg, _CONTROLLER]:
                 continue
             if restart_due[3 * leg + _CONTROLLER]:
@@ -754,9 +764,9 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
                 ctrl_c[leg],
                 ctrl_state[leg],
             )
-            hl[15], hl[16], hl[17], hl[18] = tau_d[0], tau_d[1], s[0], s[1]
+            hl[H_TAU], hl[H_TAU + 1], hl[H_S], hl[H_S + 1] = tau_d[0], tau_d[1], s[0], s[1]
             for i in range(4):
-                hl[19 + i] = theta_used[i]
+                hl[H_THETA + i] = theta_used[i]
             commands[leg, k // period, 0], commands[leg, k // period, 1] = tau_d[0], tau_d[1]
             published[leg, k // period] = True
             last_ticks[leg, 0] = k
@@ -798,7 +808,7 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
         currents[leg, 1] = 0.0 if applied_stale else current[1]
         ref = np.empty((4, 2))
         for i in range(4):
-            ref[i, 0], ref[i, 1] = hl[2 * i], hl[2 * i + 1]
+            ref[i, 0], ref[i, 1] = hl[H_REF + 2 * i], hl[H_REF + 2 * i + 1]
         write_trace_row(
             trace[leg, k],
             t,
@@ -808,23 +818,23 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
             tau_leg,
             pressure,
             ref,
-            hl[15:17],
+            hl[H_TAU : H_TAU + 2],
             current,
             saturated,
-            hl[17:19],
-            hl[19:23],
+            hl[H_S : H_S + 2],
+            hl[H_THETA : H_THETA + 4],
             trace_geom,
             tare_n,
             in_contact[leg],
             slipping[leg],
             belt,
-            int(hl[8]),
-            int(hl[9]),
-            hl[10],
-            hl[11],
-            hl[12],
-            hl[14] != 0.0,
-            hl[13],
+            int(hl[H_PHASE]),
+            int(hl[H_STEP]),
+            hl[H_START],
+            hl[H_KE],
+            hl[H_YE],
+            hl[H_ACTIVE] != 0.0,
+            hl[H_ERR],
             applied_stale or safe_output[leg],
         )
         force_sum += wrench[1]
@@ -871,7 +881,7 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
         ]
     )
     hip_x = np.asarray(r.hip_x_m, dtype=np.float64)
-    level_state, forces, held = np.zeros(2), np.zeros(len(LEGS)), np.zeros((len(LEGS), 30))
+    level_state, forces, held = np.zeros(2), np.zeros(len(LEGS)), np.zeros((len(LEGS), HELD_WIDTH))
     commands = np.zeros((len(LEGS), n // period + 1, 2))
     published = np.zeros((len(LEGS), n // period + 1), dtype=np.bool_)
     currents = np.zeros((len(LEGS), 2))
