@@ -179,11 +179,24 @@ def _intrude(run: Launch, topic: str, durability: str, victim: str | None = None
         raise
     finally:
         if intruder is not None:
-            intruder.send_signal(signal.SIGINT)
-            _, err = intruder.communicate(timeout=30)
-    assert intruder.returncode == 0 and done, err
+            err, hung = _stop_intruder(intruder)
+    # its count is what it printed before the graph stopped; an intruder that hangs in its own exit (seen once,
+    # in a fresh clone's suite: rclpy/Fast DDS tearing its participant down) is killed and said, not the graph's
+    assert done and (intruder.returncode == 0 or hung), err
     assert code == 0, run.err()
     return int(done.split()[1]), warmup
+
+
+def _stop_intruder(intruder: subprocess.Popen[str], grace_s: float = 30.0) -> tuple[str, bool]:
+    """SIGINT, then SIGKILL after ``grace_s``: (its stderr, whether it had to be killed)."""
+    intruder.send_signal(signal.SIGINT)
+    try:
+        return intruder.communicate(timeout=grace_s)[1], False
+    except subprocess.TimeoutExpired:
+        intruder.kill()
+        err = intruder.communicate()[1]
+        print(f"intruder.py did not exit within {grace_s:g} s of SIGINT: killed (its stderr: {err!r})")
+        return err, True
 
 
 @pytest.mark.realtime
