@@ -166,7 +166,8 @@ def require_held(verdict, what: str) -> None:
     """Skip the rest of a test where the machine did not hold realtime (``what``: the run or window judged),
     with the verdict's reasons: those assertions judge what only a run that held realtime can show."""
     if verdict.held is False:
-        pytest.skip(f"realtime not held ({what}): " + "; ".join(verdict.reasons))
+        test = os.environ.get("PYTEST_CURRENT_TEST", "").rsplit(" ", 1)[0]  # -ra names the skip's line, not the test
+        pytest.skip(f"{test}: realtime not held ({what}): " + "; ".join(verdict.reasons))
 
 
 def graph_time_at(bag: Path, unix_ns: int) -> float:

@@ -180,8 +180,9 @@ def _intrude(run: Launch, topic: str, durability: str, victim: str | None = None
     finally:
         if intruder is not None:
             err, hung = _stop_intruder(intruder)
-    # its count is what it printed before the graph stopped; an intruder that hangs in its own exit (seen once,
-    # in a fresh clone's suite: rclpy/Fast DDS tearing its participant down) is killed and said, not the graph's
+    # its count is what it printed before the graph stopped; an intruder that hangs (seen once, in a fresh clone's
+    # suite: Fast DDS 2.14's deadlock of a peer's lease expiry against that peer's removal, eProsima/Fast-DDS#6502,
+    # open: its receive thread and event thread wait on each other for good) is killed and said
     assert done and (intruder.returncode == 0 or hung), err
     assert code == 0, run.err()
     return int(done.split()[1]), warmup

@@ -100,6 +100,10 @@ def _launch(
     from sap_leg.tools.graph.launch_output import read_until_connected
 
     tag = f"{variant.name}-{mode}-{rt}"
+    n = 0
+    while (work / f"{tag}-{n}-run").exists():  # --runs N: each launch a directory and a bag of its own
+        n += 1
+    tag = f"{tag}-{n}"
     run_dir, bag = work / f"{tag}-run", work / f"{tag}-bag"
     env = graph_env(domain, {"PYTHONPATH": variant.pythonpath} if variant.pythonpath else None)
     cmd = launch_graph_command(
