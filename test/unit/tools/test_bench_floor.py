@@ -79,3 +79,19 @@ def test_a_layout_or_role_the_graph_does_not_have_exits_2_with_one_line(args: li
     assert result.returncode == 2 and result.stdout == ""
     last = result.stderr.strip().splitlines()[-1]
     assert message in last and "Traceback" not in result.stderr
+
+
+def test_the_traffic_a_tick_is_the_tables_rates() -> None:
+    """The leg by hand: the plant's actuator_state, joint_states, foot_wrench, contact and the valve loop's
+    valve_currents every tick (5), leg_state, reference, ground_estimate, torque_command and parameter_estimate
+    every third (5/3), /tf every 20th; its nodes take leg_state twice (controller, coordinator), reference and
+    torque_command once a control period, actuator_state and valve_currents once a tick. The quadruped has four
+    such legs, one /tf, and the body's odometry every tick to the gait coordinator."""
+    from sap_leg.tools.bench.floor import traffic
+
+    publishes, to_nodes, to_recorder = traffic("leg")
+    assert publishes == pytest.approx(5 + 5 / 3 + 1 / 20) and to_recorder == publishes
+    assert to_nodes == pytest.approx(2 + 4 / 3)
+    publishes, to_nodes, to_recorder = traffic("quadruped")
+    assert publishes == pytest.approx(4 * (5 + 5 / 3) + 1 / 20 + 1) and to_recorder == publishes
+    assert to_nodes == pytest.approx(4 * (2 + 4 / 3) + 1)

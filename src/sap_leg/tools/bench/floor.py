@@ -95,6 +95,21 @@ def viewer_period_ticks(robot: str) -> int:
     return max(1, int(round(_scenario(robot).graph.tf_period_s / schedule_of(robot).tick_s)))
 
 
+def traffic(robot: str) -> tuple[float, float, float]:
+    """Messages a tick of ``robot``'s graph by its wiring table, as the floor runs it (no /clock, no latched
+    topic): (publishes, deliveries to its nodes, deliveries to a recorder of every topic)."""
+    from sap_leg.core.wiring import graph
+
+    schedule, viewer = schedule_of(robot), viewer_period_ticks(robot)
+    rates = [
+        (1.0 / (t.period_ticks(schedule.control_period_ticks, viewer) or 1), len(t.subscribers))
+        for t in graph(robot).topics
+        if not t.lockstep_only and t.qos != "latched"
+    ]
+    publishes = sum(rate for rate, _ in rates)
+    return publishes, sum(rate * n for rate, n in rates), publishes
+
+
 def roles_of(robot: str) -> dict[str, Role]:
     """Every node of ``robot``'s wiring table (and the recorder), by its table name. A node's trigger is
     the last input the schedule has its block consume of the tick itself at the first tick it runs after
@@ -280,6 +295,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                 f"--role needs one --layout and nodes of the {args.robot} graph ({', '.join(roles)}); got {args.role}"
             )
         return _run_process([roles[n] for n in names], args.robot, layouts[0] == "composed", args.seconds)
+    publishes, to_nodes, to_recorder = traffic(args.robot)
     for layout in layouts:
         cores, published = measure_layout(args.domain, args.seconds, args.robot, layout)
         ticks = published.get("plant", 0)
@@ -290,7 +306,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             f"floor ({args.robot}, {layout}: {len(cores) - 1} processes + recorder): the graph's messages and wake-ups "
             f"with no work: {sum(cores.values()):.2f} cores, {sum(c for r, c in cores.items() if r != RECORDER):.2f} "
             "without the recorder (" + ", ".join(f"{role} {c:.2f}" for role, c in cores.items()) + "); plant "
-            f"{ticks / args.seconds:.1f} ticks/s, every node answered >= {answered:.2%} of its ticks",
+            f"{ticks / args.seconds:.1f} ticks/s, every node answered >= {answered:.2%} of its ticks; a tick: "
+            f"{publishes:.2f} publishes, {to_nodes:.2f} deliveries to nodes and {to_recorder:.2f} to the recorder",
             flush=True,
         )
     return 0
