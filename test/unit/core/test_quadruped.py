@@ -247,6 +247,10 @@ def test_the_same_robot_scenario_twice_gives_identical_traces() -> None:
         ("faults=[{leg: lf, block: valve_loop, from_s: 5, for_s: 0}]", r"key 'for_s': value 0 is not allowed"),
         ("faults.0.for_s=2", r"the scenario has 0 faults; faults\.0 does not exist"),
         ("faults=3", r"expected faults=\[\{leg: lf, block: valve_loop"),
+        ("robot.no_such_key=1", r"unknown key 'robot\.no_such_key'; allowed keys: catch_up_factor, cycle_s"),
+        ("robot.trunk_mass_kg", r"expected block\.key=VALUE, e\.g\. robot\.trunk_mass_kg=4\.0"),
+        # not YAML: read as text, as a leg block's setting is (a YAML error escaped here before)
+        ("robot.gait=[trot", r"key 'gait': value '\[trot' is not allowed; expected one of 'trot', 'walk'"),
     ],
 )
 def test_a_bad_robot_config_is_refused_naming_the_key(setting: str, message: str) -> None:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -22,6 +23,7 @@ __all__ = [
     "params_entry",
     "read_yaml_mapping",
     "resolve_scenario_path",
+    "settings_applied",
     "with_settings",
 ]
 
@@ -172,19 +174,43 @@ def with_settings(scenario: Scenario, settings: list[str], where: str = "--set")
     Raises:
         ConfigError: a malformed setting, an unknown block or key, or a value the block refuses.
     """
-    blocks: dict[str, dict[str, Any]] = {}
     faults: list[dict[str, Any]] = [dataclasses.asdict(f) for f in scenario.faults]
+    others = []
     for item in settings:
         key, sep, text = item.partition("=")
         block, dot, name = key.partition(".")
         if sep and block == "faults":
             faults = fault_setting(faults, item, name if dot else None, text, where)
-            continue
+        else:
+            others.append(item)
+    changed: dict[str, Any] = settings_applied(BLOCKS, scenario.block, others, where)
+    changed["faults"] = faults_from(faults, f"{where} faults")
+    return checked(dataclasses.replace(scenario, **changed), where)
+
+
+def settings_applied(
+    blocks: Mapping[str, type[Any]],
+    current: Callable[[str], Any],
+    settings: list[str],
+    where: str = "--set",
+    example: str = "controller.gamma_mass=4.0",
+) -> dict[str, Any]:
+    """The blocks that ``block.key=VALUE`` settings change (VALUE read as YAML; text where it is no YAML), by
+    name: each block of ``blocks`` (name -> class) from ``current(name)`` with its settings, validated as a
+    file's values are. The one parser of settings, for the leg's blocks and the robot's.
+
+    Raises:
+        ConfigError: a malformed setting, an unknown block or key, or a value the block refuses.
+    """
+    values: dict[str, dict[str, Any]] = {}
+    for item in settings:
+        key, sep, text = item.partition("=")
+        block, dot, name = key.partition(".")
         if not sep or not dot or not block or not name:
-            raise ConfigError(f"{where} {item!r}: expected block.key=VALUE, e.g. controller.gamma_mass=4.0")
-        if block not in BLOCKS:
-            raise ConfigError(f"{where} {item!r}: unknown block '{block}'; expected one of {', '.join(BLOCKS)}")
-        fields = {f.name for f in dataclasses.fields(BLOCKS[block])}
+            raise ConfigError(f"{where} {item!r}: expected block.key=VALUE, e.g. {example}")
+        if block not in blocks:
+            raise ConfigError(f"{where} {item!r}: unknown block '{block}'; expected one of {', '.join(blocks)}")
+        fields = {f.name for f in dataclasses.fields(blocks[block])}
         if name not in fields:
             raise ConfigError(
                 f"{where} {item!r}: unknown key '{block}.{name}'; allowed keys: {', '.join(sorted(fields))}"
@@ -193,12 +219,8 @@ def with_settings(scenario: Scenario, settings: list[str], where: str = "--set")
             value = yaml.safe_load(text)
         except yaml.YAMLError:
             value = text
-        blocks.setdefault(block, dataclasses.asdict(scenario.block(block)))[name] = value
-    changed: dict[str, Any] = {
-        block: block_from_mapping(BLOCKS[block], values, f"{where} ({block})") for block, values in blocks.items()
-    }
-    changed["faults"] = faults_from(faults, f"{where} faults")
-    return checked(dataclasses.replace(scenario, **changed), where)
+        values.setdefault(block, dataclasses.asdict(current(block)))[name] = value
+    return {block: block_from_mapping(blocks[block], v, f"{where} ({block})") for block, v in values.items()}
 
 
 def fault_setting(

@@ -14,8 +14,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from sap_leg.core.config.blocks import Fault, Scenario, _Block
 from sap_leg.core.config.loading import (
     block_with_section,
@@ -24,9 +22,10 @@ from sap_leg.core.config.loading import (
     faults_from,
     load_scenario,
     read_yaml_mapping,
+    settings_applied,
     with_settings,
 )
-from sap_leg.core.config.schema import ConfigError, block_from_mapping
+from sap_leg.core.config.schema import ConfigError
 from sap_leg.core.config.schema import spec as _spec
 
 __all__ = [
@@ -231,22 +230,13 @@ def load_robot_scenario(
     if not isinstance(overrides.get("leg_scenario"), str):
         raise ConfigError(f"{path}: key 'leg_scenario': expected the name of a leg scenario (e.g. stage12)")
     robot = block_with_section(RobotParams, robot_dir(base) / "robot.yaml", overrides.get("robot"), path, "robot")
-    fields = {f.name for f in dataclasses.fields(RobotParams)}
     fault_settings = [item for item in settings or [] if item.partition("=")[0].partition(".")[0] == "faults"]
     robot_settings = [item for item in settings or [] if item.startswith("robot.")]
     leg_settings = [item for item in settings or [] if item not in robot_settings + fault_settings]
     if robot_settings:
-        changed = dict(dataclasses.asdict(robot))
-        for item in robot_settings:
-            key, sep, text = item.removeprefix("robot.").partition("=")
-            if not sep or key not in fields:
-                raise ConfigError(
-                    f"--set {item!r}: unknown key 'robot.{key}'; allowed keys: {', '.join(sorted(fields))}"
-                    if sep
-                    else f"--set {item!r}: expected robot.key=VALUE, e.g. robot.trunk_mass_kg=4.0"
-                )
-            changed[key] = yaml.safe_load(text)
-        robot = block_from_mapping(RobotParams, changed, "--set (robot)")
+        robot = settings_applied(
+            {"robot": RobotParams}, lambda _: robot, robot_settings, "--set", "robot.trunk_mass_kg=4.0"
+        )["robot"]
     leg = load_scenario(overrides["leg_scenario"], base=base)
     if leg.faults:
         raise ConfigError(
