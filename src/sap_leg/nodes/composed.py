@@ -49,11 +49,18 @@ def build(params_dir: Path, after_tick: Callable[[int], None] | None = None) -> 
         return ["--ros-args", "--params-file", str(params_dir / f"{name}.yaml")]
 
     consumers: list[SampleDrivenNode] = [cls(cli_args=own(name)) for name, cls in ORDER]
-    plant = PlantNode(cli_args=own("plant"))
+    return _driven_by(PlantNode(cli_args=own("plant")), consumers, after_tick)
+
+
+def _driven_by(
+    plant: PlantNode, consumers: list[SampleDrivenNode], after_tick: Callable[[int], None] | None
+) -> list[LegNode]:
+    """The plant first, then ``consumers`` (in the schedule's order), run in the plant's thread: after each
+    sample it publishes, the consumers the schedule runs at that tick take it and answer, then every node's
+    tool outputs go out (estimates and ground truth after the valve currents), then ``after_tick``."""
     nodes: list[LegNode] = [plant, *consumers]
     for node in nodes:
-        node.defer_tool_outputs = True  # estimates and ground truth go out after the valve currents
-
+        node.defer_tool_outputs = True
     schedule = plant.schedule
 
     def run_blocks(tick: int) -> None:
@@ -83,23 +90,7 @@ def build_robot(params_dir: Path, namespace: str, after_tick: Callable[[int], No
     controllers = [ControllerNode(cli_args=own("controller", leg)) for leg in LEGS]
     valves = [ValveLoopNode(cli_args=own("valve_loop", leg)) for leg in LEGS]
     consumers: list[SampleDrivenNode] = [coordinator, *controllers, *valves]  # the schedule's order, every leg
-    plant = RobotPlantNode(cli_args=own("plant"))
-    nodes: list[LegNode] = [plant, *consumers]
-    for node in nodes:
-        node.defer_tool_outputs = True
-    schedule = plant.schedule
-
-    def run_blocks(tick: int) -> None:
-        for consumer in consumers:
-            if schedule.runs_at(consumer.block, tick):
-                consumer.pump()
-        for node in nodes:
-            node.flush_tool_outputs()
-        if after_tick is not None:
-            after_tick(tick)
-
-    plant.after_publish = run_blocks
-    return nodes
+    return _driven_by(RobotPlantNode(cli_args=own("plant")), consumers, after_tick)
 
 
 def build_leg_stack(params_dir: Path, namespace: str, leg: str) -> list[LegNode]:
