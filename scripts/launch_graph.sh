@@ -4,6 +4,7 @@
 #                           [--namespace NS] [--keep-going] [--run-dir DIR] [--rt-priority N]
 #                           [--wait-for-recorders N] [--composed] [--network] [--respawn [DELAY_S]]
 #                           [--params-file FILE]... [--robot leg|quadruped] [--fail-on-overrun]
+#                           [--external NODE]...
 # --robot quadruped (a scenario of config/robot/): the robot's plant and gait coordinator in /sap, a
 # controller and a valve_loop in each leg's namespace /sap/lf, /sap/rf, /sap/lh, /sap/rh (10 processes);
 # --composed: the whole robot in one process; --composed-legs: one process per leg's stack (6 processes).
@@ -29,11 +30,15 @@
 # The summary's last lines are the run's realtime verdict (realtime_held: true|false and why, against
 # config/realtime.yaml; RUN_DIR/summary.json holds it too); --fail-on-overrun: exit status 3 when a
 # realtime run did not hold it (a node's death still gives 1).
+# --external NODE (repeatable; coordinator, controller, valve_loop; the robot's lf/controller ...): the graph
+# starts without that node and waits for yours, a node of that name in its namespace, on the contract of
+# docs/your-node.md (its params file: RUN_DIR/params/NODE.yaml); when it has not matched every input and
+# output within graph.connect_timeout_s (30 s), the launch exits 2 naming the topics nobody answered.
 set -uo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-usage() { sed -n '2,32p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,37p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 . "$root/scripts/discovery.sh"
-scenario="" robot=leg namespace_given=0 composed_legs=0 mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=() fail_on_overrun=()
+scenario="" robot=leg namespace_given=0 composed_legs=0 mode=lockstep duration="" record="" namespace=/sap/leg keep_going=0 run_dir="" rt_priority=0 external_recorders=0 composed=0 network=0 respawn="" params_files=() fail_on_overrun=() externals=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --scenario) scenario=${2:-}; shift 2 || usage;;
@@ -50,6 +55,7 @@ while [ $# -gt 0 ]; do
     --composed-legs) composed_legs=1; shift;;
     --network) network=1; shift;;
     --fail-on-overrun) fail_on_overrun=(--fail-on-overrun); shift;;
+    --external) externals+=("${2:-}"); shift 2 || usage;;
     --respawn)
       respawn=0.5; shift
       if [ $# -gt 0 ] && [[ "$1" != -* ]]; then
@@ -190,7 +196,22 @@ if [ "$robot" = quadruped ] && [ "$composed" = 0 ]; then
   nodes=(coordinator lf/controller lf/valve_loop rf/controller rf/valve_loop lh/controller lh/valve_loop rh/controller rh/valve_loop plant)
   [ "$composed_legs" = 1 ] && nodes=(coordinator lf/stack rf/stack lh/stack rh/stack plant)
 fi
+if [ ${#externals[@]} -gt 0 ] && { [ "$composed" = 1 ] || [ "$composed_legs" = 1 ]; }; then
+  echo "launch_graph.sh: --external needs the layout of one process per node (not --composed or --composed-legs)" >&2; stop_all; exit 2
+fi
+for external in "${externals[@]}"; do  # yours: a node of the graph that is not plant (the hardware) nor a composed process
+  case " ${nodes[*]} " in *" $external "*) ;; *) external="";; esac
+  if [ -z "$external" ] || [ "${external##*/}" = plant ] || [ "${external##*/}" = stack ] || [ "$external" = graph ]; then
+    echo "launch_graph.sh: --external ${externals[*]}: expected nodes of this layout's graph other than the plant: ${nodes[*]/plant/}" >&2
+    stop_all; exit 2
+  fi
+done
 for node in "${nodes[@]}"; do
+  if [[ " ${externals[*]} " == *" $node "* ]]; then
+    full="$(node_namespace "$node")/${node##*/}"
+    "$py" -m sap_leg.tools.graph.contract "$robot" "$node" "$full" "$run_dir/params/${node##*/}.yaml" || { stop_all; exit 2; }
+    continue
+  fi
   if [ "$node" = graph ]; then start_node "$node" "${node//\//.}" "${record_args[@]}"; else start_node "$node" "${node//\//.}"; fi
 done
 log_of_plant="$run_dir/logs/plant.log"; [ "$composed" = 1 ] && log_of_plant="$run_dir/logs/graph.log"
@@ -207,6 +228,10 @@ until grep -q "graph connected" "$log_of_plant" 2> /dev/null; do
       # it died after the plant connected the graph (this poll runs every 50 ms): the run loop reports it
       grep -q "graph connected" "$log_of_plant" 2> /dev/null && break 2
       wait "${pid_of[$name]}"; status=$?
+      if [ ${#externals[@]} -gt 0 ] && [ "$status" = 3 ] && grep -q "did not connect" "$run_dir/logs/${name//\//.}.log"; then
+        echo "launch_graph.sh: --external ${externals[*]}: not in the graph within graph.connect_timeout_s ($connect_timeout_s s); nobody answered: $(grep -o 'missing: .*' "$run_dir/logs/${name//\//.}.log" | tail -n 1 | cut -c 10-)" >&2
+        stop_all; exit 2
+      fi
       echo "launch_graph.sh: $name died while starting: $(describe $status); log: $run_dir/logs/${name//\//.}.log" >&2
       tail -n 3 "$run_dir/logs/${name//\//.}.log" | sed 's/^/    /' >&2
       stop_all; exit 1
@@ -261,6 +286,7 @@ done
 stop_nodes
 [ "$died_during_run" = 1 ] && [ "$status_all" = 0 ] && status_all=1  # a node died (--keep-going): not a clean run
 respawned=(); for name in "${!restarts[@]}"; do respawned+=(--restarts "$name=${restarts[$name]}"); done
+for name in "${externals[@]}"; do respawned+=(--external "$name"); done
 # the table reads the nodes' logs only (complete once they are gone): it is printed while the recorder closes
 "$root/.venv/bin/sapleg" graph-summary "$run_dir/logs" ${record:+--bag "$record"} "${respawned[@]}" "${fail_on_overrun[@]}" &
 summary_pid=$!

@@ -33,9 +33,11 @@ def read_summaries(log_dir: Path) -> dict[str, dict]:
     return out
 
 
-def run_verdict(run_dir: Path, summaries: dict[str, dict[str, Any]]) -> Verdict:
+def run_verdict(run_dir: Path, summaries: dict[str, dict[str, Any]], external: tuple[str, ...] = ()) -> Verdict:
     """The realtime verdict of the run in ``run_dir`` from its nodes' summaries, against the bounds and mode
-    of its params files (``run_dir/params/plant.yaml``, as sapleg params wrote them).
+    of its params files (``run_dir/params/plant.yaml``, as sapleg params wrote them). ``external``: nodes
+    of yours (launch_graph.sh --external), which keep no counters of ours: judged by what the plant and
+    their consumers saw of them.
 
     Raises:
         ConfigError: no readable params file, or bounds it refuses (one line).
@@ -51,7 +53,7 @@ def run_verdict(run_dir: Path, summaries: dict[str, dict[str, Any]]) -> Verdict:
     bounds = block_from_mapping(RealtimeParams, {k: values[k] for k in fields if k in values}, f"{path} (realtime)")
     table = ROBOT_GRAPH if values.get("robot") == "quadruped" else LEG_GRAPH
     timings = [NodeTiming.from_dict({**summaries[n]["timing"], "node": n}) for n in table.nodes if _timed(summaries, n)]
-    return judge(timings, bounds, missing=[n for n in table.nodes if not _timed(summaries, n)])
+    return judge(timings, bounds, missing=[n for n in table.nodes if not _timed(summaries, n) and n not in external])
 
 
 def _timed(summaries: dict[str, dict[str, Any]], node: str) -> bool:
@@ -69,6 +71,9 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     parser.add_argument("--bag")
     parser.add_argument(
         "--restarts", action="append", default=[], metavar="NODE=N", help="times launch_graph --respawn restarted NODE"
+    )
+    parser.add_argument(
+        "--external", action="append", default=[], metavar="NODE", help="a node of yours (launch_graph.sh --external)"
     )
     parser.add_argument(
         "--fail-on-overrun",
@@ -89,7 +94,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     for node in order:
         s = summaries.get(node)
         if s is None:
-            print(f"{node:<{width}}  (no summary: did it exit cleanly?)")
+            note = "external: your node (its own figures are yours)" if node in args.external else ""
+            print(f"{node:<{width}}  ({note or 'no summary: did it exit cleanly?'})")
             continue
         late = s.get("late_fraction")
         print(
@@ -110,7 +116,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         print(f"bag: {args.bag}")
     run_dir = Path(args.log_dir).resolve().parent
     try:
-        verdict = run_verdict(run_dir, summaries)
+        verdict = run_verdict(run_dir, summaries, tuple(args.external))
     except ConfigError as exc:
         print(f"sapleg graph-summary: error: {exc}", file=sys.stderr)
         return 2
