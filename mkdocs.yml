@@ -19,6 +19,7 @@ nav:
   - The robot: robot.md
   - Faults and recovery: faults.md
   - Sweeps: sweeps.md
+  - Your node in our graph: your-node.md
   - Benchmarks: benchmarks.md
   - Reference:
       - Configuration: reference/configuration.md
