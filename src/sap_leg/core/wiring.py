@@ -41,6 +41,7 @@ __all__ = [
     "inputs_of",
     "published_by",
     "signals_of",
+    "viewer_period_ticks",
     "viewer_topics",
     "reentry_gap_s",
     "topic",
@@ -110,6 +111,12 @@ class Topic:
         """Ticks between two messages of a topic the plant's ticks pace (None: the diagnostics' wall clock, or
         once)."""
         return {TICK: 1, CONTROL_PERIOD: control_period_ticks, VIEWER_PERIOD: viewer_period_ticks}.get(self.every)
+
+
+def viewer_period_ticks(tf_period_s: float, tick_s: float) -> int:
+    """Ticks between two messages of a ``viewer period`` topic (/tf): graph.tf_period_s (s) in whole ticks of
+    ``tick_s`` (s), at least one. The plants publish /tf at the ticks that are multiples of it."""
+    return max(1, int(round(tf_period_s / tick_s)))
 
 
 _SENSOR = "sensor_timeout_s"

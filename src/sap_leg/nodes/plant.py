@@ -31,6 +31,7 @@ from sap_leg.core.schedule import WallSchedule
 from sap_leg.core.stamps import realtime_stamp_problem
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.watchdog import Watchdog
+from sap_leg.core.wiring import viewer_period_ticks
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import IDLE_WAIT_S, UNKNOWN_NODE, LegNode
 from sap_leg.nodes.runner import run_node
@@ -60,7 +61,7 @@ class PlantNode(LegNode):
         self.pub_fw = self.advertise("foot_wrench")
         self.pub_act = self.advertise("actuator_state")
         self.pub_contact = self.advertise("contact")
-        self.tf_every = self.picture_period_ticks()
+        self.tf_every = viewer_period_ticks(self.graph.tf_period_s, self.schedule.tick_s)
         # the leg's picture for viewers (Foxglove, RViz): the URDF once (transient-local), its frames each tick
         self.pub_description = self.advertise("/robot_description")
         self.pub_description.publish(message_class("/robot_description")(data=leg_urdf(self.params)))
@@ -317,10 +318,6 @@ class PlantNode(LegNode):
         self.graph_tick = sample.tick
         if self.after_publish is not None:
             self.after_publish(sample.tick)
-
-    def picture_period_ticks(self) -> int:
-        """Ticks between two /tf messages (graph.tf_period_s, a whole number of ticks, at least one)."""
-        return max(1, int(round(self.graph.tf_period_s / self.schedule.tick_s)))
 
     def note_published(self, tick: int, now_s: float) -> None:
         """Realtime: the verdict's lateness of sample ``tick`` published at ``now_s`` (monotonic s) against its

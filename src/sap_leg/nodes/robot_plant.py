@@ -27,6 +27,7 @@ from sap_leg.core.robot_description import robot_tf_pairs, robot_transforms, rob
 from sap_leg.core.signals import SensorSample
 from sap_leg.core.stamps import realtime_stamp_problem
 from sap_leg.core.watchdog import Watchdog
+from sap_leg.core.wiring import viewer_period_ticks
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import LegNode
 from sap_leg.nodes.plant import PUBLISHED_KEPT, PlantNode
@@ -72,7 +73,7 @@ class RobotPlantNode(PlantNode):
         self.pub_tf = self.advertise("/tf")
         self.send_tf = self.sender(self.pub_tf)
         self.tf_layout = wire.TfLayout(robot_tf_pairs())
-        self.tf_every = self.picture_period_ticks()
+        self.tf_every = viewer_period_ticks(self.graph.tf_period_s, self.schedule.tick_s)
         self.pub_clock = self.advertise("/clock") if self.lockstep else None
         self.send_clock = self.sender(self.pub_clock) if self.pub_clock is not None else None
         self.current_topics = tuple(f"{leg}/valve_currents" for leg in LEGS)

@@ -191,3 +191,11 @@ def test_a_node_the_robot_does_not_have_is_named(namespace: str, name: str, mess
 def test_an_unknown_robot_is_named() -> None:
     with pytest.raises(ValueError, match="unknown robot 'biped'; expected one of leg, quadruped"):
         graph("biped")
+
+
+def test_the_viewers_period_is_tf_period_s_in_whole_ticks_at_least_one() -> None:
+    from sap_leg.core.wiring import viewer_period_ticks
+
+    assert viewer_period_ticks(0.02, 0.001) == 20  # the graph's 50 Hz
+    assert viewer_period_ticks(0.0204, 0.001) == 20 and viewer_period_ticks(0.0206, 0.001) == 21
+    assert viewer_period_ticks(0.0001, 0.001) == 1  # faster than a tick: every tick

@@ -92,7 +92,9 @@ def schedule_of(robot: str) -> Any:
 
 def viewer_period_ticks(robot: str) -> int:
     """Ticks between two /tf messages in ``robot``'s scenario (graph.tf_period_s, as the plant rounds it)."""
-    return max(1, int(round(_scenario(robot).graph.tf_period_s / schedule_of(robot).tick_s)))
+    from sap_leg.core.wiring import viewer_period_ticks as in_ticks
+
+    return in_ticks(_scenario(robot).graph.tf_period_s, schedule_of(robot).tick_s)
 
 
 def traffic(robot: str) -> tuple[float, float, float]:

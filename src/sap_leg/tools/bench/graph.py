@@ -41,7 +41,7 @@ import numpy as np
 
 from sap_leg.resources import checkout_root
 from sap_leg.core.config import load_scenario
-from sap_leg.core.wiring import topic
+from sap_leg.core.wiring import topic, viewer_period_ticks
 from sap_leg.tools.bench.common import cpu_s as _cpu_s, graph_env, launch_graph_command
 
 __all__ = ["graph_env", "main"]
@@ -531,7 +531,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                 stage12.schedule.tick_s,
                 stage12.schedule.control_period_ticks,
                 stage12.graph.diagnostics_period_s,
-                max(1, int(round(stage12.graph.tf_period_s / stage12.schedule.tick_s))),
+                viewer_period_ticks(stage12.graph.tf_period_s, stage12.schedule.tick_s),
             )
             print(
                 f"\ntools beside a normal-priority realtime graph (one process per node): topic hz {t['hz']:.1f} Hz "
