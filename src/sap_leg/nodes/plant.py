@@ -6,7 +6,8 @@ the leg, sap_leg.core.robot_description, at the viewers' graph.tf_period_s) and,
 
 Its data thread waits until the whole graph is connected, then paces the run:
 lockstep: owns the clock: publishes tick k, waits for the valve_currents of tick k, integrates one tick,
-publishes k + 1. A missing input stops the advance and, after ``lockstep_timeout_s`` of wall time, the
+publishes k + 1. A missing input stops the advance and, after ``lockstep_timeout_s`` of wall time (the first
+tick: ``connect_timeout_s``, its answer waits for every writer to match its readers), the
 node exits with status 3 naming it.
 realtime: the hardware: its own schedule of absolute 1 kHz deadlines on the monotonic clock (a late
 wake-up never shifts it). At each deadline it takes the valve_currents that arrived, integrates the tick
@@ -107,7 +108,10 @@ class PlantNode(LegNode):
             wanted = len(spec.subscribers) + self.graph.expected_recorders
             # endpoints count once the graph names their node: the other nodes learn names as late as this
             # one, and a node drops the messages of a writer it cannot name yet (sap_leg.core.sources)
-            pubs = sum(info.node_name != UNKNOWN_NODE for info in self.get_publishers_info_by_topic(full))
+            writers = [i for i in self.get_publishers_info_by_topic(full) if i.node_name != UNKNOWN_NODE]
+            # a writer of another type matches none of the topic's readers: it is named, not counted
+            wrong = [f"{i.node_name} publishes it as {i.topic_type}" for i in writers if i.topic_type != spec.type_name]
+            pubs = len(writers) - len(wrong)
             subs = sum(info.node_name != UNKNOWN_NODE for info in self.get_subscriptions_info_by_topic(full))
             writer = own_writers.get(spec.name)
             if writer is not None:
@@ -115,7 +119,8 @@ class PlantNode(LegNode):
             elif spec.name in self.io.handles:
                 pubs = min(pubs, self.io.handles[spec.name].get_publisher_count())
             if pubs < 1 or subs < wanted:
-                missing.append(f"{full} ({pubs} publishers, {subs}/{wanted} subscribers)")
+                typed = f"; {', '.join(wrong)}, not {spec.type_name}" if wrong else ""
+                missing.append(f"{full} ({pubs} publishers, {subs}/{wanted} subscribers{typed})")
         if not missing and not self.sources.prime(time.monotonic()):
             missing.append(f"{', '.join(self.io.handles)} (the publisher, a valve loop, not known yet)")
         return missing
@@ -166,10 +171,14 @@ class PlantNode(LegNode):
 
     def _lockstep_loop(self) -> None:
         last_progress = time.monotonic()
+        # the first answer is part of connecting: each writer must have matched its readers, which the plant
+        # sees for its own writers only (a node started last, an external one, may be matched a second
+        # later by the others' discovery): it is given the connect timeout, every later tick the lockstep one
+        bound = max(self.graph.lockstep_timeout_s, self.graph.connect_timeout_s)
         while self.running():
-            left = self.graph.lockstep_timeout_s - (time.monotonic() - last_progress)
+            left = bound - (time.monotonic() - last_progress)
             if left <= 0:
-                self._lockstep_stopped()
+                self._lockstep_stopped(bound)
                 return
             self.io.wait(
                 self.awaited(),
@@ -178,6 +187,7 @@ class PlantNode(LegNode):
             self._take_currents()
             if self.answered():
                 last_progress = time.monotonic()
+                bound = self.graph.lockstep_timeout_s
                 self.currents_used["own"] += 1
                 self._advance(self.answer())
 
@@ -193,13 +203,13 @@ class PlantNode(LegNode):
         """Lockstep: the currents that answered the plant's tick."""
         return self.latest_current
 
-    def _lockstep_stopped(self) -> None:
+    def _lockstep_stopped(self, bound_s: float) -> None:
         # a killed process's publishers leave the graph only when DDS's lease expires (5 s, config/fastdds.xml)
         gone = [m for m in self.missing_endpoints() if "(0 publishers" in m]
         hint = f"; no publisher on: {', '.join(gone)}" if gone else ""
         self.fault = (
             f"lockstep stopped: no {self.unanswered()} for tick {self.plant.tick} "
-            f"(t = {self.plant.tick * self.schedule.tick_s:.3f} s) within {self.graph.lockstep_timeout_s:g} s{hint}"
+            f"(t = {self.plant.tick * self.schedule.tick_s:.3f} s) within {bound_s:g} s{hint}"
         )
         self.finish(3, self.fault)
 

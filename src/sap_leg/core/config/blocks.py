@@ -373,7 +373,8 @@ class GraphParams(_Block):
     )
     lockstep_timeout_s: float = _spec(
         unit="s",
-        doc="wall time the plant waits for a tick's input before it exits with an error",
+        doc="wall time the plant waits for a tick's input before it exits with an error (the first tick: "
+        "connect_timeout_s, its answer waits for every writer to match its readers)",
         low=0.0,
         low_open=True,
         high=600.0,
