@@ -15,6 +15,7 @@ Sub-commands:
     robustness  stage12 against noise, delay, ground stiffness and offset: the table of docs/faults.md.
     graph-summary  the table launch_graph.sh prints at the end of a run, from its logs.
     crosscheck  the paper's scenarios on both plant backends (numba, mujoco): the table of docs/robot.md.
+    conform   your node in our graph (launch_graph.sh --external), scored against ours: report, PASS/FAIL.
     bench     the benchmarks (simulate, backends, graph, robot, quadruped, floor, play, tools, checks, failures,
               recovery; scripts/bench_*.sh).
 """
@@ -1064,12 +1065,14 @@ PROGRAMS = {
     "robustness": "stage12 against sensor noise, delay, a stiffness step and a ground offset (docs/faults.md)",
     "graph-summary": "the end-of-run table of launch_graph.sh, from a run's logs (and bag)",
     "crosscheck": "the paper's four scenarios on the numba and the mujoco plant, side by side (docs/robot.md)",
+    "conform": "your node in our graph, run and scored against ours: a report, PASS/FAIL (docs/your-node.md)",
 }
 _PROGRAM_MODULES = {
     "summary": "outputs.summary",
     "robustness": "sweep.robustness",
     "graph-summary": "graph.summary",
     "crosscheck": "outputs.crosscheck",
+    "conform": "conform",
 }
 BENCHMARKS = (
     "simulate",
