@@ -1,15 +1,13 @@
 """Your node in our graph (launch_graph.sh --external NODE, docs/your-node.md): the graph starts without that
-node and waits for one of that name; the example controller of examples/minimal_controller (no sap_leg
-import) and our own controller started by hand take its place in lockstep."""
+node and waits for one of that name; our own controller started by hand takes its place in lockstep. The
+example controller of examples/minimal_controller (no sap_leg import) in the loop, scored: test_conform.py."""
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import signal
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -70,51 +68,6 @@ def _with_external(tmp_path: Path, scenario: str, command: list[str]) -> tuple[s
     said = external.stdout.read() if external is not None and external.stdout else ""  # type: ignore[union-attr]
     assert not orphans(run_dir)
     return subprocess.CompletedProcess(cmd, launch_proc.returncode, "".join(lines) + out, err), said
-
-
-def _metrics(path: Path) -> dict:
-    return json.loads((path / "metrics.json").read_text())
-
-
-def _analyze(bag: Path, out: Path) -> dict:
-    subprocess.run([sys.executable, "-m", "sap_leg.tools.cli", "analyze", str(bag), "--out", str(out)], check=True)
-    return _metrics(out)
-
-
-@pytest.fixture(scope="module")
-def fixed_law(tmp_path_factory: pytest.TempPathFactory) -> dict:
-    """Our fixed law's metrics of the same scenario, in process (the reference run)."""
-    out = tmp_path_factory.mktemp("fixed")
-    subprocess.run(
-        [sys.executable, "-m", "sap_leg.tools.cli", "simulate", "--scenario", "fixed", "--duration", str(DURATION_S)]
-        + ["--out", str(out)],
-        check=True,
-        capture_output=True,
-    )
-    return _metrics(out)
-
-
-def test_the_example_controller_in_the_loop_is_the_papers_fixed_law(tmp_path: Path, fixed_law: dict) -> None:
-    """The example implements eqs (14) and (16) with numpy (its own kinematics, its own solve): the run's
-    section-4 metrics are our fixed law's to rounding (measured: 5e-16 m, 1e-13 N apart)."""
-    run, said = _with_external(tmp_path, "fixed", [sys.executable, str(EXAMPLES / "minimal_controller.py")])
-    assert run.returncode == 0, run.stderr + said
-    assert re.search(r"^controller +\(external: your node", run.stdout, re.M), run.stdout
-    mine = _analyze(tmp_path / "bag", tmp_path / "analysis")
-    assert mine["pos_rms_free_m"] == pytest.approx(fixed_law["pos_rms_free_m"], rel=1e-6, abs=1e-9)
-    assert mine["force_err_last_N"] == pytest.approx(fixed_law["force_err_last_N"], rel=1e-6, abs=1e-6)
-    assert mine["current_peak_A"] == pytest.approx(fixed_law["current_peak_A"], rel=1e-6)
-    assert mine["slip_fraction"] == pytest.approx(fixed_law["slip_fraction"], abs=1e-3)
-
-
-def test_the_broken_example_is_told_apart(tmp_path: Path, fixed_law: dict) -> None:
-    """The same node with the force feedback's sign flipped: in contact it pushes into the belt until the
-    valves saturate (20 mA), and it slips more than the fixed law does."""
-    run, said = _with_external(tmp_path, "fixed", [sys.executable, str(EXAMPLES / "broken_controller.py")])
-    assert run.returncode == 0, run.stderr + said
-    broken = _analyze(tmp_path / "bag", tmp_path / "analysis")
-    assert broken["current_peak_A"] == pytest.approx(0.02) and fixed_law["current_peak_A"] < 0.01
-    assert broken["slip_fraction"] > fixed_law["slip_fraction"] + 0.1
 
 
 def test_our_own_controller_started_by_hand_costs_nothing(tmp_path: Path, reference_stage12) -> None:
