@@ -65,11 +65,19 @@ def config_keys() -> list[tuple[str, str, str]]:
     return keys
 
 
+def _tool_files() -> list[tuple[str, type[Any], Path | None, str]]:
+    """(section, class, file, what it is) of the tools' own files: read by a tool, not set by a scenario."""
+    from sap_leg.core.conformance import ConformTolerances
+
+    what = (ConformTolerances.__doc__ or "").strip() + " Read by `sapleg conform`; not a scenario's key."
+    return [("conform", ConformTolerances, config_dir() / "conform.yaml", what)]
+
+
 def config_reference() -> str:
     """Markdown: one section a block, one row a key: unit, base value, allowed values, live or not, meaning
-    and the base file's reason for the value."""
+    and the base file's reason for the value; then the tools' own files (sapleg conform's tolerances)."""
     out = []
-    for prefix, cls, path, what in _blocks():
+    for prefix, cls, path, what in [*_blocks(), *_tool_files()]:
         kinds = field_kinds(cls)
         base = read_yaml_mapping(path) if path is not None else {}
         reasons = _reasons(path) if path is not None else {}

@@ -59,10 +59,24 @@ def test_every_block_of_set_is_a_section_and_every_key_a_row() -> None:
     accepted = {(block, f.name) for block, f in _LEG_KEYS} | {
         ("robot", f.name) for f in dataclasses.fields(RobotParams)
     }
-    listed = {(s, k) for s, k in rows if not s.startswith("faults")}
+    listed = {(s, k) for s, k in rows if not s.startswith("faults") and s != "conform"}
     assert listed == accepted
     assert {k for s, k in rows if s == "faults[i]"} == {f.name for f in dataclasses.fields(Fault)}
     assert {k for s, k in rows if s == "faults[i] (robot)"} == {f.name for f in dataclasses.fields(RobotFault)}
+
+
+def test_sapleg_conforms_tolerances_are_a_section_with_the_files_values() -> None:
+    """config/conform.yaml is a tool's file, not a scenario's: listed in a section of its own, each key with
+    the value the tool reads and the bounds its loading refuses beyond (test_conformance.py)."""
+    from sap_leg.core.conformance import ConformTolerances
+    from sap_leg.tools.conform import load_tolerances
+
+    rows = _rows()
+    keys = {f.name for f in dataclasses.fields(ConformTolerances)}
+    assert {k for s, k in rows if s == "conform"} == keys
+    tol = load_tolerances()
+    for key in keys:
+        assert float(rows[("conform", key)][2]) == pytest.approx(getattr(tol, key), rel=1e-5)
 
 
 @pytest.mark.parametrize("block,f", _LEG_KEYS, ids=[f"{b}.{f.name}" for b, f in _LEG_KEYS])
