@@ -325,9 +325,19 @@ def support_kernel(
 class BodyLevel:
     """``step(samples, body) -> [(Reference, GroundEstimate) a leg]`` once per control period."""
 
-    def __init__(self, robot: RobotParams, coordinator: CoordinatorParams, weight_n: float, schedule: Schedule) -> None:
+    def __init__(
+        self,
+        robot: RobotParams,
+        coordinator: CoordinatorParams,
+        weight_n: float,
+        schedule: Schedule,
+        reentry_gap_s: float = math.inf,
+    ) -> None:
         """The body level of a robot (``robot``) whose legs' coordinators run ``coordinator``, carrying
-        ``weight_n`` (N: :func:`weight_of`), on ``schedule``."""
+        ``weight_n`` (N: :func:`weight_of`), on ``schedule``. ``reentry_gap_s``: a gap in its runs longer
+        than this (s) means it was stopped, and each leg re-enters from its measured foot, as the bench's
+        coordinator does (the gait coordinator node's inputs' longest watchdog timeout,
+        sap_leg.core.wiring; infinite: never, a level stepped by hand at any ticks)."""
         self.robot = r = robot
         c = coordinator
         self.weight_n = weight_n
@@ -341,6 +351,7 @@ class BodyLevel:
                     params,
                     schedule.control_period_s,
                     schedule.tick_s,
+                    reentry_gap_s,
                     external_force=True,
                     gait_offset_s=offset,
                     phase_a_end_x_m=x,
@@ -360,8 +371,9 @@ class BodyLevel:
 
     @classmethod
     def of(cls, scenario: RobotScenario, schedule: Schedule) -> BodyLevel:
-        """The body level of a robot scenario."""
-        return cls(scenario.robot, scenario.leg.coordinator, robot_weight_n(scenario), schedule)
+        """The body level of a robot scenario, re-entering after a gap as the gait coordinator node does."""
+        gap = ROBOT_GRAPH.reentry_gap_s("coordinator", scenario.leg.safety)
+        return cls(scenario.robot, scenario.leg.coordinator, robot_weight_n(scenario), schedule, gap)
 
     def stance_weights(self, t_s: float) -> np.ndarray:
         """Each leg's share weight at graph time ``t_s``: 1 standing, 0 in swing, ramped in contact."""

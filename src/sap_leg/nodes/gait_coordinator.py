@@ -22,6 +22,7 @@ from sap_leg.core.config.robot import LEGS, RobotParams
 from sap_leg.core.leg import inverse_kinematics
 from sap_leg.core.plant_quadruped import BodyState, body_of_odometry
 from sap_leg.core.quadruped import BodyLevel, weight_of
+from sap_leg.core.wiring import ROBOT_GRAPH
 from sap_leg.nodes import wire
 from sap_leg.nodes.base import resting_sample
 from sap_leg.nodes.runner import run_node
@@ -49,7 +50,8 @@ class GaitCoordinatorNode(SampleDrivenNode):
             )
         self.params, self.robot, plant = self.blocks
         # the weight the body level carries: the configured masses (its model of the robot)
-        self.level = BodyLevel(self.robot, self.params, weight_of(plant, self.robot), self.schedule)
+        gap = ROBOT_GRAPH.reentry_gap_s("coordinator", self.safety)  # as the bench's coordinator node
+        self.level = BodyLevel(self.robot, self.params, weight_of(plant, self.robot), self.schedule, gap)
         warm = copy.deepcopy(self.level)
         q = inverse_kinematics(np.array(self.params.initial_foot_position_m), warm.coordinators[0].geom)
         warm.step([resting_sample(q) for _ in LEGS], BodyState(self.robot.trunk_height_m, 0.0, 0.0, 0.0))

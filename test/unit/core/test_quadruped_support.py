@@ -206,8 +206,11 @@ def test_a_leg_in_a_recovery_step_weighs_nothing_and_its_partner_holds(level: Bo
 def test_a_swinging_leg_asked_to_hold_lands_where_it_is_and_follows_the_belt(level: BodyLevel) -> None:
     """rf mid-swing: from the measured foot its reference goes back at the belt's speed (eq 33's) and down
     to the ground line of eq (36) by a rest-to-rest quintic over landing_s, with the body level's F_dy, in
-    phase CONTACT; let go, it plans a catch-up from where its foot is (reason: the end of a hold)."""
-    rf = level.coordinators[RF]
+    phase CONTACT; let go, it plans a catch-up from where its foot is (reason: the end of a hold). Stepped
+    by hand at ticks far apart: a level with no re-entry gap (the node's would re-enter after 10 ms)."""
+    scenario = load_robot_scenario("quadruped_trot")
+    schedule = Schedule.from_params(scenario.leg.schedule)
+    rf = BodyLevel(level.robot, scenario.leg.coordinator, level.weight_n, schedule).coordinators[RF]
     p = rf.params
     foot = np.array(p.initial_foot_position_m)
     for tick in range(0, 6300, 3):  # on its gait, the foot where its reference puts it
@@ -235,6 +238,32 @@ def test_a_swinging_leg_asked_to_hold_lands_where_it_is_and_follows_the_belt(lev
     ref, _ = rf.step(foot_sample(start_tick + 153, ref.x_d_m, rf))
     assert not rf.holding and ref.phase == Phase.RECOVERY and rf.state[S_REASON] == REENTRY_HOLD
     assert rf.state[S_FORCE_Y] == 40.0 and ref.f_d_n[1] == 0.0  # a step in the air carries nothing
+
+
+def test_the_body_levels_legs_re_enter_after_a_gap_in_its_runs_as_the_bench_coordinator_does(level: BodyLevel) -> None:
+    """The gait coordinator stopped longer than its inputs' watchdog timeout (a frozen or restarted node):
+    each leg's coordinator re-enters from its measured foot (reason: the gap); a gap of exactly the timeout
+    does not. The level of BodyLevel.of is the node's: its gap is the node's inputs' longest timeout."""
+    from sap_leg.core.coordinator import REENTRY_GAP
+    from sap_leg.core.wiring import ROBOT_GRAPH
+
+    scenario = load_robot_scenario("quadruped_trot")
+    gap_s = ROBOT_GRAPH.reentry_gap_s("coordinator", scenario.leg.safety)
+    assert gap_s == scenario.leg.safety.sensor_timeout_s
+    lf = level.coordinators[LF]
+    foot = np.array(lf.params.initial_foot_position_m)
+    for tick in range(0, 6300, 3):  # on its gait, the foot where its reference puts it
+        ref, _ = lf.step(foot_sample(tick, foot, lf))
+        foot = ref.x_d_m
+    gap_ticks = round(gap_s / 1e-3)
+    ref, _ = lf.step(foot_sample(6297 + gap_ticks, foot, lf))  # exactly the timeout after its last run
+    assert ref.phase != Phase.RECOVERY
+    ref, _ = lf.step(foot_sample(6297 + 3 * gap_ticks, foot, lf))
+    assert ref.phase == Phase.RECOVERY and lf.state[S_REASON] == REENTRY_GAP
+    unbounded = BodyLevel(
+        level.robot, scenario.leg.coordinator, level.weight_n, Schedule.from_params(scenario.leg.schedule)
+    )
+    assert all(c._reentry_gap_s == math.inf for c in unbounded.coordinators)  # by hand: no re-entry
 
 
 # --- the issue's case ------------------------------------------------------------------------------------
