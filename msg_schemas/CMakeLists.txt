@@ -14,6 +14,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ParameterEstimate.msg"
   "msg/Contact.msg"
   "msg/LegState.msg"
+  "msg/BodySupport.msg"
   DEPENDENCIES std_msgs
 )
 

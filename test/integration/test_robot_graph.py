@@ -105,8 +105,10 @@ def test_each_leg_has_the_single_legs_topics_and_types_in_its_namespace(robot_ru
             name[len(f"/sap/{leg}/") :]: t for name, t in types.items() if name.startswith(f"/sap/{leg}/")
         } == single
     assert types["/sap/body/odometry"] == "nav_msgs/msg/Odometry"
+    assert types["/sap/body/support"] == "sap_leg_interfaces/msg/BodySupport"
     assert {name for name in types if not name.startswith(("/sap/lf/", "/sap/rf/", "/sap/lh/", "/sap/rh/"))} == {
         "/sap/body/odometry",
+        "/sap/body/support",
         "/clock",
         "/tf",
         "/robot_description",

@@ -375,6 +375,13 @@ class BodyLevel:
         gap = ROBOT_GRAPH.reentry_gap_s("coordinator", scenario.leg.safety)
         return cls(scenario.robot, scenario.leg.coordinator, robot_weight_n(scenario), schedule, gap)
 
+    def support_flags(self) -> tuple[np.ndarray, np.ndarray]:
+        """Each leg's flags after the last :meth:`step`: carrying its share (not found not to), holding in its
+        hip partner's stead."""
+        carrying = self.support[:, SUP_OUT] == 0.0
+        holding = np.array([c.state[S_HOLD] != 0.0 for c in self.coordinators])
+        return carrying, holding
+
     def stance_weights(self, t_s: float) -> np.ndarray:
         """Each leg's share weight at graph time ``t_s``: 1 standing, 0 in swing, ramped in contact."""
         w = np.zeros(len(LEGS))
@@ -527,6 +534,8 @@ def simulate_quadruped_blocks(
     recorders = [TraceRecorder.for_plant(n, schedule.tick_s, leg.plant) for _ in LEGS]
     body_trace = {name: np.zeros(n) for name in ("t", "height", "pitch", "force_sum")}
     body_trace["forces"] = np.zeros((n, len(LEGS)))
+    body_trace["carrying"] = np.zeros((n, len(LEGS)), dtype=bool)
+    body_trace["holding"] = np.zeros((n, len(LEGS)), dtype=bool)
     frames = _Frames(frames_every_s, schedule.tick_s)
     commands: list[dict[int, np.ndarray]] = [{} for _ in LEGS]
     refs: list[Reference] = []  # each leg's latest, set at tick 0 (a control tick)
@@ -582,6 +591,7 @@ def simulate_quadruped_blocks(
         body_trace["t"][k] = k * schedule.tick_s
         body_trace["height"][k], body_trace["pitch"][k] = body.height_m, body.pitch_rad
         body_trace["forces"][k] = level.forces_n
+        body_trace["carrying"][k], body_trace["holding"][k] = level.support_flags()
         body_trace["force_sum"][k] = sum(s.wrench_raw_n[1] for s in samples)
         frames.take(k, plant)
         samples = plant.step(currents)
@@ -590,11 +600,32 @@ def simulate_quadruped_blocks(
     return QuadrupedResult({x: r.arrays() for x, r in zip(LEGS, recorders)}, body_trace, wall_s)
 
 
+def _support_metrics(body: dict[str, np.ndarray], leg: int, tick_s: float) -> dict[str, Any]:
+    """A leg's support by the body level (its trace's ``carrying`` and ``holding``): how long it was judged
+    not to carry its share (s) and how often, how long it held for its hip partner (s) and how often. None
+    where the trace has no support flags (a graph's recording: the body level's state is not published)."""
+    if "carrying" not in body:
+        return {"not_carrying_s": None, "not_carrying_periods": None, "holding_s": None, "holds": None}
+    out = ~np.asarray(body["carrying"][:, leg], dtype=bool)
+    hold = np.asarray(body["holding"][:, leg], dtype=bool)
+
+    def starts(flags: np.ndarray) -> int:
+        return int(np.count_nonzero(flags[1:] & ~flags[:-1]) + (1 if flags.size and flags[0] else 0))
+
+    return {
+        "not_carrying_s": float(np.count_nonzero(out) * tick_s),
+        "not_carrying_periods": starts(out),
+        "holding_s": float(np.count_nonzero(hold) * tick_s),
+        "holds": starts(hold),
+    }
+
+
 def quadruped_metrics(result: QuadrupedResult, scenario: RobotScenario, *, duration_s: float) -> dict[str, Any]:
     """The body's metrics (trunk height and pitch about their targets after the first second, their worst
     deviations, the real-time factor) and each leg's (the bench's metrics of its trace, and the ground it
     estimated against the truth under its foot at the end: the belt's height in its hip's frame)."""
     r, body = scenario.robot, result.body
+    tick_s = scenario.leg.schedule.tick_s
     settled = body["t"] >= BODY_SETTLE_S - 1e-9
     height_err = body["height"][settled] - r.trunk_height_m
     pitch = body["pitch"][settled]
@@ -617,6 +648,7 @@ def quadruped_metrics(result: QuadrupedResult, scenario: RobotScenario, *, durat
             "y_e_error_final_m": y_hat - truth,
             "theta_hat_final": m["theta_hat_final"],
             **{key: m[key] for key in _RECOVERY_KEYS},
+            **_support_metrics(body, i, tick_s),
         }
     nan = float("nan")
     settled_any = bool(height_err.size)  # a run shorter than BODY_SETTLE_S has no settled part: its metrics nan
@@ -853,6 +885,8 @@ def _robot_tick(  # type: ignore[no-untyped-def]  # a numba kernel: the arrays o
     body_trace[k, 0], body_trace[k, 1], body_trace[k, 2], body_trace[k, 3] = t, height, pitch, force_sum
     for leg in range(n_legs):
         body_trace[k, 4 + leg] = forces[leg]
+        body_trace[k, 4 + n_legs + leg] = 1.0 if support[leg, SUP_OUT] == 0.0 else 0.0
+        body_trace[k, 4 + 2 * n_legs + leg] = 1.0 if coord_state[leg, S_HOLD] != 0.0 else 0.0
 
 
 def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_s: float = 0.0) -> QuadrupedResult:
@@ -874,7 +908,7 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
     )
     recorder = TraceRecorder.for_plant(1, schedule.tick_s, leg.plant)  # its foot geometry and tare
     trace = np.zeros((len(LEGS), n, TRACE_WIDTH))
-    body = np.zeros((n, 4 + len(LEGS)))
+    body = np.zeros((n, 4 + 3 * len(LEGS)))  # t, height, pitch, force sum; each leg's F_dy, carrying, holding
     coord_c = np.array([c.vector for c in level.coordinators])
     coord_state = np.array([c.state for c in level.coordinators])
     ctrl_c = np.array([c.vector for c in controllers])
@@ -959,6 +993,9 @@ def simulate_quadruped(scenario: RobotScenario, duration_s: float, frames_every_
         plant.step_legs(currents)
     wall_s = time.perf_counter() - start
     body_trace = {"t": body[:, 0], "height": body[:, 1], "pitch": body[:, 2], "force_sum": body[:, 3]}
-    body_trace["forces"] = body[:, 4:]
+    n_legs = len(LEGS)
+    body_trace["forces"] = body[:, 4 : 4 + n_legs]
+    body_trace["carrying"] = body[:, 4 + n_legs : 4 + 2 * n_legs].astype(bool)
+    body_trace["holding"] = body[:, 4 + 2 * n_legs :].astype(bool)
     frames.into(body_trace)
     return QuadrupedResult({x: trace_from_matrix(trace[i]) for i, x in enumerate(LEGS)}, body_trace, wall_s)

@@ -194,6 +194,8 @@ _PICTURE = (
 )
 _ODOMETRY = Topic("body/odometry", "nav_msgs/msg/Odometry", "plant", ("coordinator",), TICK, watchdog=_SENSOR)
 """The robot's trunk (REP 103: x forward, z up), for the gait coordinator's body level."""
+_SUPPORT = Topic("body/support", "sap_leg_interfaces/msg/BodySupport", "coordinator", (), CONTROL_PERIOD)
+"""The body level's support of the legs (which carry, which hold), for the recorder and the tools."""
 
 _LEG = _leg_rows("", "plant", "coordinator")
 TOPICS: tuple[Topic, ...] = (_CLOCK, *_LEG["sample"], *_PICTURE, *_LEG["plan"], *_LEG["control"], *_LEG["current"])
@@ -207,7 +209,9 @@ ROBOT_TOPICS: tuple[Topic, ...] = (
     *(row for leg in _ROBOT for row in leg["sample"]),
     _ODOMETRY,
     *_PICTURE,
-    *(row for turn in ("plan", "control", "current") for leg in _ROBOT for row in leg[turn]),
+    *(row for leg in _ROBOT for row in leg["plan"]),
+    _SUPPORT,
+    *(row for turn in ("control", "current") for leg in _ROBOT for row in leg[turn]),
 )
 """The data topics of the quadruped's graph (namespace /sap): each leg's as the single leg's, in its own
 namespace, served by the robot's one plant and one gait coordinator; the trunk's odometry."""

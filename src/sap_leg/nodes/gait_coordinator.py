@@ -4,10 +4,11 @@ height and pitch correction) and each leg's trajectory generator and stage II es
 
 In namespace /sap it consumes each leg's leg_state (lf/leg_state: /sap/lf/leg_state, 333 Hz) and the
 trunk's body/odometry; it publishes each leg's reference and ground_estimate, in that leg's
-namespace, which its controller reads as the bench's controller reads the bench's coordinator. Each control
-tick runs once every leg's sample and the odometry of that tick are in (sap_leg.core.block_runner); in
-realtime, with a stale input it publishes nothing and adapts nothing (the legs' controllers, their
-references growing old, command zero torque).
+namespace, which its controller reads as the bench's controller reads the bench's coordinator, and
+body/support (which legs carry, which hold: for the recorder and the tools). Each control tick runs
+once every leg's sample and the odometry of that tick are in (sap_leg.core.block_runner); in realtime,
+with a stale input it publishes nothing and adapts nothing (the legs' controllers, their references
+growing old, command zero torque).
 """
 
 from __future__ import annotations
@@ -57,6 +58,7 @@ class GaitCoordinatorNode(SampleDrivenNode):
         warm.step([resting_sample(q) for _ in LEGS], BodyState(self.robot.trunk_height_m, 0.0, 0.0, 0.0))
         self.send_ref = {leg: self.sender(self.advertise(f"{leg}/reference")) for leg in LEGS}
         self.send_ground = {leg: self.sender(self.advertise(f"{leg}/ground_estimate")) for leg in LEGS}
+        self.send_support = self.sender(self.advertise("body/support"))
         self.status_message = "running"
 
     def process(self, tick: int, values: dict[str, Any]) -> None:
@@ -65,6 +67,8 @@ class GaitCoordinatorNode(SampleDrivenNode):
         for leg, (ref, ground) in zip(LEGS, self.level.step(samples, body)):
             self.send_ref[leg](wire.encode_reference(ref, self.tick_ns))
             self.publish_for_tools(self.send_ground[leg], wire.encode_ground_estimate(ground, self.tick_ns))
+        carrying, holding = self.level.support_flags()
+        self.publish_for_tools(self.send_support, wire.encode_body_support(tick, carrying, holding, self.tick_ns))
 
     def retune(self, block: CoordinatorParams) -> None:
         """A live change of the legs' coordinator block: every leg's coordinator takes its live values

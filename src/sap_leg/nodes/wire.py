@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import operator
 import struct
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
@@ -275,6 +275,11 @@ LAYOUTS: dict[str, FixedLayout] = {
             [("header", ""), ("f64", 4), ("f64", 2)],
             (*_HEADER, "theta_hat0", "theta_hat1", "theta_hat2", "theta_hat3", "impedance_error0", "impedance_error1"),
         ),
+        FixedLayout(
+            "sap_leg_interfaces/msg/BodySupport",
+            [("header", ""), ("bool", 4), ("bool", 4)],
+            (*_HEADER, *(f"carrying{i}" for i in range(4)), *(f"holding{i}" for i in range(4))),
+        ),
         FixedLayout("rosgraph_msgs/msg/Clock", [("time", None)], _HEADER),
         FixedLayout(
             "nav_msgs/msg/Odometry",
@@ -306,6 +311,7 @@ TORQUE_COMMAND = LAYOUTS["sap_leg_interfaces/msg/TorqueCommand"]
 REFERENCE = LAYOUTS["sap_leg_interfaces/msg/Reference"]
 GROUND_ESTIMATE = LAYOUTS["sap_leg_interfaces/msg/GroundEstimate"]
 PARAMETER_ESTIMATE = LAYOUTS["sap_leg_interfaces/msg/ParameterEstimate"]
+BODY_SUPPORT = LAYOUTS["sap_leg_interfaces/msg/BodySupport"]
 CLOCK = LAYOUTS["rosgraph_msgs/msg/Clock"]
 ODOMETRY = LAYOUTS["nav_msgs/msg/Odometry"]
 _NO_COVARIANCE = (0.0,) * 36
@@ -407,6 +413,11 @@ def encode_ground_estimate(est: GroundEstimate, tick_ns: int) -> bytes:
         est.prediction_error_n,
         est.active,
     )
+
+
+def encode_body_support(tick: int, carrying: Iterable[Any], holding: Iterable[Any], tick_ns: int) -> bytes:
+    """body/support of a control tick: each leg's flags (lf, rf, lh, rh)."""
+    return BODY_SUPPORT.encode(*stamp_of(tick, tick_ns), *(bool(c) for c in carrying), *(bool(h) for h in holding))
 
 
 def encode_torque_command(tick: int, tau_d: Sequence[float], tick_ns: int) -> bytes:

@@ -192,7 +192,7 @@ def _compiled_equals_blocks(scenario, duration_s: float):  # type: ignore[no-unt
     for leg in LEGS:
         for key in blocks.legs[leg]:
             assert np.array_equal(compiled.legs[leg][key], blocks.legs[leg][key]), (leg, key)
-    for key in ("t", "height", "pitch", "forces", "force_sum"):
+    for key in ("t", "height", "pitch", "forces", "force_sum", "carrying", "holding"):
         assert np.array_equal(compiled.body[key], blocks.body[key]), key
     return blocks
 

@@ -306,5 +306,36 @@ def test_the_compiled_tick_equals_the_blocks_stepped_through_the_stall() -> None
     for leg in LEGS:
         for key, value in compiled.legs[leg].items():
             np.testing.assert_array_equal(value, blocks.legs[leg][key], err_msg=f"{leg}.{key}")
-    np.testing.assert_array_equal(compiled.body["height"], blocks.body["height"])
-    np.testing.assert_array_equal(compiled.body["forces"], blocks.body["forces"])
+    for key in ("height", "forces", "carrying", "holding"):
+        np.testing.assert_array_equal(compiled.body[key], blocks.body[key], err_msg=key)
+
+
+def test_the_support_is_in_the_trace_and_the_metrics(stall) -> None:  # type: ignore[no-untyped-def]
+    """The body level's flags, recorded each tick: lf, limp in the stall, is judged not to carry, from
+    limp_detect_s after its currents went to zero; rf holds for it once, landing within the stall, and does
+    not carry only on its catch-up step after (in the air); the hind legs carry throughout and hold nothing.
+    The metrics count the same."""
+    scenario, result, m = stall
+    t, carrying, holding = result.body["t"], result.body["carrying"], result.body["holding"]
+    lf_out = t[~carrying[:, LF]]
+    # limp once the plant's current watchdog zeroes its currents, judged after limp_detect_s, on control ticks
+    limp = 6.0 + scenario.leg.safety.current_timeout_s
+    assert (
+        lf_out.size and limp + scenario.robot.limp_detect_s <= lf_out[0] <= limp + scenario.robot.limp_detect_s + 0.006
+    )
+    assert m["legs"]["lf"]["not_carrying_periods"] >= 1
+    assert m["legs"]["lf"]["not_carrying_s"] == pytest.approx(lf_out.size * 1e-3)
+    rf_hold = t[holding[:, RF]]
+    assert rf_hold.size and 6.0 < rf_hold[0] < 7.0 and m["legs"]["rf"]["holds"] == 1
+    rf_out = t[~carrying[:, RF]]  # rf carries through its hold; after it, in the air on its catch-up step
+    assert rf_out.size and rf_out[0] > rf_hold[-1] and rf_out[-1] <= m["legs"]["rf"]["back_on_gait_s"] + 0.01
+    for leg in ("lh", "rh"):
+        assert m["legs"][leg]["not_carrying_s"] == 0.0 and m["legs"][leg]["not_carrying_periods"] == 0, leg
+    for leg in ("lf", "lh", "rh"):
+        assert m["legs"][leg]["holds"] == 0, leg
+
+
+def test_a_nominal_trot_carries_with_every_leg_and_holds_nothing() -> None:
+    scenario = load_robot_scenario("quadruped_trot")
+    m = quadruped_metrics(simulate_quadruped(scenario, 4.0), scenario, duration_s=4.0)
+    assert all(m["legs"][leg]["not_carrying_s"] == 0.0 and m["legs"][leg]["holds"] == 0 for leg in LEGS)

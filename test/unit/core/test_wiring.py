@@ -39,7 +39,11 @@ def test_the_message_constants_of_the_phases_are_cores() -> None:
 
 
 def test_every_type_of_ours_has_its_msg_file() -> None:
-    ours = {t.type_name.split("/")[-1] for t in TOPICS if t.type_name.startswith("sap_leg_interfaces/")}
+    ours = {
+        t.type_name.split("/")[-1]
+        for t in (*TOPICS, *ROBOT_GRAPH.topics)
+        if t.type_name.startswith("sap_leg_interfaces/")
+    }
     assert ours == {p.stem for p in msg_dir().glob("*.msg")}
 
 
@@ -131,8 +135,9 @@ def test_a_robot_legs_nodes_see_the_single_legs_inputs_outputs_and_watchdogs(leg
 def test_the_robots_plant_and_gait_coordinator_serve_every_leg() -> None:
     legs = ROBOT_LEGS
     assert ROBOT_GRAPH.inputs_of("coordinator") == (*(f"{leg}/leg_state" for leg in legs), "body/odometry")
-    assert ROBOT_GRAPH.published_by("coordinator") == tuple(
-        f"{leg}/{name}" for leg in legs for name in ("reference", "ground_estimate")
+    assert ROBOT_GRAPH.published_by("coordinator") == (
+        *(f"{leg}/{name}" for leg in legs for name in ("reference", "ground_estimate")),
+        "body/support",
     )
     assert ROBOT_GRAPH.inputs_of("plant") == tuple(f"{leg}/valve_currents" for leg in legs)
     samples = ("leg_state", "actuator_state", "joint_states", "foot_wrench", "contact")

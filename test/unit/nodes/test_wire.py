@@ -64,7 +64,7 @@ def _values(layout: wire.FixedLayout, rng: np.random.Generator) -> list:
             out.append(int(rng.integers(0, 999_999_999)))
         elif name == "phase":
             out.append(int(rng.integers(0, 255)))
-        elif name.startswith(("in_contact", "slipping", "saturated", "active")):
+        elif name.startswith(("in_contact", "slipping", "saturated", "active", "carrying", "holding")):
             out.append(bool(rng.integers(0, 2)))
         else:
             out.append(awkward[i % len(awkward)] if i % 3 == 0 else float(rng.normal(scale=100.0)))

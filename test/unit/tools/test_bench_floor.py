@@ -86,12 +86,13 @@ def test_the_traffic_a_tick_is_the_tables_rates() -> None:
     valve_currents every tick (5), leg_state, reference, ground_estimate, torque_command and parameter_estimate
     every third (5/3), /tf every 20th; its nodes take leg_state twice (controller, coordinator), reference and
     torque_command once a control period, actuator_state and valve_currents once a tick. The quadruped has four
-    such legs, one /tf, and the body's odometry every tick to the gait coordinator."""
+    such legs, one /tf, the body's odometry every tick to the gait coordinator, and the body level's support
+    every third, for the recorder."""
     from sap_leg.tools.bench.floor import traffic
 
     publishes, to_nodes, to_recorder = traffic("leg")
     assert publishes == pytest.approx(5 + 5 / 3 + 1 / 20) and to_recorder == publishes
     assert to_nodes == pytest.approx(2 + 4 / 3)
     publishes, to_nodes, to_recorder = traffic("quadruped")
-    assert publishes == pytest.approx(4 * (5 + 5 / 3) + 1 / 20 + 1) and to_recorder == publishes
+    assert publishes == pytest.approx(4 * (5 + 5 / 3) + 1 / 20 + 1 + 1 / 3) and to_recorder == publishes
     assert to_nodes == pytest.approx(4 * (2 + 4 / 3) + 1)

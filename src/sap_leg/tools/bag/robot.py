@@ -1,6 +1,6 @@
 """A recording of the quadruped's graph read back as a robot run (``sapleg analyze`` of a bag whose
 recorder stored robot=quadruped): each leg's trace from its namespace (sap_leg.tools.bag.trace, the bench's
-decoding, /sap/lf ...) and the body's from body/odometry, as the in-process robot's
+decoding, /sap/lf ...) and the body's from body/odometry and body/support, as the in-process robot's
 (sap_leg.core.quadruped.QuadrupedResult), so that the same metrics and figures come out of both."""
 
 from __future__ import annotations
@@ -38,11 +38,16 @@ def robot_result_from_bag(bag: Path, scenario: RobotScenario) -> QuadrupedResult
     tick_ns = int(round(scenario.leg.schedule.tick_s * 1e9))
     store = typestore()
     pose: dict[int, tuple[float, float]] = {}
+    support: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    odometry, flags = f"{ROBOT_NAMESPACE}/body/odometry", f"{ROBOT_NAMESPACE}/body/support"
     with Reader(bag) as reader:
-        conns = [c for c in reader.connections if c.topic == f"{ROBOT_NAMESPACE}/body/odometry"]
+        conns = [c for c in reader.connections if c.topic in (odometry, flags)]
         for conn, _, raw in reader.messages(connections=conns):
             msg = store.deserialize_cdr(raw, conn.msgtype)
             tick = (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec + tick_ns // 2) // tick_ns
+            if conn.topic == flags:
+                support[int(tick)] = (np.asarray(msg.carrying, dtype=bool), np.asarray(msg.holding, dtype=bool))
+                continue
             q = msg.pose.pose.orientation
             pose[int(tick)] = (float(msg.pose.pose.position.z), pitch_of_quaternion(float(q.y), float(q.w)))
     ticks = np.rint(t / scenario.leg.schedule.tick_s).astype(np.int64)
@@ -61,4 +66,19 @@ def robot_result_from_bag(bag: Path, scenario: RobotScenario) -> QuadrupedResult
         "forces": np.column_stack([legs[leg]["F_d"][:, 1] for leg in LEGS]),
         "force_sum": np.sum([legs[leg]["F_raw"][:, 1] for leg in LEGS], axis=0),
     }
+    if support:  # each tick holds the flags of the latest control tick at or before it, as the trace does
+        body["carrying"], body["holding"] = _held_flags(support, ticks)
     return QuadrupedResult(legs, body, wall)
+
+
+def _held_flags(support: dict[int, tuple[np.ndarray, np.ndarray]], ticks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """body/support's flags at each of ``ticks``: the latest message's at or before it (none yet: carrying,
+    not holding, the body level's start)."""
+    stamped = np.array(sorted(support), dtype=np.int64)
+    carrying = np.ones((ticks.size, len(LEGS)), dtype=bool)
+    holding = np.zeros((ticks.size, len(LEGS)), dtype=bool)
+    index = np.searchsorted(stamped, ticks, side="right") - 1
+    for row, i in enumerate(index):
+        if i >= 0:
+            carrying[row], holding[row] = support[int(stamped[i])]
+    return carrying, holding
