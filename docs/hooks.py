@@ -5,9 +5,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from sap_leg.tools.docs import config_reference, wiring_reference
+from sap_leg.tools.docs import benchmark_results, config_reference, wiring_reference
 
-_GENERATED = {"config": config_reference, "wiring": wiring_reference}
+_GENERATED = {"config": config_reference, "wiring": wiring_reference, "benchmarks": benchmark_results}
 
 
 def on_page_markdown(markdown: str, **kwargs: Any) -> str:

@@ -1053,7 +1053,15 @@ def build_parser() -> argparse.ArgumentParser:
         program = sub.add_parser(name, help=help_text, add_help=False)
         program.add_argument("args", nargs=argparse.REMAINDER, help="its own arguments (--help lists them)")
         program.set_defaults(func=_cmd_program)
-    ben = sub.add_parser("bench", help="benchmarks: each prints its figures (scripts/bench_*.sh)")
+    ben = sub.add_parser(
+        "bench", help="benchmarks: each prints its figures and saves them as DIR/NAME.json (scripts/bench_*.sh)"
+    )
+    ben.add_argument(
+        "--save",
+        default="out/bench",
+        metavar="DIR",
+        help="where the output file NAME.json goes (default out/bench; the docs' figures: docs/bench-results)",
+    )
     ben.add_argument("name", choices=BENCHMARKS, help="which benchmark")
     ben.add_argument("args", nargs=argparse.REMAINDER, help="its own arguments (--help lists them)")
     ben.set_defaults(func=_cmd_bench)
@@ -1100,7 +1108,10 @@ def _cmd_program(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    return _run_module(f"bench.{args.name}", f"sapleg bench {args.name}", args.args)
+    from sap_leg.tools.bench.record import run_saved
+
+    prog = f"sapleg bench {args.name}"
+    return run_saved(args.name, args.args, Path(args.save), lambda argv: _run_module(f"bench.{args.name}", prog, argv))
 
 
 _EXTRAS = {

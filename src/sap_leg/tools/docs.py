@@ -1,6 +1,7 @@
 """Pages of the documentation site generated from the code (docs/hooks.py puts them into the pages at build
 time, so nothing is written twice): the configuration reference from the blocks' schema and their base
-files, and the wiring table of the single leg's graph. No ROS import."""
+files, the wiring table of the single leg's graph, and the benchmarks' figures from their output files
+(sap_leg.tools.bench.record). No ROS import."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from sap_leg.core.config import BLOCKS, Fault, config_dir, describe_allowed, fie
 from sap_leg.core.config.robot import RobotFault, RobotParams, robot_dir
 from sap_leg.core.wiring import DIAGNOSTICS, LEG_GRAPH
 
-__all__ = ["config_keys", "config_reference", "wiring_reference"]
+__all__ = ["benchmark_results", "config_keys", "config_reference", "results_dir", "wiring_reference"]
 
 _COMMENT = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*):[^#]*#\s*(.*)$")
 
@@ -136,4 +137,50 @@ def wiring_reference() -> str:
             )
             + " |"
         )
+    return "\n".join(out) + "\n"
+
+
+def results_dir() -> Path:
+    """``docs/bench-results/``: the benchmarks' output files of record, one ``NAME.json`` a benchmark."""
+    from sap_leg.resources import checkout_root
+
+    return checkout_root() / "docs" / "bench-results"
+
+
+def benchmark_results(directory: Path | None = None) -> str:
+    """Markdown: a section per output file of ``directory`` (default :func:`results_dir`), in the order
+    ``sapleg bench`` lists the benchmarks: the command, when, at which revision, the machine's phase, the
+    exit code and wall time, then what it printed.
+
+    Raises:
+        ValueError: a file that is not a benchmark's output (sap_leg.tools.bench.record.read_result), or one
+            named for no benchmark.
+    """
+    from sap_leg.tools.bench.record import read_result
+    from sap_leg.tools.cli import BENCHMARKS
+
+    where = directory or results_dir()
+    files = {p.stem: p for p in sorted(where.glob("*.json"))}
+    unknown = sorted(set(files) - set(BENCHMARKS))
+    if unknown:
+        raise ValueError(f"docs: {where}: {', '.join(unknown)}.json: no such benchmark ({', '.join(BENCHMARKS)})")
+    out = []
+    for name in (b for b in BENCHMARKS if b in files):
+        r = read_result(files[name])
+        ph = r["phase"]
+        out += [
+            f"### {name}",
+            "",
+            f"`{r['command']}`: {r['started_utc'].replace('T', ' ').replace('+00:00', ' UTC')}, revision "
+            f"`{r['revision']}`, {r['wall_s']:g} s, exit {r['exit_code']}. The machine's phase: a 10M-iteration "
+            f"Python loop in {ph['python_loop_10M_s']:g} s, load {ph['load_1min']:g} on {ph['cores']} cores.",
+            "",
+            "```text",
+            *r["output"],
+            "```",
+            "",
+        ]
+    missing = [b for b in BENCHMARKS if b not in files]
+    if missing:
+        out.append("Not recorded here yet (run it with `--save docs/bench-results`): " + ", ".join(missing) + ".")
     return "\n".join(out) + "\n"
