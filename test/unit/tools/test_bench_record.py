@@ -61,3 +61,10 @@ def test_a_file_that_is_no_benchmarks_output_fails_the_page(tmp_path: Path, name
     (tmp_path / f"{name}.json").write_text(text)
     with pytest.raises(ValueError, match=message):
         benchmark_results(tmp_path)
+
+
+def test_every_file_of_record_is_a_benchmarks_output() -> None:
+    files = sorted(results_dir().glob("*.json"))
+    assert files, "docs/bench-results/ holds the page's figures"
+    for path in files:
+        assert read_result(path)["exit_code"] == 0, path
