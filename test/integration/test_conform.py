@@ -136,3 +136,26 @@ def test_the_example_in_realtime_at_normal_priority(tmp_path: Path) -> None:
     assert {"pos_rms_free", "force_err_last", "realtime held", "torque_command: its ticks answered"} <= _rows(
         report, "PASS"
     )
+
+
+@pytest.mark.parametrize("node", ["valve_loop", "coordinator"])
+def test_our_own_node_started_by_hand_passes_with_no_difference(tmp_path: Path, node: str) -> None:
+    """Each role's contract is ours: our valve loop or coordinator, started by hand as the external node
+    (start_node.sh with the launch's params directory), PASSes with its outputs equal to ours replayed."""
+    params = tmp_path / "conform" / "run" / "params"
+    by_hand = ["bash", str(ROOT / "scripts" / "start_node.sh"), node, "--params-dir", str(params), "--"]
+    out = tmp_path / "conform"
+    run = subprocess.run(
+        [sys.executable, "-m", "sap_leg.tools.cli", "conform", "--node", node, "--scenario", "stage12"]
+        + ["--out", str(out), "--", *by_hand],
+        capture_output=True,
+        text=True,
+        env=graph_env(fresh_domain()),
+        timeout=600,
+        preexec_fn=default_sigint,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    report = json.loads((out / "report.json").read_text())
+    replayed = [r for r in report["rows"] if r["what"].endswith("against ours replayed") and r["result"] == "PASS"]
+    assert replayed and all(r["mine"] == "max |diff| 0" for r in replayed), replayed
+    assert all(r["mine"] == r["ours"] for r in report["rows"] if r["what"] in ("pos_rms_free", "force_err_last"))
