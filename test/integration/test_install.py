@@ -1,10 +1,13 @@
 """The package installed with pip into a fresh venv without the ROS wheels (``pip install .``, no extras):
 from a directory outside the checkout, simulate and analyze give the checkout's metrics exactly; the
-commands that need ROS, Dask or Foxglove say which extra to install."""
+commands that need ROS, Dask or Foxglove say which extra to install. And msg_schemas/ built by colcon in a
+workspace of a user's, as any ament interface package: its messages are the graph's, byte for byte."""
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -81,3 +84,73 @@ def test_a_command_of_an_extra_names_the_extra(
     )
     assert run.returncode == 2
     assert f"pip install '.[{extra}]'" in run.stderr.strip().splitlines()[-1]
+
+
+@pytest.fixture(scope="module")
+def colcon(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A directory holding colcon (requirements-colcon.txt, pip --target): put on PYTHONPATH to run it."""
+    target = tmp_path_factory.mktemp("colcon") / "site"
+    subprocess.run(
+        [sys.executable, "-m", "pip", "install", "-q", "--disable-pip-version-check", "--target", str(target)]
+        + ["-r", str(ROOT / "requirements-colcon.txt")],
+        check=True,
+        timeout=TIMEOUT_S,
+        capture_output=True,
+    )
+    return target
+
+
+def test_msg_schemas_builds_in_a_colcon_workspace_into_the_graphs_messages(colcon: Path, tmp_path: Path) -> None:
+    """A user's workspace (src/sap_leg_interfaces: msg_schemas' package.xml, CMakeLists.txt and msg/), built by
+        ``colcon build`` on the ROS 2 toolchain of the venv, then ``source install/setup.bash``: the package imports
+        from the workspace, and a message it serializes is of the graph's own layout (sap_leg.nodes.wire): its size
+    and every value where the graph's nodes read them."""
+    package = tmp_path / "ws" / "src" / "sap_leg_interfaces"
+    package.mkdir(parents=True)
+    for name in ("package.xml", "CMakeLists.txt"):
+        shutil.copy(ROOT / "msg_schemas" / name, package / name)
+    shutil.copytree(ROOT / "msg_schemas" / "msg", package / "msg")
+    venv = Path(sys.executable).parent.parent
+    env = {
+        **os.environ,
+        "PYTHONPATH": str(colcon),
+        "AMENT_PREFIX_PATH": str(venv),
+        "CMAKE_PREFIX_PATH": str(venv),
+        "PATH": f"{venv / 'bin'}:{os.environ['PATH']}",
+    }
+    build = subprocess.run(
+        [sys.executable, str(colcon / "bin" / "colcon"), "build", "--packages-select", "sap_leg_interfaces"]
+        + ["--cmake-args", "-G", "Ninja", f"-DCMAKE_MAKE_PROGRAM={venv / 'bin' / 'ninja'}", "-DBUILD_TESTING=OFF"]
+        + [f"-DPython3_EXECUTABLE={sys.executable}", "-DPython3_FIND_VIRTUALENV=ONLY"],
+        cwd=tmp_path / "ws",
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+    )
+    assert build.returncode == 0 and "1 package finished" in build.stdout, build.stdout + build.stderr
+    probe = (
+        "import sap_leg_interfaces.msg as m; print(m.__file__)\n"
+        "from rclpy.serialization import serialize_message\n"
+        "from sap_leg_interfaces.msg import Reference\n"
+        "r = Reference(position=[0.1, -0.4], force=[0.0, 40.0], phase=2, step_index=7, phase_start=1.25)\n"
+        "r.header.stamp.sec, r.header.stamp.nanosec = 3, 6_000_000\n"
+        "print(serialize_message(r).hex())\n"
+    )
+    env.pop("PYTHONPATH")
+    used = subprocess.run(
+        ["bash", "-c", f"source install/setup.bash && python -c '{probe}'"],
+        cwd=tmp_path / "ws",
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert used.returncode == 0, used.stderr
+    where, data = used.stdout.split()
+    assert where.startswith(str(tmp_path / "ws" / "install" / "sap_leg_interfaces"))
+    from sap_leg.nodes import wire
+
+    values = (3, 6_000_000, 0.1, -0.4, 0.0, 0.0, 0.0, 0.0, 0.0, 40.0, 2, 7, 1.25)
+    theirs = bytes.fromhex(data)  # rclpy leaves the alignment padding as it finds it: compare the values
+    assert len(theirs) == wire.REFERENCE.size and wire.REFERENCE.decode(theirs) == values
