@@ -34,7 +34,8 @@ def test_a_usage_error_writes_no_file(tmp_path: Path) -> None:
     def bad(argv: list[str]) -> int:
         raise SystemExit(2)
 
-    assert run_saved("simulate", ["--nope"], tmp_path, bad) == 2
+    with pytest.raises(SystemExit):
+        run_saved("simulate", ["--nope"], tmp_path, bad)
     assert not (tmp_path / "simulate.json").exists()
 
 

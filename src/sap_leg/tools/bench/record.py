@@ -76,10 +76,7 @@ def run_saved(name: str, argv: list[str], out_dir: Path, run: Callable[[list[str
     tee = _Tee(sys.stdout)
     begin = time.monotonic()
     with contextlib.redirect_stdout(tee):  # type: ignore[type-var]
-        try:
-            code = run(argv)
-        except SystemExit as exc:  # argparse's --help or a usage error: no output file
-            return int(exc.code or 0) if isinstance(exc.code, int) or exc.code is None else 2
+        code = run(argv)  # argparse's --help or a usage error raise SystemExit through: no output file
     result = {
         "benchmark": name,
         "command": " ".join(["sapleg", "bench", name, *argv]),
