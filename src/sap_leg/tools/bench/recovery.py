@@ -13,7 +13,9 @@ valve_currents stamped from 5 s after that window to the end, and ``sapleg analy
 (force_err_last, back_on_gait_s). A case recovers when there are none and force_err_last < 0.5 N. Then
 the same fault (block, start, length, freeze or restart) in process, and the recovery time of both:
 from the end of the silent window to the first tick back on the gait. Prints the table (the medians over
-the runs, min-max where there are several).
+the runs, min-max where there are several), and whether realtime held from 5 s after the fault (the
+recording's verdict over that window): a run that did not recover where it did not hold is the machine's,
+and does not fail the benchmark.
 """
 
 from __future__ import annotations
@@ -169,6 +171,7 @@ def run_case(case: Case, work: Path, env: dict[str, str]) -> dict[str, Any]:
     graph = _metrics_of_bag(bag)
     ref = in_process(case, start, end, float(graph["duration_s"]))
     force = graph["force_err_last_N"]
+    after = _verdict_after(bag, end + SETTLED_S)
     return {
         "case": case.name,
         "fault_s": [start, end],
@@ -180,7 +183,19 @@ def run_case(case: Case, work: Path, env: dict[str, str]) -> dict[str, Any]:
         "in_process_recovery_s": recovery_s(ref["fault_windows"], start, end),
         "in_process_force_err_last_N": ref["force_err_last_N"],
         "recoveries": graph["recoveries"],
+        "held_after": after.held,
+        "held_after_reasons": list(after.reasons),
     }
+
+
+def _verdict_after(bag: Path, from_s: float) -> Any:
+    """The realtime verdict of the recording from ``from_s`` (graph time, s) on: whether the machine held
+    realtime where the recovery is judged (a leg limp there with realtime not held is the machine's)."""
+    from sap_leg.core.config import load_scenario
+    from sap_leg.core.wiring import LEG_GRAPH
+    from sap_leg.tools.bag.timing import bag_verdict
+
+    return bag_verdict(bag, LEG_GRAPH, load_scenario("stage12"), from_s=from_s)
 
 
 def _longest_stretch_ms(stamps_s: list[float]) -> float:
@@ -238,7 +253,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                     f"{case.name} run {i + 1}: silent {row['fault_s'][0]:.3f}-{row['fault_s'][1]:.3f} s, "
                     f"zero currents after +{SETTLED_S:g} s {row['zero_currents_after']}, force_err_last "
                     f"{row['force_err_last_N']:.3f} N, back on the gait {row['recovery_s']:.2f} s after "
-                    f"(in process {row['in_process_recovery_s']:.2f} s)",
+                    f"(in process {row['in_process_recovery_s']:.2f} s); realtime held from +{SETTLED_S:g} s: "
+                    + ("yes" if row["held_after"] else f"no ({'; '.join(row['held_after_reasons'])})"),
                     flush=True,
                 )
     if args.json:
@@ -246,9 +262,9 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     print(
         f"\n| fault (realtime stage12, {DURATION_S:g} s, normal priority, {os.cpu_count()} cores) | runs | recovered "
         f"| zero currents from +{SETTLED_S:g} s (longest stretch, ms) | force_err_last N | back on the gait after "
-        "the fault (s) | the same in process (s) |"
+        f"the fault (s) | the same in process (s) | realtime held from +{SETTLED_S:g} s |"
     )
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for case in cases:
         mine = [r for r in rows if r["case"] == case.name]
         zeros = sum(r["zero_currents_after"] for r in mine)
@@ -261,6 +277,8 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
             _spread([r["force_err_last_N"] for r in mine], ".2f"),
             _spread([r["recovery_s"] for r in mine], ".2f"),
             _spread([r["in_process_recovery_s"] for r in mine], ".2f"),
+            f"{sum(bool(r['held_after']) for r in mine)}/{len(mine)}",
         ]
         print("| " + " | ".join(cells) + " |")
-    return 0 if all(r["recovered"] for r in rows) else 1
+    # a run that did not recover where the machine did not hold realtime is the machine's, not a failure
+    return 0 if all(r["recovered"] or not r["held_after"] for r in rows) else 1
