@@ -206,11 +206,13 @@ def output_rows(
     mode: str,
     missed_share_max: float,
     judged: tuple[int, int] | None = None,
+    held: bool | None = True,
 ) -> list[Row]:
     """The contract checks of each output: stamps on the node's own ticks within the run, each of its
     ticks answered (exactly once in lockstep; in realtime at least 1 - ``missed_share_max`` of those in
-    ``judged``, the first and last tick the realtime verdict judges), every value finite and within its
-    limit. ``last_tick``: the run's last tick (the plant's last sample)."""
+    ``judged``, the first and last tick the realtime verdict judges, and not judged (n/a) where the run's
+    verdict ``held`` is not true: the machine's timing would be), every value finite and within its limit.
+    ``last_tick``: the run's last tick (the plant's last sample)."""
     rows = []
     lockstep = mode == "lockstep"
     for out in outputs:
@@ -239,14 +241,17 @@ def output_rows(
         else:
             ok = missed <= missed_share_max * expected
             tolerance = f"<= {missed_share_max:.2%} missed (ticks {first}-{last})"
+        result, why = (PASS if ok else FAIL), (f"{missed} missed" if missed else "")
+        if not lockstep and held is not True:
+            result, why = NOT_JUDGED, f"{missed} missed; realtime did not hold: the machine's timing would be judged"
         rows.append(
             Row(
                 f"{out.topic}: its ticks answered",
                 f"{answered.size} of {expected}" + (f", {twice} twice" if twice else ""),
                 f"{expected}",
                 tolerance,
-                PASS if ok else FAIL,
-                f"{missed} missed" if missed else "",
+                result,
+                why,
             )
         )
         values = np.asarray(out.values, dtype=np.float64)

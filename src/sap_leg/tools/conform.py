@@ -326,8 +326,8 @@ def _judge(
                 "the graph ran to its end", f"launch exit {launch.returncode}", "exit 0", "-", FAIL, " / ".join(account)
             )
         )
-    rows += _output_rows(args, scenario, out)
     mine, held, reasons = _analysis(out, rows) if ran_to_end else (None, None, [])
+    rows += _output_rows(args, scenario, out, held)
     if mine is not None:
         from sap_leg.core.metrics import scenario_metrics
         from sap_leg.core.reference_run import simulate
@@ -367,7 +367,7 @@ def _analysis(out: Path, rows: list[Row]) -> tuple[dict[str, Any] | None, bool |
     return mine, verdict.get("realtime_held"), list(verdict.get("reasons", []))
 
 
-def _output_rows(args: argparse.Namespace, scenario: Any, out: Path) -> list[Row]:
+def _output_rows(args: argparse.Namespace, scenario: Any, out: Path, held: bool | None) -> list[Row]:
     """The contract checks of the node's outputs, from the recording."""
     from sap_leg.core.realtime import judged_ticks
     from sap_leg.core.schedule import Schedule
@@ -426,7 +426,13 @@ def _output_rows(args: argparse.Namespace, scenario: Any, out: Path) -> list[Row
         )
     first, last = judged_ticks(scenario.realtime, schedule.tick_s, last_sample + 1)
     rows += output_rows(
-        outputs, tick_ns, last_sample, args.mode, scenario.realtime.missed_share_max, (first, (last or first + 1) - 1)
+        outputs,
+        tick_ns,
+        last_sample,
+        args.mode,
+        scenario.realtime.missed_share_max,
+        (first, (last or first + 1) - 1),
+        held,
     )
     return rows
 

@@ -122,6 +122,17 @@ def test_lockstep_wants_each_tick_once_realtime_a_share() -> None:
     assert output_rows([_output(many_missed)], TICK_NS, 7999, "realtime", 0.005, (250, 7979))[1].result == FAIL
 
 
+@pytest.mark.parametrize("held", [False, None])
+def test_realtime_ticks_answered_are_not_judged_when_realtime_did_not_hold(held: bool | None) -> None:
+    """The node stalled by the machine misses ticks: its timing is not judged; its stamps and values are."""
+    ticks = np.arange(0, 7999, 3)
+    few = ticks[ticks < 6000]
+    few[5] += 1  # one stamp off its tick: the node's own error, judged whatever the timing
+    rows = output_rows([_output(few)], TICK_NS, 7999, "realtime", 0.005, (250, 7979), held)
+    assert [r.result for r in rows] == [FAIL, NOT_JUDGED, PASS]
+    assert "realtime did not hold" in rows[1].detail
+
+
 def test_realtime_counts_only_the_judged_ticks() -> None:
     ticks = np.arange(300, 7999, 3)  # the first 0.3 s unanswered: before the judged span (from 0.3 s)
     row = output_rows([_output(ticks)], TICK_NS, 7999, "realtime", 0.0, (300, 7979))[1]
