@@ -9,5 +9,5 @@ lockstep_current_peak_a: 1.0e-6     # A, D: 1 uA, 5e-5 of the valves' 20 mA rang
 realtime_pos_rms_free_rel: 0.2      # -, D: our own realtime graph is 6-17% over the reference run (2.07-2.28 mm against 1.95 mm, stage12); the realtime issue's bound is 20%
 realtime_force_err_last_n: 0.25     # N, D: our realtime runs' force_err_last is 0.28-0.37 N against the reference's 0.27 N; 0.25 N keeps stage12 under the 0.5 N the realtime issue asks
 realtime_slip_fraction: 0.05        # -, D: realtime's timing shifts each touchdown by a tick or two; 5% of the run
-realtime_current_peak_a: 0.002      # A, D: 10% of the 20 mA range: a late sample's current peaks a little higher
+realtime_current_peak_a: 0.008      # A, D: a peak is one tick's, and a run that held realtime may still have a late sample or a short limp spell (up to 20 ticks) after which the valve loop catches up: two held runs of the example peaked at 9.01 and 12.36 mA (ours 9.00; the first guess, 2 mA, failed the second); 8 mA keeps a node that drives the valves to their 20 mA limit failing
 replay_abs: 1.0e-9                  # N m, A, m, N (the output's unit), D: the same inputs, the same equations: rounding only (1e-13 N m measured); 1e-9 is 1e-8 of the torque limit
