@@ -360,7 +360,16 @@ def _analysis(out: Path, rows: list[Row]) -> tuple[dict[str, Any] | None, bool |
         text=True,
     )
     if done.returncode != 0:
-        rows.append(Row("the recording analysed", "no", "yes", "-", FAIL, done.stderr.strip().splitlines()[-1:][0]))
+        rows.append(
+            Row(
+                "the recording analysed",
+                "no",
+                "yes",
+                "-",
+                FAIL,
+                (done.stderr.strip().splitlines() or [f"exit {done.returncode}"])[-1],
+            )
+        )
         return None, None, []
     mine = json.loads((out / "analysis" / "metrics.json").read_text(encoding="utf-8"))
     verdict = mine.get("realtime", {})
@@ -368,58 +377,52 @@ def _analysis(out: Path, rows: list[Row]) -> tuple[dict[str, Any] | None, bool |
 
 
 def _output_rows(args: argparse.Namespace, scenario: Any, out: Path, held: bool | None) -> list[Row]:
-    """The contract checks of the node's outputs, from the recording."""
+    """The contract checks of the node's outputs, from the recording: each message's stamp and values by
+    the graph's own layout (sap_leg.nodes.wire, as the nodes and ``replay`` read them)."""
     from sap_leg.core.realtime import judged_ticks
     from sap_leg.core.schedule import Schedule
     from sap_leg.core.wiring import LEG_GRAPH, viewer_period_ticks
-    from sap_leg.tools.bag.schemas import typestore
+    from sap_leg.nodes import wire
     from sap_leg.tools.bag.trace import open_bag
 
     schedule = Schedule.from_params(scenario.schedule)
     tick_ns = int(round(schedule.tick_s * 1e9))
     viewer = viewer_period_ticks(scenario.graph.tf_period_s, schedule.tick_s)
     topics = {LEG_GRAPH.full_name(t): t for t in LEG_GRAPH.published_by(args.node)}
-    store = typestore()
-    found: dict[str, tuple[list[int], list[list[float]]]] = {t: ([], []) for t in topics.values()}
+    sample = LEG_GRAPH.full_name("joint_states")
+    found: dict[str, tuple[list[int], list[tuple[Any, ...] | None]]] = {t: ([], []) for t in topics.values()}
     last_sample = -1
     types: dict[str, str] = {}
     reader = open_bag(out / "bag")
     try:
-        sample = LEG_GRAPH.full_name("joint_states")
         conns = [c for c in reader.connections if c.topic in topics or c.topic == sample]
-        for c in conns:
-            types[c.topic] = c.msgtype
+        types = {c.topic: c.msgtype for c in conns}
         for conn, _, raw in reader.messages(connections=conns):
-            msg = store.deserialize_cdr(raw, conn.msgtype)
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             if conn.topic == sample:
-                last_sample = max(last_sample, stamp // tick_ns)
-                continue
-            name = topics[conn.topic]
-            found[name][0].append(stamp)
-            found[name][1].append(_numbers(msg, _ACTUATED.get(name, (None,))[0]))
+                last_sample = max(last_sample, wire.stamp_ns(raw) // tick_ns)
+            else:
+                layout = wire.LAYOUTS.get(conn.msgtype)
+                found[topics[conn.topic]][0].append(wire.stamp_ns(raw))
+                found[topics[conn.topic]][1].append(None if layout is None else layout.decode(raw))
     finally:
         reader.close()
     rows: list[Row] = []
     outputs = []
     for full, name in topics.items():
         spec = LEG_GRAPH.topic(name)
-        wanted = spec.type_name
-        if full in types and types[full] != wanted:
-            rows.append(Row(f"{name}: type", types[full], wanted, "the wiring table's", FAIL))
-        limit, unit = None, ""
+        if full in types and types[full] != spec.type_name:
+            rows.append(Row(f"{name}: type", types[full], spec.type_name, "the wiring table's", FAIL))
+        limit, unit, field = None, "", None
         if name in _ACTUATED:
-            _, (block, key), unit = _ACTUATED[name]
+            field, (block, key), unit = _ACTUATED[name]
             limit = float(np.max(getattr(scenario.block(block), key)))
-        period = spec.period_ticks(schedule.control_period_ticks, viewer) or 1
-        stamps, values = found[name]
-        width = max((len(v) for v in values), default=0)
+        stamps, decoded = found[name]
         outputs.append(
             OutputStamps(
                 name,
-                period,
+                spec.period_ticks(schedule.control_period_ticks, viewer) or 1,
                 np.array(stamps, dtype=np.int64),
-                np.array([v + [0.0] * (width - len(v)) for v in values], dtype=np.float64).reshape(len(values), width),
+                _values(wire.LAYOUTS[spec.type_name].names, decoded, field),
                 limit,
                 unit,
             )
@@ -437,17 +440,17 @@ def _output_rows(args: argparse.Namespace, scenario: Any, out: Path, held: bool 
     return rows
 
 
-def _numbers(msg: Any, only: str | None) -> list[float]:
-    """The message's numbers (its actuating field alone when ``only``), header left out."""
-    names = [only] if only else [n for n in msg.__dataclass_fields__ if n != "header"]
-    values: list[float] = []
-    for n in names:
-        v = getattr(msg, n)
-        if isinstance(v, np.ndarray):
-            values += [float(x) for x in v.ravel()]
-        elif isinstance(v, (int, float, np.number)) and not isinstance(v, bool):
-            values.append(float(v))
-    return values
+def _values(names: tuple[str, ...], decoded: list[tuple[Any, ...] | None], field: str | None) -> np.ndarray:
+    """A row of each message's numbers: its actuating ``field`` (torque0, torque1 ...) when given, else every
+    number but the stamp and the flags; a message of another layout a row of NaN (not finite: out of range)."""
+    wanted = [i for i, n in enumerate(names) if (n.startswith(field) if field else n not in ("sec", "nanosec"))]
+    rows = []
+    for values in decoded:
+        if values is None:
+            rows.append([float("nan")] * len(wanted))
+        else:
+            rows.append([float(values[i]) for i in wanted if not isinstance(values[i], bool)])
+    return np.array(rows, dtype=np.float64).reshape(len(rows), -1 if rows else 0)
 
 
 def _replay_rows(args: argparse.Namespace, scenario: Any, tol: ConformTolerances, out: Path) -> list[Row]:
