@@ -21,6 +21,7 @@ __all__ = [
     "compute_metrics",
     "contact_phases",
     "fault_windows",
+    "flag_spans",
     "recovery_end_s",
     "scenario_metrics",
 ]
@@ -55,6 +56,12 @@ def contact_phases(trace: dict[str, np.ndarray], *, contact_s: float, after_s: f
     return out
 
 
+def flag_spans(mask: np.ndarray) -> list[tuple[int, int]]:
+    """The runs of true in ``mask`` (one a tick), as (first index, index after the last), in order."""
+    edges = np.diff(np.concatenate(([0], np.asarray(mask, dtype=np.int8), [0])))
+    return [(int(a), int(b)) for a, b in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1))]
+
+
 def fault_windows(trace: dict[str, np.ndarray]) -> list[tuple[str, float, float]]:
     """The stretches of a run off its normal control, in time order: ``("safe_state", start, end)`` where
     the plant applied the safe zero current, ``("recovery", start, end)`` where the coordinator ran a
@@ -63,8 +70,7 @@ def fault_windows(trace: dict[str, np.ndarray]) -> list[tuple[str, float, float]
     tick = _tick(t)
     out: list[tuple[str, float, float]] = []
     for kind, mask in (("safe_state", trace["safe_state"]), ("recovery", trace["phase"] == Phase.RECOVERY)):
-        edges = np.diff(np.concatenate(([0], np.asarray(mask, dtype=np.int8), [0])))
-        for first, after in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        for first, after in flag_spans(mask):
             out.append((kind, float(t[first]), float(t[after - 1] + tick)))
     return sorted(out, key=lambda w: (w[1], w[0]))
 

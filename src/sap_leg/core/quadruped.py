@@ -55,7 +55,7 @@ from sap_leg.core.coordinator import (
 from sap_leg.core.gait import cycloid_kernel, phase_kernel
 from sap_leg.core.impedance import ImpedanceController, controller_kernel, tare_by_weight
 from sap_leg.core.leg import fk_scalar
-from sap_leg.core.metrics import scenario_metrics
+from sap_leg.core.metrics import flag_spans, scenario_metrics
 from sap_leg.core.plant_mujoco import leg_measure
 from sap_leg.core.plant_quadruped import BodyState, QuadrupedPlant, measured_body
 from sap_leg.core.reference_run import (
@@ -603,20 +603,16 @@ def simulate_quadruped_blocks(
 def _support_metrics(body: dict[str, np.ndarray], leg: int, tick_s: float) -> dict[str, Any]:
     """A leg's support by the body level (its trace's ``carrying`` and ``holding``): how long it was judged
     not to carry its share (s) and how often, how long it held for its hip partner (s) and how often. None
-    where the trace has no support flags (a graph's recording: the body level's state is not published)."""
+    where the trace has no support flags (a recording without /sap/body/support)."""
     if "carrying" not in body:
         return {"not_carrying_s": None, "not_carrying_periods": None, "holding_s": None, "holds": None}
     out = ~np.asarray(body["carrying"][:, leg], dtype=bool)
     hold = np.asarray(body["holding"][:, leg], dtype=bool)
-
-    def starts(flags: np.ndarray) -> int:
-        return int(np.count_nonzero(flags[1:] & ~flags[:-1]) + (1 if flags.size and flags[0] else 0))
-
     return {
         "not_carrying_s": float(np.count_nonzero(out) * tick_s),
-        "not_carrying_periods": starts(out),
+        "not_carrying_periods": len(flag_spans(out)),
         "holding_s": float(np.count_nonzero(hold) * tick_s),
-        "holds": starts(hold),
+        "holds": len(flag_spans(hold)),
     }
 
 

@@ -12,7 +12,7 @@ import numpy as np
 from sap_leg.core.config.robot import LEGS, RobotScenario
 from sap_leg.core.quadruped import QuadrupedResult
 from sap_leg.core.wiring import ROBOT_NAMESPACE
-from sap_leg.tools.bag.trace import BagError, trace_from_bag
+from sap_leg.tools.bag.trace import BagError, latest_at, trace_from_bag
 
 __all__ = ["robot_result_from_bag"]
 
@@ -67,18 +67,8 @@ def robot_result_from_bag(bag: Path, scenario: RobotScenario) -> QuadrupedResult
         "force_sum": np.sum([legs[leg]["F_raw"][:, 1] for leg in LEGS], axis=0),
     }
     if support:  # each tick holds the flags of the latest control tick at or before it, as the trace does
-        body["carrying"], body["holding"] = _held_flags(support, ticks)
+        start = (np.ones(len(LEGS), dtype=bool), np.zeros(len(LEGS), dtype=bool))  # none yet: the level's start
+        held = [start if h is None else h for h in latest_at(support, ticks)]
+        body["carrying"] = np.array([c for c, _ in held])
+        body["holding"] = np.array([h for _, h in held])
     return QuadrupedResult(legs, body, wall)
-
-
-def _held_flags(support: dict[int, tuple[np.ndarray, np.ndarray]], ticks: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """body/support's flags at each of ``ticks``: the latest message's at or before it (none yet: carrying,
-    not holding, the body level's start)."""
-    stamped = np.array(sorted(support), dtype=np.int64)
-    carrying = np.ones((ticks.size, len(LEGS)), dtype=bool)
-    holding = np.zeros((ticks.size, len(LEGS)), dtype=bool)
-    index = np.searchsorted(stamped, ticks, side="right") - 1
-    for row, i in enumerate(index):
-        if i >= 0:
-            carrying[row], holding[row] = support[int(stamped[i])]
-    return carrying, holding

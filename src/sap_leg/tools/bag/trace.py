@@ -22,7 +22,16 @@ from sap_leg.core.trace import TraceRecorder
 from sap_leg.core.watchdog import older_than
 from sap_leg.core.wiring import TOPICS, signals_of
 
-__all__ = ["BagError", "BagTrace", "bag_custom_data", "open_bag", "parameter_changes", "read_error", "trace_from_bag"]
+__all__ = [
+    "BagError",
+    "BagTrace",
+    "bag_custom_data",
+    "latest_at",
+    "open_bag",
+    "parameter_changes",
+    "read_error",
+    "trace_from_bag",
+]
 
 SENSOR_TOPICS = signals_of("plant")
 """The plant's sample, one message each per tick (the wiring table, sap_leg.core.wiring)."""
@@ -64,7 +73,7 @@ class BagTrace:
     wall_s: float
 
 
-def _held(messages: dict[int, Any], ticks: np.ndarray) -> list[Any]:
+def latest_at(messages: dict[int, Any], ticks: np.ndarray) -> list[Any]:
     """For every tick, the message with the largest tick <= it (None before the first)."""
     keys = np.array(sorted(messages), dtype=np.int64)
     if keys.size == 0:
@@ -191,7 +200,7 @@ def trace_from_bag(bag: Path, scenario: Scenario, *, namespace: str = "/sap/leg"
     if ticks.size == 0:
         raise BagError(f"{bag}: no tick has all of {', '.join(SENSOR_TOPICS)}")
     recorder = TraceRecorder.for_plant(len(ticks), scenario.schedule.tick_s, scenario.plant)
-    held = {name: _held(msgs[name], ticks) for name in HELD_TOPICS}
+    held = {name: latest_at(msgs[name], ticks) for name in HELD_TOPICS}
     tick_s, current_timeout_s = scenario.schedule.tick_s, scenario.safety.current_timeout_s
     # realtime: the plant's safe state as its receive times tell (sap_leg.core.realtime); lockstep: by the
     # stamps, exact there (the plant waits for each tick's currents)
