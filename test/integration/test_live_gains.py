@@ -1,7 +1,8 @@
 """Live gains on a running graph: ``sapleg param set`` of a controller gain is validated as at start,
 applied from the controller's next control tick (the tick stamped on its /parameter_events message),
-recorded, marked by ``analyze`` and applied at the same tick by ``replay`` (lockstep: exactly). Every wait
-is on a line or a process's end."""
+recorded, marked by ``analyze`` and applied at the same tick by ``replay`` (lockstep: exactly). In
+realtime the sets come from rclpy's parameter client in the test process (the services ``sapleg param``
+calls), so that no tool's start-up runs beside the judged graph. Every wait is on a line or a process's end."""
 
 from __future__ import annotations
 
@@ -14,7 +15,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 from bagread import raw_by_stamp, stamps_ns, topic_messages
-from conftest import background, default_sigint, fresh_domain, graph_env, launch_command, live_verdict, require_held
+from conftest import (
+    background,
+    default_sigint,
+    fresh_domain,
+    graph_env,
+    launch_command,
+    live_verdict,
+    require_held,
+    wait_for_log,
+)
 
 from sap_leg.tools.bag.trace import parameter_changes
 from sap_leg.tools.graph.launch_output import read_until_connected
@@ -29,11 +39,12 @@ def sapleg(env: dict[str, str], *args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
-def _run_with_a_change(tmp_path: Path, mode: str, duration: str) -> dict:
-    """A recorded stage12 graph in ``mode``; once it runs: a bad K_r (refused), a good one, a get."""
+def _run_with_a_change(tmp_path: Path) -> dict:
+    """A recorded lockstep stage12 graph of 12 s; once it runs: a bad K_r (refused), a good one, a get, by
+    ``sapleg param``."""
     env = graph_env(fresh_domain())
     bag = tmp_path / "bag"
-    cmd = launch_command(tmp_path / "run", "--scenario", "stage12", "--mode", mode, "--duration", duration, bag=bag)
+    cmd = launch_command(tmp_path / "run", "--scenario", "stage12", "--mode", "lockstep", "--duration", "12", bag=bag)
     with background(cmd, env, preexec_fn=default_sigint) as graph:
         read_until_connected(graph.stdout)
         bad = sapleg(env, "param", "set", f"{NS}/controller", STIFFNESS, "[-5.0, 1000.0]")
@@ -54,6 +65,84 @@ def _run_with_a_change(tmp_path: Path, mode: str, duration: str) -> dict:
     }
 
 
+class _InProcessClient:
+    """The parameter services of the graph's controller from this process (rclpy's AsyncParameterClient in a
+    context of its own, on the graph's domain and loopback profile, as ``sapleg param`` is), created before
+    the graph starts: a realtime run's judged span then holds no tool's start-up (a Python process, rclpy
+    and DDS discovery beside a 1 kHz graph on two cores: what made this test's runs miss realtime) and only
+    the service calls themselves."""
+
+    def __init__(self, env: dict[str, str], monkeypatch: pytest.MonkeyPatch) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter_client import AsyncParameterClient
+
+        from sap_leg.resources import config_dir
+
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", env["ROS_AUTOMATIC_DISCOVERY_RANGE"])
+        monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(config_dir() / "fastdds_loopback.xml"))
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
+        self.node = rclpy.create_node("test_live_gains_client", context=self.context)
+        self.client = AsyncParameterClient(self.node, f"{NS}/controller")
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def call(self, future):  # noqa: ANN001, ANN201 - rclpy's future and response
+        self.executor.spin_until_future_complete(future, timeout_sec=30.0)
+        assert future.done(), "the controller's parameter service did not answer in 30 s"
+        return future.result()
+
+    def set(self, values: list[float]):  # noqa: ANN201 - SetParameters.Response
+        from rclpy.parameter import Parameter
+
+        return self.call(self.client.set_parameters([Parameter(STIFFNESS, value=values).to_parameter_msg()]))
+
+    def get(self):  # noqa: ANN201 - GetParameters.Response
+        return self.call(self.client.get_parameters([STIFFNESS]))
+
+    def close(self) -> None:
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def _run_with_an_in_process_change(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> dict:
+    """A recorded realtime stage12 graph of 8 s; once it runs: a bad K_r (refused), a good one, a get, by
+    :class:`_InProcessClient`."""
+    env = graph_env(fresh_domain())
+    bag = tmp_path / "bag"
+    cmd = launch_command(tmp_path / "run", "--scenario", "stage12", "--mode", "realtime", "--duration", "8", bag=bag)
+    client = _InProcessClient(env, monkeypatch)
+    try:
+        with background(cmd, env, preexec_fn=default_sigint) as graph:
+            read_until_connected(graph.stdout)
+            # the graph running: a set before the controller's first sample would apply at its first tick,
+            # which the recorder's samples at the set cannot bound
+            wait_for_log(tmp_path / "run", "controller", "first outputs", proc=graph)
+            assert client.client.wait_for_services(timeout_sec=30.0)
+            bad = client.set([-5.0, 1000.0])
+            t0 = time.time_ns()
+            good = client.set([2000.0, 1500.0])
+            t1 = time.time_ns()
+            got = client.get()
+            _, err = graph.communicate(timeout=300)
+    finally:
+        client.close()
+    assert graph.returncode == 0, err
+    return {"bad": bad, "good": good, "got": got, "bag": bag, "set_window_ns": (t0, t1), "run_dir": tmp_path / "run"}
+
+
+def _recorded_change(run: dict) -> int:
+    """The one recorded change of the run: the good K_r, at a control tick; its tick."""
+    changes = parameter_changes(run["bag"], NS, 1_000_000, AssertionError)
+    assert [(node, values) for _, node, values in changes] == [(f"{NS}/controller", [(STIFFNESS, [2000.0, 1500.0])])]
+    tick = changes[0][0]
+    assert tick % 3 == 0  # a control tick (h = 3 ms)
+    return tick
+
+
 def _checked_set(run: dict) -> int:
     """The refusal, the success and the get as ros2 prints them; the one recorded change: its tick."""
     assert run["bad"].returncode == 1
@@ -63,11 +152,7 @@ def _checked_set(run: dict) -> int:
     )
     assert run["good"].returncode == 0 and run["good"].stdout.strip() == "Set parameter successful"
     assert run["got"].stdout.strip() == "Double values are: [2000.0, 1500.0]"
-    changes = parameter_changes(run["bag"], NS, 1_000_000, AssertionError)
-    assert [(node, values) for _, node, values in changes] == [(f"{NS}/controller", [(STIFFNESS, [2000.0, 1500.0])])]
-    tick = changes[0][0]
-    assert tick % 3 == 0  # a control tick (h = 3 ms)
-    return tick
+    return _recorded_change(run)
 
 
 def test_a_lockstep_change_applies_at_its_stamped_tick_and_replays_exactly(tmp_path: Path, lockstep_run) -> None:
@@ -75,7 +160,7 @@ def test_a_lockstep_change_applies_at_its_stamped_tick_and_replays_exactly(tmp_p
     byte; the command of tick K itself is the first to differ (K_r enters tau_d at once). The replay of the
     controller applies the recorded change at K and reproduces every output exactly; analyze lists and marks
     it."""
-    run = _run_with_a_change(tmp_path, "lockstep", "12")
+    run = _run_with_a_change(tmp_path)
     tick = _checked_set(run)
     changed = raw_by_stamp(run["bag"], f"{NS}/torque_command")
     plain = dict(raw_by_stamp(lockstep_run.bag, f"{NS}/torque_command"))  # stage12 8 s, no change
@@ -96,12 +181,18 @@ def test_a_lockstep_change_applies_at_its_stamped_tick_and_replays_exactly(tmp_p
 
 
 @pytest.mark.realtime
-def test_a_realtime_change_applies_from_the_next_control_tick(tmp_path: Path) -> None:
+def test_a_realtime_change_applies_from_the_next_control_tick(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Realtime 8 s at normal priority: the change's tick is the controller's next control tick after the
     set: no earlier than the newest sample the recorder had when the set started, no later than one
-    control period (and the samples in flight, 10 ticks) after the newest when it returned."""
-    run = _run_with_a_change(tmp_path, "realtime", "8")
-    tick = _checked_set(run)
+    control period (and the samples in flight, 10 ticks) after the newest when it returned. The sets come
+    over the controller's parameter services from a client started before the graph (the CLI's wording is
+    the lockstep test's): the bad value refused with the validation's reason, the good one taken."""
+    run = _run_with_an_in_process_change(tmp_path, monkeypatch)
+    (bad,) = run["bad"].results
+    assert not bad.successful and "value [-5.0, 1000.0] is not allowed; expected a list of 2 numbers" in bad.reason
+    assert [r.successful for r in run["good"].results] == [True]
+    assert list(run["got"].values[0].double_array_value) == [2000.0, 1500.0]
+    tick = _recorded_change(run)
     samples = topic_messages(run["bag"], f"{NS}/joint_states")
     received = np.array([t for t, _ in samples], dtype=np.int64)
     ticks = stamps_ns(samples) // 1_000_000
