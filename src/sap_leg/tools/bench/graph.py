@@ -175,7 +175,19 @@ def _realtime_row(variant: Variant, rt: int, args: argparse.Namespace, work: Pat
 
     run = _launch(variant, "realtime", args.duration, rt, work, args.domain, cpu_window=True)
     figures = realtime_figures(run["bag"], args.duration)
-    return {"run": run, "figures": figures, "analysis": _analysis(run["bag"], work, variant)}
+    return {"run": run, "figures": figures, "analysis": _analysis(run["bag"], work, variant), "held": _held(run)}
+
+
+def _held(run: dict[str, Any]) -> tuple[bool | None, list[str]]:
+    """The run's own realtime verdict (launch_graph.sh's summary.json): held, and the reasons where not
+    (None: a revision measured with ``--before`` that wrote no verdict)."""
+    from sap_leg.core.realtime import Verdict
+
+    path = run["run_dir"] / "summary.json"
+    if not path.is_file():
+        return None, []
+    verdict = Verdict.from_dict(json.loads(path.read_text(encoding="utf-8")))
+    return verdict.held, list(verdict.reasons)
 
 
 def _lockstep_row(variant: Variant, work: Path, args: argparse.Namespace, q_ref: np.ndarray) -> dict[str, Any]:
@@ -367,7 +379,7 @@ def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict
     )
     head = (
         f"  {'variant':<24}{'priority':>9}{'js Hz':>8}{'vc Hz':>8}{'tc Hz':>7}{'ref Hz':>7}{'answered':>9}{'twice':>7}"
-        f"{'lat p50':>8}{'p99 ms':>7}{'zeros':>6}{'cores':>6}{'pos mm':>7}{'F_err N':>8}  CPU per process"
+        f"{'lat p50':>8}{'p99 ms':>7}{'zeros':>6}{'cores':>6}{'pos mm':>7}{'F_err N':>8}{'held':>6}  CPU per process"
     )
     print(head)
     for name, rt, row in rows:
@@ -379,8 +391,20 @@ def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict
             f"{r.get('torque_command', 0):>7.1f}{r.get('reference', 0):>7.1f}"
             f"{100 * f.answered:>8.2f}%{100 * f.answered_twice:>6.2f}%"
             f"{f.latency_ms[0]:>8.2f}{f.latency_ms[1]:>7.2f}{f.zero_currents:>6}{sum(cores.values()):>6.2f}{a['pos_rms_free_mm']:>7.2f}"
-            f"{a['force_err_last_n']:>8.2f}  " + ", ".join(f"{n} {c:.2f}" for n, c in cores.items())
+            f"{a['force_err_last_n']:>8.2f}{_HELD[row['held'][0]]:>6}  "
+            + ", ".join(f"{n} {c:.2f}" for n, c in cores.items())
         )
+    judged = [row["held"] for _, _, row in rows if row["held"][0] is not None]
+    print(
+        f"  realtime held (each run's verdict, config/realtime.yaml): {sum(h for h, _ in judged)} of {len(judged)} runs"
+    )
+    for name, rt, row in rows:
+        if row["held"][0] is False:
+            print(f"    not held, {name} {'normal' if rt == 0 else f'FIFO {rt}'}: " + "; ".join(row["held"][1]))
+
+
+_HELD = {True: "yes", False: "NO", None: "n/a"}
+"""The held column: the run's verdict (n/a: a revision before the verdict)."""
 
 
 def _variants(args: argparse.Namespace, work: Path) -> list[Variant]:
