@@ -87,23 +87,25 @@ def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(t
         "--run-dir",
         str(tmp_path / "run"),
     ]
-    with background(launch_cmd, env, preexec_fn=default_sigint) as graph:
-        assert graph.stdout is not None
-        for line in graph.stdout:
-            if "graph connected" in line:
-                break
-        else:
-            raise AssertionError(f"the graph did not connect: {graph.wait()}")
-        with _bridge([], env) as bridge:
-            port = _port(bridge)
+    # the bridge first, as a user opens it before the robot: its start (Python, rclpy, discovery) is not in
+    # the realtime span the graph's verdict judges, only its subscriptions and the streaming are
+    with _bridge([], env) as bridge:
+        port = _port(bridge)
+        with background(launch_cmd, env, preexec_fn=default_sigint) as graph:
+            assert graph.stdout is not None
+            for line in graph.stdout:
+                if "graph connected" in line:
+                    break
+            else:
+                raise AssertionError(f"the graph did not connect: {graph.wait()}")
             graph_topics = {
                 s.name if s.name.startswith("/") else f"/sap/leg/{s.name}" for s in TOPICS if not s.lockstep_only
             } | {"/diagnostics"}
             watched = ["/sap/leg/joint_states", "/tf", "/robot_description"]
             session = collect(f"ws://127.0.0.1:{port}", watched, 5.0, advertised=graph_topics)
             code, out = _stop(bridge)
-        graph.send_signal(signal.SIGINT)
-        graph.communicate(timeout=60)
+            graph.send_signal(signal.SIGINT)
+            graph.communicate(timeout=60)
     assert session.server_info is not None and "time" in session.server_info["capabilities"]
     for channel in session.channels.values():  # every schema parses with an independent ROS 2 decoder
         assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg", channel["topic"]
