@@ -162,7 +162,7 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
         # kill in steady control, past the start (the first ticks' messages may arrive tens of ms late
         # together: a command delivered late is fresh by its arrival, which the watchdog judges)
         # ~3 s recorded and flushed: the span the verdict judges up to the kill, long enough that one of the
-        # machine's ~10 ms stalls is what it is in a run (0.3% of the valve loop's ticks; of 1 s it was 0.8%)
+        # machine's ~10 ms stalls is what it is in a run (0.4% of the valve loop's ticks; of 1 s it was 0.8%)
         run.bag_holds(bag, 2_100_000)
         killed_at, killed_unix_ns = time.monotonic(), time.time_ns()
         os.kill(run.pids[victim], signal.SIGKILL)
