@@ -334,11 +334,14 @@ def test_keep_going_leaves_the_others_up_and_the_plant_names_the_missing_input(t
     import os
     import signal
 
-    from conftest import orphans
+    from conftest import orphans, wait_for_log
 
     run_dir = tmp_path / "run"
     proc, pids = _start_launch(run_dir, "--keep-going")
     try:
+        # a death in the run, past its first tick (whose answer the plant allows graph.connect_timeout_s, as
+        # part of connecting): the valve loop's currents of tick 0 are out
+        wait_for_log(run_dir, "valve_loop", "first outputs", proc=proc)
         killed_at = time.monotonic()
         os.kill(pids["controller"], signal.SIGKILL)
         stderr = ""
