@@ -143,11 +143,11 @@ def lockstep_run(tmp_path_factory: pytest.TempPathFactory) -> GraphRun:
 
 def live_verdict(run_dir: Path):
     """The realtime verdict launch_graph.sh's summary wrote for the run in ``run_dir`` (summary.json)."""
-    import json
+    from sap_leg.tools.graph.summary import written_verdict
 
-    from sap_leg.core.realtime import Verdict
-
-    return Verdict.from_dict(json.loads((run_dir / "summary.json").read_text(encoding="utf-8")))
+    verdict = written_verdict(run_dir)
+    assert verdict is not None, f"{run_dir}: no summary.json (the launch did not end)"
+    return verdict
 
 
 def recorded_verdict(

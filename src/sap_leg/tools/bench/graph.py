@@ -172,22 +172,13 @@ def _reference_metrics(duration_s: float) -> dict[str, Any]:
 
 def _realtime_row(variant: Variant, rt: int, args: argparse.Namespace, work: Path) -> dict[str, Any]:
     from sap_leg.tools.bag.timing import realtime_figures
+    from sap_leg.tools.graph.summary import written_verdict
 
     run = _launch(variant, "realtime", args.duration, rt, work, args.domain, cpu_window=True)
     figures = realtime_figures(run["bag"], args.duration)
-    return {"run": run, "figures": figures, "analysis": _analysis(run["bag"], work, variant), "held": _held(run)}
-
-
-def _held(run: dict[str, Any]) -> tuple[bool | None, list[str]]:
-    """The run's own realtime verdict (launch_graph.sh's summary.json): held, and the reasons where not
-    (None: a revision measured with ``--before`` that wrote no verdict)."""
-    from sap_leg.core.realtime import Verdict
-
-    path = run["run_dir"] / "summary.json"
-    if not path.is_file():
-        return None, []
-    verdict = Verdict.from_dict(json.loads(path.read_text(encoding="utf-8")))
-    return verdict.held, list(verdict.reasons)
+    # the run's own verdict (None: a revision measured with --before that wrote none)
+    verdict = written_verdict(run["run_dir"])
+    return {"run": run, "figures": figures, "analysis": _analysis(run["bag"], work, variant), "verdict": verdict}
 
 
 def _lockstep_row(variant: Variant, work: Path, args: argparse.Namespace, q_ref: np.ndarray) -> dict[str, Any]:
@@ -391,20 +382,23 @@ def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict
             f"{r.get('torque_command', 0):>7.1f}{r.get('reference', 0):>7.1f}"
             f"{100 * f.answered:>8.2f}%{100 * f.answered_twice:>6.2f}%"
             f"{f.latency_ms[0]:>8.2f}{f.latency_ms[1]:>7.2f}{f.zero_currents:>6}{sum(cores.values()):>6.2f}{a['pos_rms_free_mm']:>7.2f}"
-            f"{a['force_err_last_n']:>8.2f}{_HELD[row['held'][0]]:>6}  "
+            f"{a['force_err_last_n']:>8.2f}{_HELD[_held(row)]:>6}  "
             + ", ".join(f"{n} {c:.2f}" for n, c in cores.items())
         )
-    judged = [row["held"] for _, _, row in rows if row["held"][0] is not None]
-    print(
-        f"  realtime held (each run's verdict, config/realtime.yaml): {sum(h for h, _ in judged)} of {len(judged)} runs"
-    )
+    judged = [held for _, _, row in rows if (held := _held(row)) is not None]
+    print(f"  realtime held (each run's verdict, config/realtime.yaml): {sum(judged)} of {len(judged)} runs")
     for name, rt, row in rows:
-        if row["held"][0] is False:
-            print(f"    not held, {name} {'normal' if rt == 0 else f'FIFO {rt}'}: " + "; ".join(row["held"][1]))
+        if _held(row) is False:
+            print(f"    not held, {name} {'normal' if rt == 0 else f'FIFO {rt}'}: " + "; ".join(row["verdict"].reasons))
+
+
+def _held(row: dict[str, Any]) -> bool | None:
+    """A realtime row's verdict: held or not (None: a revision before the verdict)."""
+    return None if row["verdict"] is None else row["verdict"].held
 
 
 _HELD = {True: "yes", False: "NO", None: "n/a"}
-"""The held column: the run's verdict (n/a: a revision before the verdict)."""
+"""The held column."""
 
 
 def _variants(args: argparse.Namespace, work: Path) -> list[Variant]:

@@ -16,10 +16,23 @@ from sap_leg.core.config import ConfigError, RealtimeParams, block_from_mapping
 from sap_leg.core.realtime import NodeTiming, Verdict, judge, not_judged
 from sap_leg.core.wiring import LEG_GRAPH, ROBOT_GRAPH
 
-__all__ = ["OVERRUN_STATUS", "main", "read_summaries", "run_verdict"]
+__all__ = ["OVERRUN_STATUS", "SUMMARY_FILE", "main", "read_summaries", "run_verdict", "written_verdict"]
 
 OVERRUN_STATUS = 3
 """Exit status of ``--fail-on-overrun`` (launch_graph.sh's too) when a realtime run did not hold."""
+
+
+SUMMARY_FILE = "summary.json"
+"""RUN_DIR's file of the run's table and verdict (written by :func:`main`, at the end of launch_graph.sh)."""
+
+
+def written_verdict(run_dir: Path) -> Verdict | None:
+    """The realtime verdict the run in ``run_dir`` wrote into its :data:`SUMMARY_FILE` (None: no such file,
+    a run that did not end or a revision before the verdict)."""
+    path = run_dir / SUMMARY_FILE
+    if not path.is_file():
+        return None
+    return Verdict.from_dict(json.loads(path.read_text(encoding="utf-8")))
 
 
 def read_summaries(log_dir: Path) -> dict[str, dict]:
@@ -120,7 +133,7 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
     except ConfigError as exc:
         print(f"sapleg graph-summary: error: {exc}", file=sys.stderr)
         return 2
-    (run_dir / "summary.json").write_text(
+    (run_dir / SUMMARY_FILE).write_text(
         json.dumps({"nodes": summaries, "restarts": restarts, "bag": args.bag, **verdict.as_dict()}, indent=2) + "\n",
         encoding="utf-8",
     )
