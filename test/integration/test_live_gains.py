@@ -77,10 +77,12 @@ class _InProcessClient:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter_client import AsyncParameterClient
 
-        from sap_leg.resources import config_dir
+        from sap_leg.tools.cli import discovery
 
+        # the tools' own set-up (sap_leg.tools.cli.discovery), on variables monkeypatch restores afterwards
         monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", env["ROS_AUTOMATIC_DISCOVERY_RANGE"])
-        monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(config_dir() / "fastdds_loopback.xml"))
+        monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE", raising=False)
+        assert discovery("test_live_gains", network=False) is None
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
         self.node = rclpy.create_node("test_live_gains_client", context=self.context)
@@ -94,9 +96,9 @@ class _InProcessClient:
         return future.result()
 
     def set(self, values: list[float]):  # noqa: ANN201 - SetParameters.Response
-        from rclpy.parameter import Parameter
+        from sap_leg.tools.ros.param import parameter_msg
 
-        return self.call(self.client.set_parameters([Parameter(STIFFNESS, value=values).to_parameter_msg()]))
+        return self.call(self.client.set_parameters([parameter_msg(STIFFNESS, values)]))
 
     def get(self):  # noqa: ANN201 - GetParameters.Response
         return self.call(self.client.get_parameters([STIFFNESS]))
