@@ -185,8 +185,9 @@ def test_a_lockstep_change_applies_at_its_stamped_tick_and_replays_exactly(tmp_p
 @pytest.mark.realtime
 def test_a_realtime_change_applies_from_the_next_control_tick(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Realtime 8 s at normal priority: the change's tick is the controller's next control tick after the
-    set: no earlier than the newest sample the recorder had when the set started, no later than one
-    control period (and the samples in flight, 10 ticks) after the newest when it returned. The sets come
+    set: later than the newest command the recorder had when the set started (a command out before the
+    set cannot carry it), no later than one control period (and the samples in flight, 10 ticks) after the
+    newest sample when it returned. The sets come
     over the controller's parameter services from a client started before the graph (the CLI's wording is
     the lockstep test's): the bad value refused with the validation's reason, the good one taken."""
     run = _run_with_an_in_process_change(tmp_path, monkeypatch)
@@ -200,7 +201,12 @@ def test_a_realtime_change_applies_from_the_next_control_tick(tmp_path: Path, mo
     ticks = stamps_ns(samples) // 1_000_000
     t0, t1 = run["set_window_ns"]
     newest_at = lambda t: int(ticks[received <= t].max())  # noqa: E731
-    assert tick >= newest_at(t0), (newest_at(t0), tick)  # never before the set: whatever the machine
+    commands = topic_messages(run["bag"], f"{NS}/torque_command")
+    command_ticks = stamps_ns(commands) // 1_000_000
+    sent_before = command_ticks[np.array([t for t, _ in commands], dtype=np.int64) <= t0]
+    # never before the set, whatever the machine (the controller may run a tick or two behind the samples the
+    # recorder has: the newest sample at the set is no bound, the newest command is)
+    assert sent_before.size and tick > int(sent_before.max()), (sent_before.max(initial=-1), tick)
     # how soon after the set: the samples in flight, where the machine held realtime (the run's verdict)
     require_held(live_verdict(run["run_dir"]), "the run")
     assert tick <= newest_at(t1) + 3 + 10, (newest_at(t0), tick, newest_at(t1))
