@@ -392,7 +392,6 @@ def _output_rows(args: argparse.Namespace, scenario: Any, out: Path, held: bool 
     sample = LEG_GRAPH.full_name("joint_states")
     found: dict[str, tuple[list[int], list[tuple[Any, ...] | None]]] = {t: ([], []) for t in topics.values()}
     last_sample = -1
-    types: dict[str, str] = {}
     reader = open_bag(out / "bag")
     try:
         conns = [c for c in reader.connections if c.topic in topics or c.topic == sample]
@@ -400,10 +399,11 @@ def _output_rows(args: argparse.Namespace, scenario: Any, out: Path, held: bool 
         for conn, _, raw in reader.messages(connections=conns):
             if conn.topic == sample:
                 last_sample = max(last_sample, wire.stamp_ns(raw) // tick_ns)
-            else:
-                layout = wire.LAYOUTS.get(conn.msgtype)
-                found[topics[conn.topic]][0].append(wire.stamp_ns(raw))
-                found[topics[conn.topic]][1].append(None if layout is None else layout.decode(raw))
+                continue
+            name = topics[conn.topic]
+            wanted = LEG_GRAPH.topic(name).type_name  # another type has other fields: no values of it (NaN)
+            found[name][0].append(wire.stamp_ns(raw))
+            found[name][1].append(wire.LAYOUTS[wanted].decode(raw) if conn.msgtype == wanted else None)
     finally:
         reader.close()
     rows: list[Row] = []
@@ -442,7 +442,7 @@ def _output_rows(args: argparse.Namespace, scenario: Any, out: Path, held: bool 
 
 def _values(names: tuple[str, ...], decoded: list[tuple[Any, ...] | None], field: str | None) -> np.ndarray:
     """A row of each message's numbers: its actuating ``field`` (torque0, torque1 ...) when given, else every
-    number but the stamp and the flags; a message of another layout a row of NaN (not finite: out of range)."""
+    number but the stamp and the flags; a message of another type a row of NaN (not finite: out of range)."""
     wanted = [i for i, n in enumerate(names) if (n.startswith(field) if field else n not in ("sec", "nanosec"))]
     rows = []
     for values in decoded:
