@@ -69,14 +69,17 @@ def _analysed(bag: Path, out: Path) -> dict:
 
 
 def _zero_ticks(bag: Path, run_dir: Path) -> int:
-    """Ticks the leg had zero current in the judged span, counted without the verdict's code: the valve
-    loop's all-zero messages, and the plant's own count of ticks with stale currents (its summary)."""
+    """At least how many ticks the leg had zero current, counted without the verdict's code: the larger of
+    the ticks of the valve loop's all-zero messages in the judged span and the plant's own count of ticks
+    with stale currents (its summary's, of the whole run). Not their sum: one stall puts the same ticks in
+    both (the plant integrates them with zero current while the valve loop is away, then the valve loop's
+    safe answers carry those ticks' stamps: a fresh clone's run summed 14 + 7 = 21 where the plant had 11)."""
     currents = topic_messages(bag, f"{NS}/valve_currents")
     ticks = stamps_ns(currents) // 1_000_000
     zero = np.array([m.current[0] == 0.0 and m.current[1] == 0.0 for _, m in currents])
     judged = (ticks >= 250) & (ticks < 13980)
     plant = json.loads((run_dir / "summary.json").read_text())["nodes"]["plant"]
-    return int(np.sum(zero & judged)) + int(plant["ticks_with_zero_currents"])
+    return max(np.unique(ticks[zero & judged]).size, int(plant["ticks_with_zero_currents"]))
 
 
 @pytest.mark.realtime
