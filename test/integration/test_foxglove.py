@@ -107,6 +107,8 @@ def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(t
             graph.send_signal(signal.SIGINT)
             graph.communicate(timeout=60)
     assert session.server_info is not None and "time" in session.server_info["capabilities"]
+    # no status from the server but its refusal of a channel it had just advertised (foxglove_ws says why)
+    assert len(session.statuses) == len(session.refused) <= len(watched), (session.statuses, session.refused)
     for channel in session.channels.values():  # every schema parses with an independent ROS 2 decoder
         assert channel["encoding"] == "cdr" and channel["schemaEncoding"] == "ros2msg", channel["topic"]
         _decodes_an_instance_of_its_type(session, channel)
@@ -152,8 +154,9 @@ def _the_legs_picture_came_too(session, js_stamps: list[int]) -> None:
         msg = decode(payload)
         assert [t.child_frame_id for t in msg.transforms] == list(LEG_FRAMES)
         stamps.append(msg.transforms[0].header.stamp.sec * 1_000_000_000 + msg.transforms[0].header.stamp.nanosec)
-    # no frame at all, once in a fresh clone's suite (e255dd1, 2026-12-24), joint_states' 1 kHz complete beside
-    # it: say so with what came, not with an IndexError
+    # no frame at all, in two fresh clones' suites (e255dd1, 876947c), joint_states' 1 kHz complete beside it:
+    # the SDK had refused the subscription of the channel advertised last (foxglove_ws now subscribes again);
+    # say so with what came, not with an IndexError
     assert stamps, f"no /tf frame; frames per topic: { {t: len(f) for t, f in session.frames.items()} }"
     frames = (stamps[-1] - stamps[0]) // 20_000_000 + 1
     assert frames > 50 and len(stamps) >= 0.99 * frames, (len(stamps), frames)
