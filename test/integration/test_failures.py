@@ -32,11 +32,14 @@ from conftest import (
     wait_for_log,
 )
 
+from sap_leg.core.config import load_scenario
 from sap_leg.nodes import wire
 from sap_leg.tools.graph.launch_output import read_until_connected
 
 NS = "/sap/leg"
 SAPLEG = [sys.executable, "-m", "sap_leg.tools.cli"]
+CONTROL_TICKS = load_scenario("stage12").schedule.control_period_ticks
+"""The control period h in plant ticks (3)."""
 
 
 class Launch:
@@ -267,10 +270,12 @@ def _ticks(messages: list) -> np.ndarray:
 def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: Path) -> None:
     """--keep-going, kill -9 of the controller, scripts/start_node.sh controller again: the valve loop
     resumes; the new controller's first outputs answer its first complete inputs' tick and no older
-    sample; its first estimate (its log) is theta_hat_0 after one adaptation step, and so is the first one
-    the bag holds from it (a few steps at most: the recorder may hear the new writer a few periods late);
-    the recorded one of the logged tick, if the recorder heard it, is the logged one. How soon it answers
-    (its own latency, Fast DDS's discovery before) is the benchmark's (scripts/bench_failures.sh)."""
+    sample; its first estimate (its log) is theta_hat_0 after one adaptation step; the recorded one of the
+    logged tick, if the recorder heard it, is the logged one, and so is the first one the bag holds from it
+    where the recorder heard the new writer from its first periods. The recorder may discover a new writer
+    late: in a slow phase 0.55 s (188 control periods, the estimates by then 0.49 kg off theta_hat_0: stage
+    I adapts that fast at the start); then the log says it alone. How soon it answers (its own latency,
+    Fast DDS's discovery before) is the benchmark's (scripts/bench_failures.sh)."""
     bag = tmp_path / "bag"
     run = Launch(
         tmp_path / "run",
@@ -289,6 +294,7 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     restarted = None
     try:
         run.controlling()
+        run.bag_holds(bag, 300_000)  # ~0.4 s recorded: the controller's estimates have moved off theta_hat_0
         os.kill(run.pids["controller"], signal.SIGKILL)
         run.wait_for_stderr("restart it with scripts/start_node.sh controller")  # raises if it never comes
         line = next(line for _, line in run.stderr if "restart it with" in line)
@@ -328,9 +334,14 @@ def test_a_restarted_controller_rejoins_from_its_configured_estimates(tmp_path: 
     assert np.max(np.abs(first_estimate - theta0)) < 1e-3  # one step from the configured estimate
     estimates = topic_messages(bag, f"{NS}/parameter_estimate")
     estimate_ticks = _ticks(estimates)
-    theirs = [np.array(m.theta_hat) for (_, m), tick in zip(estimates, estimate_ticks) if tick >= first_tick]
-    # the killed controller's estimates had moved off theta_hat_0 by ~0.7 kg: a restart that kept them fails here
-    assert theirs and np.max(np.abs(theirs[0] - theta0)) < 1e-2, theirs[:1]
+    killed = [np.array(m.theta_hat) for (_, m), tick in zip(estimates, estimate_ticks) if tick < first_tick]
+    # the killed controller's estimates had moved off theta_hat_0 (0.57 kg in 84 ticks, a fresh clone's kill
+    # right after the first inputs): a restart that kept them fails the log's check above
+    assert killed and np.max(np.abs(killed[-1] - theta0)) > 0.1, killed[-1:]
+    theirs = [(tick, np.array(m.theta_hat)) for (_, m), tick in zip(estimates, estimate_ticks) if tick >= first_tick]
+    assert theirs  # the recorder heard the new controller
+    if theirs[0][0] <= estimate_tick + 2 * CONTROL_TICKS:  # heard from its first periods: a step or two from it
+        assert np.max(np.abs(theirs[0][1] - theta0)) < 1e-2, theirs[:1]
     at_first = [np.array(m.theta_hat) for (_, m), tick in zip(estimates, estimate_ticks) if tick == estimate_tick]
     assert len(at_first) <= 1  # only the new controller publishes that tick (the killed one died seconds before)
     for recorded in at_first:
