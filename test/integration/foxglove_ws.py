@@ -6,7 +6,7 @@ A subscription the server answers with "Unknown channel ID: N" for a channel it 
 again, once: foxglove-sdk 0.30.3's server sends a new channel's advertise before it enters the client's
 channel map (rust/foxglove/src/websocket/connected_client.rs, advertise_channels: send, then insert), so
 a client that subscribes at once can be refused. It happened to the channel advertised last (/tf, the
-graph's last topic, for which the tests wait) in 3 of 44 runs of the live test; the refusals are kept
+graph's last topic, for which the tests wait) in 4 of 48 runs of the live test; the refusals are kept
 (:attr:`Session.refused`)."""
 
 from __future__ import annotations
