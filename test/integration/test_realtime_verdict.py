@@ -22,6 +22,7 @@ from test_failures import NS, Launch
 
 from sap_leg.core.config import load_scenario
 from sap_leg.core.realtime import Verdict
+from sap_leg.tools.graph.summary import SUMMARY_FILE
 
 STOP_S = 0.050
 """How long the valve loop is stopped each time (the issue's 50 ms): a stimulus, not a wait on the graph."""
@@ -78,7 +79,7 @@ def _zero_ticks(bag: Path, run_dir: Path) -> int:
     ticks = stamps_ns(currents) // 1_000_000
     zero = np.array([m.current[0] == 0.0 and m.current[1] == 0.0 for _, m in currents])
     judged = (ticks >= 250) & (ticks < 13980)
-    plant = json.loads((run_dir / "summary.json").read_text())["nodes"]["plant"]
+    plant = json.loads((run_dir / SUMMARY_FILE).read_text())["nodes"]["plant"]
     return max(np.unique(ticks[zero & judged]).size, int(plant["ticks_with_zero_currents"]))
 
 
