@@ -112,13 +112,17 @@ def test_a_nominal_realtime_run_judges_itself_and_its_recording_says_the_same(tm
     assert abs(metrics["force_err_last_N"]) < 0.5, metrics["force_err_last_N"]
 
 
-def _stall(pid: int, connected: float) -> None:
+def _stall(pid: int, connected: float) -> list[float]:
+    """Stop ``pid`` for STOP_S at each of STALLS; the Unix times at which each stop began."""
+    stopped = []
     for second in STALLS:
         while time.monotonic() < connected + second:
             time.sleep(0.005)  # the stimulus's own clock
+        stopped.append(time.time())
         os.kill(pid, signal.SIGSTOP)
         time.sleep(STOP_S)
         os.kill(pid, signal.SIGCONT)
+    return stopped
 
 
 @pytest.mark.realtime
@@ -127,9 +131,7 @@ def test_a_valve_loop_stopped_every_second_breaks_the_verdict_live_in_the_bag_an
 ) -> None:
     run, bag = _launch(tmp_path)
     try:
-        connected = time.monotonic()
-        connected_unix = time.time()
-        _stall(run.pids["valve_loop"], connected)
+        stopped = _stall(run.pids["valve_loop"], time.monotonic())
         code = run.finish()
     except BaseException:
         run.finish(interrupt=True)
@@ -142,17 +144,21 @@ def test_a_valve_loop_stopped_every_second_breaks_the_verdict_live_in_the_bag_an
         assert named and "(bound 0.5%)" in named[0], verdict.reasons
         limp = [r for r in verdict.reasons if r.startswith("plant: ") and "zero current" in r]
         assert limp and "(bound 20)" in limp[0], verdict.reasons
-    # /diagnostics: the valve loop's period while it is stopped says so; a period after the last stop is OK
+    # /diagnostics: each stop is reported WARN by one of the valve loop's two statuses after it; a status
+    # 2 s after the last stop is OK. Two, not the next: the diagnostics period runs on the node's own clock,
+    # from its start, so a stop can end just as a period does; its callback may then run before the ticks
+    # missed in the stop are counted, which the next period reports (a CI run's stops began 4 ms before the
+    # status was due, three times of seven).
     statuses = [
-        (t * 1e-9 - connected_unix, s)
-        for t, m in topic_messages(bag, "/diagnostics")
-        for s in m.status
-        if s.name == f"{NS}/valve_loop"
+        (t * 1e-9, s) for t, m in topic_messages(bag, "/diagnostics") for s in m.status if s.name == f"{NS}/valve_loop"
     ]
-    during = [s for t, s in statuses if STALLS[0] + 0.5 <= t <= STALLS[-1] + 0.5]
-    after = [s for t, s in statuses if STALLS[-1] + 2.0 <= t]
-    warned = [s for s in during if s.level >= 1 and "realtime not held: valve_loop: " in s.message]
-    assert len(warned) >= len(during) - 1 >= 4, [(s.level, s.message) for s in during]
+    for at in stopped:
+        following = [s for t, s in statuses if t > at][:2]
+        assert any(s.level >= 1 and "realtime not held: valve_loop: " in s.message for s in following), (
+            at - stopped[0],
+            [(s.level, s.message) for s in following],
+        )
+    after = [s for t, s in statuses if stopped[-1] + 2.0 <= t]
     assert any(s.level == 0 and "realtime not held" not in s.message for s in after), [
         (s.level, s.message) for s in after
     ]
