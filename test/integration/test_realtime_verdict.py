@@ -147,8 +147,8 @@ def test_a_valve_loop_stopped_every_second_breaks_the_verdict_live_in_the_bag_an
     # /diagnostics: each stop is reported WARN by one of the valve loop's two statuses after it; a status
     # 2 s after the last stop is OK. Two, not the next: the diagnostics period runs on the node's own clock,
     # from its start, so a stop can end just as a period does; its callback may then run before the ticks
-    # missed in the stop are counted, which the next period reports (a CI run's stops began 4 ms before the
-    # status was due, three times of seven).
+    # missed in the stop are counted, which the next period reports (a CI run's seven stops each began
+    # 3-8 ms before a status was due; two of those statuses said OK, the next WARN).
     statuses = [
         (t * 1e-9, s) for t, m in topic_messages(bag, "/diagnostics") for s in m.status if s.name == f"{NS}/valve_loop"
     ]
