@@ -310,7 +310,7 @@ def test_a_realtime_stage12_run_analyses_close_to_the_reference(tmp_path: Path) 
     p50 3.2 ms), which the recovery tests and bench_graph's figures report."""
     import json
 
-    from conftest import launch
+    from conftest import launch, live_verdict, require_held
 
     run = launch(tmp_path, *"--scenario stage12 --mode realtime --duration 12 --rt-priority 20 --composed".split())
     assert run.returncode == 0, run.stderr
@@ -318,6 +318,9 @@ def test_a_realtime_stage12_run_analyses_close_to_the_reference(tmp_path: Path) 
     result = sapleg(graph_env(fresh_domain()), "analyze", str(run.bag), "--out", str(out), timeout=300)
     assert result.returncode == 0, result.stderr
     metrics = json.loads((out / "metrics.json").read_text())
+    # the leg's figures are a realtime run's where the machine held realtime (the run's verdict); otherwise
+    # the test skips with its reasons, as every realtime test
+    require_held(live_verdict(run.run_dir), "the run")
     assert len(metrics["force_err_contact_N"]) == 5
     # section 4.2's claim on the realtime graph; the one run in nine that failed it (32.8 N, a leg left limp
     # after a watchdog trip) is what issue 19's recovery mends: a trip now costs a few ticks, not the run
