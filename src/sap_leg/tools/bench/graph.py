@@ -6,7 +6,8 @@ the run: the machine's speed drifts by 10% and more between runs):
 - realtime stage12, ``--duration`` s, recorded by launch_graph.sh, at normal priority and at SCHED_FIFO 20
   (``--priorities``): rates by receive time, samples answered once, sample -> current latency, all-zero
   (safe-state) currents (sap_leg.tools.bag.timing); CPU of every process launch_graph started, sampled
-  from /proc between 2 s and 10 s after the graph connected (as shared/checks/cpu_of.py); the bag
+  from /proc between 2 s and 10 s after the graph connected (as shared/checks/cpu_of.py), and in the same
+  window each process's time runnable but waiting for a CPU (schedstat) and the hypervisor's steal; the bag
   analysed (``sapleg analyze``): pos_rms_free and force_err_last against the reference run's.
 - lockstep stage12 8 s, recorded: launch_graph.sh wall (start-up included), the run's wall, the largest
   difference of the recorded joint_states from the reference run's q.
@@ -42,7 +43,7 @@ import numpy as np
 from sap_leg.resources import checkout_root
 from sap_leg.core.config import load_scenario
 from sap_leg.core.wiring import topic, viewer_period_ticks
-from sap_leg.tools.bench.common import cpu_s as _cpu_s, graph_env, launch_graph_command
+from sap_leg.tools.bench.common import cpu_s as _cpu_s, graph_env, launch_graph_command, run_queue_wait_s, stolen_s
 
 __all__ = ["graph_env", "main"]
 
@@ -124,19 +125,34 @@ def _launch(
     for reader in readers:
         reader.start()
     cores: dict[str, float] = {}
+    waiting: dict[str, float] = {}
+    stolen = float("nan")
     if cpu_window:
         time.sleep(max(0.0, connected + 2.0 - time.monotonic()))
         first, t0 = {n: _cpu_s(p) for n, p in pids.items()}, time.monotonic()
+        waited, stolen0 = {n: run_queue_wait_s(p) for n, p in pids.items()}, stolen_s()
         time.sleep(min(8.0, max(1.0, duration - 4.0)))
         last, t1 = {n: _cpu_s(p) for n, p in pids.items()}, time.monotonic()
+        waited_last, stolen1 = {n: run_queue_wait_s(p) for n, p in pids.items()}, stolen_s()
         cores = {n: (b - a) / (t1 - t0) for n in pids if (a := first[n]) is not None and (b := last[n]) is not None}
+        waiting = {
+            n: (b - a) / (t1 - t0) for n in pids if (a := waited[n]) is not None and (b := waited_last[n]) is not None
+        }
+        stolen = (stolen1 - stolen0) / (t1 - t0)
     proc.wait(timeout=duration * 4 + 120)
     for reader in readers:
         reader.join(timeout=10)
     err = "".join(errs)
     if proc.returncode != 0:
         raise RuntimeError(f"{tag}: launch_graph exit {proc.returncode}: {err.strip().splitlines()[-3:]}")
-    return {"wall_s": time.monotonic() - start, "cores": cores, "bag": bag, "run_dir": run_dir}
+    return {
+        "wall_s": time.monotonic() - start,
+        "cores": cores,
+        "waiting": waiting,
+        "stolen": stolen,
+        "bag": bag,
+        "run_dir": run_dir,
+    }
 
 
 def _analysis(bag: Path, work: Path, variant: Variant) -> dict[str, float]:
@@ -385,11 +401,24 @@ def _print_realtime(rows: list[tuple[str, int, dict[str, Any]]], reference: dict
             f"{a['force_err_last_n']:>8.2f}{_HELD[_held(row)]:>6}  "
             + ", ".join(f"{n} {c:.2f}" for n, c in cores.items())
         )
+        if row["run"]["waiting"]:
+            print(f"  {'':<24}{_waiting_line(row['run'])}")
     judged = [held for _, _, row in rows if (held := _held(row)) is not None]
     print(f"  realtime held (each run's verdict, config/realtime.yaml): {sum(judged)} of {len(judged)} runs")
     for name, rt, row in rows:
         if _held(row) is False:
             print(f"    not held, {name} {'normal' if rt == 0 else f'FIFO {rt}'}: " + "; ".join(row["verdict"].reasons))
+
+
+def _waiting_line(run: dict[str, Any]) -> str:
+    """The CPU window's contention: each process's time runnable but waiting for a CPU, and the time the
+    hypervisor stole, both per second of the window."""
+    waiting = run["waiting"]
+    return (
+        f"waiting for a CPU {sum(waiting.values()):.2f} s/s ("
+        + ", ".join(f"{n} {w:.2f}" for n, w in waiting.items())
+        + f"); stolen by the hypervisor {run['stolen']:.3f} s/s"
+    )
 
 
 def _held(row: dict[str, Any]) -> bool | None:
@@ -501,9 +530,10 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
                         cores = statistics.median(sum(r["run"]["cores"].values()) for r in mine)
                         p99 = statistics.median(r["figures"].latency_ms[1] for r in mine)
                         zeros = statistics.median(r["figures"].zero_currents for r in mine)
+                        waiting = statistics.median(sum(r["run"]["waiting"].values()) for r in mine)
                         print(
                             f"  {v.name:<24}{'normal' if rt == 0 else f'FIFO {rt}':>9}  cores {cores:.2f}, "
-                            f"latency p99 {p99:.2f} ms, zeros {zeros:g}"
+                            f"latency p99 {p99:.2f} ms, zeros {zeros:g}, waiting for a CPU {waiting:.2f} s/s"
                         )
             print(
                 "\nlockstep stage12 8 s, recorded; target: launch_graph.sh <= 10 s with start-up, equal to the "
