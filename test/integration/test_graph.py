@@ -39,6 +39,21 @@ def test_launch_reports_every_process_and_the_summary(lockstep_run) -> None:
         assert any(line.startswith(node) and "(no summary" not in line for line in lockstep_run.stdout.splitlines()), (
             node
         )
+    # each node's wait for a CPU from its first tick on, in its own process (the pid launch_graph started),
+    # over no more than its life; printed in one line before the verdict
+    nodes = json.loads((lockstep_run.run_dir / "summary.json").read_text())["nodes"]
+    pids = {s[1]: int(s[3]) for s in started}
+    for node in ("plant", "valve_loop", "controller", "coordinator"):
+        summary = nodes[node]
+        assert summary["pid"] == pids[node], node
+        assert 0.0 <= summary["cpu_wait_s"] and 0.0 < summary["running_s"] <= summary["alive_s"], summary
+    (line,) = [line for line in lockstep_run.stdout.splitlines() if line.startswith("waiting for a CPU while runnable")]
+    assert [part.split()[0] for part in line.split(": ", 1)[1].split(", ")] == [
+        "plant",
+        "valve_loop",
+        "controller",
+        "coordinator",
+    ]
 
 
 def test_lockstep_run_equals_the_reference_run_at_every_tick(lockstep_run, reference_stage12) -> None:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import abc
 import json
 import math
+import os
 import time
 from collections.abc import Callable
 from typing import Any
@@ -38,6 +39,7 @@ from sap_leg.core.stats import LoopStats
 from sap_leg.core.validation import values_checks
 from sap_leg.nodes import wire
 from sap_leg.nodes.conversions import flat_values, message_problem
+from sap_leg.procstat import run_queue_wait_s
 from sap_leg.nodes.params import declare_blocks
 from sap_leg.core.wiring import graph as wiring_graph
 from sap_leg.nodes.topics import latched_qos, message_class, qos_for
@@ -83,6 +85,7 @@ class LegNode(Node, abc.ABC):
         """Node ``name`` of the wiring table (sap_leg.core.wiring): its inputs and watchdogs come from there."""
         super().__init__(name, cli_args=cli_args)
         self._created = time.monotonic()
+        self._wait_mark: tuple[float, float | None] | None = None
         self.clock_s: Callable[[], float] = time.monotonic
         """Monotonic clock (s) of the watchdogs and statistics (a test may replace it)."""
         blocks = declare_blocks(
@@ -349,12 +352,31 @@ class LegNode(Node, abc.ABC):
                 break
             pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
+    def mark_running(self) -> None:
+        """The node's data starts (the plant's first tick, a block's first inputs): from here its summary
+        counts the process's time runnable but waiting for a CPU (the start-up's imports are not in it)."""
+        if self._wait_mark is None:
+            self._wait_mark = (time.monotonic(), run_queue_wait_s(os.getpid()))
+
+    def _waited(self) -> tuple[float | None, float | None]:
+        """(s the process's threads were runnable but not running, s of wall time) since :meth:`mark_running`;
+        (None, None) before it or where /proc has no schedstat. In one process several nodes report the
+        same process, by one pid."""
+        if self._wait_mark is None or self._wait_mark[1] is None:
+            return None, None
+        now = run_queue_wait_s(os.getpid())
+        if now is None:
+            return None, None
+        return now - self._wait_mark[1], time.monotonic() - self._wait_mark[0]
+
     def summary_line(self) -> str:
         """One line for launch_graph's summary: JSON of the node's loop statistics."""
         s: dict[str, Any] = dict(self.stats.summary())
         s["cpu_s"] = time.process_time()
         s["output_faults"] = self.output_faults
         s["alive_s"] = time.monotonic() - self._created
+        s["pid"] = os.getpid()
+        s["cpu_wait_s"], s["running_s"] = self._waited()
         s["intruder_messages"] = self.sources.dropped
         s["unnamed_messages"] = self.sources.unnamed
         s["provisional_messages"] = self.sources.provisional

@@ -43,7 +43,8 @@ import numpy as np
 from sap_leg.resources import checkout_root
 from sap_leg.core.config import load_scenario
 from sap_leg.core.wiring import topic, viewer_period_ticks
-from sap_leg.tools.bench.common import cpu_s as _cpu_s, graph_env, launch_graph_command, run_queue_wait_s, stolen_s
+from sap_leg.procstat import run_queue_wait_s, stolen_s
+from sap_leg.tools.bench.common import cpu_s as _cpu_s, graph_env, launch_graph_command
 
 __all__ = ["graph_env", "main"]
 

@@ -16,7 +16,7 @@ from sap_leg.core.config import ConfigError, RealtimeParams, block_from_mapping
 from sap_leg.core.realtime import NodeTiming, Verdict, judge, not_judged
 from sap_leg.core.wiring import LEG_GRAPH, ROBOT_GRAPH
 
-__all__ = ["OVERRUN_STATUS", "SUMMARY_FILE", "main", "read_summaries", "run_verdict", "written_verdict"]
+__all__ = ["OVERRUN_STATUS", "SUMMARY_FILE", "main", "read_summaries", "run_verdict", "waiting_line", "written_verdict"]
 
 OVERRUN_STATUS = 3
 """Exit status of ``--fail-on-overrun`` (launch_graph.sh's too) when a realtime run did not hold."""
@@ -67,6 +67,26 @@ def run_verdict(run_dir: Path, summaries: dict[str, dict[str, Any]], external: t
     table = ROBOT_GRAPH if values.get("robot") == "quadruped" else LEG_GRAPH
     timings = [NodeTiming.from_dict({**summaries[n]["timing"], "node": n}) for n in table.nodes if _timed(summaries, n)]
     return judge(timings, bounds, missing=[n for n in table.nodes if not _timed(summaries, n) and n not in external])
+
+
+def waiting_line(summaries: dict[str, dict[str, Any]], order: tuple[str, ...]) -> str:
+    """One line: how long each process of the run waited for a CPU while runnable (its nodes' summaries'
+    ``cpu_wait_s`` over ``running_s``, both from the node's first tick or inputs on); the nodes of one
+    process (one pid) together. Empty when no summary has the figure (a revision before it, a node that
+    never ran, no /proc schedstat)."""
+    groups: dict[object, list[str]] = {}
+    for node in order:
+        s = summaries.get(node)
+        if s is not None and isinstance(s.get("cpu_wait_s"), (int, float)) and s.get("running_s"):
+            groups.setdefault(s.get("pid", node), []).append(node)
+    parts = []
+    for nodes in groups.values():
+        s = summaries[nodes[0]]
+        wait, running = float(s["cpu_wait_s"]), float(s["running_s"])
+        parts.append(f"{'+'.join(nodes)} {wait:.2f} s in {running:.1f} s ({wait / running:.2f} s/s)")
+    if not parts:
+        return ""
+    return "waiting for a CPU while runnable (the scheduler's, from each node's first tick): " + ", ".join(parts)
 
 
 def _timed(summaries: dict[str, dict[str, Any]], node: str) -> bool:
@@ -125,6 +145,9 @@ def main(argv: list[str] | None = None, prog: str | None = None) -> int:
         "planned (coordinator), re-entries from the measured state (controller); restarts: by --respawn "
         "(the summary is the last process's)"
     )
+    waited = waiting_line(summaries, order)
+    if waited:
+        print(waited)
     if args.bag:
         print(f"bag: {args.bag}")
     run_dir = Path(args.log_dir).resolve().parent

@@ -1,5 +1,5 @@
-"""The benchmarks' contention figures (sap_leg.tools.bench.common): a process's time runnable but waiting
-for a CPU, and the hypervisor's steal, read from /proc."""
+"""What the kernel says of a process's scheduling (sap_leg.procstat): its time runnable but waiting for a
+CPU, and the hypervisor's steal, read from /proc."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import time
 
 import pytest
 
-from sap_leg.tools.bench.common import TCK, cpu_s, run_queue_wait_s, stolen_s
+from sap_leg.procstat import TCK, run_queue_wait_s, stolen_s
+from sap_leg.tools.bench.common import cpu_s
 
 BUSY_CPU_S = 0.2
 """How much CPU time each busy process spins for (s)."""
