@@ -40,7 +40,7 @@ def test_launch_reports_every_process_and_the_summary(lockstep_run) -> None:
             node
         )
     # each node's wait for a CPU from its first tick on, in its own process (the pid launch_graph started),
-    # over no more than its life; printed in one line before the verdict
+    # over no more than its life; the summary prints them in one line, the four nodes in order
     nodes = json.loads((lockstep_run.run_dir / "summary.json").read_text())["nodes"]
     pids = {s[1]: int(s[3]) for s in started}
     for node in ("plant", "valve_loop", "controller", "coordinator"):
