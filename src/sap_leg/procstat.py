@@ -1,16 +1,29 @@
-"""What the kernel says of a process's scheduling, from /proc: the time its threads spent runnable but
-waiting for a CPU (schedstat), and the time the hypervisor stole from the machine (/proc/stat). The nodes
-put their own wait into their summaries; the benchmarks read the graph's processes from outside."""
+"""What the kernel says of a process's scheduling, from /proc: its CPU time (stat), the time its threads
+spent runnable but waiting for a CPU (schedstat), and the time the hypervisor stole from the machine
+(/proc/stat). The nodes put their own wait into their summaries (:class:`WaitSince`); the benchmarks read
+the graph's processes from outside."""
 
 from __future__ import annotations
 
 import os
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["TCK", "run_queue_wait_s", "stolen_s"]
+__all__ = ["TCK", "WaitSince", "cpu_s", "per_second", "run_queue_wait_s", "stolen_s"]
 
 TCK = os.sysconf("SC_CLK_TCK")
 """Clock ticks a second (the unit of /proc/stat and /proc/PID/stat)."""
+
+
+def cpu_s(pid: int) -> float | None:
+    """CPU time (user + system, s) process ``pid`` has used so far (/proc/PID/stat), or None when it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / TCK
 
 
 def run_queue_wait_s(pid: int) -> float | None:
@@ -38,3 +51,35 @@ def stolen_s(stat: str | None = None) -> float:
     if line[0] != "cpu" or len(line) < 9:
         raise ValueError(f"not /proc/stat's cpu line: {' '.join(line)!r}")
     return int(line[8]) / TCK
+
+
+def per_second(first: Mapping[str, float | None], last: Mapping[str, float | None], seconds: float) -> dict[str, float]:
+    """Each counter's growth per second between two readings ``seconds`` apart (CPU s/s: cores; wait s/s),
+    of the names read both times (a process gone at either reading is left out)."""
+    return {n: (b - a) / seconds for n, a in first.items() if a is not None and (b := last.get(n)) is not None}
+
+
+@dataclass
+class WaitSince:
+    """A process's time runnable but waiting for a CPU from a mark on (a node's first tick: its start-up's
+    imports are not in it)."""
+
+    pid: int
+    clock: Callable[[], float] = time.monotonic
+    read: Callable[[int], float | None] = run_queue_wait_s
+    _mark: tuple[float, float | None] | None = None
+
+    def mark(self) -> None:
+        """Start counting here (later calls keep the first mark)."""
+        if self._mark is None:
+            self._mark = (self.clock(), self.read(self.pid))
+
+    def since(self) -> tuple[float | None, float | None]:
+        """(s waited, s of wall time) since :meth:`mark`; (None, None) before it or where /proc has no
+        schedstat."""
+        if self._mark is None or self._mark[1] is None:
+            return None, None
+        now = self.read(self.pid)
+        if now is None:
+            return None, None
+        return now - self._mark[1], self.clock() - self._mark[0]

@@ -39,7 +39,7 @@ from sap_leg.core.stats import LoopStats
 from sap_leg.core.validation import values_checks
 from sap_leg.nodes import wire
 from sap_leg.nodes.conversions import flat_values, message_problem
-from sap_leg.procstat import run_queue_wait_s
+from sap_leg.procstat import WaitSince
 from sap_leg.nodes.params import declare_blocks
 from sap_leg.core.wiring import graph as wiring_graph
 from sap_leg.nodes.topics import latched_qos, message_class, qos_for
@@ -85,7 +85,8 @@ class LegNode(Node, abc.ABC):
         """Node ``name`` of the wiring table (sap_leg.core.wiring): its inputs and watchdogs come from there."""
         super().__init__(name, cli_args=cli_args)
         self._created = time.monotonic()
-        self._wait_mark: tuple[float, float | None] | None = None
+        self.cpu_waits = WaitSince(os.getpid())
+        """The process's wait for a CPU, from the node's first tick (:meth:`WaitSince.mark`) to its summary."""
         self.clock_s: Callable[[], float] = time.monotonic
         """Monotonic clock (s) of the watchdogs and statistics (a test may replace it)."""
         blocks = declare_blocks(
@@ -352,23 +353,6 @@ class LegNode(Node, abc.ABC):
                 break
             pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
 
-    def mark_running(self) -> None:
-        """The node's data starts (the plant's first tick, a block's first inputs): from here its summary
-        counts the process's time runnable but waiting for a CPU (the start-up's imports are not in it)."""
-        if self._wait_mark is None:
-            self._wait_mark = (time.monotonic(), run_queue_wait_s(os.getpid()))
-
-    def _waited(self) -> tuple[float | None, float | None]:
-        """(s the process's threads were runnable but not running, s of wall time) since :meth:`mark_running`;
-        (None, None) before it or where /proc has no schedstat. In one process several nodes report the
-        same process, by one pid."""
-        if self._wait_mark is None or self._wait_mark[1] is None:
-            return None, None
-        now = run_queue_wait_s(os.getpid())
-        if now is None:
-            return None, None
-        return now - self._wait_mark[1], time.monotonic() - self._wait_mark[0]
-
     def summary_line(self) -> str:
         """One line for launch_graph's summary: JSON of the node's loop statistics."""
         s: dict[str, Any] = dict(self.stats.summary())
@@ -376,7 +360,7 @@ class LegNode(Node, abc.ABC):
         s["output_faults"] = self.output_faults
         s["alive_s"] = time.monotonic() - self._created
         s["pid"] = os.getpid()
-        s["cpu_wait_s"], s["running_s"] = self._waited()
+        s["cpu_wait_s"], s["running_s"] = self.cpu_waits.since()  # in one process, several nodes: one pid
         s["intruder_messages"] = self.sources.dropped
         s["unnamed_messages"] = self.sources.unnamed
         s["provisional_messages"] = self.sources.provisional

@@ -163,7 +163,7 @@ class PlantNode(LegNode):
             flush=True,
         )
         self.run_started = time.monotonic()
-        self.mark_running()
+        self.cpu_waits.mark()
         self._publish_sample()
         if self.lockstep:
             self._lockstep_loop()

@@ -198,7 +198,7 @@ class SampleDrivenNode(LegNode):
 
     def _run(self, due: Due, now: float) -> None:
         if self.stats.loops == 0:
-            self.mark_running()
+            self.cpu_waits.mark()
             print(
                 f"[{self.get_name()}] first inputs at {time.time():.6f} (unix time, s) for tick {due.tick}; running",
                 flush=True,

@@ -1,5 +1,5 @@
-"""What the kernel says of a process's scheduling (sap_leg.procstat): its time runnable but waiting for a
-CPU, and the hypervisor's steal, read from /proc."""
+"""What the kernel says of a process's scheduling (sap_leg.procstat): its CPU time, its time runnable but
+waiting for a CPU (read twice: per second; from a mark: a node's), and the hypervisor's steal."""
 
 from __future__ import annotations
 
@@ -10,8 +10,7 @@ import time
 
 import pytest
 
-from sap_leg.procstat import TCK, run_queue_wait_s, stolen_s
-from sap_leg.tools.bench.common import cpu_s
+from sap_leg.procstat import TCK, WaitSince, cpu_s, per_second, run_queue_wait_s, stolen_s
 
 BUSY_CPU_S = 0.2
 """How much CPU time each busy process spins for (s)."""
@@ -77,3 +76,45 @@ def test_the_steal_is_the_eighth_figure_of_the_cpu_line() -> None:
 def test_a_text_that_is_not_proc_stat_is_refused() -> None:
     with pytest.raises(ValueError, match="not /proc/stat's cpu line: 'intr 12 3'"):
         stolen_s("intr 12 3\n")
+
+
+def test_counters_read_twice_grow_per_second_and_a_gone_process_is_left_out() -> None:
+    first = {"plant": 1.0, "valve_loop": 2.0, "gone": 3.0, "late": None}
+    last = {"plant": 1.5, "valve_loop": 2.2, "gone": None, "late": 9.0}
+    assert per_second(first, last, 2.0) == pytest.approx({"plant": 0.25, "valve_loop": 0.1})
+
+
+class _Fake:
+    """A clock and a run-queue reader a test sets (s)."""
+
+    def __init__(self) -> None:
+        self.now, self.waited = 0.0, 0.0
+
+    def clock(self) -> float:
+        return self.now
+
+    def read(self, pid: int) -> float | None:
+        return self.waited
+
+
+def test_a_wait_counts_from_its_first_mark() -> None:
+    fake = _Fake()
+    waits = WaitSince(7, clock=fake.clock, read=fake.read)
+    assert waits.since() == (None, None)  # a node that never ran
+    fake.now, fake.waited = 1.0, 0.5
+    waits.mark()
+    fake.now, fake.waited = 2.0, 0.6
+    waits.mark()  # a second mark keeps the first
+    fake.now, fake.waited = 3.0, 0.9
+    assert waits.since() == pytest.approx((0.4, 2.0))
+
+
+def test_no_wait_where_proc_has_no_schedstat() -> None:
+    fake = _Fake()
+    waits = WaitSince(7, clock=fake.clock, read=lambda pid: None)
+    waits.mark()
+    assert waits.since() == (None, None)
+    late = WaitSince(7, clock=fake.clock, read=fake.read)
+    late.mark()
+    late.read = lambda pid: None  # the process's schedstat gone by its summary
+    assert late.since() == (None, None)

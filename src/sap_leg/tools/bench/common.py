@@ -11,18 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from sap_leg.procstat import TCK
-
-__all__ = ["cpu_s", "graph_env", "launch_graph_command", "read_topic", "start_graph"]
-
-
-def cpu_s(pid: int) -> float | None:
-    """CPU time (user + system, s) process ``pid`` has used so far (/proc), or None when it is gone."""
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    except OSError:
-        return None
-    return (int(fields[11]) + int(fields[12])) / TCK
+__all__ = ["graph_env", "launch_graph_command", "read_topic", "start_graph"]
 
 
 def launch_graph_command(

@@ -212,7 +212,8 @@ def measure_layout(domain: int, seconds: float, robot: str, layout: str) -> tupl
     """:func:`measure`, and the ticks each node published over its run (the plant's: its ticks; another
     node's: the ticks it answered), which say whether the floor kept the schedule."""
     from sap_leg.resources import checkout_root
-    from sap_leg.tools.bench.common import cpu_s, graph_env
+    from sap_leg.procstat import cpu_s, per_second
+    from sap_leg.tools.bench.common import graph_env
 
     # the graph's transport (scripts/discovery.sh for LOCALHOST): UDP on 127.0.0.1, no shared memory
     env = graph_env(
@@ -252,7 +253,7 @@ def measure_layout(domain: int, seconds: float, robot: str, layout: str) -> tupl
                 if line.startswith("[") and " published " in line:
                     name, _, count = line[1:].partition("] published ")
                     published[name] = int(count)
-    cores = {r: (b - a) / (t1 - t0) for r in procs if (a := first[r]) is not None and (b := last[r]) is not None}
+    cores = per_second(first, last, t1 - t0)
     return cores, published
 
 

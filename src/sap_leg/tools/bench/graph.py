@@ -43,8 +43,8 @@ import numpy as np
 from sap_leg.resources import checkout_root
 from sap_leg.core.config import load_scenario
 from sap_leg.core.wiring import topic, viewer_period_ticks
-from sap_leg.procstat import run_queue_wait_s, stolen_s
-from sap_leg.tools.bench.common import cpu_s as _cpu_s, graph_env, launch_graph_command
+from sap_leg.procstat import cpu_s as _cpu_s, per_second, run_queue_wait_s, stolen_s
+from sap_leg.tools.bench.common import graph_env, launch_graph_command
 
 __all__ = ["graph_env", "main"]
 
@@ -135,10 +135,7 @@ def _launch(
         time.sleep(min(8.0, max(1.0, duration - 4.0)))
         last, t1 = {n: _cpu_s(p) for n, p in pids.items()}, time.monotonic()
         waited_last, stolen1 = {n: run_queue_wait_s(p) for n, p in pids.items()}, stolen_s()
-        cores = {n: (b - a) / (t1 - t0) for n in pids if (a := first[n]) is not None and (b := last[n]) is not None}
-        waiting = {
-            n: (b - a) / (t1 - t0) for n in pids if (a := waited[n]) is not None and (b := waited_last[n]) is not None
-        }
+        cores, waiting = per_second(first, last, t1 - t0), per_second(waited, waited_last, t1 - t0)
         stolen = (stolen1 - stolen0) / (t1 - t0)
     proc.wait(timeout=duration * 4 + 120)
     for reader in readers:

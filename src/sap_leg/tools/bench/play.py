@@ -28,6 +28,7 @@ import time
 from pathlib import Path
 
 from sap_leg.resources import checkout_root
+from sap_leg.procstat import cpu_s
 from sap_leg.tools.bench.common import graph_env, launch_graph_command
 
 __all__ = ["main"]
@@ -111,8 +112,11 @@ def _bench_replay(bag: Path, work: Path, domain: int) -> None:
 
 
 def _cpu_of(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    """The Foxglove server's CPU time so far (s); it must be alive."""
+    cpu = cpu_s(pid)
+    if cpu is None:
+        raise RuntimeError(f"the Foxglove server (pid {pid}) is gone")
+    return cpu
 
 
 async def _subscribe_all(url: str, seconds: float) -> dict[str, int]:
