@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -22,13 +23,13 @@ from test_failures import NS, Launch
 
 from sap_leg.core.config import load_scenario
 from sap_leg.core.realtime import Verdict
-from sap_leg.tools.graph.summary import SUMMARY_FILE
 
 STOP_S = 0.050
 """How long the valve loop is stopped each time (the issue's 50 ms): a stimulus, not a wait on the graph."""
 STALLS = range(1, 8)
 """Seconds after the graph connected (wall clock) at which it is stopped: 1 ... 7 s, then left alone."""
 BOUNDS = load_scenario("stage12").realtime
+TICK_S = load_scenario("stage12").schedule.tick_s
 
 
 def _launch(tmp_path: Path) -> tuple[Launch, Path]:
@@ -69,18 +70,30 @@ def _analysed(bag: Path, out: Path) -> dict:
     return json.loads((out / "metrics.json").read_text())
 
 
+JUDGED_TICKS = (250, 13980)
+"""The ticks the verdict judges in a 14 s run: from its start-up's end (0.25 s) to the plant's last 20 ms."""
+LEFT_SAFE = re.compile(r"left its safe state after ([0-9.]+) s \(tick ([0-9]+)\)")
+"""A node's log line at the end of one of its safe-state stretches: its length and the tick that ended it."""
+
+
 def _zero_ticks(bag: Path, run_dir: Path) -> int:
-    """At least how many ticks the leg had zero current, counted without the verdict's code: the larger of
-    the ticks of the valve loop's all-zero messages in the judged span and the plant's own count of ticks
-    with stale currents (its summary's, of the whole run). Not their sum: one stall puts the same ticks in
-    both (the plant integrates them with zero current while the valve loop is away, then the valve loop's
-    safe answers carry those ticks' stamps: a fresh clone's run summed 14 + 7 = 21 where the plant had 11)."""
+    """At least how many ticks of the judged span the leg had zero current, counted without the verdict's
+    code: the larger of the ticks of the valve loop's all-zero messages in the span and the plant's own
+    stretches of stale currents in it (its log: each stretch's length and the tick that ended it; a stretch
+    still open at the end is not counted). Not their sum: one stall puts the same ticks in both (the plant
+    integrates them with zero current while the valve loop is away, then the valve loop's safe answers
+    carry those ticks' stamps: a fresh clone's run summed 14 + 7 = 21 where the plant had 11). Not the
+    plant's whole-run count either: a fresh clone's plant had 31 stale ticks at 11-41, before the span."""
+    lo, hi = JUDGED_TICKS
     currents = topic_messages(bag, f"{NS}/valve_currents")
     ticks = stamps_ns(currents) // 1_000_000
     zero = np.array([m.current[0] == 0.0 and m.current[1] == 0.0 for _, m in currents])
-    judged = (ticks >= 250) & (ticks < 13980)
-    plant = json.loads((run_dir / SUMMARY_FILE).read_text())["nodes"]["plant"]
-    return max(np.unique(ticks[zero & judged]).size, int(plant["ticks_with_zero_currents"]))
+    judged = (ticks >= lo) & (ticks < hi)
+    stale: set[int] = set()
+    for length_s, end in LEFT_SAFE.findall((run_dir / "logs" / "plant.log").read_text()):
+        first = int(end) - round(float(length_s) / TICK_S)
+        stale.update(t for t in range(first, int(end)) if lo <= t < hi)
+    return max(np.unique(ticks[zero & judged]).size, len(stale))
 
 
 @pytest.mark.realtime
