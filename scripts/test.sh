@@ -1,9 +1,15 @@
 #!/usr/bin/env bash
 # Set up (if needed), run the gates (ruff, mypy, the docs' strict build) and the test suite; extra arguments go to pytest.
 #   scripts/test.sh           the whole suite (what CI runs: .ci/run), in two parts: every test but the
-#                             realtime ones on both cores (pytest-xdist, -n 2), then the realtime ones alone
-#                             (a realtime graph beside another test would not hold realtime: its verdict says so)
+#                             realtime ones on both cores (pytest-xdist, -n 2 --dist worksteal), then the
+#                             realtime ones alone (a realtime graph beside another test would not hold
+#                             realtime: its verdict says so)
 #   scripts/test.sh --quick   between edits: the unit tests and one lockstep graph (-m "unit or smoke", -n 2)
+# --dist worksteal: a worker that has run its share takes tests queued for the other. xdist's default (load)
+# queues tests for a worker ahead and never moves them: in a fresh clone of c93678f the part took 1005 s, and
+# a second run showed why: one worker had finished its tests at 212 s and idled while the other ran the graph
+# tests alone (62 still queued for it at 760 s); worksteal, same clone: 683 s, both workers done within 5 s. --quick (unit tests, one graph) is balanced either way
+# (worksteal/load 0.98 and 1.20 in two alternating pairs), so it keeps the default.
 # Exit status: 0 when every part passed, else 1 (a gate, a part that failed, or nothing collected at all).
 # Each part lists its 15 slowest tests (--durations) and says how long it took.
 set -uo pipefail
@@ -43,7 +49,7 @@ part() {  # name, pytest arguments...: one run of pytest; a part that collects n
 if [ "$quick" = 1 ]; then
   part quick -n 2 -m "unit or smoke" "$@"
 else
-  part "everything but realtime" -n 2 -m "not realtime" "$@"
+  part "everything but realtime" -n 2 --dist worksteal -m "not realtime" "$@"
   part realtime -m realtime "$@"
 fi
 if [ "$collected" = 0 ]; then
