@@ -162,12 +162,25 @@ def recorded_verdict(
     return bag_verdict(bag, graph(robot), load_scenario(scenario), from_s=from_s, to_s=to_s)
 
 
-def require_held(verdict, what: str) -> None:
+def require_held(verdict, what: str, run_dir: Path | None = None) -> None:
     """Skip the rest of a test where the machine did not hold realtime (``what``: the run or window judged),
-    with the verdict's reasons: those assertions judge what only a run that held realtime can show."""
+    with the verdict's reasons: those assertions judge what only a run that held realtime can show. With the
+    run's ``run_dir``, the skip also says how long its nodes waited for a CPU (their summaries' line): a skip
+    whose nodes queued for the two cores reads differently from one where a node stalled alone."""
     if verdict.held is False:
         test = os.environ.get("PYTEST_CURRENT_TEST", "").rsplit(" ", 1)[0]  # -ra names the skip's line, not the test
-        pytest.skip(f"{test}: realtime not held ({what}): " + "; ".join(verdict.reasons))
+        pytest.skip(f"{test}: realtime not held ({what}): " + "; ".join(verdict.reasons) + waited(run_dir))
+
+
+def waited(run_dir: Path | None) -> str:
+    """ "; " and the run's line of its nodes' waits for a CPU (launch_graph.sh's summary prints the same), or
+    "" without a run directory or the figure."""
+    from sap_leg.tools.graph.summary import read_summaries, waiting_line
+
+    if run_dir is None or not (run_dir / "logs").is_dir():
+        return ""
+    line = waiting_line(read_summaries(run_dir / "logs"), ("plant", "valve_loop", "controller", "coordinator"))
+    return f"; {line}" if line else ""
 
 
 def graph_time_at(bag: Path, unix_ns: int) -> float:

@@ -248,7 +248,9 @@ def test_a_foreign_publisher_is_dropped_counted_and_reported_and_the_leg_runs_as
     # verdict's reasons) where it did not: then the machine lost the graph's messages too (the CI run of
     # dcbbbee: the plant's inputs stale in 48% of its ticks, 118 of 240 foreign messages arrived)
     if intrusion["dropped"] < ARRIVED_SHARE * sent:
-        require_held(live_verdict(run.run_dir), f"{intrusion['dropped']} of {sent} foreign messages arrived")
+        require_held(
+            live_verdict(run.run_dir), f"{intrusion['dropped']} of {sent} foreign messages arrived", run.run_dir
+        )
         raise AssertionError(f"{intrusion['dropped']} of {sent} foreign messages arrived at {victim}")
 
 

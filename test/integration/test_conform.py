@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, default_sigint, fresh_domain, graph_env
+from conftest import ROOT, default_sigint, fresh_domain, graph_env, waited
 
 EXAMPLES = ROOT / "examples" / "minimal_controller"
 EXAMPLE = [sys.executable, str(EXAMPLES / "minimal_controller.py")]
@@ -131,7 +131,11 @@ def test_the_example_in_realtime_at_normal_priority(tmp_path: Path) -> None:
     assert verdict is not None and "realtime held" in {r["what"] for r in report["rows"]}
     if verdict["realtime_held"] is not True:
         assert run.returncode == 3 and "NOT JUDGED: realtime did not hold" in run.stdout
-        pytest.skip("test_the_example_in_realtime: realtime not held: " + "; ".join(verdict["reasons"]))
+        pytest.skip(
+            "test_the_example_in_realtime: realtime not held: "
+            + "; ".join(verdict["reasons"])
+            + waited(tmp_path / "conform" / "run")
+        )
     assert run.returncode == 0, run.stdout + run.stderr
     assert {"pos_rms_free", "force_err_last", "realtime held", "torque_command: its ticks answered"} <= _rows(
         report, "PASS"

@@ -206,7 +206,7 @@ def test_realtime_kill_of_one_node_leaves_the_others_in_their_safe_states(tmp_pa
         # the recorder's own receive jitter at SCHED_FIFO 20 (measured 11.6-13.8 ms in all): the behaviour
         # is the watchdog's, so it is asserted, with 20 ms as the bound of the design, where the machine held
         # realtime up to the kill (the recording's verdict)
-        require_held(recorded_verdict(bag, to_s=graph_time_at(bag, killed_unix_ns)), "up to the kill")
+        require_held(recorded_verdict(bag, to_s=graph_time_at(bag, killed_unix_ns)), "up to the kill", run.run_dir)
         assert first_zero - last <= 0.020, first_zero - last
     if victim == "coordinator":
         last = _sorted(bag, f"{NS}/reference", "force")[0][-1]

@@ -124,7 +124,7 @@ def test_the_live_realtime_graph_streams_every_topic_and_joint_states_at_1_khz(t
     # every sample the plant published while the client listened reached it: judged by the stamps (ticks
     # from the first frame to the last), not by how many the wall clock's 5 s held on a busy machine, where
     # the graph held realtime (its verdict: a graph that lost its own messages loses the bridge's too)
-    require_held(live_verdict(tmp_path / "run"), "the graph the client watched")
+    require_held(live_verdict(tmp_path / "run"), "the graph the client watched", tmp_path / "run")
     span_ticks = (stamps[-1] - stamps[0]) // 1_000_000 + 1
     assert span_ticks > 1000 and len(frames) >= 0.999 * span_ticks, (len(frames), span_ticks)
     assert len(session.times) > 0  # server time (the wall clock: a realtime graph has no /clock)

@@ -221,7 +221,7 @@ def test_realtime_at_normal_priority_answers_every_sample_once(tmp_path: Path, c
     ticks, counts = np.unique(answered, return_counts=True)
     repeated = ticks[counts > 1]
     assert all(zero[answered == t].any() for t in repeated), repeated[:10]  # a repeat is only the safe state's
-    require_held(live_verdict(run.run_dir), "the run")  # the shares below are what a run that held shows
+    require_held(live_verdict(run.run_dir), "the run", run.run_dir)  # the shares below are what a run that held shows
     # from its first answer on (a reader Fast DDS matches a few ms after the plant's first samples misses
     # those: realtime does not replay), every sample answered, up to the last few the stop may cut off
     expected = set(range(int(ticks[0]), 4990))

@@ -208,5 +208,5 @@ def test_a_realtime_change_applies_from_the_next_control_tick(tmp_path: Path, mo
     # recorder has: the newest sample at the set is no bound, the newest command is)
     assert sent_before.size and tick > int(sent_before.max()), (sent_before.max(initial=-1), tick)
     # how soon after the set: the samples in flight, where the machine held realtime (the run's verdict)
-    require_held(live_verdict(run["run_dir"]), "the run")
+    require_held(live_verdict(run["run_dir"]), "the run", run["run_dir"])
     assert tick <= newest_at(t1) + 3 + 10, (newest_at(t0), tick, newest_at(t1))

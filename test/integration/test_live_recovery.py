@@ -100,11 +100,13 @@ def _leg(bag: Path, trace: dict, metrics: dict) -> Leg:
     return Leg(share, samples, contacts)
 
 
-def _assert_back(leg: Leg, bag: Path, fault_end_s: float) -> None:
+def _assert_back(leg: Leg, bag: Path, fault_end_s: float, run_dir: Path) -> None:
     """Not limp; and, where the machine held realtime after the fault (the recording's verdict from
     RECOVERY_S after its end), within section 4.2's 0.5 N on its clean contacts but the first."""
     assert leg.limp() == [], leg
-    require_held(recorded_verdict(bag, from_s=fault_end_s + RECOVERY_S), f"from {fault_end_s + RECOVERY_S:.2f} s on")
+    require_held(
+        recorded_verdict(bag, from_s=fault_end_s + RECOVERY_S), f"from {fault_end_s + RECOVERY_S:.2f} s on", run_dir
+    )
     judged = leg.judged_errors()
     if not judged:
         pytest.skip(
@@ -171,7 +173,7 @@ def test_a_valve_loop_stalled_for_a_second_comes_back_and_the_leg_with_it(tmp_pa
         (start, end) for kind, start, end in metrics["fault_windows"] if kind == "safe_state" and end - start > 0.5
     ]
     assert len(stalls) == 1 and abs(stalls[0][1] - stalls[0][0] - STALL_S) < 0.15, metrics["fault_windows"]
-    _assert_back(leg, bag, stalls[0][1])  # before this issue: limp to the end (34 N, all zero)
+    _assert_back(leg, bag, stalls[0][1], run.run_dir)  # before this issue: limp to the end (34 N, all zero)
     assert "inputs fresh again" in run.log("plant")  # the plant left its safe state
 
 
@@ -197,7 +199,7 @@ def test_launch_graph_respawns_a_killed_valve_loop_and_the_leg_comes_back(tmp_pa
     metrics, leg = _analysed(bag)
     gone = [end for kind, start, end in metrics["fault_windows"] if kind == "safe_state" and end - start > 0.2]
     assert gone, metrics["fault_windows"]  # the leg without its valve loop: until the new one answered
-    _assert_back(leg, bag, gone[0])
+    _assert_back(leg, bag, gone[0], run.run_dir)
 
 
 def test_respawn_takes_a_delay_in_seconds(tmp_path: Path) -> None:

@@ -119,7 +119,7 @@ def test_a_nominal_realtime_run_judges_itself_and_its_recording_says_the_same(tm
         if near:
             pytest.skip(f"a figure near its bound (x{near[0]:.2f}): live {live.reasons}, bag {recorded.reasons}")
         raise AssertionError(f"live {live.lines()} against the bag's {recorded.lines()}")
-    require_held(live, "the nominal run")
+    require_held(live, "the nominal run", run.run_dir)
     # held: the leg did what section 4.2 says (its free-motion RMS is a few tenths of a mm above the
     # reference run's, 2.1-2.4 mm against 1.95 in 14 s: a realtime answer a tick late now and then)
     assert abs(metrics["force_err_last_N"]) < 0.5, metrics["force_err_last_N"]

@@ -320,7 +320,7 @@ def test_a_realtime_stage12_run_analyses_close_to_the_reference(tmp_path: Path) 
     metrics = json.loads((out / "metrics.json").read_text())
     # the leg's figures are a realtime run's where the machine held realtime (the run's verdict); otherwise
     # the test skips with its reasons, as every realtime test
-    require_held(live_verdict(run.run_dir), "the run")
+    require_held(live_verdict(run.run_dir), "the run", run.run_dir)
     assert len(metrics["force_err_contact_N"]) == 5
     # section 4.2's claim on the realtime graph; the one run in nine that failed it (32.8 N, a leg left limp
     # after a watchdog trip) is what issue 19's recovery mends: a trip now costs a few ticks, not the run
