@@ -8,8 +8,9 @@
 # --dist worksteal: a worker that has run its share takes tests queued for the other. xdist's default (load)
 # queues tests for a worker ahead and never moves them: in a fresh clone of c93678f the part took 1005 s, and
 # a second run showed why: one worker had finished its tests at 212 s and idled while the other ran the graph
-# tests alone (62 still queued for it at 760 s); worksteal, same clone: 683 s, both workers done within 5 s. --quick (unit tests, one graph) is balanced either way
-# (worksteal/load 0.98 and 1.20 in two alternating pairs), so it keeps the default.
+# tests alone (62 still queued for it at 760 s); worksteal, same clone: 683 s, both workers done within 5 s.
+# --quick (unit tests, one graph) is balanced either way (worksteal/load 0.98 and 1.20 in two alternating
+# pairs), so it keeps the default.
 # Exit status: 0 when every part passed, else 1 (a gate, a part that failed, or nothing collected at all).
 # Each part lists its 15 slowest tests (--durations) and says how long it took.
 set -uo pipefail

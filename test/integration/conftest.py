@@ -173,8 +173,8 @@ def require_held(verdict, what: str, run_dir: Path | None = None) -> None:
 
 
 def waited(run_dir: Path | None) -> str:
-    """ "; " and the run's line of its nodes' waits for a CPU (launch_graph.sh's summary prints the same), or
-    "" without a run directory or the figure."""
+    """The run's line of its nodes' waits for a CPU (launch_graph.sh's summary prints the same) after a
+    semicolon, to end a skip's reasons; empty without a run directory or the figure."""
     from sap_leg.tools.graph.summary import read_summaries, waiting_line
 
     if run_dir is None or not (run_dir / "logs").is_dir():
