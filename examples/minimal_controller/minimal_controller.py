@@ -19,6 +19,7 @@ import sys
 import numpy as np
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sap_leg_interfaces.msg import LegState, ParameterEstimate, Reference, TorqueCommand
@@ -126,8 +127,14 @@ class MinimalController(Node):
 def main() -> int:
     rclpy.init(args=sys.argv)
     node = MinimalController()
+    # rclpy's events executor (its loop in C++): at 333 Hz this node took 0.32-0.34 cores with it against
+    # 0.52-0.53 with rclpy.spin's default executor, beside a realtime graph on two cores (three pairs of
+    # runs); rclpy 7.1.6 runs its callbacks in bounded spins only, hence spin_once with a timeout
+    executor = EventsExecutor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.2)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     node.destroy_node()
