@@ -5,7 +5,6 @@ example controller of examples/minimal_controller (no sap_leg import) in the loo
 from __future__ import annotations
 
 import os
-import re
 import signal
 import subprocess
 from pathlib import Path
@@ -14,6 +13,8 @@ import numpy as np
 import pytest
 from bagread import stamps_ns, topic_messages
 from conftest import ROOT, default_sigint, fresh_domain, graph_env, launch, launch_command, orphans
+
+from sap_leg.tools.graph.contract import start_line
 
 EXAMPLES = ROOT / "examples" / "minimal_controller"
 DURATION_S = 8.0
@@ -42,14 +43,14 @@ def _with_external(tmp_path: Path, scenario: str, command: list[str]) -> tuple[s
         lines = []
         for line in launch_proc.stdout:  # type: ignore[union-attr]
             lines.append(line)
-            start = re.search(r"start it: YOUR_COMMAND (--ros-args .*)$", line)
+            start = start_line(line)
             if start:
                 external = subprocess.Popen(
-                    [*command, *start.group(1).split()],
+                    [*command, *start[1]],
                     stdout=subprocess.PIPE,
                     stderr=subprocess.STDOUT,
                     text=True,
-                    env=env,
+                    env={**env, **start[0]},
                     start_new_session=True,
                 )
                 break

@@ -27,7 +27,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import shlex
 import shutil
 import signal
@@ -53,6 +52,7 @@ from sap_leg.core.conformance import (
     replay_rows,
     verdict_of,
 )
+from sap_leg.tools.graph.contract import start_line
 
 __all__ = ["main", "load_tolerances"]
 
@@ -60,7 +60,6 @@ NODES = ("controller", "valve_loop", "coordinator")
 """The nodes a user's node can stand in for (the plant is the hardware)."""
 STOP_WAIT_S = 15.0
 """Wall time (s) the node is given to end after SIGINT once the graph is done, before SIGKILL."""
-_START = re.compile(r"start it: YOUR_COMMAND (--ros-args .*)$")
 _ACTUATED = {
     # output topic -> (its actuating field, the block and key of its limit, unit)
     "torque_command": ("torque", ("controller", "torque_limit_n_m"), "N m"),
@@ -217,12 +216,13 @@ def _run(
     try:
         for line in launch.stdout:
             lines.append(line)
-            start = _START.search(line.rstrip("\n"))
+            start = start_line(line)
             if start and external is None:
                 log = (out / "node.log").open("wb")
                 try:
                     proc = subprocess.Popen(
-                        [*command, *shlex.split(start.group(1))],
+                        [*command, *start[1]],
+                        env={**os.environ, **start[0]},  # the graph's discovery, as the launch gives its nodes
                         stdout=log,
                         stderr=subprocess.STDOUT,
                         start_new_session=True,

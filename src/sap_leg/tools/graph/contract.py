@@ -8,20 +8,33 @@ a reader. No ROS import.
 
 from __future__ import annotations
 
+import os
+import re
+import shlex
 import sys
+from collections.abc import Mapping
 from pathlib import Path
 
 from sap_leg.core.config import ConfigError, params_entry
 from sap_leg.core.wiring import CONTROL_PERIOD, TICK, graph
 
-__all__ = ["contract", "main"]
+__all__ = ["DISCOVERY_VARIABLES", "contract", "main", "start_line"]
+
+DISCOVERY_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE")
+"""The graph's discovery as scripts/discovery.sh sets it for our nodes, which an external node is given too:
+on rmw's own LOCALHOST (shared memory, Fast DDS's default timings) a node joins as well, but in 5 of 33
+realtime runs of the example started so the valve loop matched its torque_command writer 1.0-2.2 s after
+the recorder had (the leg limp that long), in none of 24 with these (16 of the example, 8 of our controller
+started by hand)."""
+_START = re.compile(r"start it: ((?:[A-Z_][A-Z0-9_]*=(?:'[^']*'|[^'\s]\S*) )*)YOUR_COMMAND (--ros-args .*)$")
 
 _RATES = {TICK: "1 kHz, every tick", CONTROL_PERIOD: "333 Hz, every control period (3 ticks)"}
 
 
-def contract(robot: str, node: str, full_name: str, params_file: Path) -> str:
+def contract(robot: str, node: str, full_name: str, params_file: Path, env: Mapping[str, str] | None = None) -> str:
     """The lines launch_graph.sh prints for an external ``node`` (the table's name, e.g. ``lf/controller``)
-    running as ``full_name``, its parameters in ``params_file``.
+    running as ``full_name``, its parameters in ``params_file``; its start line sets the discovery
+    variables ``env`` (default: this process's, the launch's) has.
 
     Raises:
         KeyError: the graph has no such node.
@@ -32,6 +45,8 @@ def contract(robot: str, node: str, full_name: str, params_file: Path) -> str:
     _, values = params_entry(params_file, "/**")
     namespace, _, name = full_name.rpartition("/")
     lockstep = values.get("mode") == "lockstep"
+    given = os.environ if env is None else env
+    assignments = "".join(f"{k}={shlex.quote(given[k])} " for k in DISCOVERY_VARIABLES if given.get(k))
 
     def row(topic_name: str) -> str:
         t = table.topic(topic_name)
@@ -56,10 +71,20 @@ def contract(robot: str, node: str, full_name: str, params_file: Path) -> str:
             "  it publishes:     " + "; ".join(row(t) for t in table.published_by(node)),
             f"  QoS: {qos}",
             f"  {'lockstep' if lockstep else 'realtime'}: {rule}",
-            f"  start it: YOUR_COMMAND --ros-args -r __ns:={namespace} -r __node:={name} --params-file {params_file}",
+            f"  start it: {assignments}YOUR_COMMAND --ros-args -r __ns:={namespace} -r __node:={name} "
+            f"--params-file {params_file}",
             "  (the contract: docs/your-node.md)",
         ]
     )
+
+
+def start_line(line: str) -> tuple[dict[str, str], list[str]] | None:
+    """The environment and the ROS arguments of the contract's ``start it:`` line (None: not that line)."""
+    found = _START.search(line.rstrip("\n"))
+    if found is None:
+        return None
+    env = dict(item.split("=", 1) for item in shlex.split(found.group(1)))
+    return env, shlex.split(found.group(2))
 
 
 def main(argv: list[str] | None = None) -> int:
