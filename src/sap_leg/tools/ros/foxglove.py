@@ -4,13 +4,16 @@ Lichtblick.
 
 Live: every topic of the graph (or under ``--namespace``, with its /clock and /diagnostics) is
 advertised as a channel with its ros2msg schema (the concatenated .msg definitions, our own types
-included; sap_leg.tools.bag.schemas) and CDR encoding, and subscribed in ROS at once, raw (so that a
-client's subscription gets data at once, not after a new reader's discovery: measured, that lost ~0.5 s).
-Messages of a channel some client subscribes to are forwarded as the CDR bytes received, with their receive
-time as log time; the others are taken and dropped. Nothing is decoded but /clock, whose time is the server
-time (Capability.Time; without /clock, realtime graphs: the wall clock). Bag: the recorded bytes at their
-recorded receive times scaled by ``--rate``, from the first client's subscription on (once, or again and again
-with ``--loop``), with the bag's time as server time; the server stays up until Ctrl-C.
+included; sap_leg.tools.bag.schemas) and CDR encoding. A topic is subscribed in ROS (raw) only while some
+client subscribes to its channel, as foxglove_bridge does (topics_to_take): a bridge that took every topic
+of the realtime leg at once was sent all its 6.7 messages a tick (bench floor's count), and the graph's nodes
+waited for a CPU 0.39-0.51 s/s together beside it against 0.21-0.32 with this (three alternating pairs, a
+client on joint_states, /tf and /robot_description for 10 s); the reader's discovery cost that client
+0.04-0.06 s of joint_states (9944-9965 frames in 10 s against 9991-10002). Messages are forwarded as the
+CDR bytes received, with their receive time as log time. Nothing is decoded but /clock, whose time is the
+server time (Capability.Time; without /clock, realtime graphs: the wall clock). Bag: the recorded bytes at
+their recorded receive times scaled by ``--rate``, from the first client's subscription on (once, or again
+and again with ``--loop``), with the bag's time as server time; the server stays up until Ctrl-C.
 """
 
 from __future__ import annotations
@@ -19,11 +22,12 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Set
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["FoxgloveError", "serve_bag", "serve_live"]
+__all__ = ["FoxgloveError", "serve_bag", "serve_live", "topics_to_take"]
 
 BACKLOG_MESSAGES = 16384
 """Messages the server holds for a client that falls behind before it drops the oldest (the SDK's default,
@@ -37,6 +41,9 @@ TIME_PERIOD_S = 0.05
 """How often the server time is sent to the clients (s)."""
 READER_DEPTH = 1000
 """History depth of the bridge's readers (messages): 1 s of a 1 kHz topic."""
+SUBSCRIBED_ALWAYS = ("/clock",)
+"""Topics taken whether or not a client wants them: /clock is the server time. So is every topic whose
+publishers are all transient-local (its last message is held for a client that subscribes later)."""
 
 
 class FoxgloveError(Exception):
@@ -63,6 +70,12 @@ class _Wanted:
     def topics(self) -> set[str]:
         with self.lock:
             return {t for t, n in self.counts.items() if n > 0}
+
+
+def topics_to_take(wanted: Set[str], latched: Set[str], advertised: Set[str]) -> set[str]:
+    """The topics the bridge subscribes to in ROS: those some client wants, the latched ones (their last
+    message held for a later client) and SUBSCRIBED_ALWAYS, of the advertised ones."""
+    return (set(wanted) | set(latched) | set(SUBSCRIBED_ALWAYS)) & set(advertised)
 
 
 def _latched(node: Any, topic: str) -> bool:
@@ -172,9 +185,6 @@ def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdou
                     channels[topic] = foxglove.Channel(topic, message_encoding="cdr", schema=_schema(msgtype, store))
                     types[topic] = msgtype
                     print(f"[foxglove] advertised {topic} [{msgtype}]", file=out, flush=True)
-                    subscriptions[topic] = node.create_subscription(
-                        message_class(msgtype), topic, _ignore, matched_qos(node, topic, READER_DEPTH), raw=True
-                    )
                     if _latched(node, topic):
                         latched[topic] = None
             clock_ns = None
@@ -185,6 +195,13 @@ def serve_live(host: str, port: int, namespace: str | None, out: Any = sys.stdou
                     channels[topic].log(held[0], log_time=held[1])
                     forwarded += 1
             was_live = live
+            taken_topics = topics_to_take(live, latched.keys(), channels.keys())
+            for topic in sorted(taken_topics - subscriptions.keys()):
+                subscriptions[topic] = node.create_subscription(
+                    message_class(types[topic]), topic, _ignore, matched_qos(node, topic, READER_DEPTH), raw=True
+                )
+            for topic in sorted(subscriptions.keys() - taken_topics):  # no client wants it any more
+                node.destroy_subscription(subscriptions.pop(topic))
             for topic, sub in subscriptions.items():
                 channel, handle, msg_type, forward = channels[topic], sub.handle, sub.msg_type, topic in live
                 while (taken := handle.take_message(msg_type, True)) is not None:
