@@ -11,7 +11,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["TCK", "WaitSince", "cpu_s", "per_second", "run_queue_wait_s", "stolen_s"]
+__all__ = ["TCK", "WaitSince", "cpu_s", "per_second", "run_queue_wait_by_thread", "run_queue_wait_s", "stolen_s"]
 
 TCK = os.sysconf("SC_CLK_TCK")
 """Clock ticks a second (the unit of /proc/stat and /proc/PID/stat)."""
@@ -26,22 +26,29 @@ def cpu_s(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / TCK
 
 
-def run_queue_wait_s(pid: int) -> float | None:
-    """Time (s) the threads of process ``pid`` have spent runnable but waiting for a CPU so far (the
-    kernel's schedstats, /proc/PID/task/*/schedstat, second field), or None when it is gone. A thread
-    that ended before the call is not counted."""
-    total_ns, seen = 0, False
+def run_queue_wait_by_thread(pid: int) -> dict[int, float] | None:
+    """Time (s) each thread of process ``pid`` has spent runnable but waiting for a CPU so far, by thread
+    id (the kernel's schedstats, /proc/PID/task/TID/schedstat, second field), or None when it is gone. A
+    thread that ended before the call is not in it."""
+    waits: dict[int, float] = {}
     try:
         tasks = list(Path(f"/proc/{pid}/task").iterdir())
     except OSError:
         return None
     for task in tasks:
         try:
-            total_ns += int((task / "schedstat").read_text().split()[1])
-            seen = True
+            waits[int(task.name)] = int((task / "schedstat").read_text().split()[1]) * 1e-9
         except (OSError, IndexError, ValueError):
             continue  # a thread that ended between the listing and the read
-    return total_ns * 1e-9 if seen else None
+    return waits or None
+
+
+def run_queue_wait_s(pid: int) -> float | None:
+    """Time (s) the threads of process ``pid`` have spent runnable but waiting for a CPU so far, together
+    (:func:`run_queue_wait_by_thread`), or None when it is gone. A thread that ended before the call is not
+    counted."""
+    waits = run_queue_wait_by_thread(pid)
+    return None if waits is None else sum(waits.values())
 
 
 def stolen_s(stat: str | None = None) -> float:
@@ -62,12 +69,15 @@ def per_second(first: Mapping[str, float | None], last: Mapping[str, float | Non
 @dataclass
 class WaitSince:
     """A process's time runnable but waiting for a CPU from a mark on (a node's first tick: its start-up's
-    imports are not in it)."""
+    imports are not in it), thread by thread: a thread's wait since the mark (all of it for a thread started
+    after the mark), summed over the threads alive at the end. A thread that ended in between is not
+    counted, so the figure is at most the process's wait, never below zero (the process's total, read twice,
+    went down when threads had ended: -0.36 s in a kill test's run)."""
 
     pid: int
     clock: Callable[[], float] = time.monotonic
-    read: Callable[[int], float | None] = run_queue_wait_s
-    _mark: tuple[float, float | None] | None = None
+    read: Callable[[int], dict[int, float] | None] = run_queue_wait_by_thread
+    _mark: tuple[float, dict[int, float] | None] | None = None
 
     def mark(self) -> None:
         """Start counting here (later calls keep the first mark)."""
@@ -82,4 +92,7 @@ class WaitSince:
         now = self.read(self.pid)
         if now is None:
             return None, None
-        return now - self._mark[1], self.clock() - self._mark[0]
+        first = self._mark[1]
+        # a thread id the kernel gave again to a new thread reads less than its mark: that one counts 0
+        waited = sum(max(0.0, wait - first.get(tid, 0.0)) for tid, wait in now.items())
+        return waited, self.clock() - self._mark[0]

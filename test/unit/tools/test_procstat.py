@@ -6,11 +6,12 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
 
-from sap_leg.procstat import TCK, WaitSince, cpu_s, per_second, run_queue_wait_s, stolen_s
+from sap_leg.procstat import TCK, WaitSince, cpu_s, per_second, run_queue_wait_by_thread, run_queue_wait_s, stolen_s
 
 BUSY_CPU_S = 0.2
 """How much CPU time each busy process spins for (s)."""
@@ -93,8 +94,8 @@ class _Fake:
     def clock(self) -> float:
         return self.now
 
-    def read(self, pid: int) -> float | None:
-        return self.waited
+    def read(self, pid: int) -> dict[int, float] | None:
+        return {1: self.waited}
 
 
 def test_a_wait_counts_from_its_first_mark() -> None:
@@ -118,3 +119,21 @@ def test_no_wait_where_proc_has_no_schedstat() -> None:
     late.mark()
     late.read = lambda pid: None  # the process's schedstat gone by its summary
     assert late.since() == (None, None)
+
+
+def test_a_thread_that_ended_is_not_counted_and_the_wait_never_goes_below_zero() -> None:
+    """Thread 1 waited 0.2 s after the mark, thread 2 ended after waiting 5 s in all, thread 3 started after
+    the mark and waited 0.1 s, thread 4's id was given again to a new thread (it reads less than its mark):
+    0.2 + 0.1 s; the process's total read twice would have said 5.3 - 9.0 < 0."""
+    readings = [{1: 1.0, 2: 5.0, 4: 3.0}, {1: 1.2, 3: 0.1, 4: 0.0}]
+    clock = iter([10.0, 12.0])
+    waits = WaitSince(7, clock=lambda: next(clock), read=lambda pid: readings.pop(0))
+    waits.mark()
+    assert waits.since() == pytest.approx((0.3, 2.0))
+
+
+def test_each_thread_of_this_process_is_read_by_its_id() -> None:
+    waits = run_queue_wait_by_thread(os.getpid())
+    assert waits is not None and threading.get_native_id() in waits and all(w >= 0.0 for w in waits.values())
+    total = run_queue_wait_s(os.getpid())
+    assert total is not None and total >= sum(waits.values()) - 0.01  # read a moment later: only more
