@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,27 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     for item in items:
         if unit in item.path.parents:
             item.add_marker(pytest.mark.unit)
+
+
+DISCOVERY_ENVIRONMENT = ("FASTRTPS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")
+"""The variables that decide how a process started later discovers the graph (transport, range, domain)."""
+
+
+@pytest.fixture(autouse=True)
+def discovery_environment_unchanged() -> Iterator[None]:
+    """Every test leaves this process's :data:`DISCOVERY_ENVIRONMENT` as it found it (after its monkeypatch
+    undid its own changes): the graphs and tools later tests start copy this environment. test_live_gains's
+    in-process client once left FASTRTPS_DEFAULT_PROFILES_FILE set (sap_leg.tools.cli.discovery writes
+    os.environ, and monkeypatch.delenv of an unset variable undoes nothing), and every graph the realtime
+    part started after it ran on rmw's own LOCALHOST with shared memory, not on the graph's loopback UDP."""
+    before = {name: os.environ.get(name) for name in DISCOVERY_ENVIRONMENT}
+    yield
+    changed = {name: (was, now) for name, was in before.items() if (now := os.environ.get(name)) != was}
+    if changed:
+        pytest.fail(
+            "the test changed this process's discovery environment and left it so: "
+            + ", ".join(f"{name} {was!r} -> {now!r}" for name, (was, now) in changed.items())
+        )
 
 
 @pytest.fixture(scope="session")

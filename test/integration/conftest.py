@@ -36,10 +36,12 @@ def default_sigint() -> None:
 
 
 def graph_env(domain: int, discovery: str | None = "LOCALHOST") -> dict[str, str]:
-    """The environment of a test's graph: its own domain; ``discovery`` (None: the variable unset)."""
+    """The environment of a test's graph: its own domain; ``discovery`` (None: the variable unset); no Fast
+    DDS profile of the caller's (the graph's own, as a user who brings none gets it: scripts/discovery.sh)."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain)
     env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+    env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
     if discovery is not None:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
     return env

@@ -27,6 +27,7 @@ from conftest import (
 )
 
 from sap_leg.tools.bag.trace import parameter_changes
+from sap_leg.tools.graph.contract import DISCOVERY_VARIABLES
 from sap_leg.tools.graph.launch_output import read_until_connected
 
 NS = "/sap/leg"
@@ -79,9 +80,13 @@ class _InProcessClient:
 
         from sap_leg.tools.cli import discovery
 
-        # the tools' own set-up (sap_leg.tools.cli.discovery), on variables monkeypatch restores afterwards
+        # the tools' own set-up (sap_leg.tools.cli.discovery), on variables monkeypatch restores afterwards:
+        # each one set first, so that its undo restores what discovery() writes (a delenv of an unset
+        # variable records nothing to undo: the profile stayed set for the rest of the session)
+        for name in DISCOVERY_VARIABLES:
+            monkeypatch.setenv(name, "")
         monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", env["ROS_AUTOMATIC_DISCOVERY_RANGE"])
-        monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE", raising=False)
+        monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE")
         assert discovery("test_live_gains", network=False) is None
         self.context = rclpy.Context()
         rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
