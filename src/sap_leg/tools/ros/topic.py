@@ -25,6 +25,11 @@ HZ_DRAIN_PERIOD_S = 0.01
 """How often ``topic hz`` takes what its subscription holds (s): ~10 messages of a 1 kHz topic."""
 HZ_DEPTH = 1000
 """History depth of ``topic hz``'s reader (messages): 1 s of a 1 kHz topic, 100 drain periods."""
+TEARDOWN_MAX_S = 10.0
+"""A command's teardown (executor, node, context, the interpreter's exit) that has not ended after this
+long (s; it takes a few ms here) prints every thread's traceback on stderr and exits 1 (faulthandler): once
+in a fresh clone's suite, ``topic echo --count 3`` printed its three messages and then did not exit for 57 s
+(not reproduced in ~250 runs since); a stuck teardown says where it stuck instead of hanging its caller."""
 
 
 def message_class(msgtype: str) -> Any:
@@ -122,6 +127,12 @@ class _Session:
         return None
 
     def close(self) -> None:
+        """The command's end (one session a process): executor, node, context, in that order (rclpy's: the
+        executor let go of the node's entities before they are destroyed), within TEARDOWN_MAX_S."""
+        import faulthandler
+
+        faulthandler.dump_traceback_later(TEARDOWN_MAX_S, exit=True)
+        self.executor.shutdown(timeout_sec=1.0)
         self.node.destroy_node()
         self.rclpy.try_shutdown()
 
