@@ -29,7 +29,8 @@ TEARDOWN_MAX_S = 10.0
 """A command's teardown (executor, node, context, the interpreter's exit) that has not ended after this
 long (s; it takes a few ms here) prints every thread's traceback on stderr and exits 1 (faulthandler): once
 in a fresh clone's suite, ``topic echo --count 3`` printed its three messages and then did not exit for 57 s
-(not reproduced in ~250 runs since); a stuck teardown says where it stuck instead of hanging its caller."""
+(its graph on the leaked shared-memory environment of the tests; not reproduced in ~360 runs since, on
+either transport); a stuck teardown says where it stuck instead of hanging its caller."""
 
 
 def message_class(msgtype: str) -> Any:
