@@ -15,6 +15,7 @@ import pytest
 from sap_leg.core.config import Scenario, load_scenario
 from sap_leg.core.plant import plant_parameter_vector
 from sap_leg.core.reference_run import simulate
+from sap_leg.tools.graph.contract import DISCOVERY_VARIABLES
 from sap_leg.tools.ros.params_files import write_params_files
 
 
@@ -34,7 +35,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker(pytest.mark.unit)
 
 
-DISCOVERY_ENVIRONMENT = ("FASTRTPS_DEFAULT_PROFILES_FILE", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID")
+DISCOVERY_ENVIRONMENT = (*DISCOVERY_VARIABLES, "ROS_DOMAIN_ID")
 """The variables that decide how a process started later discovers the graph (transport, range, domain)."""
 
 

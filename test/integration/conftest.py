@@ -16,6 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from sap_leg.tools.graph.contract import DISCOVERY_VARIABLES
+
 ROOT = Path(__file__).resolve().parents[2]
 _domains = itertools.count(0)
 
@@ -40,8 +42,8 @@ def graph_env(domain: int, discovery: str | None = "LOCALHOST") -> dict[str, str
     DDS profile of the caller's (the graph's own, as a user who brings none gets it: scripts/discovery.sh)."""
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain)
-    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
-    env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+    for name in DISCOVERY_VARIABLES:
+        env.pop(name, None)
     if discovery is not None:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = discovery
     return env
